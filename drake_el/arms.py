@@ -1,0 +1,246 @@
+"""Robot models: MultibodyPlant builders and the nominal model the observer
+and controller use (M-hat, C-hat v, G-hat, f_i, g_i of eq. (3)).
+
+``make_two_link_arm`` builds a planar two-link arm in the vertical plane:
+gravity along -y, joint axes along +z, q measured from +x, q2 relative to
+link 1. Links are uniform rods (centre of mass at mid-length, inertia
+m l^2 / 12 about it).
+
+:class:`PlantNominalModel` evaluates any finalized MultibodyPlant
+(``CalcMassMatrix``, ``CalcBiasTerm``, ``CalcGravityGeneralizedForces``).
+:class:`TwoLinkNominalModel` is the closed-form fast path; the test suite
+checks it against the plant to 1e-10.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_el.scenario import ArmParameters
+
+
+def make_two_link_arm(params: ArmParameters, plant=None):
+    """A finalized, continuous-time MultibodyPlant of the two-link arm, both
+    joints actuated (actuation input = joint torques)."""
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import (
+        RevoluteJoint,
+        RotationalInertia,
+        SpatialInertia,
+    )
+    from pydrake.math import RigidTransform
+
+    if plant is None:
+        plant = MultibodyPlant(time_step=0.0)
+    m1, m2 = (float(m) for m in params.masses)
+    l1, l2 = (float(x) for x in params.lengths)
+    bodies = []
+    for k, (m, length) in enumerate(((m1, l1), (m2, l2)), start=1):
+        inertia = SpatialInertia.MakeFromCentralInertia(
+            mass=m,
+            p_PScm_E=np.array([length / 2, 0.0, 0.0]),
+            I_SScm_E=RotationalInertia(0.0, m * length**2 / 12, m * length**2 / 12),
+        )
+        bodies.append(plant.AddRigidBody(f"link{k}", inertia))
+    z = np.array([0.0, 0.0, 1.0])
+    j1 = plant.AddJoint(
+        RevoluteJoint("joint1", plant.world_frame(), bodies[0].body_frame(), z, damping=0.0)
+    )
+    frame_elbow = plant.AddFrame(
+        _fixed_offset_frame("elbow", bodies[0].body_frame(), RigidTransform([l1, 0.0, 0.0]))
+    )
+    j2 = plant.AddJoint(RevoluteJoint("joint2", frame_elbow, bodies[1].body_frame(), z, damping=0.0))
+    for j in (j1, j2):
+        plant.AddJointActuator(f"{j.name()}_actuator", j)
+    plant.mutable_gravity_field().set_gravity_vector([0.0, -float(params.gravity), 0.0])
+    plant.Finalize()
+    return plant
+
+
+def _fixed_offset_frame(name, parent, X):
+    from pydrake.multibody.tree import FixedOffsetFrame
+
+    return FixedOffsetFrame(name, parent, X)
+
+
+class PlantNominalModel:
+    """Nominal model from a finalized MultibodyPlant.
+
+    Holds its own plant Context as a scratch pad: the values it returns are
+    functions of (q, v) only, so this is not simulation state.
+    """
+
+    def __init__(self, plant):
+        self.plant = plant
+        self._context = plant.CreateDefaultContext()
+        self.num_joints = plant.num_velocities()
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M-hat(q)."""
+        self.plant.SetPositions(self._context, q)
+        return self.plant.CalcMassMatrix(self._context)
+
+    def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """C-hat(q, v) v + G-hat(q)."""
+        self.plant.SetPositions(self._context, q)
+        self.plant.SetVelocities(self._context, v)
+        return self.plant.CalcBiasTerm(self._context) - self.plant.CalcGravityGeneralizedForces(
+            self._context
+        )
+
+    def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """C-hat(q, v) v."""
+        self.plant.SetPositions(self._context, q)
+        self.plant.SetVelocities(self._context, v)
+        return self.plant.CalcBiasTerm(self._context)
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """G-hat(q) (the generalized force gravity demands, left side of (1))."""
+        self.plant.SetPositions(self._context, q)
+        return -self.plant.CalcGravityGeneralizedForces(self._context)
+
+    def mass_and_bias(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.mass_matrix(q), self.bias(q, v)
+
+    def f(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """f_i = -M-hat^-1 (C-hat v + G-hat), eq. (3)."""
+        M, b = self.mass_and_bias(q, v)
+        return -np.linalg.solve(M, b)
+
+    def nominal_acceleration(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """f_i + g_i u_i = M-hat^-1 (u - C-hat v - G-hat)."""
+        M, b = self.mass_and_bias(q, v)
+        return np.linalg.solve(M, u - b)
+
+
+@dataclass(frozen=True)
+class TwoLinkConstants:
+    """theta_1..theta_5 of the closed-form two-link model."""
+
+    t1: float
+    t2: float
+    t3: float
+    t4: float
+    t5: float
+    g: float
+
+    @staticmethod
+    def from_parameters(params: ArmParameters) -> "TwoLinkConstants":
+        m1, m2 = (float(m) for m in params.masses)
+        l1, l2 = (float(x) for x in params.lengths)
+        lc1, lc2 = l1 / 2, l2 / 2
+        I1, I2 = m1 * l1**2 / 12, m2 * l2**2 / 12
+        return TwoLinkConstants(
+            t1=m1 * lc1**2 + m2 * l1**2 + I1,
+            t2=m2 * lc2**2 + I2,
+            t3=m2 * l1 * lc2,
+            t4=m1 * lc1 + m2 * l1,
+            t5=m2 * lc2,
+            g=float(params.gravity),
+        )
+
+
+class TwoLinkNominalModel:
+    """Closed-form M, C v, G of the two-link arm (same interface as
+    :class:`PlantNominalModel`)."""
+
+    num_joints = 2
+
+    def __init__(self, params: ArmParameters):
+        self.k = TwoLinkConstants.from_parameters(params)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        k = self.k
+        c2 = np.cos(q[1])
+        m12 = k.t2 + k.t3 * c2
+        return np.array([[k.t1 + k.t2 + 2 * k.t3 * c2, m12], [m12, k.t2]])
+
+    def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        h = self.k.t3 * np.sin(q[1])
+        return np.array([-h * (2 * v[0] * v[1] + v[1] ** 2), h * v[0] ** 2])
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        k = self.k
+        c12 = np.cos(q[0] + q[1])
+        return np.array([k.t4 * k.g * np.cos(q[0]) + k.t5 * k.g * c12, k.t5 * k.g * c12])
+
+    def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return self.coriolis(q, v) + self.gravity(q)
+
+    def mass_and_bias(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.mass_matrix(q), self.bias(q, v)
+
+    def f(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        M, b = self.mass_and_bias(q, v)
+        return -np.linalg.solve(M, b)
+
+    def nominal_acceleration(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        M, b = self.mass_and_bias(q, v)
+        return np.linalg.solve(M, u - b)
+
+
+def two_link_mass_bounds(params: ArmParameters) -> tuple[float, float]:
+    """k_m-lower and k_m-upper of Property 2 for the two-link arm, closed form.
+
+    M depends on q2 only, through c = cos q2 in [-1, 1]; its eigenvalues are
+    those of a 2x2 symmetric matrix, and lambda_min (lambda_max) is monotone
+    in c along the segment, so the extremes sit at c = +-1 or at a stationary
+    point, which a dense search over c locates exactly enough (1e-9).
+    """
+    k = TwoLinkConstants.from_parameters(params)
+    c = np.linspace(-1.0, 1.0, 20001)
+    a = k.t1 + k.t2 + 2 * k.t3 * c
+    b = k.t2 + k.t3 * c
+    d = k.t2
+    mean = 0.5 * (a + d)
+    rad = np.sqrt(0.25 * (a - d) ** 2 + b**2)
+    return float((mean - rad).min()), float((mean + rad).max())
+
+
+def mass_matrix_bounds(model, num_joints: int, samples: int = 4000, seed: int = 0):
+    """k_m-lower and k_m-upper of Property 2 for any nominal model, by a
+    search over q in [-pi, pi]^n (random samples plus a grid on each axis),
+    refined by a local coordinate search around the extremes. An estimate:
+    the true bounds are at least as extreme."""
+    rng = np.random.default_rng(seed)
+    qs = list(rng.uniform(-np.pi, np.pi, size=(samples, num_joints)))
+    grid = np.linspace(-np.pi, np.pi, 73)
+    for axis in range(num_joints):
+        for g in grid:
+            q = np.zeros(num_joints)
+            q[axis] = g
+            qs.append(q)
+
+    def eig(q):
+        w = np.linalg.eigvalsh(model.mass_matrix(q))
+        return w[0], w[-1]
+
+    vals = np.array([eig(q) for q in qs])
+    best_lo = qs[int(np.argmin(vals[:, 0]))].copy()
+    best_hi = qs[int(np.argmax(vals[:, 1]))].copy()
+    lo, hi = vals[:, 0].min(), vals[:, 1].max()
+    for step in (0.1, 0.01, 0.001, 1e-4):
+        for _ in range(20):
+            improved = False
+            for axis in range(num_joints):
+                for sgn in (-1.0, 1.0):
+                    q = best_lo.copy()
+                    q[axis] += sgn * step
+                    w = eig(q)[0]
+                    if w < lo:
+                        lo, best_lo, improved = w, q, True
+                    q = best_hi.copy()
+                    q[axis] += sgn * step
+                    w = eig(q)[1]
+                    if w > hi:
+                        hi, best_hi, improved = w, q, True
+            if not improved:
+                break
+    return float(lo), float(hi)
+
+
+def nominal_model(params: ArmParameters, use_closed_form: bool = True):
+    """The nominal model for a two-link arm: closed form (fast) or plant-based."""
+    if use_closed_form:
+        return TwoLinkNominalModel(params)
+    return PlantNominalModel(make_two_link_arm(params))

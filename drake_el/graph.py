@@ -1,0 +1,167 @@
+"""Graph algebra of the letter: adjacency, pinning, L, H, Assumption 1 and
+Lemma 1 (T, W, R). NumPy only.
+
+Convention (the letter's): ``adjacency[i, j] = a_ij > 0`` means follower i
+receives from follower j; ``pinning[i] = b_i > 0`` means follower i receives
+from the leader. Followers are numbered from 1 in messages.
+"""
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class GraphError(ValueError):
+    """The graph is malformed or violates Assumption 1."""
+
+
+def _as_matrix(adjacency) -> np.ndarray:
+    try:
+        A = np.array(adjacency, dtype=float)
+    except (TypeError, ValueError):
+        raise GraphError("adjacency: expected a square matrix of numbers") from None
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise GraphError(f"adjacency: expected a non-empty square matrix, got shape {A.shape}")
+    return A
+
+
+def unreachable_followers(adjacency: np.ndarray, pinning: np.ndarray) -> list[int]:
+    """Followers (1-based) with no directed path from the leader (Assumption 1)."""
+    N = len(pinning)
+    reached = [bool(pinning[i] > 0) for i in range(N)]
+    queue = deque(i for i in range(N) if reached[i])
+    while queue:
+        j = queue.popleft()
+        for i in range(N):
+            if not reached[i] and adjacency[i, j] > 0:
+                reached[i] = True
+                queue.append(i)
+    return [i + 1 for i in range(N) if not reached[i]]
+
+
+@dataclass(frozen=True)
+class Lemma1:
+    """The quantities of Lemma 1: T = H^-1 1, W = diag(1/t_i), R = WH + H^T W."""
+
+    T: np.ndarray
+    W: np.ndarray
+    R: np.ndarray
+    W_positive_definite: bool
+    R_positive_definite: bool
+    lambda_min_R: float
+    norm_WH: float
+
+
+class CommunicationGraph:
+    """A validated directed graph among N followers, pinned by the leader.
+
+    Refuses a matrix that is not square, has a negative or non-finite
+    weight or a non-zero diagonal, a pinning vector of the wrong length or
+    with negative entries, and a graph that breaks Assumption 1 (the error
+    names the followers the leader cannot reach).
+    """
+
+    def __init__(self, adjacency, pinning):
+        A = _as_matrix(adjacency)
+        try:
+            b = np.array(pinning, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise GraphError("pinning: expected a vector of numbers") from None
+        N = A.shape[0]
+        if not np.all(np.isfinite(A)):
+            raise GraphError("adjacency: weights must be finite")
+        if np.any(A < 0):
+            i, j = np.argwhere(A < 0)[0]
+            raise GraphError(f"adjacency: negative weight a_{i + 1}{j + 1} = {A[i, j]:g}")
+        if np.any(np.diag(A) != 0):
+            i = int(np.flatnonzero(np.diag(A))[0])
+            raise GraphError(f"adjacency: self-loop a_{i + 1}{i + 1} = {A[i, i]:g} (must be 0)")
+        if b.shape[0] != N:
+            raise GraphError(f"pinning: expected {N} entries (one per follower), got {b.shape[0]}")
+        if not np.all(np.isfinite(b)) or np.any(b < 0):
+            raise GraphError("pinning: entries must be finite and >= 0")
+        missing = unreachable_followers(A, b)
+        if missing:
+            names = ", ".join(str(i) for i in missing)
+            raise GraphError(
+                f"Assumption 1 fails: the leader cannot reach follower(s) {names}"
+            )
+        self.adjacency = A
+        self.pinning = b
+
+    @property
+    def num_followers(self) -> int:
+        return self.adjacency.shape[0]
+
+    @property
+    def in_degree(self) -> np.ndarray:
+        """c_i = sum_j a_ij."""
+        return self.adjacency.sum(axis=1)
+
+    @property
+    def laplacian(self) -> np.ndarray:
+        """L = C - A."""
+        return np.diag(self.in_degree) - self.adjacency
+
+    @property
+    def H(self) -> np.ndarray:
+        """H = L + B (Lemma 1)."""
+        return self.laplacian + np.diag(self.pinning)
+
+    def lemma1(self) -> Lemma1:
+        """T, W, R of Lemma 1 and the two numbers the controller needs."""
+        return lemma1(self.H)
+
+    def local_difference_matrix(self, n: int) -> np.ndarray:
+        """The matrix D of eq. (7) in stacked form.
+
+        With X = [x_11; ...; x_N1; x_12; ...; x_N2; x_01; x_02] (each block
+        of size n), ``D @ X`` is [x_11r; x_12r; x_21r; x_22r; ...]: for each
+        follower its position and velocity local differences.
+        """
+        N = self.num_followers
+        Hn = np.kron(self.H, np.eye(n))
+        bn = np.kron(self.pinning.reshape(-1, 1), np.eye(n))
+        D = np.zeros((2 * N * n, 2 * N * n + 2 * n))
+        for i in range(N):
+            rows_p = slice(2 * i * n, 2 * i * n + n)
+            rows_v = slice(2 * i * n + n, 2 * (i + 1) * n)
+            D[rows_p, : N * n] = Hn[i * n : (i + 1) * n]
+            D[rows_v, N * n : 2 * N * n] = Hn[i * n : (i + 1) * n]
+            D[rows_p, 2 * N * n : 2 * N * n + n] = -bn[i * n : (i + 1) * n]
+            D[rows_v, 2 * N * n + n :] = -bn[i * n : (i + 1) * n]
+        return D
+
+
+def lemma1(H: np.ndarray) -> Lemma1:
+    """Lemma 1 for a given H = L + B (raises GraphError if H is singular)."""
+    H = np.asarray(H, dtype=float)
+    if abs(np.linalg.det(H)) < 1e-12 * max(1.0, np.abs(H).max()) ** H.shape[0]:
+        raise GraphError("Lemma 1: H = L + B is singular")
+    T = np.linalg.solve(H, np.ones(H.shape[0]))
+    if np.any(T <= 0):
+        raise GraphError("Lemma 1: T = H^-1 1 has a non-positive entry")
+    W = np.diag(1.0 / T)
+    R = W @ H + H.T @ W
+    eig_R = np.linalg.eigvalsh(0.5 * (R + R.T))
+    return Lemma1(
+        T=T,
+        W=W,
+        R=R,
+        W_positive_definite=bool(np.all(np.diag(W) > 0)),
+        R_positive_definite=bool(eig_R.min() > 0),
+        lambda_min_R=float(eig_R.min()),
+        norm_WH=float(np.linalg.norm(W @ H, 2)),
+    )
+
+
+def directed_ring(N: int, pinned: tuple[int, ...] = (1,), weight: float = 1.0):
+    """Adjacency and pinning of a ring 1 -> 2 -> ... -> N -> 1 (follower i
+    receives from i-1), with the leader pinning the 1-based ``pinned``."""
+    A = np.zeros((N, N))
+    for i in range(N if N > 1 else 0):
+        A[i, (i - 1) % N] = weight
+    b = np.zeros(N)
+    b[[p - 1 for p in pinned]] = 1.0
+    return A, b

@@ -1,0 +1,134 @@
+"""The letter's equations as plain NumPy functions. No pydrake here.
+
+Notation: n joints; ``M`` is the nominal inertia matrix M-hat_i(q) = g_i^-1,
+``bias`` is C-hat_i(q, v) v + G-hat_i(q), so that f_i = -M^-1 bias and
+g_i^-1 f_i = -bias (eq. (3)).
+"""
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+# Order of the sampled terms of eq. (9) inside a held-term vector.
+HELD_TERMS = ("M_v", "M_s", "M_switch", "M_f", "M_tau_hat")
+
+
+def local_differences(
+    adjacency: np.ndarray,
+    pinning: np.ndarray,
+    x1: np.ndarray,
+    x2: np.ndarray,
+    x01: np.ndarray,
+    x02: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (7): x_i1r, x_i2r for all followers.
+
+    ``x1``, ``x2`` have shape (N, n); ``x01``, ``x02`` shape (n,). Returns
+    two (N, n) arrays.
+    """
+    A = np.asarray(adjacency, dtype=float)
+    b = np.asarray(pinning, dtype=float)
+    c = A.sum(axis=1)
+    x1r = c[:, None] * x1 - A @ x1 + b[:, None] * (x1 - x01)
+    x2r = c[:, None] * x2 - A @ x2 + b[:, None] * (x2 - x02)
+    return x1r, x2r
+
+
+def sliding_surface(x1r: np.ndarray, x2r: np.ndarray, kappa: float) -> np.ndarray:
+    """Eq. (8): s_i = x_i2r + kappa x_i1r."""
+    return x2r + kappa * x1r
+
+
+def switching_term(s: np.ndarray, kind: str, boundary_layer: float) -> np.ndarray:
+    """sign(s) (the letter, with sign(0) = 0) or sat(s / boundary_layer)."""
+    if kind == "sign":
+        return np.sign(s)
+    if kind == "saturation":
+        return np.clip(s / boundary_layer, -1.0, 1.0)
+    raise ValueError(f"switching: {kind!r} is not one of sign, saturation")
+
+
+def held_terms(
+    M: np.ndarray, v: np.ndarray, s: np.ndarray, switch: np.ndarray, bias: np.ndarray,
+    tau_hat: np.ndarray,
+) -> np.ndarray:
+    """The terms of eq. (9) at one instant, stacked (see HELD_TERMS):
+    [g^-1 x_i2, g^-1 s_i, g^-1 sign(s_i), g^-1 f_i, g^-1 tau-hat_i]."""
+    return np.concatenate((M @ v, M @ s, M @ switch, -bias, M @ tau_hat))
+
+
+def control_from_held_terms(held: np.ndarray, kappa: float, k1: float, k2: float) -> np.ndarray:
+    """Eq. (11): u_i = g^-1(t_k)(-kappa x_i2 - k1 s_i - k2 sign(s_i) - f_i - tau-hat_i)(t_k)."""
+    n = held.shape[0] // 5
+    t = held.reshape(5, n)
+    return -kappa * t[0] - k1 * t[1] - k2 * t[2] - t[3] - t[4]
+
+
+@dataclass(frozen=True)
+class TriggerParameters:
+    """Constants of eq. (10). ``gain`` is ||WH|| / k_m (Lemma 1, Property 2)."""
+
+    gain: float
+    kappa: float
+    k1: float
+    k2: float
+    sigma: float
+    a: float
+    c: float
+
+
+def trigger_function(
+    held: np.ndarray, current: np.ndarray, s: np.ndarray, t: float, p: TriggerParameters
+) -> float:
+    """Eq. (10): h_i(t) from the held terms at t_k and the current terms
+    (both as built by :func:`held_terms`); the errors e_i1..e_i5 of eq. (9)
+    are ``held - current``."""
+    n = held.shape[0] // 5
+    e = (held - current).reshape(5, n)
+    norms = np.sqrt(np.einsum("ij,ij->i", e, e))
+    weighted = p.kappa * norms[0] + p.k1 * norms[1] + p.k2 * norms[2] + norms[3] + norms[4]
+    return float(
+        p.gain * weighted - 0.5 * p.sigma * np.sqrt(s @ s) - p.a * np.exp(-p.c * t)
+    )
+
+
+def observer_estimates(z: np.ndarray, v: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:
+    """Eq. (5), first lines: tau-hat^(j-1) = z_j + K_j x_i2, j = 1..m.
+
+    ``z`` has shape (m*n,); returns shape (m*n,) = [tau-hat, tau-hat', ...].
+    """
+    return z + np.concatenate([K @ v for K in gains])
+
+
+def observer_rates(
+    z: np.ndarray, v: np.ndarray, nominal_acceleration: np.ndarray, gains: Sequence[np.ndarray]
+) -> np.ndarray:
+    """Eq. (5), rates: dz_j/dt = -K_j (f + g u + tau-hat) + tau-hat^(j), with
+    tau-hat^(m) = 0. ``nominal_acceleration`` is f_i + g_i u_i."""
+    m = len(gains)
+    n = v.shape[0]
+    est = observer_estimates(z, v, gains)
+    innovation = nominal_acceleration + est[:n]
+    rates = np.empty_like(z)
+    for j in range(m):
+        nxt = est[(j + 1) * n : (j + 2) * n] if j + 1 < m else 0.0
+        rates[j * n : (j + 1) * n] = -gains[j] @ innovation + nxt
+    return rates
+
+
+def observer_initial_state(v0: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:
+    """z_ij(0) = -K_ij x_i2(0): all estimates start at zero."""
+    return -np.concatenate([K @ v0 for K in gains])
+
+
+def observer_error_matrix(gains: Sequence[np.ndarray]) -> np.ndarray:
+    """A_i of eq. (6) for gains K_i1..K_im (each n x n)."""
+    m = len(gains)
+    n = gains[0].shape[0]
+    A = np.zeros((m * n, m * n))
+    for j, K in enumerate(gains):
+        A[j * n : (j + 1) * n, :n] = -K
+        if j + 1 < m:
+            A[j * n : (j + 1) * n, (j + 1) * n : (j + 2) * n] = np.eye(n)
+    return A

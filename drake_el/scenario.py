@@ -1,0 +1,415 @@
+"""Scenario: every setting of a run, as typed dataclasses loaded from YAML.
+
+The defaults are the letter's simulation (Sec. "Simulation"), completed with
+the choices recorded in the README where the letter is silent (Fig. 2's
+graph, the arms' parameters). :func:`validate` is the one place where values
+are checked; it raises :class:`ScenarioError` with a one-line message naming
+the offending key and the allowed range.
+
+Note: this module must not use ``from __future__ import annotations``:
+``yaml_load_typed`` reads the field types at run time.
+"""
+
+import copy
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+HALF_PI = math.pi / 2
+
+
+class ScenarioError(ValueError):
+    """A scenario value is missing, malformed or outside its allowed range."""
+
+
+@dataclass
+class Sinusoid:
+    """One term ``amplitude * sin(frequency * t + phase)``."""
+
+    amplitude: float = 0.0
+    frequency: float = 0.0
+    phase: float = 0.0
+
+
+@dataclass
+class LeaderConfig:
+    """Leader trajectory, per joint: amplitude*sin(frequency*t + phase) + offset.
+
+    The letter's leader is q0 = (sin t, cos t).
+    """
+
+    amplitude: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    frequency: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    phase: list[float] = field(default_factory=lambda: [0.0, HALF_PI])
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0])
+
+
+@dataclass
+class GraphConfig:
+    """Directed graph among followers and the leader's pinning gains.
+
+    ``adjacency[i][j] > 0`` means follower i+1 receives from follower j+1
+    (a_ij of the letter); ``pinning[i] = b_i``. The default is our reading of
+    Fig. 2 (the figure is lost): a ring 1->2->3->4->1, leader pins 1 and 3.
+    """
+
+    adjacency: list[list[float]] = field(
+        default_factory=lambda: [
+            [0.0, 0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+        ]
+    )
+    pinning: list[float] = field(default_factory=lambda: [1.0, 0.0, 1.0, 0.0])
+
+
+@dataclass
+class ArmParameters:
+    """A planar two-link arm of uniform rods (centre of mass at mid-length,
+    inertia m l^2 / 12 about it), moving in the vertical plane."""
+
+    masses: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    lengths: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    gravity: float = 9.81
+
+
+def _s(a: float, w: float, p: float = 0.0) -> Sinusoid:
+    return Sinusoid(amplitude=a, frequency=w, phase=p)
+
+
+# The letter's disturbances tau*_i (cos(w t) written as sin(w t + pi/2)).
+LETTER_DISTURBANCES = [
+    [[_s(0.1, 0.3), _s(0.04, 0.6, HALF_PI)], [_s(0.2, 0.5), _s(0.2, 0.3, 0.5)]],
+    [[_s(0.2, 0.5, HALF_PI)], [_s(0.05, 0.53, HALF_PI), _s(0.1, 0.1, HALF_PI)]],
+    [[_s(0.75, 0.5, 0.12)], [_s(0.1, 0.1, HALF_PI)]],
+    [[_s(0.3, 0.1, HALF_PI), _s(0.4, 0.45, 0.7)], [_s(0.2, 0.5), _s(0.4, 0.5, HALF_PI)]],
+]
+# Our choice of actual masses (the letter gives none); lengths are nominal.
+LETTER_ACTUAL_MASSES = [[1.2, 1.1], [0.9, 1.2], [1.1, 0.9], [1.3, 1.25]]
+
+
+@dataclass
+class FollowerConfig:
+    """One follower: its nominal model (used by observer and controller),
+    its actual arm (simulated), initial state and external disturbance
+    (one list of sinusoids per joint, summed)."""
+
+    nominal: ArmParameters = field(default_factory=ArmParameters)
+    actual: ArmParameters = field(default_factory=ArmParameters)
+    q0: list[float] = field(default_factory=lambda: [-1.1, 1.1])
+    v0: list[float] = field(default_factory=lambda: [-0.8, 0.8])
+    disturbance: list[list[Sinusoid]] = field(default_factory=lambda: [[], []])
+
+
+def letter_followers() -> list[FollowerConfig]:
+    """The letter's four followers, with our choice of actual masses."""
+    return [
+        FollowerConfig(
+            actual=ArmParameters(masses=list(m)),
+            disturbance=copy.deepcopy(d),
+        )
+        for m, d in zip(LETTER_ACTUAL_MASSES, LETTER_DISTURBANCES)
+    ]
+
+
+@dataclass
+class ObserverConfig:
+    """HODO of eq. (5). ``gains`` are scalars K_ij = gains[j-1] * I; when
+    ``gain_matrices`` is not empty it gives the n x n matrices instead.
+    ``period`` > 0 is the zero-order-hold update period (forward Euler);
+    ``period: 0`` gives the continuous-time observer."""
+
+    order: int = 3
+    gains: list[float] = field(default_factory=lambda: [20.0, 100.0, 50.0])
+    gain_matrices: list[list[list[float]]] = field(default_factory=list)
+    period: float = 0.001
+
+
+SWITCHING_KINDS = ("sign", "saturation")
+TRIGGER_MODES = ("witness", "periodic", "continuous")
+INTEGRATORS = ("runge_kutta3", "runge_kutta5", "runge_kutta2", "radau3")
+
+
+@dataclass
+class ControllerConfig:
+    """Sliding-mode controller, eqs. (8) and (11). ``switching`` is ``sign``
+    (the letter) or ``saturation`` (sat(s / boundary_layer))."""
+
+    kappa: float = 0.1
+    k1: float = 0.9
+    k2: float = 1.2
+    switching: str = "sign"
+    boundary_layer: float = 0.05
+
+
+@dataclass
+class TriggerConfig:
+    """Event trigger, eqs. (9)-(10).
+
+    mode: ``witness`` (the letter: h_i is a witness function), ``periodic``
+    (h_i checked every ``period``), ``continuous`` (no holding; baseline).
+    ``min_interval``: no event sooner than that after the previous one (time
+    regularization; 0 is the letter as written). Zeno detection stops a run
+    when ``zeno_events`` events of one follower fall within ``zeno_window``
+    seconds.
+    """
+
+    mode: str = "witness"
+    sigma: float = 0.3
+    a: float = 1.0
+    c: float = 0.5
+    min_interval: float = 0.001
+    period: float = 0.001
+    zeno_events: int = 20
+    zeno_window: float = 0.001
+
+
+@dataclass
+class SimulationConfig:
+    """Integrator settings. ``accuracy`` is also the witness isolation
+    accuracy; ``log_period`` the sampling period of the logged signals.
+    A run stops as diverged when |q| or |v| exceeds ``divergence_bound``."""
+
+    accuracy: float = 1.0e-6
+    max_step: float = 0.001
+    log_period: float = 0.01
+    integrator: str = "runge_kutta3"
+    divergence_bound: float = 1.0e3
+
+
+@dataclass
+class Scenario:
+    """A whole run. Every key is optional; the defaults are the letter's."""
+
+    t_final: float = 100.0
+    leader: LeaderConfig = field(default_factory=LeaderConfig)
+    graph: GraphConfig = field(default_factory=GraphConfig)
+    followers: list[FollowerConfig] = field(default_factory=letter_followers)
+    observer: ObserverConfig = field(default_factory=ObserverConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    trigger: TriggerConfig = field(default_factory=TriggerConfig)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+
+    @property
+    def num_followers(self) -> int:
+        return len(self.followers)
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.leader.amplitude)
+
+
+# ---------------------------------------------------------------- validation
+
+
+def _finite(key: str, value, *, low=None, high=None, low_open=False, high_open=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{key}: expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ScenarioError(f"{key}: must be finite, got {value!r}")
+    bad = False
+    if low is not None:
+        bad |= value <= low if low_open else value < low
+    if high is not None:
+        bad |= value >= high if high_open else value > high
+    if bad:
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        lb = "(" if low_open or low is None else "["
+        hb = ")" if high_open or high is None else "]"
+        raise ScenarioError(f"{key}: {value!r} is outside the allowed range {lb}{lo}, {hi}{hb}")
+    return float(value)
+
+
+def _vector(key: str, values, size: int | None = None, **bounds) -> np.ndarray:
+    if not isinstance(values, (list, tuple, np.ndarray)):
+        raise ScenarioError(f"{key}: expected a list of numbers, got {values!r}")
+    if size is not None and len(values) != size:
+        raise ScenarioError(f"{key}: expected {size} values, got {len(values)}")
+    return np.array([_finite(f"{key}[{i}]", v, **bounds) for i, v in enumerate(values)])
+
+
+def _choice(key: str, value, allowed) -> str:
+    if value not in allowed:
+        raise ScenarioError(f"{key}: {value!r} is not one of {', '.join(allowed)}")
+    return value
+
+
+def _arm(key: str, arm: ArmParameters, n: int) -> None:
+    _vector(f"{key}.masses", arm.masses, n, low=0.0, low_open=True)
+    _vector(f"{key}.lengths", arm.lengths, n, low=0.0, low_open=True)
+    _finite(f"{key}.gravity", arm.gravity, low=0.0)
+    if n != 2:
+        raise ScenarioError(f"{key}: the two-link arm needs 2 joints, got {n}")
+
+
+def validate(scenario: Scenario) -> Scenario:
+    """Checks every value of ``scenario``; returns it unchanged or raises
+    :class:`ScenarioError` with a one-line message naming the key."""
+    from drake_el import graph as graph_math  # local: graph imports nothing of ours
+
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
+    _finite("t_final", scenario.t_final, low=0.0, low_open=True)
+
+    lead = scenario.leader
+    n = len(lead.amplitude) if isinstance(lead.amplitude, list) else 0
+    if n < 1:
+        raise ScenarioError("leader.amplitude: expected at least one joint")
+    _vector("leader.amplitude", lead.amplitude, n)
+    _vector("leader.frequency", lead.frequency, n)
+    _vector("leader.phase", lead.phase, n)
+    _vector("leader.offset", lead.offset, n)
+
+    N = len(scenario.followers)
+    if N < 1:
+        raise ScenarioError("followers: expected at least one follower")
+    adjacency = scenario.graph.adjacency
+    if not isinstance(adjacency, list) or any(not isinstance(r, list) for r in adjacency):
+        raise ScenarioError("graph.adjacency: expected a list of rows")
+    if len(adjacency) != N:
+        raise ScenarioError(
+            f"graph.adjacency: expected {N} rows (one per follower), got {len(adjacency)}"
+        )
+    for i, row in enumerate(adjacency):
+        _vector(f"graph.adjacency[{i}]", row)
+    _vector("graph.pinning", scenario.graph.pinning)
+    try:
+        graph_math.CommunicationGraph(adjacency, scenario.graph.pinning)
+    except graph_math.GraphError as e:
+        raise ScenarioError(f"graph: {e}") from None
+
+    for i, fol in enumerate(scenario.followers):
+        key = f"followers[{i}]"
+        _arm(f"{key}.nominal", fol.nominal, n)
+        _arm(f"{key}.actual", fol.actual, n)
+        _vector(f"{key}.q0", fol.q0, n)
+        _vector(f"{key}.v0", fol.v0, n)
+        if not isinstance(fol.disturbance, list) or len(fol.disturbance) != n:
+            raise ScenarioError(f"{key}.disturbance: expected one list of sinusoids per joint ({n})")
+        for j, terms in enumerate(fol.disturbance):
+            for k, term in enumerate(terms):
+                tk = f"{key}.disturbance[{j}][{k}]"
+                _finite(f"{tk}.amplitude", term.amplitude)
+                _finite(f"{tk}.frequency", term.frequency)
+                _finite(f"{tk}.phase", term.phase)
+
+    obs = scenario.observer
+    if isinstance(obs.order, bool) or not isinstance(obs.order, int) or obs.order < 1:
+        raise ScenarioError(f"observer.order: expected an integer >= 1, got {obs.order!r}")
+    if obs.gain_matrices:
+        if len(obs.gain_matrices) != obs.order:
+            raise ScenarioError(
+                f"observer.gain_matrices: expected {obs.order} matrices (one per order), "
+                f"got {len(obs.gain_matrices)}"
+            )
+        for j, mat in enumerate(obs.gain_matrices):
+            if len(mat) != n:
+                raise ScenarioError(f"observer.gain_matrices[{j}]: expected {n} rows")
+            for r, row in enumerate(mat):
+                _vector(f"observer.gain_matrices[{j}][{r}]", row, n)
+    else:
+        _vector("observer.gains", obs.gains, obs.order)
+    _finite("observer.period", obs.period, low=0.0)
+    from drake_el import laws
+
+    gains = observer_gains(scenario)
+    eig = np.linalg.eigvals(laws.observer_error_matrix(gains))
+    if np.max(eig.real) >= 0:
+        raise ScenarioError(
+            "observer.gains: A_i of eq. (6) is not Hurwitz (Theorem 1 needs it); eigenvalues "
+            + ", ".join(f"{z.real:.4g}{z.imag:+.4g}j" for z in eig)
+        )
+
+    ctl = scenario.controller
+    _finite("controller.kappa", ctl.kappa, low=0.0, low_open=True)
+    _finite("controller.k1", ctl.k1, low=0.0, low_open=True)
+    _finite("controller.k2", ctl.k2, low=0.0, low_open=True)
+    _choice("controller.switching", ctl.switching, SWITCHING_KINDS)
+    _finite("controller.boundary_layer", ctl.boundary_layer, low=0.0, low_open=True)
+
+    trg = scenario.trigger
+    _choice("trigger.mode", trg.mode, TRIGGER_MODES)
+    _finite("trigger.sigma", trg.sigma, low=0.0, high=1.0, low_open=True, high_open=True)
+    _finite("trigger.a", trg.a, low=0.0, low_open=True)
+    # c = 0 (a constant threshold) lies outside the letter (0 < c < 1) but is
+    # allowed as a study variant; checks.py reports it.
+    _finite("trigger.c", trg.c, low=0.0, high=1.0, high_open=True)
+    _finite("trigger.min_interval", trg.min_interval, low=0.0)
+    _finite("trigger.period", trg.period, low=0.0, low_open=True)
+    if isinstance(trg.zeno_events, bool) or not isinstance(trg.zeno_events, int) or trg.zeno_events < 2:
+        raise ScenarioError(f"trigger.zeno_events: expected an integer >= 2, got {trg.zeno_events!r}")
+    _finite("trigger.zeno_window", trg.zeno_window, low=0.0, low_open=True)
+
+    sim = scenario.simulation
+    _finite("simulation.accuracy", sim.accuracy, low=0.0, high=0.1, low_open=True)
+    _finite("simulation.max_step", sim.max_step, low=0.0, low_open=True)
+    _finite("simulation.log_period", sim.log_period, low=0.0, low_open=True)
+    _choice("simulation.integrator", sim.integrator, INTEGRATORS)
+    _finite("simulation.divergence_bound", sim.divergence_bound, low=0.0, low_open=True)
+    return scenario
+
+
+def observer_gains(scenario: Scenario) -> list[np.ndarray]:
+    """The HODO gains K_i1..K_im of eq. (5) as n x n matrices."""
+    n = scenario.num_joints
+    obs = scenario.observer
+    if obs.gain_matrices:
+        return [np.array(m, dtype=float) for m in obs.gain_matrices]
+    return [float(k) * np.eye(n) for k in obs.gains]
+
+
+# ------------------------------------------------------------------ loading
+
+
+def load_scenario(filename: str | Path | None = None, *, data: str | None = None) -> Scenario:
+    """Reads a scenario from a YAML file (or YAML text ``data``) over the
+    letter's defaults, and validates it. ``filename=None`` and no data gives
+    the letter's scenario."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    if filename is None and data is None:
+        return validate(Scenario())
+    where = str(filename) if filename is not None else "<yaml>"
+    if filename is not None:
+        path = Path(filename)
+        if not path.is_file():
+            raise ScenarioError(f"{where}: no such scenario file")
+        data = path.read_text()
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=data, defaults=Scenario())
+    except Exception as e:  # yaml_load_typed raises RuntimeError / yaml errors
+        msg = " ".join(str(e).split())
+        raise ScenarioError(f"{where}: {msg}") from None
+    # A followers list given in YAML replaces the letter's; a missing
+    # disturbance then means "none" for each joint.
+    for fol in scenario.followers:
+        if fol.disturbance == [[], []] and scenario.num_joints != 2:
+            fol.disturbance = [[] for _ in range(scenario.num_joints)]
+    return validate(scenario)
+
+
+def replace(scenario: Scenario, **changes) -> Scenario:
+    """A deep copy of ``scenario`` with dotted-key changes, e.g.
+    ``replace(s, **{"trigger.mode": "periodic"})``; the result is validated."""
+    out = copy.deepcopy(scenario)
+    for dotted, value in changes.items():
+        obj = out
+        parts = dotted.split(".")
+        for p in parts[:-1]:
+            obj = getattr(obj, p)
+        if not dataclasses.is_dataclass(obj) or parts[-1] not in {
+            f.name for f in dataclasses.fields(obj)
+        }:
+            raise ScenarioError(f"{dotted}: no such scenario key")
+        setattr(obj, parts[-1], value)
+    return validate(out)
+
+
+def to_dict(scenario: Scenario) -> dict:
+    """The scenario as plain data (for summary.json)."""
+    return dataclasses.asdict(scenario)
