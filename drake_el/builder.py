@@ -1,0 +1,180 @@
+"""build_diagram(scenario): the letter's closed loop as one Drake Diagram.
+
+Per follower i (subsystem names in brackets):
+  plant [followeri/plant]  MultibodyPlant of the actual arm
+  tau*  [followeri/disturbance]  external disturbance, added to u_i at the
+        actuation input [followeri/actuation]
+  HODO  [followeri/observer]  eq. (5)
+  ETC   [followeri/controller]  eqs. (8)-(11)
+  tau   [followeri/lumped_disturbance]  true lumped disturbance of eq. (3)
+shared: [leader] q0(t), [graph] the local differences of eq. (7).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, LogVectorOutput
+
+from drake_el import arms
+from drake_el.graph import CommunicationGraph
+from drake_el.scenario import Scenario, observer_gains, validate
+from drake_el.systems.controller import EventTriggeredSlidingModeController
+from drake_el.systems.graph_mux import GraphMux
+from drake_el.systems.monitors import LumpedDisturbanceMonitor
+from drake_el.systems.observer import HighOrderDisturbanceObserver
+from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory
+
+
+@dataclass
+class FollowerParts:
+    """Handles to one follower's subsystems and loggers."""
+
+    name: str
+    plant: object
+    observer: HighOrderDisturbanceObserver
+    controller: EventTriggeredSlidingModeController
+    monitor: LumpedDisturbanceMonitor
+    disturbance: ExternalDisturbance
+    loggers: dict = field(default_factory=dict)
+
+
+@dataclass
+class BuiltDiagram:
+    """The Diagram and named handles to its parts."""
+
+    diagram: object
+    scenario: Scenario
+    graph: CommunicationGraph
+    leader: LeaderTrajectory
+    graph_mux: GraphMux
+    followers: list[FollowerParts]
+    leader_loggers: dict
+    norm_WH: float
+    k_m_lower: float
+
+    @property
+    def trigger_gain(self) -> float:
+        """||WH|| / k_m of eq. (10)."""
+        return self.norm_WH / self.k_m_lower
+
+
+def make_nominal_model(params):
+    """The nominal model used in the hot path: the closed-form two-link model,
+    which tests/test_arms.py checks against the nominal MultibodyPlant."""
+    return arms.TwoLinkNominalModel(params)
+
+
+def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagram:
+    """Builds the whole closed loop of the letter for ``scenario``."""
+    validate(scenario)
+    n = scenario.num_joints
+    N = scenario.num_followers
+    graph = CommunicationGraph(scenario.graph.adjacency, scenario.graph.pinning)
+    lemma = graph.lemma1()
+    k_m_lower = min(arms.two_link_mass_bounds(f.nominal)[0] for f in scenario.followers)
+    trigger_gain = lemma.norm_WH / k_m_lower
+    gains = observer_gains(scenario)
+    log_period = scenario.simulation.log_period
+
+    builder = DiagramBuilder()
+    leader = builder.AddSystem(LeaderTrajectory(scenario.leader, name="leader"))
+    mux = builder.AddSystem(GraphMux(graph, n, name="graph"))
+    builder.Connect(leader.GetOutputPort("position"), mux.GetInputPort("leader_position"))
+    builder.Connect(leader.GetOutputPort("velocity"), mux.GetInputPort("leader_velocity"))
+    leader_loggers = {}
+    for port in ("position", "velocity"):
+        logger = LogVectorOutput(leader.GetOutputPort(port), builder, log_period)
+        logger.set_name(f"leader/{port}_logger")
+        leader_loggers[port] = logger
+        builder.ExportOutput(leader.GetOutputPort(port), f"leader/{port}")
+
+    followers = []
+    for i, fc in enumerate(scenario.followers):
+        name = f"follower{i + 1}"
+        plant = arms.make_two_link_arm(fc.actual)
+        plant.set_name(f"{name}/plant")
+        builder.AddSystem(plant)
+        model = make_nominal_model(fc.nominal)
+        observer = builder.AddNamedSystem(
+            f"{name}/observer",
+            HighOrderDisturbanceObserver(
+                model, gains, scenario.observer.period, initial_velocity=np.array(fc.v0)
+            ),
+        )
+        controller = builder.AddNamedSystem(
+            f"{name}/controller",
+            EventTriggeredSlidingModeController(
+                model, scenario.controller, scenario.trigger, trigger_gain, name=name
+            ),
+        )
+        disturbance = builder.AddSystem(
+            ExternalDisturbance(fc.disturbance, name=f"{name}/disturbance")
+        )
+        actuation = builder.AddNamedSystem(f"{name}/actuation", Adder(2, n))
+        monitor = builder.AddNamedSystem(
+            f"{name}/lumped_disturbance", LumpedDisturbanceMonitor(model)
+        )
+        state = plant.get_state_output_port()
+        u = controller.get_control_output_port()
+        builder.Connect(u, actuation.get_input_port(0))
+        builder.Connect(disturbance.GetOutputPort("tau_star"), actuation.get_input_port(1))
+        builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
+        builder.Connect(state, mux.GetInputPort(f"{name}/state"))
+        builder.Connect(state, observer.get_state_input_port())
+        builder.Connect(u, observer.get_control_input_port())
+        builder.Connect(state, controller.get_state_input_port())
+        builder.Connect(
+            mux.GetOutputPort(f"{name}/local_differences"),
+            controller.get_local_differences_input_port(),
+        )
+        builder.Connect(
+            observer.get_disturbance_estimate_output_port(),
+            controller.get_disturbance_estimate_input_port(),
+        )
+        builder.Connect(state, monitor.get_state_input_port())
+        builder.Connect(
+            plant.get_generalized_acceleration_output_port(),
+            monitor.get_acceleration_input_port(),
+        )
+        builder.Connect(u, monitor.get_control_input_port())
+
+        tau_hat = observer.get_disturbance_estimate_output_port()
+        tau = monitor.get_lumped_disturbance_output_port()
+        loggers = {}
+        for key, port in (("state", state), ("u", u), ("tau_hat", tau_hat), ("tau", tau)):
+            logger = LogVectorOutput(port, builder, log_period)
+            logger.set_name(f"{name}/{key}_logger")
+            loggers[key] = logger
+        if log_events and scenario.trigger.mode != "continuous":
+            # Per-step log of [t_k, count]: a step ends at every event.
+            logger = LogVectorOutput(controller.get_trigger_output_port(), builder, 0.0)
+            logger.set_name(f"{name}/trigger_logger")
+            loggers["trigger"] = logger
+        for key, port in (("state", state), ("u", u), ("tau_hat", tau_hat), ("tau", tau)):
+            builder.ExportOutput(port, f"{name}/{key}")
+        followers.append(
+            FollowerParts(name, plant, observer, controller, monitor, disturbance, loggers)
+        )
+
+    diagram = builder.Build()
+    diagram.set_name("drake_el")
+    return BuiltDiagram(
+        diagram=diagram,
+        scenario=scenario,
+        graph=graph,
+        leader=leader,
+        graph_mux=mux,
+        followers=followers,
+        leader_loggers=leader_loggers,
+        norm_WH=lemma.norm_WH,
+        k_m_lower=k_m_lower,
+    )
+
+
+def set_initial_conditions(built: BuiltDiagram, context) -> None:
+    """Writes q_i(0), v_i(0) of the scenario into a diagram Context."""
+    for part, fc in zip(built.followers, built.scenario.followers):
+        plant_context = part.plant.GetMyMutableContextFromRoot(context)
+        part.plant.SetPositions(plant_context, np.array(fc.q0, dtype=float))
+        part.plant.SetVelocities(plant_context, np.array(fc.v0, dtype=float))

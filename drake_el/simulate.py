@@ -1,0 +1,196 @@
+"""run(scenario) -> Result: simulate the diagram of builder.py.
+
+The run advances in chunks so that progress can be reported and a stop
+(Ctrl-C, Zeno detection, divergence) still returns everything logged so far:
+``run`` never raises for those; it returns a Result with ``complete=False``
+and the reason. Bad input raises :class:`drake_el.errors.ScenarioError`.
+"""
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+
+from drake_el.builder import BuiltDiagram, build_diagram, set_initial_conditions
+from drake_el.errors import DivergenceError, RunStopped, SimulationError, ZenoError
+from drake_el.scenario import Scenario, validate
+
+
+@dataclass
+class Result:
+    """Everything a run produced. Arrays are sampled every log_period:
+    ``t`` (K,), ``q``, ``v``, ``u``, ``tau``, ``tau_hat`` (K, N, n),
+    ``q_leader``, ``v_leader`` (K, n). ``events[i]`` holds follower i+1's
+    triggering instants t_k, k >= 1 (the sample at t = 0 is not an event)."""
+
+    scenario: Scenario
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    u: np.ndarray
+    tau: np.ndarray
+    tau_hat: np.ndarray
+    q_leader: np.ndarray
+    v_leader: np.ndarray
+    events: list[np.ndarray]
+    complete: bool
+    reason: str
+    t_reached: float
+    wall_time_s: float
+    stats: dict = field(default_factory=dict)
+    stop_kind: str = "finished"  # finished | zeno | divergence | interrupted | error
+
+    @property
+    def num_followers(self) -> int:
+        return self.q.shape[1]
+
+    def inter_event_times(self, i: int) -> np.ndarray:
+        """Intervals t_{k+1} - t_k of follower i (0-based), counting t_0 = 0."""
+        ev = self.events[i]
+        if self.scenario.trigger.mode == "continuous":
+            return np.zeros(0)
+        return np.diff(np.concatenate(([0.0], ev)))
+
+
+def make_simulator(built: BuiltDiagram) -> Simulator:
+    """A Simulator with the scenario's integrator, accuracy and initial state."""
+    sim_cfg = built.scenario.simulation
+    simulator = Simulator(built.diagram)
+    context = simulator.get_mutable_context()
+    set_initial_conditions(built, context)
+    ResetIntegratorFromFlags(simulator, sim_cfg.integrator, sim_cfg.max_step)
+    integrator = simulator.get_mutable_integrator()
+    if sim_cfg.integrator != "runge_kutta2":  # RK2 has no error estimate
+        integrator.set_target_accuracy(sim_cfg.accuracy)
+    context.SetAccuracy(sim_cfg.accuracy)
+    return simulator
+
+
+def _collect(built: BuiltDiagram, context) -> dict:
+    """Reads the loggers into arrays."""
+    parts = built.followers
+    n = built.scenario.num_joints
+    lp = built.leader_loggers["position"].FindLog(context)
+    lv = built.leader_loggers["velocity"].FindLog(context)
+    t = lp.sample_times().copy()
+    K = t.shape[0]
+
+    def stack(key, rows):
+        out = []
+        for p in parts:
+            d = p.loggers[key].FindLog(context).data()[rows].T
+            out.append(d[:K])
+        return np.stack(out, axis=1) if out else np.zeros((K, 0, n))
+
+    K = min([K] + [p.loggers["state"].FindLog(context).num_samples() for p in parts])
+    t = t[:K]
+    events = []
+    for p in parts:
+        if "trigger" in p.loggers:
+            d = p.loggers["trigger"].FindLog(context).data()
+            counts = d[1]
+            idx = np.flatnonzero(np.diff(np.concatenate(([0.0], counts))) > 0)
+            events.append(d[0, idx].copy())
+        else:
+            events.append(np.zeros(0))
+    return dict(
+        t=t,
+        q=stack("state", slice(0, n)),
+        v=stack("state", slice(n, 2 * n)),
+        u=stack("u", slice(None)),
+        tau=stack("tau", slice(None)),
+        tau_hat=stack("tau_hat", slice(None)),
+        q_leader=lp.data().T[:K].copy(),
+        v_leader=lv.data().T[:K].copy(),
+        events=events,
+    )
+
+
+def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
+    for p in built.followers:
+        x = p.plant.GetOutputPort("state").Eval(p.plant.GetMyContextFromRoot(context))
+        if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > bound:
+            raise DivergenceError(
+                f"divergence: {p.name} state {np.array2string(x, precision=3)} left the "
+                f"bound simulation.divergence_bound = {bound:g} at t = {context.get_time():.6g} s"
+            )
+
+
+def run(
+    scenario: Scenario,
+    *,
+    t_final: float | None = None,
+    progress: Callable[[float], None] | None = None,
+    chunk: float = 0.1,
+) -> Result:
+    """Builds and simulates ``scenario`` to ``t_final`` (default: the
+    scenario's). Never raises on Zeno, divergence or Ctrl-C: the Result says
+    how the run ended."""
+    validate(scenario)
+    t_end = scenario.t_final if t_final is None else float(t_final)
+    if not (math.isfinite(t_end) and t_end > 0):
+        from drake_el.errors import ScenarioError
+
+        raise ScenarioError(f"t_final: must be a finite number > 0, got {t_final!r}")
+    built = build_diagram(scenario)
+    simulator = make_simulator(built)
+    context = simulator.get_mutable_context()
+    bound = scenario.simulation.divergence_bound
+
+    complete, reason, kind = True, "finished", "finished"
+    wall0 = time.perf_counter()
+    try:
+        simulator.Initialize()
+        t = 0.0
+        while t < t_end:
+            t = min(t + chunk, t_end)
+            simulator.AdvanceTo(t)
+            _check_divergence(built, context, bound)
+            if progress is not None:
+                progress(context.get_time())
+    except ZenoError as e:
+        complete, reason, kind = False, str(e), "zeno"
+    except DivergenceError as e:
+        complete, reason, kind = False, str(e), "divergence"
+    except KeyboardInterrupt:
+        complete, reason, kind = False, "interrupted by the user (Ctrl-C)", "interrupted"
+    except RunStopped as e:
+        complete, reason, kind = False, str(e), "error"
+    except RuntimeError as e:
+        msg = " ".join(str(e).split())
+        try:
+            _check_divergence(built, context, bound)
+        except DivergenceError as d:
+            complete, reason, kind = False, f"{d} (integrator: {msg})", "divergence"
+        else:
+            complete, reason, kind = False, f"simulation error: {msg}", "error"
+    wall = time.perf_counter() - wall0
+
+    data = _collect(built, context)
+    integrator = simulator.get_integrator()
+    stats = dict(
+        steps=int(simulator.get_num_steps_taken()),
+        unrestricted_updates=int(simulator.get_num_unrestricted_updates()),
+        discrete_updates=int(simulator.get_num_discrete_updates()),
+        integrator_steps=int(integrator.get_num_steps_taken()),
+        derivative_evaluations=int(integrator.get_num_derivative_evaluations()),
+        norm_WH=built.norm_WH,
+        k_m_lower=built.k_m_lower,
+        trigger_gain=built.trigger_gain,
+    )
+    return Result(
+        scenario=scenario,
+        complete=complete,
+        reason=reason,
+        stop_kind=kind,
+        t_reached=float(context.get_time()),
+        wall_time_s=wall,
+        stats=stats,
+        **data,
+    )
+
+
+__all__ = ["Result", "make_simulator", "run", "SimulationError"]

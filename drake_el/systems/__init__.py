@@ -1,0 +1,1 @@
+"""One Drake system per block of the letter's Fig. 1."""

@@ -1,0 +1,247 @@
+"""The event-triggered distributed sliding-mode controller, eqs. (8)-(11)."""
+
+import numpy as np
+from pydrake.systems.framework import (
+    BasicVector,
+    EventStatus,
+    LeafSystem,
+    UnrestrictedUpdateEvent,
+    WitnessFunctionDirection,
+)
+
+from drake_el import laws
+from drake_el.errors import ZenoError
+from drake_el.scenario import ControllerConfig, TriggerConfig
+
+
+class EventTriggeredSlidingModeController(LeafSystem):
+    """Controller (11) of one follower, re-sampled when h_i of eq. (10) reaches 0.
+
+    .. pydrake_system::
+
+        name: EventTriggeredSlidingModeController
+        input_ports:
+        - state
+        - local_differences
+        - disturbance_estimate
+        output_ports:
+        - control
+        - trigger
+        - trigger_function
+
+    Inputs: x_i = [q_i; v_i]; [x_i1r; x_i2r] of eq. (7); tau-hat_i.
+    ``control`` is u_i; ``trigger`` is [t_k, number of events]; the
+    ``trigger_function`` output is h_i(t) (for logging and tests).
+
+    Discrete state (zero-order hold), four groups:
+      ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
+      ``u``      u_i(t_k) of eq. (11);
+      ``trigger`` [t_k, events so far] (the sample at t = 0 is not counted);
+      ``recent`` the last ``zeno_events`` event times (Zeno detection).
+
+    Trigger modes (``trigger.mode``):
+      ``witness``    h_i is a witness function (negative then non-negative);
+                     its UnrestrictedUpdateEvent re-samples (the letter);
+      ``periodic``   h_i is checked every ``trigger.period``;
+      ``continuous`` nothing is held: u_i uses the current values.
+    No event comes sooner than ``trigger.min_interval`` after the last one.
+    An event that would make ``zeno_events`` events fall within
+    ``zeno_window`` seconds raises :class:`drake_el.errors.ZenoError`.
+    """
+
+    def __init__(
+        self,
+        model,
+        controller: ControllerConfig,
+        trigger: TriggerConfig,
+        trigger_gain: float,
+        name: str = "controller",
+    ):
+        super().__init__()
+        n = model.num_joints
+        self._n = n
+        self._model = model
+        self._mode = trigger.mode
+        self._switching = controller.switching
+        self._boundary_layer = float(controller.boundary_layer)
+        self._min_interval = float(trigger.min_interval)
+        self._zeno_events = int(trigger.zeno_events)
+        self._zeno_window = float(trigger.zeno_window)
+        self._label = name
+        self.params = laws.TriggerParameters(
+            gain=float(trigger_gain),
+            kappa=float(controller.kappa),
+            k1=float(controller.k1),
+            k2=float(controller.k2),
+            sigma=float(trigger.sigma),
+            a=float(trigger.a),
+            c=float(trigger.c),
+        )
+
+        self._state_input = self.DeclareVectorInputPort("state", 2 * n)
+        self._local_input = self.DeclareVectorInputPort("local_differences", 2 * n)
+        self._tau_hat_input = self.DeclareVectorInputPort("disturbance_estimate", n)
+        inputs = {
+            self.input_port_ticket(p.get_index())
+            for p in (self._state_input, self._local_input, self._tau_hat_input)
+        }
+
+        self._held_index = self.DeclareDiscreteState(5 * n)
+        self._u_index = self.DeclareDiscreteState(n)
+        self._trigger_index = self.DeclareDiscreteState(2)
+        self._recent_index = self.DeclareDiscreteState(np.full(self._zeno_events, -np.inf))
+
+        if self._mode == "continuous":
+            self._control_output = self.DeclareVectorOutputPort(
+                "control", n, self._calc_continuous_control, prerequisites_of_calc=inputs
+            )
+        else:
+            self._control_output = self.DeclareStateOutputPort("control", self._u_index)
+            self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        self._trigger_output = self.DeclareStateOutputPort("trigger", self._trigger_index)
+        self._h_output = self.DeclareVectorOutputPort(
+            "trigger_function",
+            1,
+            self._calc_trigger_function,
+            prerequisites_of_calc=inputs | {self.xd_ticket(), self.time_ticket()},
+        )
+
+        self._witness = None
+        if self._mode == "witness":
+            self._witness = self.MakeWitnessFunction(
+                "h_i",
+                WitnessFunctionDirection.kNegativeThenNonNegative,
+                self._guard,
+                UnrestrictedUpdateEvent(self._on_witness),
+            )
+            # h_i can also become non-negative by a jump: the end of the
+            # min_interval blackout, a zero-order-hold update of tau-hat, or a
+            # sign flip exactly at a step boundary. No witness can see a jump
+            # at the start of a step, so every step boundary checks h_i too.
+            # (An unrestricted update: after one, Drake re-asks for the active
+            # witness functions, which DoGetWitnessFunctions needs.)
+            self.DeclarePerStepUnrestrictedUpdateEvent(self._on_step_check)
+        elif self._mode == "periodic":
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                float(trigger.period), float(trigger.period), self._on_boundary_check
+            )
+
+    # -- port handles
+    def get_state_input_port(self):
+        return self._state_input
+
+    def get_local_differences_input_port(self):
+        return self._local_input
+
+    def get_disturbance_estimate_input_port(self):
+        return self._tau_hat_input
+
+    def get_control_output_port(self):
+        return self._control_output
+
+    def get_trigger_output_port(self):
+        return self._trigger_output
+
+    def get_trigger_function_output_port(self):
+        return self._h_output
+
+    @property
+    def mode(self) -> str:
+        return self._mode
+
+    # -- math on the current inputs
+    def _current(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """(current terms of eq. (9), s_i) at the context's time."""
+        n = self._n
+        x = self._state_input.Eval(context)
+        local = self._local_input.Eval(context)
+        tau_hat = self._tau_hat_input.Eval(context)
+        q, v = x[:n], x[n:]
+        s = laws.sliding_surface(local[:n], local[n:], self.params.kappa)
+        switch = laws.switching_term(s, self._switching, self._boundary_layer)
+        M, bias = self._model.mass_and_bias(q, v)
+        return laws.held_terms(M, v, s, switch, bias, tau_hat), s
+
+    def _compute_h(self, context) -> float:
+        current, s = self._current(context)
+        held = context.get_discrete_state(self._held_index).value()
+        return laws.trigger_function(held, current, s, context.get_time(), self.params)
+
+    def _h(self, context) -> float:
+        """h_i(t) of eq. (10), through the cached trigger_function output."""
+        return self._h_output.Eval(context)[0]
+
+    def _in_blackout(self, context, closed: bool) -> bool:
+        """Whether t lies in [t_k, t_k + min_interval) (or the closed interval)."""
+        if self._min_interval <= 0:
+            return False
+        elapsed = context.get_time() - context.get_discrete_state(self._trigger_index).value()[0]
+        # A relative tolerance absorbs the rounding of t_k + min_interval
+        # against Drake's periodic grid (k * period).
+        tol = 1e-9 * self._min_interval
+        if closed:
+            return elapsed <= self._min_interval + tol
+        return elapsed < self._min_interval - tol
+
+    def _sample(self, context, discrete, count_event: bool) -> None:
+        """Re-samples eq. (9)'s terms and u_i (eq. (11)) into ``discrete``
+        (the DiscreteValues being updated)."""
+        t = context.get_time()
+        current, _ = self._current(context)
+        p = self.params
+        discrete.get_mutable_vector(self._held_index).set_value(current)
+        discrete.get_mutable_vector(self._u_index).set_value(
+            laws.control_from_held_terms(current, p.kappa, p.k1, p.k2)
+        )
+        info = context.get_discrete_state(self._trigger_index).value()
+        count = info[1] + (1.0 if count_event else 0.0)
+        discrete.get_mutable_vector(self._trigger_index).set_value([t, count])
+        if count_event:
+            recent = np.roll(context.get_discrete_state(self._recent_index).value(), -1)
+            recent[-1] = t
+            discrete.get_mutable_vector(self._recent_index).set_value(recent)
+            span = t - recent[0]
+            if span < self._zeno_window:
+                raise ZenoError(self._label, t, self._zeno_events, span)
+
+    # -- callbacks
+    def _initialize(self, context, state):
+        self._sample(context, state.get_mutable_discrete_state(), count_event=False)
+
+    def _guard(self, context) -> float:
+        """The witness value: h_i, or its (negative) threshold in the closed
+        blackout [t_k, t_k + min_interval] (the boundary check fires there)."""
+        if self._in_blackout(context, closed=True):
+            p = self.params
+            return -p.a * np.exp(-p.c * context.get_time()) - 1e-12
+        return self._h(context)
+
+    def _on_witness(self, context, event, state):
+        self._sample(context, state.get_mutable_discrete_state(), count_event=True)
+
+    def _on_step_check(self, context, state):
+        return self._on_boundary_check(context, state.get_mutable_discrete_state())
+
+    def _on_boundary_check(self, context, discrete_state):
+        """At a step boundary (witness mode) or every period (periodic mode):
+        an event when h_i >= 0 outside the blackout."""
+        if self._in_blackout(context, closed=False) or self._h(context) < 0:
+            return EventStatus.DidNothing()
+        self._sample(context, discrete_state, count_event=True)
+        return EventStatus.Succeeded()
+
+    def DoGetWitnessFunctions(self, context):  # noqa: N802 (Drake's name)
+        # Inactive while the blackout lasts at the start of a step: the
+        # blackout's end is a jump the boundary check handles, and it must
+        # not cost a witness isolation search.
+        if self._witness is None or self._in_blackout(context, closed=True):
+            return []
+        return [self._witness]
+
+    def _calc_continuous_control(self, context, output: BasicVector):
+        current, _ = self._current(context)
+        p = self.params
+        output.SetFromVector(laws.control_from_held_terms(current, p.kappa, p.k1, p.k2))
+
+    def _calc_trigger_function(self, context, output: BasicVector):
+        output.SetFromVector([self._compute_h(context)])

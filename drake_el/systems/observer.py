@@ -1,0 +1,128 @@
+"""The high-order disturbance observer (HODO) of eq. (5)."""
+
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_el import laws
+
+
+class HighOrderDisturbanceObserver(LeafSystem):
+    """The m-th order disturbance observer of eq. (5) for one follower.
+
+    .. pydrake_system::
+
+        name: HighOrderDisturbanceObserver
+        input_ports:
+        - state
+        - control
+        output_ports:
+        - disturbance_estimate
+        - all_estimates
+
+    ``state`` is x_i = [q_i; v_i], ``control`` is u_i. ``disturbance_estimate``
+    is tau-hat_i = z_i1 + K_i1 v_i; ``all_estimates`` stacks tau-hat_i and the
+    estimates of its first m-1 derivatives.
+
+    With ``period > 0`` the state z is discrete (zero-order hold), updated
+    every ``period`` by forward Euler of eq. (5); with ``period == 0`` z is
+    continuous. z starts at -K v(0) (all estimates zero): the default state
+    uses ``initial_velocity`` and an initialization event sets it from the
+    ``state`` input.
+
+    ``model`` is a nominal model (see drake_el.arms) giving f_i + g_i u_i.
+    """
+
+    def __init__(
+        self,
+        model,
+        gains: Sequence[np.ndarray],
+        period: float,
+        initial_velocity: np.ndarray | None = None,
+    ):
+        super().__init__()
+        n = model.num_joints
+        m = len(gains)
+        self._model = model
+        self._gains = [np.array(K, dtype=float).reshape(n, n) for K in gains]
+        self._n, self._m = n, m
+        self._period = float(period)
+        v0 = np.zeros(n) if initial_velocity is None else np.asarray(initial_velocity, float)
+        z0 = laws.observer_initial_state(v0, self._gains)
+
+        self._state_input = self.DeclareVectorInputPort("state", 2 * n)
+        self._control_input = self.DeclareVectorInputPort("control", n)
+        if self._period > 0:
+            self._z_index = self.DeclareDiscreteState(z0)
+            z_ticket = self.xd_ticket()
+            self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._discrete_update)
+        else:
+            self._z_index = None
+            self.DeclareContinuousState(BasicVector(z0), 0, 0, m * n)
+            z_ticket = self.xc_ticket()
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        deps = {z_ticket, self.input_port_ticket(self._state_input.get_index())}
+        self._estimate_output = self.DeclareVectorOutputPort(
+            "disturbance_estimate", n, self._calc_estimate, prerequisites_of_calc=deps
+        )
+        self._all_output = self.DeclareVectorOutputPort(
+            "all_estimates", m * n, self._calc_all, prerequisites_of_calc=deps
+        )
+
+    # -- helpers
+    @property
+    def order(self) -> int:
+        return self._m
+
+    def get_state_input_port(self):
+        return self._state_input
+
+    def get_control_input_port(self):
+        return self._control_input
+
+    def get_disturbance_estimate_output_port(self):
+        return self._estimate_output
+
+    def get_all_estimates_output_port(self):
+        return self._all_output
+
+    def _z(self, context) -> np.ndarray:
+        if self._z_index is None:
+            return context.get_continuous_state_vector().CopyToVector()
+        return context.get_discrete_state(self._z_index).value()
+
+    def _rates(self, context) -> np.ndarray:
+        x = self._state_input.Eval(context)
+        u = self._control_input.Eval(context)
+        q, v = x[: self._n], x[self._n :]
+        accel = self._model.nominal_acceleration(q, v, u)
+        return laws.observer_rates(self._z(context), v, accel, self._gains)
+
+    # -- callbacks
+    def _initialize(self, context, state):
+        v = self._state_input.Eval(context)[self._n :]
+        z0 = laws.observer_initial_state(v, self._gains)
+        if self._z_index is None:
+            state.get_mutable_continuous_state().SetFromVector(z0)
+        else:
+            state.get_mutable_discrete_state(self._z_index).set_value(z0)
+
+    def _discrete_update(self, context, discrete_state):
+        z = self._z(context)
+        discrete_state.get_mutable_vector(self._z_index).set_value(
+            z + self._period * self._rates(context)
+        )
+
+    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802
+        if self._z_index is not None:  # discrete observer: no continuous state
+            return
+        derivatives.get_mutable_vector().SetFromVector(self._rates(context))
+
+    def _calc_all(self, context, output: BasicVector):
+        v = self._state_input.Eval(context)[self._n :]
+        output.SetFromVector(laws.observer_estimates(self._z(context), v, self._gains))
+
+    def _calc_estimate(self, context, output: BasicVector):
+        v = self._state_input.Eval(context)[self._n :]
+        output.SetFromVector(self._z(context)[: self._n] + self._gains[0] @ v)
