@@ -22,13 +22,13 @@ from drake_el.scenario import ArmParameters
 def make_two_link_arm(params: ArmParameters, plant=None):
     """A finalized, continuous-time MultibodyPlant of the two-link arm, both
     joints actuated (actuation input = joint torques)."""
+    from pydrake.math import RigidTransform
     from pydrake.multibody.plant import MultibodyPlant
     from pydrake.multibody.tree import (
         RevoluteJoint,
         RotationalInertia,
         SpatialInertia,
     )
-    from pydrake.math import RigidTransform
 
     if plant is None:
         plant = MultibodyPlant(time_step=0.0)
@@ -49,7 +49,9 @@ def make_two_link_arm(params: ArmParameters, plant=None):
     frame_elbow = plant.AddFrame(
         _fixed_offset_frame("elbow", bodies[0].body_frame(), RigidTransform([l1, 0.0, 0.0]))
     )
-    j2 = plant.AddJoint(RevoluteJoint("joint2", frame_elbow, bodies[1].body_frame(), z, damping=0.0))
+    j2 = plant.AddJoint(
+        RevoluteJoint("joint2", frame_elbow, bodies[1].body_frame(), z, damping=0.0)
+    )
     for j in (j1, j2):
         plant.AddJointActuator(f"{j.name()}_actuator", j)
     plant.mutable_gravity_field().set_gravity_vector([0.0, -float(params.gravity), 0.0])

@@ -69,7 +69,6 @@ def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagra
     """Builds the whole closed loop of the letter for ``scenario``."""
     validate(scenario)
     n = scenario.num_joints
-    N = scenario.num_followers
     graph = CommunicationGraph(scenario.graph.adjacency, scenario.graph.pinning)
     lemma = graph.lemma1()
     k_m_lower = min(arms.two_link_mass_bounds(f.nominal)[0] for f in scenario.followers)

@@ -84,9 +84,7 @@ class CommunicationGraph:
         missing = unreachable_followers(A, b)
         if missing:
             names = ", ".join(str(i) for i in missing)
-            raise GraphError(
-                f"Assumption 1 fails: the leader cannot reach follower(s) {names}"
-            )
+            raise GraphError(f"Assumption 1 fails: the leader cannot reach follower(s) {names}")
         self.adjacency = A
         self.pinning = b
 

@@ -50,7 +50,11 @@ def switching_term(s: np.ndarray, kind: str, boundary_layer: float) -> np.ndarra
 
 
 def held_terms(
-    M: np.ndarray, v: np.ndarray, s: np.ndarray, switch: np.ndarray, bias: np.ndarray,
+    M: np.ndarray,
+    v: np.ndarray,
+    s: np.ndarray,
+    switch: np.ndarray,
+    bias: np.ndarray,
     tau_hat: np.ndarray,
 ) -> np.ndarray:
     """The terms of eq. (9) at one instant, stacked (see HELD_TERMS):
@@ -88,9 +92,7 @@ def trigger_function(
     e = (held - current).reshape(5, n)
     norms = np.sqrt(np.einsum("ij,ij->i", e, e))
     weighted = p.kappa * norms[0] + p.k1 * norms[1] + p.k2 * norms[2] + norms[3] + norms[4]
-    return float(
-        p.gain * weighted - 0.5 * p.sigma * np.sqrt(s @ s) - p.a * np.exp(-p.c * t)
-    )
+    return float(p.gain * weighted - 0.5 * p.sigma * np.sqrt(s @ s) - p.a * np.exp(-p.c * t))
 
 
 def observer_estimates(z: np.ndarray, v: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:

@@ -290,7 +290,9 @@ def validate(scenario: Scenario) -> Scenario:
         _vector(f"{key}.q0", fol.q0, n)
         _vector(f"{key}.v0", fol.v0, n)
         if not isinstance(fol.disturbance, list) or len(fol.disturbance) != n:
-            raise ScenarioError(f"{key}.disturbance: expected one list of sinusoids per joint ({n})")
+            raise ScenarioError(
+                f"{key}.disturbance: expected one list of sinusoids per joint ({n})"
+            )
         for j, terms in enumerate(fol.disturbance):
             for k, term in enumerate(terms):
                 tk = f"{key}.disturbance[{j}][{k}]"
@@ -341,8 +343,14 @@ def validate(scenario: Scenario) -> Scenario:
     _finite("trigger.c", trg.c, low=0.0, high=1.0, high_open=True)
     _finite("trigger.min_interval", trg.min_interval, low=0.0)
     _finite("trigger.period", trg.period, low=0.0, low_open=True)
-    if isinstance(trg.zeno_events, bool) or not isinstance(trg.zeno_events, int) or trg.zeno_events < 2:
-        raise ScenarioError(f"trigger.zeno_events: expected an integer >= 2, got {trg.zeno_events!r}")
+    if (
+        isinstance(trg.zeno_events, bool)
+        or not isinstance(trg.zeno_events, int)
+        or trg.zeno_events < 2
+    ):
+        raise ScenarioError(
+            f"trigger.zeno_events: expected an integer >= 2, got {trg.zeno_events!r}"
+        )
     _finite("trigger.zeno_window", trg.zeno_window, low=0.0, low_open=True)
 
     sim = scenario.simulation

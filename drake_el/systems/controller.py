@@ -106,6 +106,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
             prerequisites_of_calc=inputs | {self.xd_ticket(), self.time_ticket()},
         )
 
+        if self._mode != "continuous":
+            # A forced unrestricted update re-samples now, as an event does
+            # (CalcForcedUnrestrictedUpdate runs it without a simulator).
+            self.DeclareForcedUnrestrictedUpdateEvent(self._on_forced)
+
         self._witness = None
         if self._mode == "witness":
             self._witness = self.MakeWitnessFunction(
@@ -215,6 +220,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
             p = self.params
             return -p.a * np.exp(-p.c * context.get_time()) - 1e-12
         return self._h(context)
+
+    def _on_forced(self, context, state):
+        self._sample(context, state.get_mutable_discrete_state(), count_event=True)
+        return EventStatus.Succeeded()
 
     def _on_witness(self, context, event, state):
         self._sample(context, state.get_mutable_discrete_state(), count_event=True)

@@ -57,6 +57,8 @@ class HighOrderDisturbanceObserver(LeafSystem):
             self._z_index = self.DeclareDiscreteState(z0)
             z_ticket = self.xd_ticket()
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._discrete_update)
+            # Lets a test (or a user) run one update without a simulator.
+            self.DeclareForcedDiscreteUpdateEvent(self._discrete_update)
         else:
             self._z_index = None
             self.DeclareContinuousState(BasicVector(z0), 0, 0, m * n)

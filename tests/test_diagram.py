@@ -1,0 +1,101 @@
+"""The whole diagram: names, wiring, short runs, Zeno detection."""
+
+import numpy as np
+import pytest
+
+from drake_el import arms
+from drake_el.builder import build_diagram
+from drake_el.scenario import load_scenario, replace
+from drake_el.simulate import run
+from drake_el.systems.sources import disturbance_value
+
+LETTER = load_scenario()
+
+
+def test_subsystems_and_ports_are_named_after_their_agent():
+    built = build_diagram(LETTER)
+    names = {s.get_name() for s in built.diagram.GetSystems()}
+    for i in range(1, 5):
+        for part in ("plant", "observer", "controller", "disturbance", "lumped_disturbance"):
+            assert f"follower{i}/{part}" in names
+    assert {"leader", "graph"} <= names
+    outputs = {
+        built.diagram.get_output_port(k).get_name() for k in range(built.diagram.num_output_ports())
+    }
+    assert {"follower2/u", "follower2/tau_hat", "follower2/state", "leader/position"} <= outputs
+    dot = built.diagram.GetGraphvizString(max_depth=1)
+    assert "follower3/controller" in dot and "graph" in dot
+    np.testing.assert_allclose(built.trigger_gain, 18.19, atol=0.01)  # NOTES.md: about 18
+
+
+@pytest.mark.parametrize("n_followers", [1, 3, 6])
+def test_builds_for_any_number_of_followers(n_followers):
+    from drake_el.graph import directed_ring
+
+    A, b = directed_ring(n_followers, pinned=(1,))
+    fol = [LETTER.followers[k % 4] for k in range(n_followers)]
+    s = replace(
+        LETTER,
+        **{"graph.adjacency": A.tolist(), "graph.pinning": b.tolist(), "followers": fol},
+    )
+    built = build_diagram(s)
+    assert len(built.followers) == n_followers
+
+
+def test_short_witness_run_respects_min_interval_and_logs_everything():
+    r = run(LETTER, t_final=0.3)
+    assert r.complete, r.reason
+    K = r.t.shape[0]
+    assert r.q.shape == (K, 4, 2) and r.q_leader.shape == (K, 2)
+    np.testing.assert_allclose(r.t[-1], 0.3)
+    np.testing.assert_allclose(r.q[0], np.tile([-1.1, 1.1], (4, 1)))
+    np.testing.assert_allclose(r.q_leader[:, 0], np.sin(r.t), atol=1e-12)
+    for i in range(4):
+        assert len(r.events[i]) > 0
+        iet = r.inter_event_times(i)
+        assert iet.min() >= 0.001 * (1 - 1e-9)
+        assert np.all(np.diff(r.events[i]) > 0)
+
+
+def test_lumped_disturbance_is_the_true_one():
+    """tau_i logged by the monitor equals xdot_i2 - f_i - g_i u_i computed from
+    the actual arm and tau*_i (eq. (3)), independently of the plant."""
+    r = run(LETTER, t_final=0.2)
+    for i, fc in enumerate(LETTER.followers):
+        actual = arms.TwoLinkNominalModel(fc.actual)
+        nominal = arms.TwoLinkNominalModel(fc.nominal)
+        tau_star = disturbance_value(fc.disturbance, r.t)
+        for k in range(0, len(r.t), 5):
+            q, v, u = r.q[k, i], r.v[k, i], r.u[k, i]
+            qdd = np.linalg.solve(actual.mass_matrix(q), u + tau_star[k] - actual.bias(q, v))
+            expected = qdd - nominal.nominal_acceleration(q, v, u)
+            np.testing.assert_allclose(r.tau[k, i], expected, atol=1e-9)
+
+
+def test_two_runs_give_the_same_result():
+    a = run(LETTER, t_final=0.1)
+    b = run(LETTER, t_final=0.1)
+    np.testing.assert_array_equal(a.q, b.q)
+    for ea, eb in zip(a.events, b.events):
+        np.testing.assert_array_equal(ea, eb)
+
+
+def test_letter_trigger_without_regularization_is_stopped_by_zeno_detection():
+    s = replace(LETTER, **{"trigger.min_interval": 0.0})
+    r = run(s, t_final=0.5)
+    assert not r.complete
+    assert r.stop_kind == "zeno"
+    assert "follower" in r.reason and "event rate" in r.reason
+
+
+@pytest.mark.parametrize("mode", ["periodic", "continuous"])
+def test_other_modes_run(mode):
+    s = replace(LETTER, **{"trigger.mode": mode, "controller.switching": "saturation"})
+    r = run(s, t_final=0.1)
+    assert r.complete, r.reason
+    if mode == "continuous":
+        assert all(len(e) == 0 for e in r.events)
+    else:
+        for i in range(4):
+            ev = r.events[i]
+            np.testing.assert_allclose(ev / 0.001, np.round(ev / 0.001), atol=1e-6)

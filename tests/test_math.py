@@ -1,0 +1,153 @@
+"""The graph algebra, the letter's laws and the arm models, on their own."""
+
+import numpy as np
+import pytest
+
+from drake_el import arms, graph, laws
+from drake_el.scenario import ArmParameters
+
+RING_A = [[0, 0, 0, 1], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]
+RING_B = [1, 0, 1, 0]
+
+
+@pytest.mark.parametrize(
+    "adjacency, pinning, fragment",
+    [
+        ([[0, 1, 0], [0, 0, 1]], [1, 0], "square"),
+        ([[0, -1], [1, 0]], [1, 0], "negative weight a_12"),
+        ([[1, 0], [1, 0]], [1, 0], "self-loop a_11"),
+        ([[0, 0], [1, 0]], [1, 0, 0], "expected 2 entries"),
+        ([[0, 0, 0], [1, 0, 0], [0, 0, 0]], [1, 0, 0], "follower(s) 3"),
+        ([[0, 1], [1, 0]], [0, 0], "follower(s) 1, 2"),
+        ([[0, np.nan], [1, 0]], [1, 0], "finite"),
+    ],
+)
+def test_graph_refuses(adjacency, pinning, fragment):
+    with pytest.raises(graph.GraphError, match=fragment.replace("(", r"\(").replace(")", r"\)")):
+        graph.CommunicationGraph(adjacency, pinning)
+
+
+def test_laplacian_and_H_of_the_default_ring():
+    g = graph.CommunicationGraph(RING_A, RING_B)
+    L = np.eye(4) - np.array(RING_A, float)
+    np.testing.assert_allclose(g.laplacian, L)
+    np.testing.assert_allclose(g.H, L + np.diag(RING_B))
+    lem = g.lemma1()
+    np.testing.assert_allclose(g.H @ lem.T, np.ones(4), atol=1e-12)
+    assert lem.W_positive_definite and lem.R_positive_definite
+    # Hand values: H T = 1 reads 2t1 - t4 = 1, t2 - t1 = 1, 2t3 - t2 = 1,
+    # t4 - t3 = 1, so t1 = 2, T = (2, 3, 2, 3) and W = diag(1/2, 1/3, 1/2, 1/3).
+    np.testing.assert_allclose(lem.T, [2, 3, 2, 3], atol=1e-12)
+    np.testing.assert_allclose(np.diag(lem.W), [1 / 2, 1 / 3, 1 / 2, 1 / 3], atol=1e-12)
+
+
+def test_local_difference_matrix_matches_eq7():
+    rng = np.random.default_rng(0)
+    A = rng.uniform(0, 1, (5, 5)) * (rng.uniform(size=(5, 5)) < 0.5)
+    np.fill_diagonal(A, 0)
+    b = np.array([1.0, 0, 0.5, 0, 0])
+    A[1:, 0] = 0.3  # everyone hears follower 1, which is pinned
+    g = graph.CommunicationGraph(A, b)
+    n = 2
+    x1, x2 = rng.normal(size=(5, n)), rng.normal(size=(5, n))
+    x01, x02 = rng.normal(size=n), rng.normal(size=n)
+    r1, r2 = laws.local_differences(A, b, x1, x2, x01, x02)
+    # Eq. (7) written out with loops.
+    for i in range(5):
+        e1 = sum(A[i, j] * (x1[i] - x1[j]) for j in range(5)) + b[i] * (x1[i] - x01)
+        e2 = sum(A[i, j] * (x2[i] - x2[j]) for j in range(5)) + b[i] * (x2[i] - x02)
+        np.testing.assert_allclose(r1[i], e1, atol=1e-12)
+        np.testing.assert_allclose(r2[i], e2, atol=1e-12)
+    X = np.concatenate([x1.ravel(), x2.ravel(), x01, x02])
+    out = (g.local_difference_matrix(n) @ X).reshape(5, 2, n)
+    np.testing.assert_allclose(out[:, 0], r1, atol=1e-12)
+    np.testing.assert_allclose(out[:, 1], r2, atol=1e-12)
+
+
+def test_directed_ring_helper():
+    A, b = graph.directed_ring(4, pinned=(1, 3))
+    np.testing.assert_array_equal(A, RING_A)
+    np.testing.assert_array_equal(b, RING_B)
+    A1, _ = graph.directed_ring(1)
+    np.testing.assert_array_equal(A1, [[0.0]])
+
+
+@pytest.mark.parametrize(
+    "kind, s, expected",
+    [
+        ("sign", [0.3, -2.0, 0.0], [1, -1, 0]),
+        ("saturation", [0.01, -0.2, 0.0], [0.2, -1, 0]),
+    ],
+)
+def test_switching_term(kind, s, expected):
+    np.testing.assert_allclose(laws.switching_term(np.array(s), kind, 0.05), expected)
+
+
+def test_control_and_trigger_function():
+    M = np.array([[2.0, 0.5], [0.5, 1.0]])
+    v, s = np.array([0.1, -0.2]), np.array([0.3, 0.4])
+    bias, tau_hat = np.array([1.0, 2.0]), np.array([-0.5, 0.25])
+    sw = np.sign(s)
+    held = laws.held_terms(M, v, s, sw, bias, tau_hat)
+    kappa, k1, k2 = 0.1, 0.9, 1.2
+    f = -np.linalg.solve(M, bias)
+    u_expected = M @ (-kappa * v - k1 * s - k2 * sw - f - tau_hat)  # eq. (11)
+    np.testing.assert_allclose(laws.control_from_held_terms(held, kappa, k1, k2), u_expected)
+    p = laws.TriggerParameters(gain=18.0, kappa=kappa, k1=k1, k2=k2, sigma=0.3, a=1.0, c=0.5)
+    # No error: h = -sigma/2 |s| - a e^{-ct}.
+    h0 = laws.trigger_function(held, held, s, 2.0, p)
+    np.testing.assert_allclose(h0, -0.15 * 0.5 - np.exp(-1.0))
+    # One error term: e_i2 of norm 0.1 gives gain * k1 * 0.1 more.
+    current = held.copy()
+    current[2:4] += [0.06, 0.08]
+    np.testing.assert_allclose(
+        laws.trigger_function(held, current, s, 2.0, p), h0 + 18.0 * 0.9 * 0.1
+    )
+
+
+def test_observer_error_matrix_and_rates():
+    gains = [20 * np.eye(2), 100 * np.eye(2), 50 * np.eye(2)]
+    A = laws.observer_error_matrix(gains)
+    assert A.shape == (6, 6)
+    np.testing.assert_allclose(A[0:2, 0:2], -20 * np.eye(2))
+    np.testing.assert_allclose(A[0:2, 2:4], np.eye(2))
+    np.testing.assert_allclose(A[4:6, 4:6], 0)
+    assert np.max(np.linalg.eigvals(A).real) < 0
+    # With a constant true disturbance tau and exact model, tau-hat error obeys (6).
+    v = np.array([0.3, -0.1])
+    z = laws.observer_initial_state(v, gains)
+    np.testing.assert_allclose(laws.observer_estimates(z, v, gains), 0, atol=1e-14)
+    accel = np.array([1.0, 2.0])
+    rates = laws.observer_rates(z, v, accel, gains)
+    np.testing.assert_allclose(rates[:2], -20 * accel)
+    np.testing.assert_allclose(rates[4:], -50 * accel)
+
+
+@pytest.mark.parametrize("masses", [[1.0, 1.0], [1.2, 1.1], [1.3, 1.25]])
+def test_two_link_plant_equals_closed_form(masses):
+    params = ArmParameters(masses=masses, lengths=[1.0, 0.8])
+    plant_model = arms.PlantNominalModel(arms.make_two_link_arm(params))
+    closed = arms.TwoLinkNominalModel(params)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q, v = rng.uniform(-np.pi, np.pi, 2), rng.normal(size=2)
+        np.testing.assert_allclose(plant_model.mass_matrix(q), closed.mass_matrix(q), atol=1e-10)
+        np.testing.assert_allclose(plant_model.coriolis(q, v), closed.coriolis(q, v), atol=1e-10)
+        np.testing.assert_allclose(plant_model.gravity(q), closed.gravity(q), atol=1e-10)
+        u = rng.normal(size=2)
+        np.testing.assert_allclose(
+            plant_model.nominal_acceleration(q, v, u),
+            closed.nominal_acceleration(q, v, u),
+            atol=1e-10,
+        )
+
+
+def test_mass_bounds_closed_form_and_search_agree():
+    params = ArmParameters()
+    lo, hi = arms.two_link_mass_bounds(params)
+    # Eigenvalues of M at cos q2 = 1 (NOTES.md: about 0.066).
+    M0 = arms.TwoLinkNominalModel(params).mass_matrix(np.array([0.0, 0.0]))
+    np.testing.assert_allclose(lo, np.linalg.eigvalsh(M0)[0], rtol=1e-9)
+    np.testing.assert_allclose(lo, 0.0663, atol=1e-4)
+    slo, shi = arms.mass_matrix_bounds(arms.PlantNominalModel(arms.make_two_link_arm(params)), 2)
+    np.testing.assert_allclose([slo, shi], [lo, hi], rtol=1e-6)

@@ -1,0 +1,314 @@
+"""Each LeafSystem (and small Diagram) on its own: fixed inputs, outputs,
+forced updates, witness values, and events in tiny diagrams."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, Integrator, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_el import arms, laws
+from drake_el.errors import ZenoError
+from drake_el.graph import CommunicationGraph
+from drake_el.scenario import (
+    ArmParameters,
+    ControllerConfig,
+    LeaderConfig,
+    Sinusoid,
+    TriggerConfig,
+)
+from drake_el.systems.controller import EventTriggeredSlidingModeController
+from drake_el.systems.graph_mux import GraphMux
+from drake_el.systems.monitors import LumpedDisturbanceMonitor
+from drake_el.systems.observer import HighOrderDisturbanceObserver
+from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory, disturbance_value
+
+MODEL = arms.TwoLinkNominalModel(ArmParameters())
+GAINS = [20 * np.eye(2), 100 * np.eye(2), 50 * np.eye(2)]
+X = np.array([-1.1, 1.1, -0.8, 0.8])
+U = np.array([3.0, -1.0])
+
+
+def test_leader_outputs():
+    leader = LeaderTrajectory(LeaderConfig(offset=[0.5, 0.0]))
+    ctx = leader.CreateDefaultContext()
+    t = 0.7
+    ctx.SetTime(t)
+    np.testing.assert_allclose(
+        leader.GetOutputPort("position").Eval(ctx), [np.sin(t) + 0.5, np.cos(t)], atol=1e-15
+    )
+    np.testing.assert_allclose(leader.GetOutputPort("velocity").Eval(ctx), [np.cos(t), -np.sin(t)])
+    np.testing.assert_allclose(
+        leader.GetOutputPort("acceleration").Eval(ctx), [-np.sin(t), -np.cos(t)]
+    )
+
+
+@pytest.mark.parametrize(
+    "terms",
+    [
+        [[Sinusoid(0.1, 0.3, 0.0), Sinusoid(0.04, 0.6, np.pi / 2)], [Sinusoid(0.2, 0.5, 0.0)]],
+        [[], []],
+    ],
+)
+def test_external_disturbance(terms):
+    dist = ExternalDisturbance(terms)
+    ctx = dist.CreateDefaultContext()
+    for t in (0.0, 1.3, 17.0):
+        ctx.SetTime(t)
+        np.testing.assert_allclose(
+            dist.GetOutputPort("tau_star").Eval(ctx), disturbance_value(terms, t)[0], atol=1e-15
+        )
+
+
+def test_graph_mux_gives_eq7():
+    A = np.array([[0, 0, 1.0], [2.0, 0, 0], [0, 0.5, 0]])
+    b = np.array([1.0, 0, 0])
+    mux = GraphMux(CommunicationGraph(A, b), 2)
+    ctx = mux.CreateDefaultContext()
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(3, 4))
+    x0 = rng.normal(size=4)
+    for i in range(3):
+        mux.GetInputPort(f"follower{i + 1}/state").FixValue(ctx, x[i])
+    mux.GetInputPort("leader_position").FixValue(ctx, x0[:2])
+    mux.GetInputPort("leader_velocity").FixValue(ctx, x0[2:])
+    r1, r2 = laws.local_differences(A, b, x[:, :2], x[:, 2:], x0[:2], x0[2:])
+    for i in range(3):
+        out = mux.GetOutputPort(f"follower{i + 1}/local_differences").Eval(ctx)
+        np.testing.assert_allclose(out, np.concatenate([r1[i], r2[i]]), atol=1e-14)
+
+
+# ------------------------------------------------------------------ observer
+
+
+def make_observer(period=0.001, gains=GAINS):
+    obs = HighOrderDisturbanceObserver(MODEL, gains, period, initial_velocity=X[2:])
+    ctx = obs.CreateDefaultContext()
+    obs.get_state_input_port().FixValue(ctx, X)
+    obs.get_control_input_port().FixValue(ctx, U)
+    return obs, ctx
+
+
+@pytest.mark.parametrize("period", [0.001, 0.0])
+def test_observer_starts_at_zero_estimate(period):
+    obs, ctx = make_observer(period)
+    np.testing.assert_allclose(obs.get_all_estimates_output_port().Eval(ctx), 0, atol=1e-14)
+    np.testing.assert_allclose(obs.get_disturbance_estimate_output_port().Eval(ctx), 0, atol=1e-14)
+
+
+def test_observer_output_from_state():
+    obs, ctx = make_observer()
+    z = np.arange(6.0)
+    ctx.SetDiscreteState(0, z)
+    expected = laws.observer_estimates(z, X[2:], GAINS)
+    np.testing.assert_allclose(obs.get_all_estimates_output_port().Eval(ctx), expected)
+    np.testing.assert_allclose(obs.get_disturbance_estimate_output_port().Eval(ctx), expected[:2])
+
+
+def test_observer_forced_update_is_forward_euler_of_eq5():
+    obs, ctx = make_observer(period=0.002)
+    z = np.array([0.1, -0.2, 0.3, 0.0, 1.0, 2.0])
+    ctx.SetDiscreteState(0, z)
+    accel = MODEL.nominal_acceleration(X[:2], X[2:], U)
+    expected = z + 0.002 * laws.observer_rates(z, X[2:], accel, GAINS)
+    updated = obs.AllocateDiscreteVariables()
+    obs.CalcForcedDiscreteVariableUpdate(ctx, updated)
+    np.testing.assert_allclose(updated.get_vector(0).value(), expected, rtol=1e-14)
+
+
+def test_continuous_observer_derivatives():
+    obs, ctx = make_observer(period=0.0, gains=GAINS[:2])
+    z = np.array([0.1, -0.2, 0.3, 0.4])
+    ctx.SetContinuousState(z)
+    accel = MODEL.nominal_acceleration(X[:2], X[2:], U)
+    derivs = obs.EvalTimeDerivatives(ctx).CopyToVector()
+    np.testing.assert_allclose(derivs, laws.observer_rates(z, X[2:], accel, GAINS[:2]))
+
+
+def test_observer_has_no_feedthrough_from_control():
+    obs, _ = make_observer()
+    assert not obs.HasDirectFeedthrough(
+        obs.get_control_input_port().get_index(),
+        obs.get_disturbance_estimate_output_port().get_index(),
+    )
+
+
+# ---------------------------------------------------------------- controller
+
+
+def make_controller(mode="witness", switching="sign", min_interval=0.0, **trigger):
+    ctl_cfg = ControllerConfig(switching=switching)
+    trg = TriggerConfig(mode=mode, min_interval=min_interval, **trigger)
+    ctl = EventTriggeredSlidingModeController(MODEL, ctl_cfg, trg, trigger_gain=18.0, name="f1")
+    ctx = ctl.CreateDefaultContext()
+    return ctl, ctx
+
+
+def fix_controller_inputs(ctl, ctx, x=X, local=(0.2, -0.1, 0.3, 0.4), tau_hat=(0.05, -0.02)):
+    ctl.get_state_input_port().FixValue(ctx, np.asarray(x))
+    ctl.get_local_differences_input_port().FixValue(ctx, np.asarray(local))
+    ctl.get_disturbance_estimate_input_port().FixValue(ctx, np.asarray(tau_hat))
+
+
+def forced_sample(ctl, ctx):
+    """Runs the controller's forced unrestricted update (a re-sample) on ctx."""
+    scratch = ctx.Clone()
+    ctl.CalcForcedUnrestrictedUpdate(ctx, scratch.get_mutable_state())
+    ctx.SetDiscreteState(scratch.get_discrete_state())
+
+
+def expected_terms(x, local, tau_hat, switching="sign"):
+    q, v = x[:2], x[2:]
+    s = laws.sliding_surface(np.asarray(local[:2]), np.asarray(local[2:]), 0.1)
+    M, bias = MODEL.mass_and_bias(q, v)
+    sw = laws.switching_term(s, switching, 0.05)
+    return laws.held_terms(M, v, s, sw, bias, np.asarray(tau_hat)), s
+
+
+def test_controller_forced_update_samples_eq11():
+    ctl, ctx = make_controller()
+    local, tau_hat = (0.2, -0.1, 0.3, 0.4), (0.05, -0.02)
+    fix_controller_inputs(ctl, ctx, X, local, tau_hat)
+    ctx.SetTime(1.5)
+    forced_sample(ctl, ctx)
+    held, _ = expected_terms(X, local, tau_hat)
+    # Eq. (11) directly: u = M(-kappa v - k1 s - k2 sign s - f - tau-hat).
+    q, v = X[:2], X[2:]
+    M = MODEL.mass_matrix(q)
+    s = np.array([0.3 + 0.1 * 0.2, 0.4 - 0.1 * 0.1])
+    u = M @ (-0.1 * v - 0.9 * s - 1.2 * np.sign(s) - MODEL.f(q, v) - np.array(tau_hat))
+    np.testing.assert_allclose(ctl.get_control_output_port().Eval(ctx), u, rtol=1e-12)
+    np.testing.assert_allclose(ctx.get_discrete_state(0).value(), held)
+    np.testing.assert_allclose(ctl.get_trigger_output_port().Eval(ctx), [1.5, 1.0])
+    # Right after a sample every error is zero: h = -sigma/2 |s| - a e^{-ct}.
+    h = ctl.get_trigger_function_output_port().Eval(ctx)[0]
+    np.testing.assert_allclose(h, -0.15 * np.linalg.norm(s) - np.exp(-0.75), rtol=1e-12)
+
+
+def test_controller_witness_value_on_both_sides():
+    ctl, ctx = make_controller()
+    fix_controller_inputs(ctl, ctx)
+    forced_sample(ctl, ctx)
+    assert len(ctl.GetWitnessFunctions(ctx)) == 1
+    assert ctl._guard(ctx) < 0  # no error yet
+    # Move the velocity: e_i1, e_i2 grow; far enough, h >= 0.
+    fix_controller_inputs(ctl, ctx, x=X + [0, 0, 0.5, 0.5], local=(0.2, -0.1, 0.8, 0.9))
+    assert ctl._guard(ctx) > 0
+    held = ctx.get_discrete_state(0).value()
+    current, s = expected_terms(X + [0, 0, 0.5, 0.5], (0.2, -0.1, 0.8, 0.9), (0.05, -0.02))
+    np.testing.assert_allclose(
+        ctl._guard(ctx), laws.trigger_function(held, current, s, 0.0, ctl.params), rtol=1e-12
+    )
+
+
+def test_controller_blackout_makes_guard_negative_and_hides_witness():
+    ctl, ctx = make_controller(min_interval=0.01)
+    fix_controller_inputs(ctl, ctx, x=X + [0, 0, 0.5, 0.5], local=(0.2, -0.1, 0.8, 0.9))
+    ctx.SetDiscreteState(2, [0.0, 0.0])  # last event at t = 0
+    ctx.SetTime(0.005)
+    assert ctl._guard(ctx) < 0
+    assert ctl.GetWitnessFunctions(ctx) == []
+    ctx.SetTime(0.02)
+    assert ctl._guard(ctx) > 0
+    assert len(ctl.GetWitnessFunctions(ctx)) == 1
+
+
+def test_controller_continuous_mode_has_no_hold():
+    ctl, ctx = make_controller(mode="continuous", switching="saturation")
+    local, tau_hat = (0.2, -0.1, 0.3, 0.4), (0.05, -0.02)
+    fix_controller_inputs(ctl, ctx, X, local, tau_hat)
+    current, _ = expected_terms(X, local, tau_hat, "saturation")
+    np.testing.assert_allclose(
+        ctl.get_control_output_port().Eval(ctx),
+        laws.control_from_held_terms(current, 0.1, 0.9, 1.2),
+    )
+    assert ctl.GetWitnessFunctions(ctx) == []
+
+
+def test_controller_zeno_detection_raises():
+    ctl, ctx = make_controller(zeno_events=3, zeno_window=1e-3)
+    fix_controller_inputs(ctl, ctx)
+    for k, t in enumerate([0.1, 0.1001, 0.1002]):
+        ctx.SetTime(t)
+        if k < 2:
+            forced_sample(ctl, ctx)
+        else:
+            with pytest.raises(ZenoError, match="f1 had 3 events"):
+                forced_sample(ctl, ctx)
+
+
+def _tiny_loop(ctl, local_traj, t_final, accuracy=1e-8):
+    """Controller fed by constant state and tau-hat and a given trajectory of
+    local differences; an Integrator gives the simulator continuous state."""
+    builder = DiagramBuilder()
+    builder.AddSystem(ctl)
+    state = builder.AddSystem(ConstantVectorSource(X))
+    tau = builder.AddSystem(ConstantVectorSource(np.array([0.05, -0.02])))
+    local = builder.AddSystem(TrajectorySource(local_traj))
+    integ = builder.AddSystem(Integrator(1))
+    one = builder.AddSystem(ConstantVectorSource(np.ones(1)))
+    builder.Connect(one.get_output_port(), integ.get_input_port())
+    builder.Connect(state.get_output_port(), ctl.get_state_input_port())
+    builder.Connect(tau.get_output_port(), ctl.get_disturbance_estimate_input_port())
+    builder.Connect(local.get_output_port(), ctl.get_local_differences_input_port())
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sim.get_mutable_integrator().set_maximum_step_size(0.01)
+    sim.get_mutable_integrator().set_target_accuracy(accuracy)
+    sim.get_mutable_context().SetAccuracy(accuracy)
+    sim.AdvanceTo(t_final)
+    return ctl.get_trigger_output_port().Eval(ctl.GetMyContextFromRoot(sim.get_context()))
+
+
+def test_witness_event_fires_when_h_reaches_zero():
+    # s(t) = s0 + d t with |s| > boundary layer: sat(s) is constant, e_i3 = 0,
+    # and h(t) = gain k1 |M d| t - sigma/2 |s0 + d t| - a e^{-c t} (eq. (10)).
+    ctl, _ = make_controller(switching="saturation")
+    s0, d = np.array([0.3, 0.4]), np.array([0.2, 0.1])
+    traj = PiecewisePolynomial.FirstOrderHold(
+        [0.0, 10.0], np.column_stack([np.r_[0, 0, s0], np.r_[0, 0, s0 + 10 * d]])
+    )
+    M = MODEL.mass_matrix(X[:2])
+    p = ctl.params
+
+    def h(t):
+        return (
+            p.gain * p.k1 * np.linalg.norm(M @ d) * t
+            - 0.5 * p.sigma * np.linalg.norm(s0 + d * t)
+            - p.a * np.exp(-p.c * t)
+        )
+
+    lo, hi = 0.0, 5.0
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if h(mid) < 0 else (lo, mid)
+    t_star = 0.5 * (lo + hi)
+    assert 0.01 < t_star < 1.0
+    t_k, count = _tiny_loop(ctl, traj, t_star + 0.5 * t_star * 0.05)
+    assert count == 1
+    np.testing.assert_allclose(t_k, t_star, atol=1e-6)
+
+
+def test_periodic_checks_only_on_the_grid():
+    ctl, _ = make_controller(mode="periodic", switching="saturation", period=0.01)
+    s0, d = np.array([0.3, 0.4]), np.array([0.2, 0.1])
+    traj = PiecewisePolynomial.FirstOrderHold(
+        [0.0, 10.0], np.column_stack([np.r_[0, 0, s0], np.r_[0, 0, s0 + 10 * d]])
+    )
+    t_k, count = _tiny_loop(ctl, traj, 2.0)
+    assert count >= 1
+    np.testing.assert_allclose(t_k / 0.01, np.round(t_k / 0.01), atol=1e-9)
+
+
+def test_lumped_disturbance_monitor():
+    mon = LumpedDisturbanceMonitor(MODEL)
+    ctx = mon.CreateDefaultContext()
+    qdd = np.array([0.7, -0.3])
+    mon.get_state_input_port().FixValue(ctx, X)
+    mon.get_acceleration_input_port().FixValue(ctx, qdd)
+    mon.get_control_input_port().FixValue(ctx, U)
+    np.testing.assert_allclose(
+        mon.get_lumped_disturbance_output_port().Eval(ctx),
+        qdd - MODEL.nominal_acceleration(X[:2], X[2:], U),
+    )
