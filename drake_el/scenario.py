@@ -388,6 +388,7 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
         if not path.is_file():
             raise ScenarioError(f"{where}: no such scenario file")
         data = path.read_text()
+    _check_yaml_types(where, data)
     try:
         scenario = yaml_load_typed(schema=Scenario, data=data, defaults=Scenario())
     except Exception as e:  # yaml_load_typed raises RuntimeError / yaml errors
@@ -399,6 +400,51 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
         if fol.disturbance == [[], []] and scenario.num_joints != 2:
             fol.disturbance = [[] for _ in range(scenario.num_joints)]
     return validate(scenario)
+
+
+def _check_yaml_types(where: str, text: str) -> None:
+    """Walks the raw YAML against the dataclass schema so that a wrong type
+    is reported with its dotted key (yaml_load_typed's messages lack it)."""
+    import typing
+
+    import yaml
+
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ScenarioError(f"{where}: not valid YAML: {' '.join(str(e).split())}") from None
+    if raw is None:
+        return
+
+    def walk(tp, value, key):
+        origin = typing.get_origin(tp)
+        if dataclasses.is_dataclass(tp):
+            if not isinstance(value, dict):
+                raise ScenarioError(f"{key or 'scenario'}: expected a mapping, got {value!r}")
+            fields = {f.name: f.type for f in dataclasses.fields(tp)}
+            for k, v in value.items():
+                sub = f"{key}.{k}" if key else str(k)
+                if k not in fields:
+                    allowed = ", ".join(fields)
+                    raise ScenarioError(f"{sub}: unknown key (allowed: {allowed})")
+                walk(fields[k], v, sub)
+        elif origin is list:
+            if not isinstance(value, list):
+                raise ScenarioError(f"{key}: expected a list, got {value!r}")
+            (item,) = typing.get_args(tp)
+            for i, v in enumerate(value):
+                walk(item, v, f"{key}[{i}]")
+        elif tp is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ScenarioError(f"{key}: expected a number, got {value!r}")
+        elif tp is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ScenarioError(f"{key}: expected an integer, got {value!r}")
+        elif tp is str:
+            if not isinstance(value, str):
+                raise ScenarioError(f"{key}: expected a string, got {value!r}")
+
+    walk(Scenario, raw, "")
 
 
 def replace(scenario: Scenario, **changes) -> Scenario:

@@ -1,0 +1,253 @@
+"""drake-el: the command line. The only module that prints for the user and
+chooses exit codes.
+
+Exit codes: 0 success; 1 (check) a sufficient condition fails; 2 bad input;
+3 a run stopped by Zeno detection or divergence (results kept, marked
+incomplete); 130 interrupted.
+"""
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+EXIT_OK, EXIT_CONDITION, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+REPO_DIAGRAMS = Path(__file__).resolve().parent.parent / "diagrams"
+
+
+class UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit code 2
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _positive_time(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--t-final: expected a number, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"--t-final: must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--jobs: expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"--jobs: must be >= 1, got {value}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="drake-el", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def scenario_arg(sp):
+        sp.add_argument(
+            "scenario", nargs="?", default=None, help="scenario YAML (default: the letter's)"
+        )
+
+    sp = sub.add_parser("simulate", help="simulate one scenario into a results folder")
+    scenario_arg(sp)
+    sp.add_argument("--output", required=True, type=Path)
+    sp.add_argument("--t-final", type=_positive_time, default=None)
+    sp.add_argument("--no-figures", action="store_true")
+
+    sp = sub.add_parser("reproduce", help="the letter's simulation, HODO orders 1-3, report.md")
+    sp.add_argument("--output", required=True, type=Path)
+    sp.add_argument("--t-final", type=_positive_time, default=None)
+    sp.add_argument("--scenario", default=None, help="base scenario YAML (default: the letter's)")
+    sp.add_argument("--jobs", type=_jobs, default=None, help="parallel processes (default: cores)")
+
+    sp = sub.add_parser("diagram", help="export the diagram as Graphviz")
+    scenario_arg(sp)
+    sp.add_argument("--output", required=True, type=Path)
+    sp.add_argument("--max-depth", type=int, default=1)
+
+    sp = sub.add_parser("check", help="the letter's conditions for a scenario")
+    scenario_arg(sp)
+    sp.add_argument("--json", action="store_true", help="print the report as JSON")
+
+    sp = sub.add_parser("compare", help="the trigger variants on one scenario")
+    scenario_arg(sp)
+    sp.add_argument("--output", required=True, type=Path)
+    sp.add_argument("--t-final", type=_positive_time, default=None)
+    sp.add_argument("--jobs", type=_jobs, default=None)
+    return p
+
+
+def _progress_bar(total: float, desc: str):
+    """A tqdm bar over simulated time, or None when stderr is not a terminal."""
+    if not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total, desc=desc, unit="s(sim)", bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s"
+    )
+
+
+def _warn_checks(checks: dict) -> None:
+    from drake_el.checks import failed_conditions
+
+    for line in failed_conditions(checks):
+        print(f"warning: {line}", file=sys.stderr)
+
+
+def cmd_simulate(args) -> int:
+    from drake_el.builder import build_diagram
+    from drake_el.checks import add_run_measurements, theory_report
+    from drake_el.results import mark_started, metrics, write_run
+    from drake_el.scenario import load_scenario
+    from drake_el.simulate import run
+
+    scenario = load_scenario(args.scenario)
+    t_final = args.t_final or scenario.t_final
+    checks = theory_report(scenario)
+    _warn_checks(checks)
+    mark_started(args.output, "simulate")
+    bar = _progress_bar(t_final, "simulate")
+
+    def progress(t):
+        if bar is not None:
+            bar.update(t - bar.n)
+
+    try:
+        result = run(scenario, t_final=t_final, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    m = metrics(result)
+    checks = add_run_measurements(
+        checks, m["min_inter_event_time"], m["events_per_follower"], result.t_reached
+    )
+    write_run(
+        args.output,
+        result,
+        checks,
+        figures=not args.no_figures,
+        diagram=build_diagram(scenario).diagram,
+        extra={"t_requested": t_final},
+    )
+    if result.complete:
+        print(f"simulated {t_final:g} s in {result.wall_time_s:.1f} s; results in {args.output}")
+        return EXIT_OK
+    print(f"stopped: {result.reason}; partial results in {args.output}", file=sys.stderr)
+    return EXIT_INTERRUPTED if result.stop_kind == "interrupted" else EXIT_STOPPED
+
+
+def cmd_reproduce(args) -> int:
+    from drake_el.reproduce import reproduce
+    from drake_el.scenario import load_scenario
+
+    base = load_scenario(args.scenario)
+    t_final = args.t_final or base.t_final
+    bars = {}
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        for pos, m in enumerate((1, 2, 3)):
+            bars[m] = tqdm(
+                total=t_final,
+                desc=f"order {m}",
+                position=pos,
+                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s",
+            )
+
+    def progress(key, t):
+        if key in bars:
+            bars[key].update(t - bars[key].n)
+
+    t0 = time.perf_counter()
+    try:
+        data = reproduce(args.output, base=base, t_final=t_final, jobs=args.jobs, progress=progress)
+    finally:
+        for b in bars.values():
+            b.close()
+    _warn_checks(data["checks"])
+    for row in data["claims"]:
+        print(f"{row['claim']}: {row['verdict']}")
+    print(f"report in {args.output / 'report.md'} ({time.perf_counter() - t0:.0f} s)")
+    if not data["complete"]:
+        print(f"stopped: {data['reason']}", file=sys.stderr)
+        return EXIT_STOPPED
+    return EXIT_OK
+
+
+def cmd_diagram(args) -> int:
+    from drake_el.builder import build_diagram
+    from drake_el.results import write_diagram
+    from drake_el.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.max_depth < 0:
+        raise UsageError("--max-depth: must be >= 0")
+    args.output.mkdir(parents=True, exist_ok=True)
+    files = write_diagram(args.output, build_diagram(scenario).diagram, args.max_depth)
+    print(f"wrote {', '.join(files)} in {args.output}")
+    return EXIT_OK
+
+
+def cmd_check(args) -> int:
+    from drake_el.checks import failed_conditions, format_report, theory_report
+    from drake_el.scenario import load_scenario
+
+    report = theory_report(load_scenario(args.scenario))
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(format_report(report))
+    return EXIT_CONDITION if failed_conditions(report) else EXIT_OK
+
+
+def cmd_compare(args) -> int:
+    from drake_el.compare import compare
+    from drake_el.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    data = compare(args.output, scenario, t_final=args.t_final, jobs=args.jobs)
+    print(f"wrote {args.output / 'compare.md'} and compare.png")
+    for row in data["variants"]:
+        print(f"  {row['label']}: {row['ended']}")
+    return EXIT_OK
+
+
+COMMANDS = {
+    "simulate": cmd_simulate,
+    "reproduce": cmd_reproduce,
+    "diagram": cmd_diagram,
+    "check": cmd_check,
+    "compare": cmd_compare,
+}
+
+
+def main(argv=None) -> int:
+    from drake_el.errors import GraphError, ScenarioError
+
+    try:
+        args = build_parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except UsageError as e:
+        print(str(e), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (ScenarioError, GraphError) as e:
+        print(f"drake-el: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("drake-el: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as e:
+        print(f"drake-el: {e.strerror or e}: {e.filename or ''}".rstrip(": "), file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,287 @@
+"""The letter's simulation with HODO orders 1, 2, 3, and the claims report.
+
+Library code: no printing, no exit codes (cli.py does that).
+"""
+
+import copy
+import multiprocessing as mp
+import os
+import queue as queue_module
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from drake_el.results import CHOICES, machine_description, metrics, write_json, write_run
+from drake_el.scenario import Scenario, load_scenario, replace, validate
+from drake_el.simulate import Result, run
+
+
+def order_scenario(base: Scenario, order: int) -> Scenario:
+    """The scenario with an order-``order`` HODO whose gains are the first
+    ``order`` of the base gains (our choice: the letter gives K_i1..K_i3 only
+    for m = 3)."""
+    s = copy.deepcopy(base)
+    obs = s.observer
+    if order > len(obs.gain_matrices or obs.gains):
+        raise ValueError(f"observer: order {order} needs {order} gains")
+    s.observer.order = order
+    if obs.gain_matrices:
+        s.observer.gain_matrices = obs.gain_matrices[:order]
+    else:
+        s.observer.gains = list(obs.gains[:order])
+    return validate(s)
+
+
+def _worker(scenario: Scenario, t_final: float | None, key, progress_queue) -> Result:
+    last = [0.0]
+
+    def report(t):
+        now = time.monotonic()
+        if progress_queue is not None and (now - last[0] > 0.5):
+            last[0] = now
+            progress_queue.put((key, t))
+
+    return run(scenario, t_final=t_final, progress=report)
+
+
+def run_many(
+    scenarios: dict,
+    *,
+    t_final: float | None = None,
+    jobs: int | None = None,
+    progress: Callable[[object, float], None] | None = None,
+) -> dict:
+    """Runs several scenarios, in parallel processes when ``jobs`` > 1.
+    ``progress(key, t)`` receives the simulated time of each run."""
+    jobs = min(len(scenarios), jobs or os.cpu_count() or 1)
+    if jobs <= 1:
+        out = {}
+        for key, s in scenarios.items():
+            out[key] = run(
+                s, t_final=t_final, progress=(lambda t, k=key: progress(k, t)) if progress else None
+            )
+        return out
+    ctx = mp.get_context("spawn")
+    with ctx.Manager() as manager:
+        q = manager.Queue() if progress else None
+        with ctx.Pool(jobs) as pool:
+            pending = {
+                key: pool.apply_async(_worker, (s, t_final, key, q)) for key, s in scenarios.items()
+            }
+            while not all(p.ready() for p in pending.values()):
+                if q is not None:
+                    try:
+                        key, t = q.get(timeout=0.2)
+                        progress(key, t)
+                    except queue_module.Empty:
+                        pass
+                else:
+                    time.sleep(0.2)
+            return {key: p.get() for key, p in pending.items()}
+
+
+# ------------------------------------------------------------------ report
+
+
+def _fmt(x, digits=4) -> str:
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "n/a"
+    return f"{x:.{digits}g}"
+
+
+def tracking_window(result: Result, fraction: float = 0.1) -> tuple[float, float]:
+    """Largest |q_i - q_0| and |v_i - v_0| over the last ``fraction`` of the run."""
+    if result.t.size == 0:
+        return float("nan"), float("nan")
+    w = result.t >= result.t[-1] * (1 - fraction)
+    ep = np.abs(result.q[w] - result.q_leader[w][:, None, :]).max()
+    ev = np.abs(result.v[w] - result.v_leader[w][:, None, :]).max()
+    return float(ep), float(ev)
+
+
+def observer_error_tau11(result: Result) -> float:
+    """RMS of tau_11 - tau-hat_11 over the second half of the run."""
+    half = result.t >= 0.5 * result.t[-1]
+    e = result.tau[half, 0, 0] - result.tau_hat[half, 0, 0]
+    return float(np.sqrt(np.mean(e**2)))
+
+
+def claims_report(
+    by_order: dict[int, Result], zeno_probe: Result, checks: dict | None, date: str
+) -> tuple[str, list[dict]]:
+    """report.md: each claim of the letter beside what the runs measured."""
+    orders = sorted(by_order)
+    main = by_order[orders[-1]]
+    rows = []
+
+    # Claim 1: higher order, smaller observer error.
+    errs = {m: observer_error_tau11(by_order[m]) for m in orders}
+    errs_all = {m: float(np.mean(metrics(by_order[m])["rms_observer_error"])) for m in orders}
+    decreasing = all(errs[a] > errs[b] for a, b in zip(orders, orders[1:]))
+    rows.append(
+        dict(
+            claim="Fig. 3: the higher the HODO order, the smaller the observer error",
+            measured="RMS(tau_11 - tau-hat_11), 2nd half: "
+            + ", ".join(f"m={m}: {_fmt(errs[m])}" for m in orders)
+            + "; mean over followers and joints: "
+            + ", ".join(f"m={m}: {_fmt(errs_all[m])}" for m in orders),
+            verdict="holds" if decreasing else "does not hold",
+        )
+    )
+
+    # Claim 2: tracking errors converge to zero.
+    ep, ev = tracking_window(main)
+    m0 = metrics(main)
+    fp = max(m0["final_position_error"])
+    fv = max(m0["final_velocity_error"])
+    if ep < 1e-3 and ev < 1e-3:
+        verdict = "holds"
+    elif ep < 0.05:
+        verdict = (
+            f"holds approximately: errors stay within {_fmt(ep, 2)} rad and "
+            f"{_fmt(ev, 2)} rad/s, not zero (the held sign term chatters)"
+        )
+    else:
+        verdict = "does not hold"
+    rows.append(
+        dict(
+            claim="Fig. 4: position and velocity tracking errors converge to zero",
+            measured=f"max |q_i - q_0| over the last 10% of the run: {_fmt(ep)} rad; "
+            f"max |v_i - v_0|: {_fmt(ev)} rad/s; at t_final: {_fmt(fp)} rad, {_fmt(fv)} rad/s",
+            verdict=verdict if main.complete else f"run incomplete: {main.reason}",
+        )
+    )
+
+    # Claim 3: finitely many events, Zeno excluded (Theorem 3).
+    events = m0["events_per_follower"]
+    mins = m0["min_inter_event_time"]
+    saved = m0["fraction_of_1khz_samples_saved"]
+    mi = main.scenario.trigger.min_interval
+    probe = (
+        f"as written (min_interval 0): {zeno_probe.reason}"
+        if not zeno_probe.complete
+        else f"as written (min_interval 0): no pile-up within {_fmt(zeno_probe.t_reached)} s"
+    )
+    rows.append(
+        dict(
+            claim="Fig. 5 / Theorem 3: finitely many triggers in [0, 100 s], no Zeno behaviour",
+            measured=f"with min_interval {mi:g} s: events per follower {events}, min "
+            f"inter-event times {[_fmt(x) for x in mins]} s; {probe}",
+            verdict=(
+                "does not hold for the trigger as written; finite only with time "
+                "regularization, which bounds the count by construction"
+                if not zeno_probe.complete
+                else "holds in this run"
+            ),
+        )
+    )
+    rows.append(
+        dict(
+            claim="Event triggering reduces the update frequency",
+            measured="fraction of 1 kHz samples saved per follower: "
+            + ", ".join(_fmt(x, 3) for x in saved),
+            verdict="holds"
+            if min(x or 0 for x in saved) > 0.5
+            else "barely: most samples trigger (the threshold shrinks while the held terms drift)",
+        )
+    )
+
+    lines = [
+        "# drake_el reproduction of the letter's simulation",
+        "",
+        f"Run on {date}, {machine_description()}.",
+        f"Horizon {_fmt(main.t_reached)} s; trigger `{main.scenario.trigger.mode}`, "
+        f"switching `{main.scenario.controller.switching}`, min_interval {mi:g} s "
+        "(time regularization, not in the letter).",
+        "",
+        "| claim of the letter | measured here | verdict |",
+        "|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['claim']} | {r['measured']} | {r['verdict']} |")
+    lines += [
+        "",
+        "## Runs",
+        "",
+        "| order | complete | wall time [s] | events |",
+        "|---|---|---|---|",
+    ]
+    for m in orders:
+        r = by_order[m]
+        lines.append(
+            f"| {m} | {r.complete} | {_fmt(r.wall_time_s, 3)} | "
+            f"{metrics(r)['events_per_follower']} |"
+        )
+    if checks is not None:
+        from drake_el.checks import failed_conditions
+
+        failed = failed_conditions(checks)
+        lines += ["", "## Sufficient conditions of the letter (drake-el check)", ""]
+        lines += [f"- {f}" for f in failed] or ["- all hold"]
+    lines += ["", "## Choices", "", CHOICES, ""]
+    return "\n".join(lines), rows
+
+
+def reproduce(
+    outdir: Path,
+    *,
+    base: Scenario | None = None,
+    t_final: float | None = None,
+    orders=(1, 2, 3),
+    jobs: int | None = None,
+    progress: Callable[[object, float], None] | None = None,
+) -> dict:
+    """Runs the letter for each HODO order and writes Figs. 3-5, report.md
+    and summary.json into ``outdir``. Returns the summary."""
+    from drake_el import plots
+    from drake_el.builder import build_diagram
+    from drake_el.checks import add_run_measurements, theory_report
+    from drake_el.results import mark_started, write_diagram
+
+    base = load_scenario() if base is None else validate(base)
+    outdir = Path(outdir)
+    mark_started(outdir, "reproduce")
+    scenarios = {m: order_scenario(base, m) for m in orders}
+    by_order = run_many(scenarios, t_final=t_final, jobs=jobs, progress=progress)
+    zeno_probe = run(replace(base, **{"trigger.min_interval": 0.0}), t_final=1.0)
+
+    main_order = max(orders)
+    main = by_order[main_order]
+    m = metrics(main)
+    checks = add_run_measurements(
+        theory_report(scenarios[main_order]),
+        m["min_inter_event_time"],
+        m["events_per_follower"],
+        main.t_reached,
+    )
+    plots.save_figure(plots.observer_figure(by_order), outdir / "observer.png")
+    plots.save_figure(plots.tracking_figure(main), outdir / "tracking.png")
+    plots.save_figure(plots.triggers_figure(main), outdir / "triggers.png")
+    write_diagram(outdir, build_diagram(scenarios[main_order]).diagram)
+    for order, result in by_order.items():
+        write_run(outdir / f"order{order}", result, figures=False)
+    date = time.strftime("%Y-%m-%d")
+    report, rows = claims_report(by_order, zeno_probe, checks, date)
+    from drake_el.results import atomic_write_text
+
+    atomic_write_text(outdir / "report.md", report)
+    complete = all(r.complete for r in by_order.values())
+    data = {
+        "complete": complete,
+        "reason": "finished"
+        if complete
+        else "; ".join(f"order {k}: {r.reason}" for k, r in by_order.items() if not r.complete),
+        "t_final": main.t_reached,
+        "num_followers": main.num_followers,
+        **m,
+        "wall_time_s": {k: r.wall_time_s for k, r in by_order.items()},
+        "claims": rows,
+        "zeno_probe": {"complete": zeno_probe.complete, "reason": zeno_probe.reason},
+        "checks": checks,
+        "choices": CHOICES,
+        "stop_kinds": {k: r.stop_kind for k, r in by_order.items()},
+    }
+    write_json(outdir / "summary.json", data)
+    return data

@@ -1,0 +1,259 @@
+"""Result -> results folder: summary.json, trajectories.npz, events.csv,
+figures and the diagram export.
+
+Every file is written to a temporary name in the same folder and renamed
+into place, so a reader never sees a half-written file. ``mark_started``
+writes a summary with ``"complete": false`` before a run begins; the final
+summary replaces it only after every other file is in place.
+"""
+
+import contextlib
+import csv
+import io
+import json
+import math
+import os
+import platform
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from drake_el.simulate import Result
+
+CHOICES = (
+    "Choices where the letter is silent (see README): Fig. 2's graph is taken as a ring "
+    "1->2->3->4->1 with unit weights and the leader pinning followers 1 and 3; arms are "
+    "uniform rods (nominal 1 kg, 1 m), actual masses (1.2, 1.1), (0.9, 1.2), (1.1, 0.9), "
+    "(1.3, 1.25); the HODO is a 1 ms zero-order hold; min_interval (time regularization) "
+    "defaults to 1 ms, which the letter does not have."
+)
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode())
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    return x
+
+
+def write_json(path: Path, data: dict) -> None:
+    atomic_write_text(path, json.dumps(_jsonable(data), indent=2) + "\n")
+
+
+def mark_started(outdir: Path, what: str) -> None:
+    """A placeholder summary: the folder is incomplete until replaced."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    write_json(
+        outdir / "summary.json",
+        {"complete": False, "reason": f"{what} started and has not finished"},
+    )
+
+
+def machine_description() -> str:
+    return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+# ----------------------------------------------------------------- metrics
+
+
+def metrics(result: Result) -> dict:
+    """The per-follower numbers of summary.json."""
+    N = result.num_followers
+    events = [len(e) for e in result.events]
+    mins, medians = [], []
+    for i in range(N):
+        iet = result.inter_event_times(i)
+        mins.append(float(iet.min()) if iet.size else None)
+        medians.append(float(np.median(iet)) if iet.size else None)
+    if result.t.size:
+        ep = np.abs(result.q[-1] - result.q_leader[-1][None, :]).max(axis=1)
+        ev = np.abs(result.v[-1] - result.v_leader[-1][None, :]).max(axis=1)
+        half = result.t >= 0.5 * result.t[-1]
+        err = result.tau[half] - result.tau_hat[half]
+        rms_obs = np.sqrt(np.mean(err**2, axis=(0, 2)))
+        pos = result.q - result.q_leader[:, None, :]
+        rms_track = np.sqrt(np.mean(pos**2, axis=(0, 2)))
+    else:
+        ep = ev = rms_obs = rms_track = np.full(N, np.nan)
+    t_span = result.t_reached
+    samples = t_span / 1e-3 if t_span > 0 else float("nan")
+    saved = [1.0 - e / samples if samples == samples and samples > 0 else None for e in events]
+    return {
+        "events_per_follower": events,
+        "min_inter_event_time": mins,
+        "median_inter_event_time": medians,
+        "fraction_of_1khz_samples_saved": saved,
+        "final_position_error": ep.tolist(),
+        "final_velocity_error": ev.tolist(),
+        "rms_position_error": rms_track.tolist(),
+        "rms_observer_error": rms_obs.tolist(),
+    }
+
+
+def summary(result: Result, checks: dict | None) -> dict:
+    s = result.scenario
+    from drake_el.scenario import to_dict
+
+    return {
+        "complete": result.complete,
+        "reason": result.reason,
+        "stop_kind": result.stop_kind,
+        "t_final": s.t_final if result.complete else result.t_reached,
+        "t_requested": None,  # filled by the caller when it differs from the scenario
+        "t_reached": result.t_reached,
+        "num_followers": result.num_followers,
+        **metrics(result),
+        "wall_time_s": result.wall_time_s,
+        "trigger": {
+            "mode": s.trigger.mode,
+            "min_interval": s.trigger.min_interval,
+            "switching": s.controller.switching,
+            "note": "min_interval > 0 is time regularization, not in the letter"
+            if s.trigger.min_interval > 0
+            else "no time regularization (the letter as written)",
+        },
+        "stats": result.stats,
+        "checks": checks,
+        "choices": CHOICES,
+        "machine": machine_description(),
+        "scenario": to_dict(s),
+    }
+
+
+# ------------------------------------------------------------------- files
+
+
+def write_trajectories(path: Path, result: Result) -> None:
+    buf = io.BytesIO()
+    np.savez_compressed(
+        buf,
+        t=result.t,
+        q=result.q,
+        v=result.v,
+        u=result.u,
+        tau=result.tau,
+        tau_hat=result.tau_hat,
+        q_leader=result.q_leader,
+        v_leader=result.v_leader,
+    )
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def write_events(path: Path, result: Result) -> None:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["follower", "time"])
+    for i, ev in enumerate(result.events):
+        for t in ev:
+            w.writerow([i + 1, repr(float(t))])
+    atomic_write_text(path, buf.getvalue())
+
+
+_GRAPHVIZ_ID = re.compile(r"(?<![A-Za-z0-9_])(clusters|cluster|s|_)(\d+)")
+
+
+def stable_graphviz(diagram, max_depth: int = 1) -> str:
+    """Drake's Graphviz text with its run-dependent system ids renumbered in
+    order of appearance, so that the export is the same on every run."""
+    text = diagram.GetGraphvizString(max_depth=max_depth)
+    ids: dict[str, int] = {}
+
+    def renumber(m):
+        new = ids.setdefault(m.group(2), len(ids))
+        return f"{m.group(1)}{new}"
+
+    lines = _GRAPHVIZ_ID.sub(renumber, text).splitlines()
+    # Edges come out in pointer order: sort each run of edge lines.
+    out, run = [], []
+    for line in lines + [""]:
+        if " -> " in line:
+            run.append(line)
+            continue
+        out += sorted(run)
+        run = []
+        out.append(line)
+    return "\n".join(out[:-1]) + "\n"
+
+
+def write_diagram(outdir: Path, diagram, max_depth: int = 1) -> list[str]:
+    """diagram.dot, and diagram.svg when Graphviz's ``dot`` is installed."""
+    dot = stable_graphviz(diagram, max_depth)
+    atomic_write_text(Path(outdir) / "diagram.dot", dot)
+    written = ["diagram.dot"]
+    exe = shutil.which("dot")
+    if exe:
+        proc = subprocess.run([exe, "-Tsvg"], input=dot.encode(), capture_output=True, timeout=60)
+        if proc.returncode == 0:
+            atomic_write_bytes(Path(outdir) / "diagram.svg", proc.stdout)
+            written.append("diagram.svg")
+    return written
+
+
+def write_run(
+    outdir: Path,
+    result: Result,
+    checks: dict | None = None,
+    *,
+    figures: bool = True,
+    diagram=None,
+    extra: dict | None = None,
+) -> dict:
+    """Writes every file of a single run; summary.json last. Returns the summary."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    write_trajectories(outdir / "trajectories.npz", result)
+    write_events(outdir / "events.csv", result)
+    files = ["trajectories.npz", "events.csv"]
+    if figures:
+        from drake_el import plots
+
+        for name, fig in (
+            ("observer.png", plots.observer_figure({result.scenario.observer.order: result})),
+            ("tracking.png", plots.tracking_figure(result)),
+            ("triggers.png", plots.triggers_figure(result)),
+        ):
+            plots.save_figure(fig, outdir / name)
+            files.append(name)
+    if diagram is not None:
+        files += write_diagram(outdir, diagram)
+    data = summary(result, checks)
+    data["files"] = files
+    if extra:
+        data.update(extra)
+    write_json(outdir / "summary.json", data)
+    return data
