@@ -12,6 +12,7 @@ m l^2 / 12 about it).
 checks it against the plant to 1e-10.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -170,15 +171,35 @@ class TwoLinkNominalModel:
         return self.coriolis(q, v) + self.gravity(q)
 
     def mass_and_bias(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.mass_matrix(q), self.bias(q, v)
+        """M and C v + G in one pass over Python floats (the hot path)."""
+        k = self.k
+        q1, q2 = float(q[0]), float(q[1])
+        v1, v2 = float(v[0]), float(v[1])
+        c2, s2 = math.cos(q2), math.sin(q2)
+        c12 = math.cos(q1 + q2)
+        m12 = k.t2 + k.t3 * c2
+        h = k.t3 * s2
+        g2 = k.t5 * k.g * c12
+        M = np.array([[k.t1 + k.t2 + 2 * k.t3 * c2, m12], [m12, k.t2]])
+        b = np.array(
+            [-h * (2 * v1 * v2 + v2 * v2) + k.t4 * k.g * math.cos(q1) + g2, h * v1 * v1 + g2]
+        )
+        return M, b
 
     def f(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         M, b = self.mass_and_bias(q, v)
-        return -np.linalg.solve(M, b)
+        return -_solve2(M, b)
 
     def nominal_acceleration(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
         M, b = self.mass_and_bias(q, v)
-        return np.linalg.solve(M, u - b)
+        return _solve2(M, u - b)
+
+
+def _solve2(M: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """M^-1 r for a symmetric positive definite 2 x 2 M (Cramer's rule)."""
+    a, b, d = M[0, 0], M[0, 1], M[1, 1]
+    det = a * d - b * b
+    return np.array([(d * r[0] - b * r[1]) / det, (a * r[1] - b * r[0]) / det])
 
 
 def two_link_mass_bounds(params: ArmParameters) -> tuple[float, float]:

@@ -5,6 +5,7 @@ Notation: n joints; ``M`` is the nominal inertia matrix M-hat_i(q) = g_i^-1,
 g_i^-1 f_i = -bias (eq. (3)).
 """
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -59,7 +60,11 @@ def held_terms(
 ) -> np.ndarray:
     """The terms of eq. (9) at one instant, stacked (see HELD_TERMS):
     [g^-1 x_i2, g^-1 s_i, g^-1 sign(s_i), g^-1 f_i, g^-1 tau-hat_i]."""
-    return np.concatenate((M @ v, M @ s, M @ switch, -bias, M @ tau_hat))
+    out = np.empty(5 * v.shape[0])
+    terms = out.reshape(5, -1)
+    terms[[0, 1, 2, 4]] = (M @ np.array([v, s, switch, tau_hat]).T).T
+    terms[3] = -bias
+    return out
 
 
 def control_from_held_terms(held: np.ndarray, kappa: float, k1: float, k2: float) -> np.ndarray:
@@ -89,10 +94,10 @@ def trigger_function(
     (both as built by :func:`held_terms`); the errors e_i1..e_i5 of eq. (9)
     are ``held - current``."""
     n = held.shape[0] // 5
-    e = (held - current).reshape(5, n)
-    norms = np.sqrt(np.einsum("ij,ij->i", e, e))
+    e = held - current
+    norms = np.sqrt((e * e).reshape(5, n).sum(axis=1)).tolist()
     weighted = p.kappa * norms[0] + p.k1 * norms[1] + p.k2 * norms[2] + norms[3] + norms[4]
-    return float(p.gain * weighted - 0.5 * p.sigma * np.sqrt(s @ s) - p.a * np.exp(-p.c * t))
+    return p.gain * weighted - 0.5 * p.sigma * math.sqrt(float(s @ s)) - p.a * math.exp(-p.c * t)
 
 
 def observer_estimates(z: np.ndarray, v: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:
@@ -117,6 +122,25 @@ def observer_rates(
         nxt = est[(j + 1) * n : (j + 2) * n] if j + 1 < m else 0.0
         rates[j * n : (j + 1) * n] = -gains[j] @ innovation + nxt
     return rates
+
+
+def observer_rate_matrices(
+    gains: Sequence[np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (5) is linear in (z, v, f + g u): dz/dt = Az z + Bv v + Ba (f + g u).
+
+    With Kc = [K_1; ...; K_m], E1 z = z_1 and S the block shift
+    (S est)_j = est_{j+1} (0 for j = m): est = z + Kc v, so
+    Az = S - Kc E1, Bv = S Kc - Kc K_1, Ba = -Kc.
+    """
+    m = len(gains)
+    n = gains[0].shape[0]
+    Kc = np.vstack(gains)
+    S = np.zeros((m * n, m * n))
+    for j in range(m - 1):
+        S[j * n : (j + 1) * n, (j + 1) * n : (j + 2) * n] = np.eye(n)
+    E1 = np.hstack([np.eye(n), np.zeros((n, (m - 1) * n))])
+    return S - Kc @ E1, S @ Kc - Kc @ gains[0], -Kc
 
 
 def observer_initial_state(v0: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:

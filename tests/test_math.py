@@ -151,3 +151,15 @@ def test_mass_bounds_closed_form_and_search_agree():
     np.testing.assert_allclose(lo, 0.0663, atol=1e-4)
     slo, shi = arms.mass_matrix_bounds(arms.PlantNominalModel(arms.make_two_link_arm(params)), 2)
     np.testing.assert_allclose([slo, shi], [lo, hi], rtol=1e-6)
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 4])
+def test_observer_rate_matrices_equal_eq5(m):
+    rng = np.random.default_rng(m)
+    gains = [np.diag(rng.uniform(1, 50, 2)) for _ in range(m)]
+    Az, Bv, Ba = laws.observer_rate_matrices(gains)
+    for _ in range(5):
+        z, v, acc = rng.normal(size=2 * m), rng.normal(size=2), rng.normal(size=2)
+        np.testing.assert_allclose(
+            Az @ z + Bv @ v + Ba @ acc, laws.observer_rates(z, v, acc, gains), atol=1e-10
+        )

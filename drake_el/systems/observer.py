@@ -48,6 +48,13 @@ class HighOrderDisturbanceObserver(LeafSystem):
         self._gains = [np.array(K, dtype=float).reshape(n, n) for K in gains]
         self._n, self._m = n, m
         self._period = float(period)
+        Az, Bv, Ba = laws.observer_rate_matrices(self._gains)
+        if self._period > 0:  # forward Euler: z+ = (I + T Az) z + T Bv v + T Ba (f + g u)
+            T = self._period
+            self._Phi, self._Gv, self._Ga = np.eye(m * n) + T * Az, T * Bv, T * Ba
+        else:
+            self._Phi, self._Gv, self._Ga = Az, Bv, Ba
+        self._K1 = self._gains[0]
         v0 = np.zeros(n) if initial_velocity is None else np.asarray(initial_velocity, float)
         z0 = laws.observer_initial_state(v0, self._gains)
 
@@ -94,12 +101,14 @@ class HighOrderDisturbanceObserver(LeafSystem):
             return context.get_continuous_state_vector().CopyToVector()
         return context.get_discrete_state(self._z_index).value()
 
-    def _rates(self, context) -> np.ndarray:
+    def _affine_map(self, context) -> np.ndarray:
+        """Phi z + Gv v + Ga (f + g u): the rates of eq. (5) (continuous) or
+        the forward-Euler update of z (discrete)."""
         x = self._state_input.Eval(context)
         u = self._control_input.Eval(context)
-        q, v = x[: self._n], x[self._n :]
-        accel = self._model.nominal_acceleration(q, v, u)
-        return laws.observer_rates(self._z(context), v, accel, self._gains)
+        n = self._n
+        accel = self._model.nominal_acceleration(x[:n], x[n:], u)
+        return self._Phi @ self._z(context) + self._Gv @ x[n:] + self._Ga @ accel
 
     # -- callbacks
     def _initialize(self, context, state):
@@ -111,15 +120,12 @@ class HighOrderDisturbanceObserver(LeafSystem):
             state.get_mutable_discrete_state(self._z_index).set_value(z0)
 
     def _discrete_update(self, context, discrete_state):
-        z = self._z(context)
-        discrete_state.get_mutable_vector(self._z_index).set_value(
-            z + self._period * self._rates(context)
-        )
+        discrete_state.get_mutable_vector(self._z_index).set_value(self._affine_map(context))
 
     def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802
         if self._z_index is not None:  # discrete observer: no continuous state
             return
-        derivatives.get_mutable_vector().SetFromVector(self._rates(context))
+        derivatives.get_mutable_vector().SetFromVector(self._affine_map(context))
 
     def _calc_all(self, context, output: BasicVector):
         v = self._state_input.Eval(context)[self._n :]
@@ -127,4 +133,4 @@ class HighOrderDisturbanceObserver(LeafSystem):
 
     def _calc_estimate(self, context, output: BasicVector):
         v = self._state_input.Eval(context)[self._n :]
-        output.SetFromVector(self._z(context)[: self._n] + self._gains[0] @ v)
+        output.SetFromVector(self._z(context)[: self._n] + self._K1 @ v)
