@@ -180,7 +180,7 @@ def test_controller_forced_update_samples_eq11():
     u = M @ (-0.1 * v - 0.9 * s - 1.2 * np.sign(s) - MODEL.f(q, v) - np.array(tau_hat))
     np.testing.assert_allclose(ctl.get_control_output_port().Eval(ctx), u, rtol=1e-12)
     np.testing.assert_allclose(ctx.get_discrete_state(0).value(), held)
-    np.testing.assert_allclose(ctl.get_trigger_output_port().Eval(ctx), [1.5, 1.0])
+    np.testing.assert_allclose(ctl.get_trigger_output_port().Eval(ctx), [1.5, 1.0, 1.5])
     # Right after a sample every error is zero: h = -sigma/2 |s| - a e^{-ct}.
     h = ctl.get_trigger_function_output_port().Eval(ctx)[0]
     np.testing.assert_allclose(h, -0.15 * np.linalg.norm(s) - np.exp(-0.75), rtol=1e-12)
@@ -202,16 +202,34 @@ def test_controller_witness_value_on_both_sides():
     )
 
 
-def test_controller_blackout_makes_guard_negative_and_hides_witness():
+@pytest.mark.parametrize(
+    "t_last, min_interval, period, end",
+    [(0.0, 0.01, 0.001, 0.01), (0.0123, 0.001, 0.001, 0.014), (0.5, 0.0025, 0.001, 0.503)],
+)
+def test_blackout_ends_on_the_check_grid(t_last, min_interval, period, end):
+    ctl, _ = make_controller(min_interval=min_interval, period=period)
+    np.testing.assert_allclose(ctl.blackout_end(t_last), end, rtol=1e-12)
+
+
+def test_controller_blackout_makes_guard_negative():
     ctl, ctx = make_controller(min_interval=0.01)
     fix_controller_inputs(ctl, ctx, x=X + [0, 0, 0.5, 0.5], local=(0.2, -0.1, 0.8, 0.9))
-    ctx.SetDiscreteState(2, [0.0, 0.0])  # last event at t = 0
-    ctx.SetTime(0.005)
-    assert ctl._guard(ctx) < 0
-    assert ctl.GetWitnessFunctions(ctx) == []
-    ctx.SetTime(0.02)
+    ctx.SetDiscreteState(2, [0.0, 0.0, 0.009])  # last event at t = 0, last check 9 ms
+    for t in (0.005, 0.01, 0.0101):  # silent until the check at 10 ms has run
+        ctx.SetTime(t)
+        assert ctl._guard(ctx) < 0
+    ctx.SetDiscreteState(2, [0.0, 0.0, 0.01])
     assert ctl._guard(ctx) > 0
-    assert len(ctl.GetWitnessFunctions(ctx)) == 1
+    # The periodic check: nothing at t < 0.01 (but it records itself), an
+    # event at t = 0.01.
+    updated = ctl.AllocateDiscreteVariables()
+    ctx.SetDiscreteState(2, [0.0, 0.0, 0.0])
+    ctx.SetTime(0.009)
+    ctl._on_check(ctx, updated)
+    np.testing.assert_allclose(updated.get_vector(2).value(), [0.0, 0.0, 0.009])
+    ctx.SetTime(0.01)
+    ctl._on_check(ctx, updated)
+    np.testing.assert_allclose(updated.get_vector(2).value(), [0.01, 1.0, 0.01])
 
 
 def test_controller_continuous_mode_has_no_hold():
@@ -285,7 +303,7 @@ def test_witness_event_fires_when_h_reaches_zero():
         lo, hi = (mid, hi) if h(mid) < 0 else (lo, mid)
     t_star = 0.5 * (lo + hi)
     assert 0.01 < t_star < 1.0
-    t_k, count = _tiny_loop(ctl, traj, t_star + 0.5 * t_star * 0.05)
+    t_k, count, _ = _tiny_loop(ctl, traj, t_star + 0.5 * t_star * 0.05)
     assert count == 1
     np.testing.assert_allclose(t_k, t_star, atol=1e-6)
 
@@ -296,7 +314,7 @@ def test_periodic_checks_only_on_the_grid():
     traj = PiecewisePolynomial.FirstOrderHold(
         [0.0, 10.0], np.column_stack([np.r_[0, 0, s0], np.r_[0, 0, s0 + 10 * d]])
     )
-    t_k, count = _tiny_loop(ctl, traj, 2.0)
+    t_k, count, _ = _tiny_loop(ctl, traj, 2.0)
     assert count >= 1
     np.testing.assert_allclose(t_k / 0.01, np.round(t_k / 0.01), atol=1e-9)
 

@@ -1,5 +1,7 @@
 """The event-triggered distributed sliding-mode controller, eqs. (8)-(11)."""
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import (
     BasicVector,
@@ -30,21 +32,28 @@ class EventTriggeredSlidingModeController(LeafSystem):
         - trigger_function
 
     Inputs: x_i = [q_i; v_i]; [x_i1r; x_i2r] of eq. (7); tau-hat_i.
-    ``control`` is u_i; ``trigger`` is [t_k, number of events]; the
+    ``control`` is u_i; ``trigger`` is [t_k, number of events, time of the
+    last periodic check]; the
     ``trigger_function`` output is h_i(t) (for logging and tests).
 
     Discrete state (zero-order hold), four groups:
       ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
       ``u``      u_i(t_k) of eq. (11);
-      ``trigger`` [t_k, events so far] (the sample at t = 0 is not counted);
+      ``trigger`` [t_k, events so far (the sample at t = 0 is not counted),
+                 time of the last periodic check];
       ``recent`` the last ``zeno_events`` event times (Zeno detection).
 
     Trigger modes (``trigger.mode``):
       ``witness``    h_i is a witness function (negative then non-negative);
-                     its UnrestrictedUpdateEvent re-samples (the letter);
-      ``periodic``   h_i is checked every ``trigger.period``;
+                     its UnrestrictedUpdateEvent re-samples (the letter). A
+                     jump of h_i to >= 0 that no witness can see (the end of
+                     the blackout, a zero-order-hold update of tau-hat) is
+                     taken by a periodic check every ``trigger.period``;
+      ``periodic``   h_i is checked every ``trigger.period`` only;
       ``continuous`` nothing is held: u_i uses the current values.
-    No event comes sooner than ``trigger.min_interval`` after the last one.
+    No event comes sooner than ``trigger.min_interval`` after the last one:
+    the blackout lasts until the first check time at or after
+    t_k + min_interval (see :meth:`blackout_end`).
     An event that would make ``zeno_events`` events fall within
     ``zeno_window`` seconds raises :class:`drake_el.errors.ZenoError`.
     """
@@ -88,7 +97,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
         self._held_index = self.DeclareDiscreteState(5 * n)
         self._u_index = self.DeclareDiscreteState(n)
-        self._trigger_index = self.DeclareDiscreteState(2)
+        self._trigger_index = self.DeclareDiscreteState(3)
         self._recent_index = self.DeclareDiscreteState(np.full(self._zeno_events, -np.inf))
 
         if self._mode == "continuous":
@@ -112,6 +121,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
             self.DeclareForcedUnrestrictedUpdateEvent(self._on_forced)
 
         self._witness = None
+        self._witnesses = []
+        self._check_period = float(trigger.period)
         if self._mode == "witness":
             self._witness = self.MakeWitnessFunction(
                 "h_i",
@@ -119,16 +130,14 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 self._guard,
                 UnrestrictedUpdateEvent(self._on_witness),
             )
-            # h_i can also become non-negative by a jump: the end of the
-            # min_interval blackout, a zero-order-hold update of tau-hat, or a
-            # sign flip exactly at a step boundary. No witness can see a jump
-            # at the start of a step, so every step boundary checks h_i too.
-            # (An unrestricted update: after one, Drake re-asks for the active
-            # witness functions, which DoGetWitnessFunctions needs.)
-            self.DeclarePerStepUnrestrictedUpdateEvent(self._on_step_check)
-        elif self._mode == "periodic":
+            self._witnesses = [self._witness]
+        if self._mode in ("witness", "periodic"):
+            # Periodic mode: the only check. Witness mode: h_i can also become
+            # non-negative by a jump no witness sees at the start of a step
+            # (the end of the blackout, a zero-order-hold update of tau-hat);
+            # the same check every trigger.period takes those events.
             self.DeclarePeriodicDiscreteUpdateEvent(
-                float(trigger.period), float(trigger.period), self._on_boundary_check
+                self._check_period, self._check_period, self._on_check
             )
 
     # -- port handles
@@ -176,17 +185,34 @@ class EventTriggeredSlidingModeController(LeafSystem):
         """h_i(t) of eq. (10), through the cached trigger_function output."""
         return self._h_output.Eval(context)[0]
 
-    def _in_blackout(self, context, closed: bool) -> bool:
-        """Whether t lies in [t_k, t_k + min_interval) (or the closed interval)."""
+    def blackout_end(self, t_last: float) -> float:
+        """The first check time (a multiple of trigger.period) at or after
+        t_k + min_interval: no event comes before it. The witness is silent
+        until then, so an event due at the blackout's end is taken by the
+        periodic check, on its grid, without a witness isolation search."""
+        if self._min_interval <= 0:
+            return t_last
+        P = self._check_period
+        return P * math.ceil((t_last + self._min_interval) / P - 1e-9)
+
+    def _in_blackout(self, context) -> bool:
+        """For the periodic check: t < blackout_end."""
         if self._min_interval <= 0:
             return False
-        elapsed = context.get_time() - context.get_discrete_state(self._trigger_index).value()[0]
-        # A relative tolerance absorbs the rounding of t_k + min_interval
-        # against Drake's periodic grid (k * period).
-        tol = 1e-9 * self._min_interval
-        if closed:
-            return elapsed <= self._min_interval + tol
-        return elapsed < self._min_interval - tol
+        t_end = self.blackout_end(context.get_discrete_state(self._trigger_index).value()[0])
+        return context.get_time() < t_end - 1e-9 * self._check_period
+
+    def _witness_silent(self, context) -> bool:
+        """For the witness: silent until the periodic check at blackout_end
+        has run. At blackout_end itself the step that ends there must not
+        see h_i (a jump exactly at the end of a step breaks Drake's witness
+        isolation); the step that starts there sees h_i after the check and
+        after any zero-order-hold update made at that instant."""
+        if self._min_interval <= 0:
+            return False
+        t_last, _, t_check = context.get_discrete_state(self._trigger_index).value()
+        t_end = self.blackout_end(t_last) - 1e-9 * self._check_period
+        return context.get_time() < t_end or t_check < t_end
 
     def _sample(self, context, discrete, count_event: bool) -> None:
         """Re-samples eq. (9)'s terms and u_i (eq. (11)) into ``discrete``
@@ -200,7 +226,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         )
         info = context.get_discrete_state(self._trigger_index).value()
         count = info[1] + (1.0 if count_event else 0.0)
-        discrete.get_mutable_vector(self._trigger_index).set_value([t, count])
+        discrete.get_mutable_vector(self._trigger_index).set_value([t, count, t])
         if count_event:
             recent = np.roll(context.get_discrete_state(self._recent_index).value(), -1)
             recent[-1] = t
@@ -215,8 +241,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
     def _guard(self, context) -> float:
         """The witness value: h_i, or its (negative) threshold in the closed
-        blackout [t_k, t_k + min_interval] (the boundary check fires there)."""
-        if self._in_blackout(context, closed=True):
+        blackout [t_k, blackout_end] (the periodic check takes over there)."""
+        if self._witness_silent(context):
             p = self.params
             return -p.a * np.exp(-p.c * context.get_time()) - 1e-12
         return self._h(context)
@@ -228,24 +254,17 @@ class EventTriggeredSlidingModeController(LeafSystem):
     def _on_witness(self, context, event, state):
         self._sample(context, state.get_mutable_discrete_state(), count_event=True)
 
-    def _on_step_check(self, context, state):
-        return self._on_boundary_check(context, state.get_mutable_discrete_state())
-
-    def _on_boundary_check(self, context, discrete_state):
-        """At a step boundary (witness mode) or every period (periodic mode):
-        an event when h_i >= 0 outside the blackout."""
-        if self._in_blackout(context, closed=False) or self._h(context) < 0:
-            return EventStatus.DidNothing()
+    def _on_check(self, context, discrete_state):
+        """Every trigger.period: an event when h_i >= 0 outside the blackout."""
+        if self._in_blackout(context) or self._h(context) < 0:
+            info = discrete_state.get_mutable_vector(self._trigger_index)
+            info.SetAtIndex(2, context.get_time())  # the check ran (see _witness_silent)
+            return EventStatus.Succeeded()
         self._sample(context, discrete_state, count_event=True)
         return EventStatus.Succeeded()
 
     def DoGetWitnessFunctions(self, context):  # noqa: N802 (Drake's name)
-        # Inactive while the blackout lasts at the start of a step: the
-        # blackout's end is a jump the boundary check handles, and it must
-        # not cost a witness isolation search.
-        if self._witness is None or self._in_blackout(context, closed=True):
-            return []
-        return [self._witness]
+        return self._witnesses
 
     def _calc_continuous_control(self, context, output: BasicVector):
         current, _ = self._current(context)
