@@ -5,8 +5,8 @@ tests/reference_model.py writes the letter's closed loop (plant (1), HODO
 the letter and NOTES.md alone; here it is checked on its own and then
 compared with ``drake_el.simulate.run`` in trigger mode ``continuous``.
 
-Drake side: runge_kutta5 at accuracy 1e-8 (max_step left at the default
-1e-3) is the fastest of runge_kutta3, runge_kutta5 and radau3 here. Measured
+Drake side: runge_kutta5 at accuracy 1e-8 (max_step 0.01; with the default
+1e-3 the errors were as below, 3x slower) is the fastest of runge_kutta3, runge_kutta5 and radau3 here. Measured
 max abs errors against the reference (on a loaded 2-core machine):
 
   letter, 4 followers, 10 s   runge_kutta5 (28-34 s): q 8.4e-8, v 1.1e-7,
@@ -40,6 +40,7 @@ CONTINUOUS = {
     "observer.period": 0.0,
     "simulation.accuracy": 1e-8,
     "simulation.integrator": "runge_kutta5",
+    "simulation.max_step": 0.01,  # error control at 1e-8 sets the steps; 3x faster than 1 ms
     "simulation.log_period": 0.01,
 }
 
