@@ -138,12 +138,24 @@ def lemma1_report(adjacency, pinning) -> dict:
     out = {"H": H, "H_nonsingular": False, "T": None, "W_diagonal": None, "R": None,
            "W_positive_definite": False, "R_positive_definite": False,
            "lambda_min_R": None, "norm_WH": None, "repaired_W": None, "note": ""}
+    extra_note = ""
     try:
         lem = graph.lemma1(H)
     except graph.GraphError as e:
-        out["H_nonsingular"] = "singular" not in str(e)
-        out["note"] = f"{e}; Lemma 1's quantities are undefined."
-        return _plain(out)
+        lem = None
+        if "singular" in str(e) and np.linalg.cond(H) < 1e12:
+            # graph.lemma1 tests |det H| against a fixed threshold, which
+            # small but well-conditioned H (e.g. 0.02 I_8) fail.
+            try:
+                lem = _lemma1_numpy(H)
+                extra_note = (" (computed here: graph.lemma1's determinant test called this "
+                              "well-conditioned H singular)")
+            except graph.GraphError as e2:
+                e = e2
+        if lem is None:
+            out["H_nonsingular"] = "singular" not in str(e)
+            out["note"] = f"{e}; Lemma 1's quantities are undefined."
+            return _plain(out)
     out.update(
         H_nonsingular=True,
         T=lem.T,
@@ -155,16 +167,38 @@ def lemma1_report(adjacency, pinning) -> dict:
         norm_WH=lem.norm_WH,
     )
     if lem.R_positive_definite:
-        out["note"] = "H nonsingular, W and R positive definite, as Lemma 1 states."
+        out["note"] = "H nonsingular, W and R positive definite, as Lemma 1 states" + extra_note
     else:
         out["repaired_W"] = lemma1_repaired_W(H)
         out["note"] = (
             "R = WH + H^T W is NOT positive definite although Assumption 1 holds: Lemma 1's "
             "claim fails for this graph, and Theorem 2's k1 bound has no meaning. A diagonal "
             "W' = diag(xi_i / t_i), xi = H^-T 1, always gives W'H + H^T W' > 0 (shown under "
-            "repaired_W for reference; it is not the letter's W)."
+            "repaired_W for reference; it is not the letter's W)" + extra_note + "."
         )
     return _plain(out)
+
+
+def _lemma1_numpy(H: np.ndarray) -> graph.Lemma1:
+    """Lemma 1's T, W, R for a nonsingular H (same quantities as
+    :func:`drake_el.graph.lemma1`, with a condition-number test for
+    singularity instead of a determinant threshold)."""
+    H = np.asarray(H, dtype=float)
+    if np.linalg.cond(H) >= 1e12:
+        raise graph.GraphError("Lemma 1: H = L + B is singular")
+    T = np.linalg.solve(H, np.ones(H.shape[0]))
+    if np.any(T <= 0):
+        raise graph.GraphError("Lemma 1: T = H^-1 1 has a non-positive entry")
+    W = np.diag(1.0 / T)
+    R = W @ H + H.T @ W
+    eig_R = np.linalg.eigvalsh(0.5 * (R + R.T))
+    return graph.Lemma1(
+        T=T, W=W, R=R,
+        W_positive_definite=bool(np.all(np.diag(W) > 0)),
+        R_positive_definite=bool(eig_R.min() > 0),
+        lambda_min_R=float(eig_R.min()),
+        norm_WH=float(np.linalg.norm(W @ H, 2)),
+    )
 
 
 def lemma1_repaired_W(H: np.ndarray) -> dict:
@@ -987,7 +1021,7 @@ def add_run_measurements(report: dict, min_inter_event_times: Sequence[float | N
                      "events_per_second": int(k) / t_final if t_final > 0 else None})
         if dt is not None and dt <= 0:
             zero.append(i)
-        if dt is not None and floor > 0 and dt <= floor * (1 + 1e-6) + 1e-12:
+        if dt is not None and floor > 0 and 0 < dt <= floor * (1 + 1e-6) + 1e-12:
             at_floor.append(i)
     measured_mins = [r["min_inter_event_time"] for r in rows
                      if r["min_inter_event_time"] is not None]
@@ -1052,7 +1086,7 @@ def failed_conditions(report: dict) -> list[str]:
         k1 = t2["k1"]
         if not k1["holds"]:
             if k1["bound"] is None:
-                out.append(f"Theorem 2: no k1 satisfies k1 > (2 sigma + ||WH||^2)/lambda_min(R) "
+                out.append("Theorem 2: no k1 satisfies k1 > (2 sigma + ||WH||^2)/lambda_min(R) "
                            "since lambda_min(R) <= 0")
             else:
                 out.append(f"Theorem 2: k1 = {_g(k1['value'])} <= {_g(k1['bound'])} = "
@@ -1169,7 +1203,8 @@ def format_report(report: dict) -> str:
                      + ("holds" if r["holds"] else "FAILS") + f" (margin {_g(r['margin'])}).")
 
     tp = report["trigger_parameters"]
-    parts = [f"{k} = {_g(tp[k]['value'])} ({'ok' if tp[k]['holds'] else 'outside ' + tp[k]['range']})"
+    parts = [f"{k} = {_g(tp[k]['value'])} "
+             + ("(ok)" if tp[k]["holds"] else f"(outside {tp[k]['range']})")
              for k in ("sigma", "a", "c", "kappa")]
     L += ["", "Trigger parameters of eq. (10): " + ", ".join(parts) + "."]
     if "note" in tp.get("c", {}):
@@ -1182,8 +1217,8 @@ def format_report(report: dict) -> str:
     L.append("  " + t3["note"])
     m = t3.get("measured")
     if m:
-        per = ", ".join(f"{r['follower']}: {r['events']} events, min {_g(r['min_inter_event_time'])} s"
-                        for r in m["followers"])
+        per = "; ".join(f"follower {r['follower']}: {r['events']} events, "
+                        f"min {_g(r['min_inter_event_time'])} s" for r in m["followers"])
         L.append(f"  Measured over {_g(m['t_final'])} s: {per}.")
         L.append("  " + m["verdict"])
     else:

@@ -1,0 +1,474 @@
+"""Tests of drake_el.checks (the theory report), against values computed by hand."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from drake_el import arms, checks, laws
+from drake_el.scenario import (
+    ArmParameters,
+    LeaderConfig,
+    ScenarioError,
+    load_scenario,
+    replace,
+)
+
+
+@pytest.fixture(scope="module")
+def letter():
+    return load_scenario()
+
+
+@pytest.fixture(scope="module")
+def letter_report(letter):
+    return checks.theory_report(letter)
+
+
+def _three_followers(scenario, adjacency, pinning):
+    return replace(
+        scenario,
+        **{"followers": scenario.followers[:3], "graph.adjacency": adjacency,
+           "graph.pinning": pinning},
+    )
+
+
+# ------------------------------------------------------ Assumption 1, Lemma 1
+
+CHAIN = (
+    # leader -> 1 -> 2 -> 3, the leader pins follower 1 only.
+    [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+    [1, 0, 0],
+    # H = L + B: row i = in-degree on the diagonal, -a_ij off it, + b_i.
+    [[1, 0, 0], [-1, 1, 0], [0, -1, 1]],
+    # T = H^-1 1 by forward substitution: t1 = 1, t2 = 1 + t1, t3 = 1 + t2.
+    [1, 2, 3],
+    # W = diag(1 / t_i).
+    [1, 1 / 2, 1 / 3],
+    # WH = [[1, 0, 0], [-1/2, 1/2, 0], [0, -1/3, 1/3]]; R = WH + (WH)^T.
+    [[2, -1 / 2, 0], [-1 / 2, 1, -1 / 3], [0, -1 / 3, 2 / 3]],
+    # det(lambda I - R) = lambda^3 - 11/3 lambda^2 + 131/36 lambda - 17/18
+    # (trace 11/3, det R = 2 (2/3 - 1/9) - (1/2)(1/3) = 17/18), i.e.
+    # 36 l^3 - 132 l^2 + 131 l - 34 = 0; its smallest root:
+    0.40995219823743173,
+    # (WH)^T (WH) = [[5/4, -1/4, 0], [-1/4, 13/36, -1/9], [0, -1/9, 1/9]],
+    # char. poly 36 mu^3 - 62 mu^2 + 20 mu - 1 (trace 31/18, det (1/6)^2);
+    # ||WH|| = sqrt(largest root 1.316151865829704):
+    1.1472366215518506,
+    True,
+)
+CHAIN_POLYS = ([36, -132, 131, -34], [36, -62, 20, -1])
+
+STAR = (
+    # The leader pins all three (b = 1, 2, 1/2); no follower edges.
+    [[0, 0, 0], [0, 0, 0], [0, 0, 0]],
+    [1, 2, 0.5],
+    # H = B.
+    [[1, 0, 0], [0, 2, 0], [0, 0, 0.5]],
+    # T = 1 / b.
+    [1, 0.5, 2],
+    # W = diag(b).
+    [1, 2, 0.5],
+    # WH = diag(b^2) = diag(1, 4, 1/4); R = 2 diag(b^2).
+    [[2, 0, 0], [0, 8, 0], [0, 0, 0.5]],
+    # lambda_min(R) = 2 min b^2; ||WH|| = max b^2.
+    0.5,
+    4.0,
+    True,
+)
+
+CHAIN_HEAVY = (
+    # leader -> 1 -> 2 with a_21 = 10: Assumption 1 holds, Lemma 1's R > 0 fails.
+    [[0, 0], [10, 0]],
+    [1, 0],
+    [[1, 0], [-10, 10]],
+    # t1 = 1; -10 t1 + 10 t2 = 1 -> t2 = 1.1.
+    [1, 1.1],
+    [1, 1 / 1.1],
+    # WH = [[1, 0], [-100/11, 100/11]]; R = [[2, -100/11], [-100/11, 200/11]].
+    [[2, -100 / 11], [-100 / 11, 200 / 11]],
+    # eigenvalues of R: (2 + 200/11 -+ sqrt((200/11 - 2)^2 + 4 (100/11)^2)) / 2.
+    (2 + 200 / 11 - math.sqrt((200 / 11 - 2) ** 2 + 4 * (100 / 11) ** 2)) / 2,
+    # ||WH||: sqrt of the largest eigenvalue of (WH)^T WH =
+    # [[1 + (100/11)^2, -(100/11)^2], [-(100/11)^2, (100/11)^2]].
+    math.sqrt(
+        (1 + 2 * (100 / 11) ** 2 + math.sqrt(1 + 4 * (100 / 11) ** 4)) / 2
+    ),
+    False,
+)
+
+
+@pytest.mark.parametrize(
+    "adjacency, pinning, H, T, W, R, lam_min_R, norm_WH, R_pd",
+    [CHAIN, STAR, CHAIN_HEAVY],
+    ids=["chain", "star", "chain-heavy-edge"],
+)
+def test_lemma1_by_hand(adjacency, pinning, H, T, W, R, lam_min_R, norm_WH, R_pd):
+    assert checks.assumption1(adjacency, pinning) == {"holds": True, "unreachable_followers": []}
+    rep = checks.lemma1_report(adjacency, pinning)
+    assert rep["H_nonsingular"] is True
+    np.testing.assert_allclose(rep["H"], H, atol=1e-14)
+    np.testing.assert_allclose(rep["T"], T, rtol=1e-12)
+    np.testing.assert_allclose(rep["W_diagonal"], W, rtol=1e-12)
+    np.testing.assert_allclose(rep["R"], R, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(rep["lambda_min_R"], lam_min_R, rtol=1e-10)
+    np.testing.assert_allclose(rep["norm_WH"], norm_WH, rtol=1e-10)
+    assert rep["W_positive_definite"] is True
+    assert rep["R_positive_definite"] is R_pd
+    if not R_pd:
+        assert rep["repaired_W"]["R_positive_definite"] is True
+    json.dumps(rep, allow_nan=False)
+
+
+def test_chain_hand_polynomials():
+    """The literals of CHAIN are the roots of the hand-derived polynomials."""
+    r = np.sort(np.roots(CHAIN_POLYS[0]).real)
+    mu = np.sort(np.roots(CHAIN_POLYS[1]).real)
+    np.testing.assert_allclose(r[0], CHAIN[6], rtol=1e-12)
+    np.testing.assert_allclose(math.sqrt(mu[-1]), CHAIN[7], rtol=1e-12)
+
+
+@pytest.mark.parametrize("scenario_graph", [CHAIN, STAR], ids=["chain", "star"])
+def test_lemma1_in_theory_report(letter, scenario_graph):
+    s = _three_followers(letter, scenario_graph[0], scenario_graph[1])
+    rep = checks.theory_report(s)
+    np.testing.assert_allclose(rep["lemma1"]["lambda_min_R"], scenario_graph[6], rtol=1e-10)
+    np.testing.assert_allclose(rep["lemma1"]["norm_WH"], scenario_graph[7], rtol=1e-10)
+    np.testing.assert_allclose(rep["property2"]["trigger_gain"],
+                               scenario_graph[7] / rep["property2"]["k_m_lower"], rtol=1e-12)
+
+
+def test_no_spanning_tree(letter):
+    # The leader pins follower 1; 2 and 3 only talk to each other.
+    adjacency = [[0, 0, 0], [0, 0, 1], [0, 1, 0]]
+    pinning = [1, 0, 0]
+    assert checks.assumption1(adjacency, pinning) == {
+        "holds": False, "unreachable_followers": [2, 3]}
+    rep = checks.lemma1_report(adjacency, pinning)
+    assert rep["H_nonsingular"] is False and rep["lambda_min_R"] is None
+    report = {"assumption1": checks.assumption1(adjacency, pinning), "lemma1": rep}
+    lines = checks.failed_conditions(report)
+    assert any("Assumption 1" in x and "2, 3" in x for x in lines)
+    assert any("singular" in x for x in lines)
+    with pytest.raises(ScenarioError, match=r"Assumption 1.*follower\(s\) 2, 3"):
+        _three_followers(letter, adjacency, pinning)
+
+
+def test_lemma1_small_but_well_conditioned_H():
+    # H = 0.02 I_8: |det H| = 2.6e-14, yet H is perfectly conditioned.
+    rep = checks.lemma1_report(np.zeros((8, 8)), 0.02 * np.ones(8))
+    assert rep["H_nonsingular"] is True
+    np.testing.assert_allclose(rep["T"], 50.0 * np.ones(8))  # T = 1 / 0.02
+    np.testing.assert_allclose(rep["lambda_min_R"], 2 * 0.02**2)  # R = 2 W H
+    np.testing.assert_allclose(rep["norm_WH"], 0.02**2)
+
+
+# ------------------------------------------------------------- Property 2
+
+
+def test_two_link_mass_bounds_closed_form(letter_report):
+    # Nominal arm: t1 = 4/3, t2 = 1/3, t3 = 1/2. At cos q2 = 1,
+    # M = [[8/3, 5/6], [5/6, 1/3]]: mean 3/2, radius sqrt((7/6)^2 + (5/6)^2),
+    # so lambda = (9 -+ sqrt(74)) / 6.
+    lo, hi = (9 - math.sqrt(74)) / 6, (9 + math.sqrt(74)) / 6
+    np.testing.assert_allclose(lo, 0.0663, atol=1e-4)
+    params = ArmParameters()
+    np.testing.assert_allclose(arms.two_link_mass_bounds(params), (lo, hi), rtol=1e-12)
+    np.testing.assert_allclose(checks.two_link_mass_bounds_exact(params), (lo, hi), rtol=1e-12)
+    for row in letter_report["property2"]["followers"]:
+        np.testing.assert_allclose(row["k_m_lower"], lo, rtol=1e-12)
+        np.testing.assert_allclose(row["k_m_lower_search"], lo, atol=1e-6)
+        np.testing.assert_allclose(row["k_m_upper_search"], hi, atol=1e-6)
+        assert row["k_m_agree"]
+    np.testing.assert_allclose(letter_report["property2"]["k_m_lower"], lo, rtol=1e-12)
+
+
+@pytest.mark.parametrize("masses, lengths", [([1.0, 1.0], [1.0, 1.0]), ([2.0, 0.5], [0.7, 1.3])])
+def test_two_link_mass_bounds_endpoints_vs_dense(masses, lengths):
+    params = ArmParameters(masses=masses, lengths=lengths)
+    model = arms.TwoLinkNominalModel(params)
+    eig = np.array([np.linalg.eigvalsh(model.mass_matrix(np.array([0.0, q2])))
+                    for q2 in np.linspace(-math.pi, math.pi, 4001)])
+    lo, hi = checks.two_link_mass_bounds_exact(params)
+    np.testing.assert_allclose((eig[:, 0].min(), eig[:, 1].max()), (lo, hi), rtol=1e-12)
+
+
+def test_gravity_and_coriolis_bounds(letter_report):
+    # k_g = g sqrt((t4 + t5)^2 + t5^2) = 9.81 sqrt(2^2 + 0.5^2) at q = 0.
+    kg = 9.81 * math.sqrt(4.25)
+    np.testing.assert_allclose(checks.two_link_gravity_bound(ArmParameters()), kg, rtol=1e-12)
+    p2 = letter_report["property2"]
+    for row in p2["followers"]:
+        np.testing.assert_allclose(row["k_g"], kg, rtol=1e-9)
+        np.testing.assert_allclose(row["k_c"], row["k_c_closed_form"], rtol=1e-6)
+        np.testing.assert_allclose(row["k_c_vector"], row["k_c_vector_closed_form"], rtol=1e-6)
+        assert row["k_c_vector"] <= row["k_c"] * (1 + 1e-9)
+    # k_c = t3 max_th sigma_max([[-sin, -(cos + sin)], [cos, 0]]) = 0.5 * 1.6445.
+    np.testing.assert_allclose(p2["k_c"], 0.5 * 1.64449052898491, rtol=1e-9)
+
+
+def test_christoffel_tensor_matches_closed_form():
+    model = arms.TwoLinkNominalModel(ArmParameters(masses=[1.3, 0.8], lengths=[0.9, 1.1]))
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, v = rng.uniform(-3, 3, 2), rng.normal(size=2)
+        G = checks.christoffel_tensor(model.coriolis, q, 2)
+        C = np.einsum("ijk,k->ij", G, v)
+        h = model.k.t3 * math.sin(q[1])
+        np.testing.assert_allclose(C, h * np.array([[-v[1], -(v[0] + v[1])], [v[0], 0.0]]),
+                                   atol=1e-12)
+        np.testing.assert_allclose(C @ v, model.coriolis(q, v), atol=1e-12)
+        # Christoffel factorization: dM/dt - 2 C is skew-symmetric.
+        eps = 1e-6
+        Mdot = (model.mass_matrix(q + eps * v) - model.mass_matrix(q - eps * v)) / (2 * eps)
+        S = Mdot - 2 * C
+        np.testing.assert_allclose(S + S.T, 0.0, atol=1e-8)
+
+
+# -------------------------------------------------------------- Theorem 1
+
+
+@pytest.mark.parametrize(
+    "gains, hurwitz",
+    [
+        ([20.0, 100.0, 50.0], True),  # the letter: s^3 + 20 s^2 + 100 s + 50, 20*100 > 50
+        ([20.0, 100.0, -50.0], False),  # constant term -50 < 0
+        ([3.0, 2.0], True),  # m = 2: s^2 + 3 s + 2 = (s + 1)(s + 2)
+        ([20.0, -100.0], False),  # m = 2: s^2 + 20 s - 100 has a positive root
+        ([5.0], True),  # m = 1: A = -5 I
+    ],
+)
+def test_theorem1(gains, hurwitz):
+    K = [k * np.eye(2) for k in gains]
+    rep = checks.theorem1_gain_set(K)
+    json.dumps(rep, allow_nan=False)
+    assert rep["hurwitz"] is hurwitz
+    assert rep["can_be_met"] is hurwitz
+    # eigenvalues of A are the roots of s^m + k1 s^(m-1) + ... + km, each twice (n = 2)
+    roots = np.roots([1.0, *gains])
+    got = np.array([complex(re, im) for re, im in rep["eigenvalues"]])
+    want = np.repeat(roots, 2)
+
+    def by_value(z):
+        return z[np.lexsort((np.round(z.imag, 6), np.round(z.real, 6)))]
+
+    np.testing.assert_allclose(by_value(got), by_value(want), atol=1e-8)
+    if not hurwitz:
+        assert rep["P"] is None and rep["alpha_max"] is None
+        return
+    A = np.array(rep["A"])
+    P = np.array(rep["P"])
+    np.testing.assert_allclose(P @ A + A.T @ P, -np.eye(A.shape[0]), atol=1e-9)
+    assert rep["P_positive_definite"]
+    lmax = rep["lambda_max_P"]
+    np.testing.assert_allclose(rep["alpha_max"], 1 / lmax**2)
+    # Q = alpha I  =>  P = alpha P1: the condition holds just below alpha_max only.
+    for factor, holds in ((0.99, True), (1.01, False)):
+        alpha = factor * rep["alpha_max"]
+        Pa = checks.lyapunov_P(A, alpha * np.eye(A.shape[0]))
+        np.testing.assert_allclose(Pa, alpha * P, rtol=1e-9, atol=1e-12)
+        assert bool(alpha - np.linalg.eigvalsh(Pa).max() ** 2 > 0) is holds
+
+
+def test_theorem1_letter_numbers(letter_report):
+    t1 = letter_report["theorem1"]
+    assert t1["hurwitz"] and t1["can_be_met"]
+    s = t1["gain_sets"][0]
+    assert s["followers"] == [1, 2, 3, 4]
+    assert s["holds_for_Q_identity"] is False  # lambda_max(P) = 3.604 > 1
+    np.testing.assert_allclose(s["lambda_max_P"], 3.60443999, rtol=1e-6)
+    scipy_linalg = pytest.importorskip("scipy.linalg")
+    A = np.array(s["A"])
+    P = scipy_linalg.solve_continuous_lyapunov(A.T, -np.eye(A.shape[0]))
+    np.testing.assert_allclose(s["P"], P, atol=1e-9)
+
+
+def test_validation_refuses_non_hurwitz(letter):
+    with pytest.raises(ScenarioError, match="Hurwitz"):
+        replace(letter, **{"observer.gains": [20.0, 100.0, -50.0]})
+    A = laws.observer_error_matrix([k * np.eye(2) for k in (20.0, 100.0, -50.0)])
+    assert np.max(np.linalg.eigvals(A).real) > 0
+
+
+# -------------------------------------------------- Assumption 4, Theorem 2
+
+
+def test_assumption4_letter_leader(letter_report):
+    a4 = letter_report["assumption4"]
+    assert a4["method"] == "dense_search"
+    np.testing.assert_allclose(a4["phi02"], 1.0, rtol=1e-12)
+    np.testing.assert_allclose(a4["varphi02"], 1.0, rtol=1e-12)
+    np.testing.assert_allclose(a4["common_period"], 2 * math.pi)
+    np.testing.assert_allclose(a4["phi02_upper_bound"], math.sqrt(2))
+
+
+@pytest.mark.parametrize(
+    "amplitude, frequency, phase, method",
+    [
+        ([1.0, 2.0], [1.0, 2.0], [0.0, 0.0], "dense_search"),
+        ([0.5, 1.0], [0.3, 0.5], [0.2, 1.0], "dense_search"),
+        ([1.0, 1.0], [1.0, math.sqrt(2)], [0.0, 0.0], "upper_bound"),
+    ],
+)
+def test_assumption4_other_leaders(amplitude, frequency, phase, method):
+    leader = LeaderConfig(amplitude=amplitude, frequency=frequency, phase=phase,
+                          offset=[0.0, 0.0])
+    a4 = checks.leader_bounds(leader)
+    assert a4["method"] == method
+    A, w, p = (np.array(x) for x in (amplitude, frequency, phase))
+    if method == "upper_bound":
+        np.testing.assert_allclose(a4["phi02"], np.linalg.norm(A * w))
+        np.testing.assert_allclose(a4["varphi02"], np.linalg.norm(A * w**2))
+        return
+    # brute force over a long time grid (both periods divide 20 pi / 0.1)
+    t = np.linspace(0.0, a4["common_period"], 400001)
+    vel = A * w * np.cos(np.outer(t, w) + p)
+    acc = -A * w**2 * np.sin(np.outer(t, w) + p)
+    np.testing.assert_allclose(a4["phi02"], np.linalg.norm(vel, axis=1).max(), rtol=1e-8)
+    np.testing.assert_allclose(a4["varphi02"], np.linalg.norm(acc, axis=1).max(), rtol=1e-8)
+    assert a4["phi02"] <= a4["phi02_upper_bound"] + 1e-12
+
+
+def test_theorem2_letter_default(letter_report):
+    t2 = letter_report["theorem2"]
+    lem = letter_report["lemma1"]
+    # default ring with pins on 1 and 3: T = (2, 3, 2, 3)
+    np.testing.assert_allclose(lem["T"], [2, 3, 2, 3], rtol=1e-12)
+    bound = (2 * 0.3 + lem["norm_WH"] ** 2) / lem["lambda_min_R"]
+    np.testing.assert_allclose(t2["k1"]["bound"], bound)
+    assert t2["k1"]["bound"] > 5 * 0.9  # "far above 0.9" (7.714)
+    assert t2["k1"]["holds"] is False
+    np.testing.assert_allclose(t2["k1"]["margin"], 0.9 - bound)
+    # k2 > varphi02 + kappa phi02 = 1 + 0.1 * 1
+    np.testing.assert_allclose(t2["k2"]["bound"], 1.1)
+    np.testing.assert_allclose(t2["k2"]["margin"], 0.1, atol=1e-12)
+    assert t2["k2"]["holds"] is True
+    failed = checks.failed_conditions(letter_report)
+    assert failed and any(x.startswith("Theorem 2: k1 = 0.9 <= 7.714") for x in failed)
+    assert not any(x.startswith("Theorem 2: k2") for x in failed)
+
+
+@pytest.mark.parametrize(
+    "weight, bound",
+    [
+        # every follower pinned (b = 1), ring weight w: H = (1 + w) I - w P
+        # (P the cyclic shift), H 1 = 1 so T = 1, W = I; R = 2(1 + w) I - w (P + P^T)
+        # has lambda_min = 2(1 + w) - 2w = 2; H is circulant (normal), ||H|| = 1 + 2w.
+        # bound = (0.6 + (1 + 2w)^2) / 2.
+        (0.0, 0.8),
+        (0.02, 0.8408),
+        (0.05, 0.905),
+    ],
+)
+def test_theorem2_all_pinned_tiny_weights(letter, weight, bound):
+    A = [[0, 0, 0, weight], [weight, 0, 0, 0], [0, weight, 0, 0], [0, 0, weight, 0]]
+    s = replace(letter, **{"graph.adjacency": A, "graph.pinning": [1.0] * 4,
+                           "trigger.sigma": 0.3})
+    rep = checks.theory_report(s)
+    np.testing.assert_allclose(rep["lemma1"]["T"], np.ones(4), rtol=1e-12)
+    np.testing.assert_allclose(rep["lemma1"]["lambda_min_R"], 2.0, rtol=1e-12)
+    np.testing.assert_allclose(rep["lemma1"]["norm_WH"], 1 + 2 * weight, rtol=1e-12)
+    np.testing.assert_allclose(rep["theorem2"]["k1"]["bound"], bound, rtol=1e-12)
+    assert rep["theorem2"]["k1"]["holds"] is (bound < 0.9)
+    k1_failed = any(x.startswith("Theorem 2: k1") for x in checks.failed_conditions(rep))
+    assert k1_failed is (bound >= 0.9)
+
+
+def test_k1_bound_below_letter_k1_with_an_unpinned_follower():
+    """NOTES.md says the k1 bound drops below 0.9 only when every follower
+    is pinned. Not quite: 50 followers pinned with b = 0.85, no edges among
+    them, all feeding one unpinned follower with weight 0.0274 give 0.894.
+    (For the small graphs we searched, N <= 5, an unpinned follower kept the
+    bound above 1.2.)"""
+    k = 50
+    A = np.zeros((k + 1, k + 1))
+    A[k, :k] = 0.0274
+    b = np.r_[0.85 * np.ones(k), 0.0]
+    assert checks.assumption1(A, b)["holds"]
+    lem = checks.lemma1_report(A, b)
+    t2 = checks.theorem2_bounds(lem["lambda_min_R"], lem["norm_WH"], 0.3, 1.0, 1.0, 0.1,
+                                0.9, 1.2)
+    assert t2["k1"]["bound"] < 0.9 and t2["k1"]["holds"]
+    np.testing.assert_allclose(t2["k1"]["bound"], 0.8943, atol=1e-4)
+
+
+def test_theorem2_without_lemma1(letter):
+    s = replace(letter, **{"followers": letter.followers[:2], "graph.adjacency": CHAIN_HEAVY[0],
+                           "graph.pinning": CHAIN_HEAVY[1]})
+    rep = checks.theory_report(s)
+    assert rep["assumption1"]["holds"] and not rep["lemma1"]["R_positive_definite"]
+    assert rep["theorem2"]["k1"]["bound"] is None and rep["theorem2"]["k1"]["holds"] is False
+    failed = checks.failed_conditions(rep)
+    assert any(x.startswith("Lemma 1: R") for x in failed)
+    assert any(x.startswith("Theorem 2: no k1") for x in failed)
+
+
+# ------------------------------------------------- trigger, Theorem 3, run
+
+
+def test_trigger_parameters_and_theorem3_variants(letter, letter_report):
+    assert letter_report["trigger_parameters"]["holds"] is True
+    t3 = letter_report["theorem3"]
+    assert t3["premises_hold"] is False and t3["switching"] == "sign"
+    assert t3["assumption3"]["holds"] is True and t3["measured"] is None
+    assert any(x.startswith("Theorem 3") for x in checks.failed_conditions(letter_report))
+
+    s = replace(letter, **{"trigger.c": 0.0, "controller.switching": "saturation"})
+    rep = checks.theory_report(s)
+    assert rep["trigger_parameters"]["c"]["holds"] is False
+    assert "outside" in rep["trigger_parameters"]["c"]["note"]
+    assert rep["trigger_parameters"]["holds"] is False
+    assert rep["theorem3"]["premises_hold"] is True
+    failed = checks.failed_conditions(rep)
+    assert any(x.startswith("Trigger parameters: c = 0") for x in failed)
+    assert not any(x.startswith("Theorem 3") for x in failed)
+
+
+def test_add_run_measurements(letter_report):
+    before = json.dumps(letter_report, sort_keys=True)
+    rep = checks.add_run_measurements(letter_report, [0.0021, None, 0.001, 0.004],
+                                      [120, 1, 5000, 30], 100.0)
+    assert json.dumps(letter_report, sort_keys=True) == before  # a copy
+    m = rep["theorem3"]["measured"]
+    assert m["zeno_free_in_run"] is True
+    assert m["smallest_inter_event_time"] == 0.001
+    assert m["at_regularization_floor"] == [3]  # min_interval = 0.001
+    assert [r["events"] for r in m["followers"]] == [120, 1, 5000, 30]
+    np.testing.assert_allclose(m["followers"][2]["events_per_second"], 50.0)
+    assert "cannot prove" in m["verdict"] and "by construction" in m["verdict"]
+    assert "fewer than two events" in m["verdict"]
+
+    bad = checks.add_run_measurements(letter_report, [0.0, 0.5, 0.5, 0.5], [9, 3, 3, 3], 10.0)
+    assert bad["theorem3"]["measured"]["zeno_free_in_run"] is False
+    assert "follower(s) 1" in bad["theorem3"]["measured"]["verdict"]
+    assert bad["theorem3"]["measured"]["at_regularization_floor"] == []
+    with pytest.raises(ValueError):
+        checks.add_run_measurements(letter_report, [0.1, 0.1], [1, 2, 3], 1.0)
+    text = checks.format_report(rep)
+    assert "Measured over 100 s" in text
+    json.dumps(rep, allow_nan=False)
+
+
+def test_report_is_plain_json_and_readable(letter_report):
+    def walk(x):
+        if isinstance(x, dict):
+            assert all(isinstance(k, str) for k in x)
+            for v in x.values():
+                walk(v)
+        elif isinstance(x, list):
+            for v in x:
+                walk(v)
+        else:
+            assert x is None or type(x) in (bool, int, float, str), type(x)
+
+    walk(letter_report)
+    json.dumps(letter_report, allow_nan=False)
+    for key in ("assumption1", "lemma1", "property2", "theorem1", "assumption4", "theorem2",
+                "trigger_parameters", "theorem3"):
+        assert key in letter_report
+    text = checks.format_report(letter_report)
+    for word in ("Assumption 1", "Lemma 1", "Property 2", "Theorem 1", "Assumption 4",
+                 "Theorem 2", "Theorem 3", "our default", "0.06628", "7.714", "0.07697"):
+        assert word in text, word
+    assert "Assumption 2" in "\n".join(checks.failed_conditions(letter_report))
