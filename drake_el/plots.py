@@ -1,0 +1,499 @@
+"""Figures of the letter (Figs. 3-5) and a comparison of trigger variants.
+
+Matplotlib's object API only (no pyplot, no global state): every function
+takes data and returns a :class:`matplotlib.figure.Figure`;
+:func:`save_figure` writes it as a PNG, atomically.
+
+* :func:`observer_figure` -- Fig. 3: HODO estimate errors for several orders
+  and the trajectory of tau_11 against its estimate.
+* :func:`tracking_figure` -- Fig. 4: position and velocity tracking errors.
+* :func:`triggers_figure` -- Fig. 5: triggering instants of each follower and
+  the inter-event times.
+* :func:`compare_figure` -- inter-event times of one follower for several
+  variants (trigger modes, switching kinds, ...).
+
+The lumped disturbance tau_i of eq. (3) is an acceleration
+(tau_i = M_i^-1 tau-bar_i), hence the unit rad/s^2. Each figure carries a
+footnote with the settings that shape it (trigger mode, min_interval,
+switching, observer). Results of runs that stopped early (``complete`` False)
+are plotted as far as they go, with "(stopped at t = ... s)" in the title.
+"""
+
+import os
+import tempfile
+import textwrap
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+DPI = 150
+ORDER_NAMES = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth"}
+_FOOT_FONTSIZE = 7
+_REASON_WIDTH = 70
+_LINESTYLES = ["-", "--", "-.", ":"]
+
+
+# ------------------------------------------------------------------ helpers
+
+
+def save_figure(fig: Figure, path: str | os.PathLike) -> Path:
+    """Writes ``fig`` as a PNG at ``path`` (dpi 150) atomically: a temporary
+    file in the same directory, then ``os.replace``. Returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            fig.savefig(f, format="png", dpi=DPI)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def _order_name(m: int) -> str:
+    return ORDER_NAMES.get(m, f"{m}th")
+
+
+def _fmt_list(values) -> str:
+    return "[" + ", ".join(f"{float(v):g}" for v in values) + "]"
+
+
+def _t_end(result) -> float:
+    """The time the run reached (the x range of time plots)."""
+    t_end = getattr(result, "t_reached", float("nan"))
+    if not (isinstance(t_end, (int, float)) and np.isfinite(t_end) and t_end > 0):
+        t = np.asarray(result.t)
+        t_end = float(t[-1]) if t.size else 0.0
+    return float(t_end)
+
+
+def _set_time_axis(ax, t_end: float) -> None:
+    if t_end > 0:
+        ax.set_xlim(0.0, t_end)
+
+
+def _stopped(result) -> str:
+    """'' for a complete run, else ' (stopped at t = ... s)'."""
+    if result.complete:
+        return ""
+    return f" (stopped at t = {_t_end(result):.4g} s)"
+
+
+def _short_reason(result, width: int = _REASON_WIDTH) -> str:
+    reason = " ".join(str(result.reason).split())
+    return textwrap.shorten(reason, width=width, placeholder=" …") if reason else ""
+
+
+def _trigger_note(scenario) -> str:
+    """'trigger: <mode> ..., min_interval <x> s, switching <kind>'."""
+    trg, ctl = scenario.trigger, scenario.controller
+    if trg.mode == "continuous":
+        trig = "trigger: continuous (no holding)"
+    else:
+        trig = f"trigger: {trg.mode} (σ = {trg.sigma:g}, a = {trg.a:g}, c = {trg.c:g})"
+        if trg.mode == "periodic":
+            trig += f", period {trg.period:g} s"
+        trig += f", min_interval {trg.min_interval:g} s"
+    sw = f"switching {ctl.switching}"
+    if ctl.switching == "saturation":
+        sw += f" (boundary layer {ctl.boundary_layer:g})"
+    return f"{trig}, {sw}"
+
+
+def _controller_note(scenario) -> str:
+    ctl = scenario.controller
+    return f"κ = {ctl.kappa:g}, k1 = {ctl.k1:g}, k2 = {ctl.k2:g}"
+
+
+def _observer_note(scenario) -> str:
+    obs = scenario.observer
+    gains = "matrices" if obs.gain_matrices else _fmt_list(obs.gains)
+    period = f"ZOH period {obs.period:g} s" if obs.period > 0 else "continuous-time"
+    return f"HODO order {obs.order}, gains {gains}, {period}"
+
+
+def _footnote(fig: Figure, text: str, width_chars: int | None = None) -> float:
+    """Writes ``text`` at the bottom left of ``fig``, wrapped to the figure
+    width; returns the fraction of the height it takes (for tight_layout)."""
+    if width_chars is None:
+        width_chars = int(fig.get_figwidth() * 19)
+    lines = textwrap.wrap(text, width=width_chars) or [""]
+    fig.text(
+        0.01, 0.005, "\n".join(lines), ha="left", va="bottom",
+        fontsize=_FOOT_FONTSIZE, color="0.3",
+    )
+    line_h = _FOOT_FONTSIZE * 1.35 / 72.0 / fig.get_figheight()
+    return min(0.3, len(lines) * line_h + 0.012)
+
+
+def _finish(fig: Figure, bottom: float, top: float = 1.0) -> Figure:
+    fig.tight_layout(rect=(0.0, bottom, 1.0, top))
+    return fig
+
+
+def _no_data(ax, text: str) -> None:
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center",
+            fontsize=10, color="0.35")
+
+
+def _colors(n: int) -> list:
+    base = [f"C{k}" for k in range(10)]
+    return [base[k % 10] for k in range(n)]
+
+
+def _check_index(name: str, value: int, size: int) -> None:
+    if not (0 <= value < size):
+        raise IndexError(f"{name} = {value} is out of range (0..{size - 1})")
+
+
+# ----------------------------------------------------------------- Fig. 3
+
+
+def observer_figure(results_by_order: dict, follower: int = 0, joint: int = 0) -> Figure:
+    """Fig. 3: top, the estimate errors tau_ij - tau_hat_ij of each HODO
+    order given (``{order: Result}``); bottom, tau_ij and tau_hat_ij of the
+    highest order. ``follower`` and ``joint`` are 0-based (0, 0 is tau_11)."""
+    fig = Figure(figsize=(8.0, 6.4))
+    ax_err, ax_traj = fig.subplots(2, 1, sharex=True)
+    i, j = follower + 1, joint + 1
+    sub = f"{{{i}{j}}}"
+    tau_s, hat_s = rf"$\tau_{sub}$", rf"$\hat\tau_{sub}$"
+    orders = sorted(results_by_order)
+    if not orders:
+        for ax in (ax_err, ax_traj):
+            _no_data(ax, "no results")
+        fig.suptitle("Disturbance observer: no results")
+        return _finish(fig, _footnote(fig, "no HODO results given"))
+
+    t_end = max(_t_end(results_by_order[m]) for m in orders)
+    colors = {m: c for m, c in zip(orders, ["C1", "C2", "C0", "C3", "C4", "C5", "C6"])}
+    for m in orders:
+        r = results_by_order[m]
+        _check_index("follower", follower, r.tau.shape[1] if r.tau.ndim == 3 else 0)
+        _check_index("joint", joint, r.tau.shape[2])
+        err = r.tau[:, follower, joint] - r.tau_hat[:, follower, joint]
+        label = f"{_order_name(m)}-order DO"
+        tail = err[r.t >= 0.5 * _t_end(r)] if err.size else err
+        if tail.size:
+            label += f" (RMS, 2nd half: {np.sqrt(np.mean(tail**2)):.3g})"
+        label += _stopped(r)
+        ax_err.plot(r.t, err, color=colors[m], lw=1.0, label=label)
+    ax_err.axhline(0.0, color="0.5", lw=0.6)
+    ax_err.set_ylabel(rf"estimate error $\tau_{sub} - \hat\tau_{sub}$ [rad/s$^2$]")
+    ax_err.set_title(f"Estimate error of the disturbance observer, follower {i}, joint {j}")
+    ax_err.legend(loc="lower right", fontsize=8, framealpha=0.85)
+    ax_err.grid(True, alpha=0.3)
+
+    m_top = orders[-1]
+    r = results_by_order[m_top]
+    ax_traj.plot(r.t, r.tau[:, follower, joint], color="k", lw=1.2, label=f"{tau_s} (actual)")
+    ax_traj.plot(r.t, r.tau_hat[:, follower, joint], color=colors[m_top], lw=1.0, ls="--",
+                 label=f"{hat_s} ({_order_name(m_top)}-order DO)")
+    ax_traj.set_xlabel("time [s]")
+    ax_traj.set_ylabel(f"disturbance {tau_s}, {hat_s} [rad/s$^2$]")
+    ax_traj.set_title(f"Trajectory of {tau_s} and its estimate{_stopped(r)}")
+    ax_traj.legend(loc="upper right", fontsize=8, framealpha=0.85)
+    ax_traj.grid(True, alpha=0.3)
+    _set_time_axis(ax_traj, t_end)
+
+    gains = "; ".join(
+        f"order {m}: gains {_fmt_list(results_by_order[m].scenario.observer.gains)}"
+        for m in orders
+    )
+    sc = r.scenario
+    obs = sc.observer
+    period = f"ZOH period {obs.period:g} s" if obs.period > 0 else "continuous-time"
+    note = (
+        f"HODO eq. (5), K_ij = gain·I, {period} ({gains}). τ is the lumped disturbance of "
+        f"eq. (3), an acceleration (M⁻¹ τ̄). {_trigger_note(sc)}; {_controller_note(sc)}."
+    )
+    return _finish(fig, _footnote(fig, note))
+
+
+# ----------------------------------------------------------------- Fig. 4
+
+
+def tracking_figure(result) -> Figure:
+    """Fig. 4: position errors q_ij - q_0j (top row) and velocity errors
+    v_ij - v_0j (bottom row), one column per joint, one curve per follower
+    (colour and line style), one legend for the figure."""
+    r = result
+    n = r.q.shape[2] if r.q.ndim == 3 else len(r.scenario.leader.amplitude)
+    n = max(n, 1)
+    N = r.q.shape[1] if r.q.ndim == 3 else 0
+    fig = Figure(figsize=(5.0 * n + 0.5, 6.8))
+    axes = np.asarray(fig.subplots(2, n, sharex=True, squeeze=False))
+    t_end = _t_end(r)
+    colors = _colors(N)
+    quantities = [
+        ("position", r.q, r.q_leader, "q", "rad"),
+        ("velocity", r.v, r.v_leader, r"\dot q", "rad/s"),
+    ]
+    for row, (name, x, x0, sym, unit) in enumerate(quantities):
+        for j in range(n):
+            ax = axes[row, j]
+            for i in range(N):
+                style = dict(color=colors[i], ls=_LINESTYLES[i % len(_LINESTYLES)], lw=1.0)
+                if x.shape[0] and x0.shape[0]:
+                    ax.plot(r.t, x[:, i, j] - x0[:, j], **style)
+                else:
+                    ax.plot([], [], **style)
+            ax.axhline(0.0, color="0.5", lw=0.6)
+            ax.set_ylabel(rf"${sym}_{{i{j + 1}}} - {sym}_{{0{j + 1}}}$ [{unit}]")
+            ax.set_title(f"{name} tracking error, joint {j + 1}", fontsize=10)
+            ax.grid(True, alpha=0.3)
+            if row == 1:
+                ax.set_xlabel("time [s]")
+            _set_time_axis(ax, t_end)
+            if not r.t.shape[0]:
+                _no_data(ax, "no samples")
+    top = 0.96
+    if N:
+        handles = [
+            Line2D([], [], color=colors[i], ls=_LINESTYLES[i % len(_LINESTYLES)], lw=1.2,
+                   label=f"follower {i + 1}")
+            for i in range(N)
+        ]
+        fig.legend(handles=handles, loc="upper center", ncol=min(N, 6), fontsize=9,
+                   bbox_to_anchor=(0.5, 0.96), frameon=False)
+        top = 0.945 - 0.035 * ((N - 1) // 6)
+    fig.suptitle(f"Position and velocity tracking errors{_stopped(r)}", y=0.995)
+    note = (
+        f"{_trigger_note(r.scenario)}; {_controller_note(r.scenario)}; "
+        f"{_observer_note(r.scenario)}; logged every {r.scenario.simulation.log_period:g} s."
+    )
+    return _finish(fig, _footnote(fig, note), top=top)
+
+
+# ----------------------------------------------------------------- Fig. 5
+
+
+def _inter_event(result, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """(t_k, t_k - t_{k-1}) of follower i, k >= 1 (t_0 = 0)."""
+    ev = np.asarray(result.events[i], dtype=float) if i < len(result.events) else np.zeros(0)
+    dt = np.asarray(result.inter_event_times(i), dtype=float) if ev.size else np.zeros(0)
+    if dt.shape != ev.shape:  # continuous mode reports no intervals
+        return np.zeros(0), np.zeros(0)
+    return ev, dt
+
+
+def _use_log(values: np.ndarray) -> bool:
+    pos = values[values > 0]
+    return pos.size > 0 and pos.max() / pos.min() >= 10.0
+
+
+def _marker_size(count: int) -> float:
+    return 4.0 if count < 300 else (2.0 if count < 5000 else 1.0)
+
+
+def _plural(count: int, word: str) -> str:
+    return f"{count} {word}" if count == 1 else f"{count} {word}s"
+
+
+def _max_rate(scenario) -> float | None:
+    """The highest event rate the trigger allows [1/s], None if unbounded."""
+    trg = scenario.trigger
+    if trg.mode == "continuous":
+        return None
+    floor = max(trg.period, trg.min_interval) if trg.mode == "periodic" else trg.min_interval
+    return 1.0 / floor if floor > 0 else None
+
+
+def _log_grid(ax) -> None:
+    ax.grid(True, which="major", alpha=0.35)
+    ax.grid(True, which="minor", axis="y", alpha=0.12)
+
+
+def _mark_stop(ax, result) -> None:
+    """A red vertical line where a run that stopped early ended."""
+    if not result.complete:
+        ax.axvline(_t_end(result), color="C3", lw=1.0, ls="-", alpha=0.8)
+
+
+def triggers_figure(result) -> Figure:
+    """Fig. 5: (a) a row per follower with a tick at each triggering instant
+    over [0, t_final] (dense stretches shade darker), (b) the cumulative
+    number of events, (c) the inter-event times t_k - t_{k-1} against t_k
+    (log scale when they span a decade or more)."""
+    r = result
+    N = max(r.q.shape[1] if r.q.ndim == 3 else 0, len(r.events))
+    t_end = _t_end(r)
+    fig = Figure(figsize=(9.0, 8.6))
+    ax_ev, ax_cum, ax_dt = fig.subplots(
+        3, 1, sharex=True,
+        gridspec_kw=dict(height_ratios=[max(N, 1) * 0.45 + 0.5, 1.6, 2.1]),
+    )
+    colors = _colors(N)
+    continuous = r.scenario.trigger.mode == "continuous"
+    events = [
+        np.asarray(r.events[i], dtype=float) if i < len(r.events) else np.zeros(0)
+        for i in range(N)
+    ]
+    counts = [e.size for e in events]
+
+    # (a) raster of the triggering instants
+    if N:
+        # ~1100 pixel columns: when several events share a column, translucent
+        # ticks make the density visible instead of a uniform band.
+        per_px = max(counts) / 1100.0
+        alpha = 1.0 if per_px <= 1.0 else max(0.12, 1.0 / per_px ** 0.75)
+        ax_ev.eventplot(
+            events, orientation="horizontal", lineoffsets=np.arange(1, N + 1),
+            linelengths=0.7, linewidths=0.7 if per_px <= 0.5 else 0.4,
+            colors=colors, alpha=alpha, rasterized=True,
+        )
+        ax_ev.set_yticks(np.arange(1, N + 1))
+        ax_ev.set_yticklabels([f"follower {i + 1}" for i in range(N)])
+        ax_ev.set_ylim(N + 0.6, 0.4)  # follower 1 on top
+        for i in range(N):
+            rate = f"\n{counts[i] / t_end:.3g} /s" if t_end > 0 and counts[i] else ""
+            ax_ev.text(1.008, i + 1, _plural(counts[i], "event") + rate,
+                       transform=ax_ev.get_yaxis_transform(), va="center", ha="left",
+                       fontsize=7.5, color=colors[i])
+    else:
+        ax_ev.set_yticks([])
+    if continuous:
+        _no_data(ax_ev, "no events (continuous control)")
+    elif not any(counts):
+        _no_data(ax_ev, "no events")
+    ax_ev.set_title(f"Triggering instants over [0, {t_end:.4g} s]{_stopped(r)}")
+    ax_ev.grid(True, axis="x", alpha=0.3)
+    _mark_stop(ax_ev, r)
+
+    # (b) cumulative number of events
+    for i in range(N):
+        ev = events[i]
+        if ev.size:
+            ax_cum.step(np.concatenate(([0.0], ev)), np.arange(ev.size + 1), where="post",
+                        color=colors[i], ls=_LINESTYLES[i % len(_LINESTYLES)], lw=1.0)
+    rate = _max_rate(r.scenario)
+    if rate is not None and t_end > 0 and any(counts):
+        ax_cum.plot([0.0, t_end], [0.0, rate * t_end], color="0.4", ls=(0, (1, 2)), lw=0.9,
+                    label=f"bound t / {1.0 / rate:g} s (highest allowed rate)")
+        ax_cum.legend(loc="upper left", fontsize=7.5, framealpha=0.85)
+    if continuous:
+        _no_data(ax_cum, "no events (continuous control)")
+    ax_cum.set_ylabel("events so far [-]")
+    ax_cum.set_title("Cumulative number of events", fontsize=10)
+    ax_cum.grid(True, alpha=0.3)
+    _mark_stop(ax_cum, r)
+
+    # (c) inter-event times
+    all_dt, labels = [], []
+    for i in range(N):
+        ev, dt = _inter_event(r, i)
+        if dt.size:
+            lbl = (f"follower {i + 1}: {_plural(ev.size, 'event')}, min {dt.min():.3g} s, "
+                   f"median {np.median(dt):.3g} s")
+            ax_dt.plot(ev, dt, ls="none", marker=".", ms=_marker_size(dt.size),
+                       color=colors[i], alpha=0.7, rasterized=True)
+        else:
+            lbl = f"follower {i + 1}: {_plural(counts[i], 'event')}"
+        labels.append(lbl)
+        all_dt.append(dt)
+    all_dt = np.concatenate(all_dt) if all_dt else np.zeros(0)
+    if _use_log(all_dt):
+        ax_dt.set_yscale("log")
+    trg = r.scenario.trigger
+    if not continuous and trg.min_interval > 0 and all_dt.size:
+        ax_dt.axhline(trg.min_interval, color="k", ls="--", lw=0.8)
+        ax_dt.text(0.003, trg.min_interval, f"min_interval {trg.min_interval:g} s",
+                   transform=ax_dt.get_yaxis_transform(), va="bottom", ha="left", fontsize=7,
+                   bbox=dict(boxstyle="square,pad=0.1", fc="white", ec="none", alpha=0.8))
+    if continuous:
+        _no_data(ax_dt, "no events (continuous control)")
+    elif not all_dt.size:
+        _no_data(ax_dt, "no inter-event times")
+    if N:
+        handles = [Line2D([], [], ls="none", marker="o", ms=4, color=colors[i], label=labels[i])
+                   for i in range(N)]
+        ax_dt.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
+    ax_dt.set_xlabel("time [s]")
+    ax_dt.set_ylabel(r"inter-event time $t_k^i - t_{k-1}^i$ [s]")
+    ax_dt.set_title("Inter-event times", fontsize=10)
+    _log_grid(ax_dt)
+    _mark_stop(ax_dt, r)
+    _set_time_axis(ax_dt, t_end)
+    note = (
+        f"{_trigger_note(r.scenario)}; {_controller_note(r.scenario)}; "
+        f"{_observer_note(r.scenario)}. Events are t_k, k ≥ 1 (t_0 = 0 is not an event)."
+    )
+    if not r.complete:
+        note += f" Stopped: {_short_reason(r, 120)}"
+    return _finish(fig, _footnote(fig, note))
+
+
+# ------------------------------------------------------------ comparison
+
+
+def compare_figure(rows: list, follower: int = 0) -> Figure:
+    """Inter-event times of one follower (0-based) for each variant
+    ``(label, Result)``, one subplot per variant, shared axes; log y when the
+    values span a decade or more. A red line marks where a run stopped."""
+    rows = list(rows)
+    k = max(len(rows), 1)
+    fig = Figure(figsize=(9.0, 1.85 * k + 1.3))
+    axes = np.atleast_1d(fig.subplots(k, 1, sharex=True, sharey=True, squeeze=False)[:, 0])
+    data = []
+    for _label, r in rows:
+        _check_index("follower", follower, len(r.events))
+        data.append(_inter_event(r, follower))
+    all_dt = np.concatenate([d[1] for d in data]) if data else np.zeros(0)
+    log = _use_log(all_dt)
+    t_end = max([_t_end(r) for _, r in rows] or [0.0])
+
+    for ax, (label, r), (ev, dt) in zip(axes, rows, data):
+        continuous = r.scenario.trigger.mode == "continuous"
+        title = f"{label}: {_plural(ev.size, 'event')}"
+        if dt.size:
+            title += f", min {dt.min():.3g} s, median {np.median(dt):.3g} s"
+        if not r.complete:
+            title += f"  (stopped at t = {_t_end(r):.4g} s: {_short_reason(r)})"
+        ax.set_title(title, fontsize=9, loc="left", color="k" if r.complete else "C3")
+        if dt.size:
+            ax.plot(ev, dt, ls="none", marker=".", ms=_marker_size(dt.size), color="C0",
+                    alpha=0.7, rasterized=True)
+        elif continuous:
+            _no_data(ax, "no events (continuous control)")
+        else:
+            _no_data(ax, "no events")
+        trg = r.scenario.trigger
+        if not continuous and trg.min_interval > 0 and dt.size:
+            ax.axhline(trg.min_interval, color="k", ls="--", lw=0.8)
+        ax.text(0.995, 0.96, _trigger_note(r.scenario), transform=ax.transAxes, ha="right",
+                va="top", fontsize=7, color="0.3",
+                bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.8))
+        _mark_stop(ax, r)
+        ax.set_ylabel(r"$t_k - t_{k-1}$ [s]")
+        _log_grid(ax)
+    if log:
+        axes[0].set_yscale("log")
+        pos = all_dt[all_dt > 0]
+        axes[0].set_ylim(pos.min() / 2.0, pos.max() * 4.0)
+    if not rows:
+        _no_data(axes[0], "no variants")
+    axes[-1].set_xlabel("time [s]")
+    _set_time_axis(axes[-1], t_end)
+    fig.suptitle(f"Inter-event times of follower {follower + 1}")
+    note = (
+        f"Each panel: the inter-event times t_k - t_(k-1) of follower {follower + 1} at t_k; "
+        "dashed line: the variant's min_interval (time regularization); red title and "
+        "vertical line: the run stopped early there."
+    )
+    return _finish(fig, _footnote(fig, note))
+
+
+__all__ = [
+    "compare_figure",
+    "observer_figure",
+    "save_figure",
+    "tracking_figure",
+    "triggers_figure",
+]

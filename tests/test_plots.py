@@ -1,0 +1,217 @@
+"""Tests of drake_el.plots on synthetic Results, plus one short real run."""
+
+import io
+import os
+import time
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from drake_el import plots
+from drake_el.scenario import load_scenario, replace
+from drake_el.simulate import Result
+
+N, n = 4, 2
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario()
+
+
+def make_result(scenario, *, K=201, t_final=2.0, events_per_follower=50, complete=True,
+                reason="finished", order=None):
+    """A made-up Result: decaying tracking errors, a sinusoidal disturbance
+    and its estimate, events at log-spaced intervals."""
+    rng = np.random.default_rng(0)
+    sc = scenario
+    if order is not None:
+        gains = [20.0, 100.0, 50.0][:order]
+        sc = replace(scenario, **{"observer.order": order, "observer.gains": gains})
+    t = np.linspace(0.0, t_final, K)
+    q_leader = np.stack([np.sin(t), np.cos(t)], axis=1)
+    v_leader = np.stack([np.cos(t), -np.sin(t)], axis=1)
+    decay = np.exp(-t)[:, None, None] * rng.uniform(0.5, 1.5, (1, N, n))
+    q = q_leader[:, None, :] + decay
+    v = v_leader[:, None, :] - decay
+    tau = 0.3 * np.sin(t)[:, None, None] * np.ones((1, N, n))
+    tau_hat = tau - 0.1 * np.exp(-(order or 3) * t)[:, None, None]
+    events = []
+    for i in range(N):
+        if events_per_follower:
+            dt = np.geomspace(1e-3, 5e-2, events_per_follower) * (1 + 0.1 * i)
+            ev = np.cumsum(rng.permutation(dt))
+            events.append(ev[ev <= t_final])
+        else:
+            events.append(np.zeros(0))
+    return Result(
+        scenario=sc, t=t, q=q, v=v, u=np.zeros_like(q), tau=tau, tau_hat=tau_hat,
+        q_leader=q_leader, v_leader=v_leader, events=events, complete=complete,
+        reason=reason, t_reached=float(t[-1]) if K else 0.0, wall_time_s=0.0,
+    )
+
+
+def legend_texts(fig: Figure) -> list[str]:
+    out = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
+    for ax in fig.axes:
+        lg = ax.get_legend()
+        if lg is not None:
+            out += [t.get_text() for t in lg.get_texts()]
+    return out
+
+
+def all_labels(fig: Figure) -> str:
+    return " | ".join(ax.get_xlabel() + " | " + ax.get_ylabel() for ax in fig.axes)
+
+
+def footnote(fig: Figure) -> str:
+    return " ".join(t.get_text() for t in fig.texts)
+
+
+def test_observer_figure_three_orders(scenario):
+    rs = {m: make_result(scenario, order=m) for m in (1, 2, 3)}
+    fig = plots.observer_figure(rs)
+    assert isinstance(fig, Figure)
+    assert len(fig.axes) == 2
+    top, bottom = fig.axes
+    assert len(top.get_lines()) >= 3
+    texts = legend_texts(fig)
+    for name in ("first-order DO", "second-order DO", "third-order DO"):
+        assert any(name in s for s in texts)
+    assert any("third-order" in s for s in bottom.get_legend().get_texts() for s in [s.get_text()])
+    labels = all_labels(fig)
+    assert "time [s]" in labels
+    assert "[rad/s$^2$]" in top.get_ylabel() and "[rad/s$^2$]" in bottom.get_ylabel()
+    assert "trigger: witness" in footnote(fig) and "min_interval" in footnote(fig)
+
+
+def test_observer_figure_single_order_and_other_follower(scenario):
+    fig = plots.observer_figure({3: make_result(scenario)}, follower=2, joint=1)
+    assert len(fig.axes) == 2
+    texts = legend_texts(fig)
+    assert sum("-order DO" in s and "RMS" in s for s in texts) == 1
+    assert r"\tau_{32}" in fig.axes[0].get_ylabel()
+    with pytest.raises(IndexError):
+        plots.observer_figure({3: make_result(scenario)}, follower=7)
+
+
+def test_tracking_figure(scenario):
+    fig = plots.tracking_figure(make_result(scenario))
+    assert len(fig.axes) == 4
+    labels = all_labels(fig)
+    assert "[rad]" in labels and "[rad/s]" in labels and "time [s]" in labels
+    texts = legend_texts(fig)
+    for i in range(1, N + 1):
+        assert f"follower {i}" in texts
+    # one curve per follower in every panel
+    for ax in fig.axes:
+        assert len([ln for ln in ax.get_lines() if len(ln.get_xdata()) > 2]) == N
+    assert "switching sign" in footnote(fig)
+
+
+def test_triggers_figure(scenario):
+    r = make_result(scenario)
+    fig = plots.triggers_figure(r)
+    assert len(fig.axes) == 3
+    ax_ev, _ax_cum, ax_dt = fig.axes
+    assert ax_dt.get_yscale() == "log"  # 1 ms .. 50 ms span more than a decade
+    assert "[s]" in ax_dt.get_ylabel() and ax_dt.get_xlabel() == "time [s]"
+    ticks = [t.get_text() for t in ax_ev.get_yticklabels()]
+    assert ticks == [f"follower {i}" for i in range(1, N + 1)]
+    texts = legend_texts(fig)
+    for i in range(N):
+        assert any(s.startswith(f"follower {i + 1}: {r.events[i].size} events") for s in texts)
+    assert "min_interval 0.001 s" in footnote(fig)
+
+
+def test_triggers_figure_many_events_is_fast(scenario):
+    r = make_result(scenario, K=2001, t_final=20.0, events_per_follower=0)
+    r.events = [np.sort(np.random.default_rng(i).uniform(0, 20.0, 20000)) for i in range(N)]
+    t0 = time.perf_counter()
+    fig = plots.triggers_figure(r)
+    fig.savefig(io.BytesIO(), format="png", dpi=150)
+    assert time.perf_counter() - t0 < 10.0
+    assert any("20000 events" in s for s in legend_texts(fig))
+
+
+def test_stopped_and_empty_results(scenario, tmp_path):
+    r = make_result(scenario, K=51, t_final=0.5, complete=False,
+                    reason="Zeno detection: follower2 had 20 events within 2e-07 s at t = 0.5 s "
+                           "(event rate 1e8 /s), far too many events to continue")
+    for fig in (plots.tracking_figure(r), plots.triggers_figure(r)):
+        assert "(stopped at t = 0.5 s)" in " ".join(
+            [fig.get_suptitle()] + [a.get_title() for a in fig.axes]
+        )
+    fig = plots.observer_figure({3: r})
+    assert "(stopped at t = 0.5 s)" in fig.axes[1].get_title()
+
+    empty = make_result(scenario, K=0, events_per_follower=0, complete=False, reason="error")
+    for fig in (
+        plots.observer_figure({3: empty}),
+        plots.tracking_figure(empty),
+        plots.triggers_figure(empty),
+        plots.compare_figure([("empty", empty)]),
+        plots.observer_figure({}),
+        plots.compare_figure([]),
+    ):
+        plots.save_figure(fig, tmp_path / "empty.png")
+        assert (tmp_path / "empty.png").stat().st_size > 0
+
+
+def test_compare_figure(scenario):
+    base = make_result(scenario)
+    cont = make_result(replace(scenario, **{"trigger.mode": "continuous"}), events_per_follower=0)
+    stopped = make_result(scenario, complete=False, reason="Zeno detection: " + "x" * 300)
+    rows = [("letter", base), ("continuous", cont), ("min_interval 0", stopped)]
+    fig = plots.compare_figure(rows, follower=1)
+    axes = list(fig.axes)
+    assert len(axes) == 3
+    assert axes[0].get_yscale() == "log"
+    assert axes[-1].get_xlabel() == "time [s]"
+    assert all("[s]" in ax.get_ylabel() for ax in axes)
+    assert axes[0].get_title(loc="left").startswith(f"letter: {base.events[1].size} events")
+    assert any("no events (continuous control)" in t.get_text() for t in axes[1].texts)
+    title = axes[2].get_title(loc="left")
+    assert "stopped at t = 2 s" in title and "Zeno detection" in title
+    assert len(title) < 160  # the reason is shortened
+    assert "follower 2" in fig.get_suptitle()
+
+
+def test_save_figure_atomic(scenario, tmp_path):
+    fig = plots.tracking_figure(make_result(scenario))
+    out = plots.save_figure(fig, tmp_path / "sub" / "fig4.png")
+    assert out == tmp_path / "sub" / "fig4.png"
+    data = out.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000
+    assert os.listdir(out.parent) == ["fig4.png"]  # no temporary file left
+    # overwriting works and still leaves one file
+    plots.save_figure(plots.triggers_figure(make_result(scenario)), out)
+    assert os.listdir(out.parent) == ["fig4.png"]
+
+
+def test_save_figure_failure_leaves_no_temp(tmp_path):
+    class Broken(Figure):
+        def savefig(self, *a, **k):
+            raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError):
+        plots.save_figure(Broken(), tmp_path / "x.png")
+    assert os.listdir(tmp_path) == []
+
+
+def test_real_short_run(scenario, tmp_path):
+    from drake_el.simulate import run
+
+    r = run(scenario, t_final=0.5)
+    figs = {
+        "fig3.png": plots.observer_figure({3: r}),
+        "fig4.png": plots.tracking_figure(r),
+        "fig5.png": plots.triggers_figure(r),
+        "cmp.png": plots.compare_figure([("letter", r)]),
+    }
+    for name, fig in figs.items():
+        path = plots.save_figure(fig, tmp_path / name)
+        assert path.stat().st_size > 5000
+    assert sorted(os.listdir(tmp_path)) == sorted(figs)
+    assert len(figs["fig5.png"].axes) == 3
