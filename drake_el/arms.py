@@ -205,10 +205,9 @@ def _solve2(M: np.ndarray, r: np.ndarray) -> np.ndarray:
 def two_link_mass_bounds(params: ArmParameters) -> tuple[float, float]:
     """k_m-lower and k_m-upper of Property 2 for the two-link arm, closed form.
 
-    M depends on q2 only, through c = cos q2 in [-1, 1]; its eigenvalues are
-    those of a 2x2 symmetric matrix, and lambda_min (lambda_max) is monotone
-    in c along the segment, so the extremes sit at c = +-1 or at a stationary
-    point, which a dense search over c locates exactly enough (1e-9).
+    M depends on q2 only, through c = cos q2 in [-1, 1], and M(c) is affine in
+    c, so lambda_min is concave and lambda_max convex in c: both extremes sit
+    at c = +-1, which the dense grid over c includes.
     """
     k = TwoLinkConstants.from_parameters(params)
     c = np.linspace(-1.0, 1.0, 20001)

@@ -42,7 +42,11 @@ def unreachable_followers(adjacency: np.ndarray, pinning: np.ndarray) -> list[in
 
 @dataclass(frozen=True)
 class Lemma1:
-    """The quantities of Lemma 1: T = H^-1 1, W = diag(1/t_i), R = WH + H^T W."""
+    """The quantities of Lemma 1: T = H^-1 1, W = diag(1/t_i), R = WH + H^T W.
+
+    Note: the letter states that R is positive definite; that is not true for
+    every graph satisfying Assumption 1 (``R_positive_definite`` says which;
+    drake_el.checks reports it)."""
 
     T: np.ndarray
     W: np.ndarray
@@ -135,7 +139,7 @@ class CommunicationGraph:
 def lemma1(H: np.ndarray) -> Lemma1:
     """Lemma 1 for a given H = L + B (raises GraphError if H is singular)."""
     H = np.asarray(H, dtype=float)
-    if abs(np.linalg.det(H)) < 1e-12 * max(1.0, np.abs(H).max()) ** H.shape[0]:
+    if not np.isfinite(np.linalg.cond(H)) or np.linalg.cond(H) > 1e12:
         raise GraphError("Lemma 1: H = L + B is singular")
     T = np.linalg.solve(H, np.ones(H.shape[0]))
     if np.any(T <= 0):

@@ -1,0 +1,183 @@
+"""Speed benchmark of drake_el (issue: speed targets).
+
+    python benchmarks/run.py            # every case, full horizons (several minutes)
+    python benchmarks/run.py --quick    # short horizons, to check that it works
+    python benchmarks/run.py --case witness_1ms
+
+Each case runs in its own process (so that peak memory is its own) and
+prints one JSON line; the parent prints a table. For each case: wall time,
+simulated time, integrator steps, events, and the calls into Python
+callbacks per simulated second (counted in a separate 1 s run with counting
+wrappers, so that counting does not slow the timed run).
+"""
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+CASES = {
+    "periodic_1ms": dict(kind="simulate", changes={"trigger.mode": "periodic"}, t=100.0),
+    "witness_1ms": dict(kind="simulate", changes={}, t=100.0),
+    "reproduce": dict(kind="reproduce", t=100.0),
+    "ring_N4": dict(kind="ring", N=4, t=20.0),
+    "ring_N16": dict(kind="ring", N=16, t=20.0),
+    "ring_N64": dict(kind="ring", N=64, t=20.0),
+}
+TARGETS = {
+    "periodic_1ms": "<= 20 s wall",
+    "witness_1ms": "<= 60 s wall",
+    "reproduce": "<= 90 s wall",
+    "ring_N64": "per-follower wall <= 1.5x N=4; peak RSS < 1 GiB",
+}
+
+
+def ring_scenario(N: int):
+    from drake_el.graph import directed_ring
+    from drake_el.scenario import load_scenario, replace
+
+    base = load_scenario()
+    A, b = directed_ring(N, pinned=(1, N // 2 + 1))
+    followers = [base.followers[k % 4] for k in range(N)]
+    return replace(
+        base, **{"graph.adjacency": A.tolist(), "graph.pinning": b.tolist(), "followers": followers}
+    )
+
+
+CALLBACKS = {
+    "drake_el.systems.controller.EventTriggeredSlidingModeController": [
+        "_guard",
+        "_on_check",
+        "_on_witness",
+        "_calc_trigger_function",
+        "_calc_continuous_control",
+        "_initialize",
+    ],
+    "drake_el.systems.observer.HighOrderDisturbanceObserver": [
+        "_discrete_update",
+        "DoCalcTimeDerivatives",
+        "_calc_estimate",
+        "_calc_all",
+        "_initialize",
+    ],
+    "drake_el.systems.monitors.LumpedDisturbanceMonitor": ["_calc"],
+}
+
+
+def count_callbacks(scenario, t: float) -> int:
+    """Runs ``t`` seconds with counting wrappers; returns the number of calls."""
+    import importlib
+
+    from drake_el.simulate import run
+
+    counter = [0]
+    originals = []
+    for path, names in CALLBACKS.items():
+        module_name, cls_name = path.rsplit(".", 1)
+        cls = getattr(importlib.import_module(module_name), cls_name)
+        for name in names:
+            f = cls.__dict__.get(name)
+            if f is None:
+                continue
+
+            def wrapped(*a, _f=f, **k):
+                counter[0] += 1
+                return _f(*a, **k)
+
+            originals.append((cls, name, f))
+            setattr(cls, name, wrapped)
+    try:
+        run(scenario, t_final=t)
+    finally:
+        for cls, name, f in originals:
+            setattr(cls, name, f)
+    return counter[0]
+
+
+def run_case(name: str, quick: bool) -> dict:
+    from drake_el.scenario import load_scenario, replace
+    from drake_el.simulate import run
+
+    case = CASES[name]
+    t_final = min(case["t"], 2.0) if quick else case["t"]
+    out = dict(case=name, t_sim=t_final)
+    if case["kind"] == "reproduce":
+        import tempfile
+
+        from drake_el.reproduce import reproduce
+
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            data = reproduce(Path(d), t_final=t_final)
+            out["wall_s"] = time.perf_counter() - t0
+            out["events"] = sum(data["events_per_follower"])
+            out["complete"] = data["complete"]
+        out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        return out
+    if case["kind"] == "ring":
+        scenario = ring_scenario(case["N"])
+        out["N"] = case["N"]
+    else:
+        scenario = replace(load_scenario(), **case["changes"])
+    t0 = time.perf_counter()
+    result = run(scenario, t_final=t_final)
+    out["wall_s"] = time.perf_counter() - t0
+    out["complete"] = result.complete
+    out["steps"] = result.stats["steps"]
+    out["events"] = int(sum(len(e) for e in result.events))
+    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    t_count = min(1.0, t_final)
+    out["python_calls_per_sim_s"] = count_callbacks(scenario, t_count) / t_count
+    if "N" in out:
+        out["wall_per_follower_s"] = out["wall_s"] / out["N"]
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description="drake_el speed benchmark")
+    parser.add_argument("--quick", action="store_true", help="2 s horizons")
+    parser.add_argument("--case", choices=sorted(CASES), action="append")
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.child:
+        print(json.dumps(run_case(args.case[0], args.quick)))
+        return 0
+    rows = []
+    for name in args.case or list(CASES):
+        cmd = [sys.executable, __file__, "--child", "--case", name] + (["--quick"] if args.quick else [])
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+        if proc.returncode != 0:
+            print(f"{name}: failed\n{proc.stderr}", file=sys.stderr)
+            return 1
+        row = json.loads(proc.stdout.strip().splitlines()[-1])
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    print()
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
+        f"date {time.strftime('%Y-%m-%d')}"
+    )
+    print("| case | sim [s] | wall [s] | steps | events | Python calls / sim s | peak RSS [MiB] | target |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(
+            f"| {r['case']} | {r['t_sim']:g} | {r['wall_s']:.1f} | {r.get('steps', '')} | "
+            f"{r['events']} | {r.get('python_calls_per_sim_s', 0):.0f} | {r['peak_rss_mib']:.0f} | "
+            f"{TARGETS.get(r['case'], '')} |"
+        )
+    rings = {r["N"]: r for r in rows if "N" in r}
+    if 4 in rings and 64 in rings:
+        ratio = rings[64]["wall_per_follower_s"] / rings[4]["wall_per_follower_s"]
+        print(f"\nwall time per follower, N=64 / N=4: {ratio:.2f} (target <= 1.5)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
