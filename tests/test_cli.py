@@ -1,0 +1,132 @@
+"""The command line and the results folder, on short horizons."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_el import cli
+from drake_el.builder import build_diagram
+from drake_el.results import stable_graphviz
+from drake_el.scenario import load_scenario
+from drake_el.simulate import run
+
+ROOT = Path(__file__).resolve().parent.parent
+SUMMARY_KEYS = {
+    "complete",
+    "t_final",
+    "num_followers",
+    "events_per_follower",
+    "min_inter_event_time",
+    "median_inter_event_time",
+    "final_position_error",
+    "final_velocity_error",
+    "rms_observer_error",
+    "wall_time_s",
+    "checks",
+}
+
+
+def drake_el(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "drake_el.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["simulate", "--output", "x", "--t-final", "-3"], "--t-final"),
+        (["simulate", "--output", "x", "--t-final", "nan"], "--t-final"),
+        (["simulate", "/nonexistent.yaml", "--output", "x"], "no such scenario file"),
+        (["frobnicate"], "invalid choice"),
+        (["check", "BAD"], "no such scenario file"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(args, fragment, capsys):
+    code = cli.main(args)
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert fragment in err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+def test_bad_yaml_value_from_the_shell(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("trigger: {sigma: 2.0}\n")
+    proc = drake_el("simulate", bad, "--output", tmp_path / "out")
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]
+    assert "trigger.sigma" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_simulate_writes_a_consistent_results_folder(tmp_path):
+    out = tmp_path / "run"
+    code = cli.main(["simulate", "--output", str(out), "--t-final", "0.2"])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(summary)
+    assert summary["complete"] is True and summary["num_followers"] == 4
+    data = np.load(out / "trajectories.npz")
+    K = data["t"].shape[0]
+    for key in ("q", "v", "u", "tau", "tau_hat"):
+        assert data[key].shape == (K, 4, 2)
+    assert data["q_leader"].shape == (K, 2)
+    with open(out / "events.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == sum(summary["events_per_follower"])
+    for i in range(4):
+        times = [float(r["time"]) for r in rows if r["follower"] == str(i + 1)]
+        assert len(times) == summary["events_per_follower"][i]
+    for name in ("observer.png", "tracking.png", "triggers.png", "diagram.dot"):
+        assert (out / name).stat().st_size > 0
+    assert not list(out.glob(".*.tmp"))
+    assert "checks" in summary and summary["checks"]["theorem2"]
+
+
+def test_zeno_run_exits_3_and_keeps_results(tmp_path):
+    scen = tmp_path / "letter_as_written.yaml"
+    scen.write_text("trigger: {min_interval: 0.0}\n")
+    out = tmp_path / "zeno"
+    code = cli.main(["simulate", str(scen), "--output", str(out), "--t-final", "0.5"])
+    assert code == 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False
+    assert "Zeno detection" in summary["reason"]
+
+
+def test_interrupted_run_is_marked_incomplete():
+    def interrupt(t):
+        if t >= 0.1:
+            raise KeyboardInterrupt
+
+    r = run(load_scenario(), t_final=1.0, progress=interrupt)
+    assert not r.complete and r.stop_kind == "interrupted"
+    assert 0.09 < r.t_reached < 0.2 and r.t[-1] <= r.t_reached + 1e-12
+
+
+def test_check_exit_code_and_json(capsys):
+    code = cli.main(["check", "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 1  # Theorem 2's k1 bound fails for the letter's graph
+    assert report["theorem2"]
+
+
+def test_committed_diagram_export_is_fresh():
+    committed = (ROOT / "diagrams" / "diagram.dot").read_text()
+    current = stable_graphviz(build_diagram(load_scenario()).diagram, 1)
+    assert committed == current, "diagrams/ is stale: run `drake-el diagram --output diagrams`"
+
+
+def test_diagram_command(tmp_path):
+    assert cli.main(["diagram", "--output", str(tmp_path)]) == 0
+    text = (tmp_path / "diagram.dot").read_text()
+    assert "follower1/controller" in text
