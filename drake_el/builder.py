@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, LogVectorOutput
+from pydrake.systems.primitives import Adder, LogVectorOutput, MatrixGain, Multiplexer
 
 from drake_el import arms
 from drake_el.graph import CommunicationGraph
@@ -127,10 +127,19 @@ def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagra
             mux.GetOutputPort(f"{name}/local_differences"),
             controller.get_local_differences_input_port(),
         )
-        builder.Connect(
-            observer.get_disturbance_estimate_output_port(),
-            controller.get_disturbance_estimate_input_port(),
-        )
+        tau_hat = observer.get_disturbance_estimate_output_port()
+        if observer.get_observer_state_output_port() is not None:
+            # tau-hat = z_1 + K_1 v by C++ primitives: the controller's
+            # trigger function reads it often, and no Python runs for it.
+            z_and_x = builder.AddNamedSystem(
+                f"{name}/observer_mux", Multiplexer([observer.order * n, 2 * n])
+            )
+            gain = builder.AddNamedSystem(f"{name}/tau_hat", MatrixGain(observer.estimate_matrix()))
+            builder.Connect(observer.get_observer_state_output_port(), z_and_x.get_input_port(0))
+            builder.Connect(state, z_and_x.get_input_port(1))
+            builder.Connect(z_and_x.get_output_port(), gain.get_input_port())
+            tau_hat = gain.get_output_port()
+        builder.Connect(tau_hat, controller.get_disturbance_estimate_input_port())
         builder.Connect(state, monitor.get_state_input_port())
         builder.Connect(
             plant.get_generalized_acceleration_output_port(),
@@ -138,7 +147,6 @@ def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagra
         )
         builder.Connect(u, monitor.get_control_input_port())
 
-        tau_hat = observer.get_disturbance_estimate_output_port()
         tau = monitor.get_lumped_disturbance_output_port()
         loggers = {}
         for key, port in (("state", state), ("u", u), ("tau_hat", tau_hat), ("tau", tau)):

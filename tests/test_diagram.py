@@ -99,3 +99,20 @@ def test_other_modes_run(mode):
         for i in range(4):
             ev = r.events[i]
             np.testing.assert_allclose(ev / 0.001, np.round(ev / 0.001), atol=1e-6)
+
+
+def test_cpp_tau_hat_equals_the_observer_output():
+    """The builder forms tau-hat = z_1 + K_1 v with C++ primitives; it must
+    equal the observer's own output."""
+    from drake_el.simulate import make_simulator
+
+    built = build_diagram(LETTER)
+    sim = make_simulator(built)
+    sim.AdvanceTo(0.05)
+    ctx = sim.get_context()
+    for k, part in enumerate(built.followers):
+        obs_ctx = part.observer.GetMyContextFromRoot(ctx)
+        python_value = part.observer.get_disturbance_estimate_output_port().Eval(obs_ctx)
+        cpp_value = built.diagram.GetOutputPort(f"follower{k + 1}/tau_hat").Eval(ctx)
+        np.testing.assert_allclose(cpp_value, python_value, rtol=1e-12, atol=1e-12)
+        assert np.linalg.norm(python_value) > 0

@@ -78,6 +78,13 @@ class HighOrderDisturbanceObserver(LeafSystem):
         self._all_output = self.DeclareVectorOutputPort(
             "all_estimates", m * n, self._calc_all, prerequisites_of_calc=deps
         )
+        # The discrete z itself (no Python): lets a diagram form
+        # tau-hat = z_1 + K_1 v with C++ primitives (see estimate_matrix).
+        self._z_output = (
+            self.DeclareStateOutputPort("observer_state", self._z_index)
+            if self._z_index is not None
+            else None
+        )
 
     # -- helpers
     @property
@@ -95,6 +102,18 @@ class HighOrderDisturbanceObserver(LeafSystem):
 
     def get_all_estimates_output_port(self):
         return self._all_output
+
+    def get_observer_state_output_port(self):
+        """z (discrete observer only; None for the continuous one)."""
+        return self._z_output
+
+    def estimate_matrix(self) -> np.ndarray:
+        """E with tau-hat = E @ [z; x] (x = [q; v]), eq. (5)'s first line."""
+        n, m = self._n, self._m
+        E = np.zeros((n, m * n + 2 * n))
+        E[:, :n] = np.eye(n)
+        E[:, m * n + n :] = self._K1
+        return E
 
     def _z(self, context) -> np.ndarray:
         if self._z_index is None:
@@ -122,8 +141,11 @@ class HighOrderDisturbanceObserver(LeafSystem):
     def _discrete_update(self, context, discrete_state):
         discrete_state.get_mutable_vector(self._z_index).set_value(self._affine_map(context))
 
-    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802
-        if self._z_index is not None:  # discrete observer: no continuous state
+    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
+        # Defined on the class for both modes: pybind11 caches per type
+        # whether a Python override exists, so an instance-level override is
+        # not safe. The discrete observer has no continuous state.
+        if self._z_index is not None:
             return
         derivatives.get_mutable_vector().SetFromVector(self._affine_map(context))
 
