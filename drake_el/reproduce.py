@@ -91,6 +91,11 @@ def _fmt(x, digits=4) -> str:
     return f"{x:.{digits}g}"
 
 
+def _cell(text: str) -> str:
+    """Text for a Markdown table cell (a bare | would end the cell)."""
+    return text.replace("|", "\\|")
+
+
 def tracking_window(result: Result, fraction: float = 0.1) -> tuple[float, float]:
     """Largest |q_i - q_0| and |v_i - v_0| over the last ``fraction`` of the run."""
     if result.t.size == 0:
@@ -120,6 +125,16 @@ def claims_report(
     errs = {m: observer_error_tau11(by_order[m]) for m in orders}
     errs_all = {m: float(np.mean(metrics(by_order[m])["rms_observer_error"])) for m in orders}
     decreasing = all(errs[a] > errs[b] for a, b in zip(orders, orders[1:]))
+    if decreasing:
+        verdict1 = "holds"
+    elif len(orders) > 1 and min(errs[m] for m in orders[1:]) < errs[orders[0]]:
+        verdict1 = (
+            "partly: a higher order beats order "
+            f"{orders[0]}, but the error does not decrease with every order "
+            f"(relative spread {(max(errs.values()) - min(errs.values())) / max(errs.values()):.1%})"
+        )
+    else:
+        verdict1 = "does not hold"
     rows.append(
         dict(
             claim="Fig. 3: the higher the HODO order, the smaller the observer error",
@@ -127,7 +142,7 @@ def claims_report(
             + ", ".join(f"m={m}: {_fmt(errs[m])}" for m in orders)
             + "; mean over followers and joints: "
             + ", ".join(f"m={m}: {_fmt(errs_all[m])}" for m in orders),
-            verdict="holds" if decreasing else "does not hold",
+            verdict=verdict1,
         )
     )
 
@@ -200,7 +215,8 @@ def claims_report(
         "|---|---|---|",
     ]
     for r in rows:
-        lines.append(f"| {r['claim']} | {r['measured']} | {r['verdict']} |")
+        cells = (_cell(r["claim"]), _cell(r["measured"]), _cell(r["verdict"]))
+        lines.append("| " + " | ".join(cells) + " |")
     lines += [
         "",
         "## Runs",

@@ -130,3 +130,24 @@ def test_diagram_command(tmp_path):
     assert cli.main(["diagram", "--output", str(tmp_path)]) == 0
     text = (tmp_path / "diagram.dot").read_text()
     assert "follower1/controller" in text
+
+
+def test_reproduce_short(tmp_path, capsys):
+    out = tmp_path / "repro"
+    code = cli.main(["reproduce", "--output", str(out), "--t-final", "0.3", "--jobs", "1"])
+    assert code == 0
+    report = (out / "report.md").read_text()
+    assert "| claim of the letter | measured here | verdict |" in report
+    # Every table row has exactly four cell borders (no stray | inside cells).
+    rows = [line for line in report.splitlines() if line.startswith("| Fig.")]
+    assert len(rows) == 3
+    for line in rows:
+        assert line.replace("\\|", "").count("|") == 4
+    assert "Zeno detection" in report
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is True
+    assert set(summary["stop_kinds"]) == {"1", "2", "3"}
+    for name in ("observer.png", "tracking.png", "triggers.png"):
+        assert (out / name).stat().st_size > 0
+    for order in (1, 2, 3):
+        assert (out / f"order{order}" / "events.csv").is_file()
