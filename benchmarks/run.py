@@ -151,7 +151,9 @@ def main(argv=None) -> int:
         return 0
     rows = []
     for name in args.case or list(CASES):
-        cmd = [sys.executable, __file__, "--child", "--case", name] + (["--quick"] if args.quick else [])
+        cmd = [sys.executable, __file__, "--child", "--case", name] + (
+            ["--quick"] if args.quick else []
+        )
         proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
         if proc.returncode != 0:
             print(f"{name}: failed\n{proc.stderr}", file=sys.stderr)
@@ -161,10 +163,12 @@ def main(argv=None) -> int:
         print(json.dumps(row), flush=True)
     print()
     print(
-        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
-        f"date {time.strftime('%Y-%m-%d')}"
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}; date {time.strftime('%Y-%m-%d')}"
     )
-    print("| case | sim [s] | wall [s] | steps | events | Python calls / sim s | peak RSS [MiB] | target |")
+    print(
+        "| case | sim [s] | wall [s] | steps | events | Python calls / sim s | peak RSS [MiB] | target |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(

@@ -135,9 +135,19 @@ def lemma1_report(adjacency, pinning) -> dict:
     reference only, the standard repair of :func:`lemma1_repaired_W`.
     """
     H = graph_matrix_H(adjacency, pinning)
-    out = {"H": H, "H_nonsingular": False, "T": None, "W_diagonal": None, "R": None,
-           "W_positive_definite": False, "R_positive_definite": False,
-           "lambda_min_R": None, "norm_WH": None, "repaired_W": None, "note": ""}
+    out = {
+        "H": H,
+        "H_nonsingular": False,
+        "T": None,
+        "W_diagonal": None,
+        "R": None,
+        "W_positive_definite": False,
+        "R_positive_definite": False,
+        "lambda_min_R": None,
+        "norm_WH": None,
+        "repaired_W": None,
+        "note": "",
+    }
     extra_note = ""
     try:
         lem = graph.lemma1(H)
@@ -148,8 +158,10 @@ def lemma1_report(adjacency, pinning) -> dict:
             # small but well-conditioned H (e.g. 0.02 I_8) fail.
             try:
                 lem = _lemma1_numpy(H)
-                extra_note = (" (computed here: graph.lemma1's determinant test called this "
-                              "well-conditioned H singular)")
+                extra_note = (
+                    " (computed here: graph.lemma1's determinant test called this "
+                    "well-conditioned H singular)"
+                )
             except graph.GraphError as e2:
                 e = e2
         if lem is None:
@@ -193,7 +205,9 @@ def _lemma1_numpy(H: np.ndarray) -> graph.Lemma1:
     R = W @ H + H.T @ W
     eig_R = np.linalg.eigvalsh(0.5 * (R + R.T))
     return graph.Lemma1(
-        T=T, W=W, R=R,
+        T=T,
+        W=W,
+        R=R,
         W_positive_definite=bool(np.all(np.diag(W) > 0)),
         R_positive_definite=bool(eig_R.min() > 0),
         lambda_min_R=float(eig_R.min()),
@@ -219,12 +233,14 @@ def lemma1_repaired_W(H: np.ndarray) -> dict:
     w = xi / t
     R = np.diag(w) @ H + H.T @ np.diag(w)
     lam = float(np.linalg.eigvalsh(0.5 * (R + R.T)).min())
-    return _plain({
-        "W_diagonal": w,
-        "lambda_min_R": lam,
-        "R_positive_definite": lam > 0,
-        "norm_WH": float(np.linalg.norm(np.diag(w) @ H, 2)),
-    })
+    return _plain(
+        {
+            "W_diagonal": w,
+            "lambda_min_R": lam,
+            "R_positive_definite": lam > 0,
+            "norm_WH": float(np.linalg.norm(np.diag(w) @ H, 2)),
+        }
+    )
 
 
 # ------------------------------------------------------------- Property 2
@@ -280,8 +296,9 @@ def _golden_max(fun: Callable[[float], float], lo: float, hi: float, iters: int 
     return 0.5 * (a + b)
 
 
-def _max_1d(fun_vec: Callable[[np.ndarray], np.ndarray], lo: float, hi: float,
-            samples: int = 20001) -> float:
+def _max_1d(
+    fun_vec: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, samples: int = 20001
+) -> float:
     """max of a smooth scalar function on [lo, hi]: dense grid, then golden
     section around the best few grid points."""
     x = np.linspace(lo, hi, samples)
@@ -289,8 +306,9 @@ def _max_1d(fun_vec: Callable[[np.ndarray], np.ndarray], lo: float, hi: float,
     h = x[1] - x[0]
     best = float(y.max())
     for i in np.argsort(y)[-5:]:
-        xs = _golden_max(lambda s: float(fun_vec(np.array([s]))[0]),
-                         max(lo, x[i] - h), min(hi, x[i] + h))
+        xs = _golden_max(
+            lambda s: float(fun_vec(np.array([s]))[0]), max(lo, x[i] - h), min(hi, x[i] + h)
+        )
         best = max(best, float(fun_vec(np.array([xs]))[0]))
     return best
 
@@ -360,8 +378,9 @@ def _unit_vectors(n: int, rng: np.random.Generator, count: int = 180) -> np.ndar
     return V / np.linalg.norm(V, axis=1, keepdims=True)
 
 
-def _refine_on_sphere(fun_batch: Callable[[np.ndarray], np.ndarray], v: np.ndarray,
-                      best: float) -> tuple[float, np.ndarray]:
+def _refine_on_sphere(
+    fun_batch: Callable[[np.ndarray], np.ndarray], v: np.ndarray, best: float
+) -> tuple[float, np.ndarray]:
     """Coordinate search on the unit sphere (moves +-step along each axis,
     then renormalizes), maximizing a vectorized ``fun_batch``."""
     n = v.shape[0]
@@ -394,9 +413,12 @@ def _q_candidates(n: int, samples: int, rng: np.random.Generator) -> np.ndarray:
     return np.vstack(qs)
 
 
-def _maximize_over_q(fun: Callable[[np.ndarray], float], candidates: np.ndarray,
-                     coarse: Callable[[np.ndarray], float] | None = None,
-                     starts: int = 3) -> tuple[float, np.ndarray]:
+def _maximize_over_q(
+    fun: Callable[[np.ndarray], float],
+    candidates: np.ndarray,
+    coarse: Callable[[np.ndarray], float] | None = None,
+    starts: int = 3,
+) -> tuple[float, np.ndarray]:
     """max_q fun(q): ``coarse`` (default ``fun``) on every candidate, then a
     coordinate search with ``fun`` from the best ``starts`` candidates."""
     coarse = coarse or fun
@@ -462,6 +484,7 @@ def coriolis_bounds(model, num_joints: int, samples: int = 1000, seed: int = 0) 
             if not refine:
                 return float(vals[i])
             return _refine_on_sphere(fb, V0[i], float(vals[i]))[0]
+
         return fun
 
     cands = _q_candidates(num_joints, samples, rng)
@@ -492,26 +515,30 @@ def _property2_cached(masses: tuple, lengths: tuple, gravity: float) -> dict:
     kg = gravity_bound(model, n)
     kg_x = two_link_gravity_bound(params)
     agreement = max(abs(lo - lo_s), abs(hi - hi_s))
-    return _plain({
-        "nominal": {"masses": list(masses), "lengths": list(lengths), "gravity": gravity},
-        "k_m_lower": lo,
-        "k_m_upper": hi,
-        "k_m_lower_endpoints": lo_x,
-        "k_m_upper_endpoints": hi_x,
-        "k_m_lower_search": lo_s,
-        "k_m_upper_search": hi_s,
-        "k_m_search_difference": agreement,
-        "k_m_agree": _agree(lo, lo_s) and _agree(hi, hi_s)
-        and _agree(lo, lo_x) and _agree(hi, hi_x),
-        "k_c": kc["k_c"],
-        "k_c_vector": kc["k_c_vector"],
-        "k_c_closed_form": kc_m,
-        "k_c_vector_closed_form": kc_v,
-        "k_c_agree": _agree(kc["k_c"], kc_m) and _agree(kc["k_c_vector"], kc_v),
-        "k_g": kg["k_g"],
-        "k_g_closed_form": kg_x,
-        "k_g_agree": _agree(kg["k_g"], kg_x),
-    })
+    return _plain(
+        {
+            "nominal": {"masses": list(masses), "lengths": list(lengths), "gravity": gravity},
+            "k_m_lower": lo,
+            "k_m_upper": hi,
+            "k_m_lower_endpoints": lo_x,
+            "k_m_upper_endpoints": hi_x,
+            "k_m_lower_search": lo_s,
+            "k_m_upper_search": hi_s,
+            "k_m_search_difference": agreement,
+            "k_m_agree": _agree(lo, lo_s)
+            and _agree(hi, hi_s)
+            and _agree(lo, lo_x)
+            and _agree(hi, hi_x),
+            "k_c": kc["k_c"],
+            "k_c_vector": kc["k_c_vector"],
+            "k_c_closed_form": kc_m,
+            "k_c_vector_closed_form": kc_v,
+            "k_c_agree": _agree(kc["k_c"], kc_m) and _agree(kc["k_c_vector"], kc_v),
+            "k_g": kg["k_g"],
+            "k_g_closed_form": kg_x,
+            "k_g_agree": _agree(kg["k_g"], kg_x),
+        }
+    )
 
 
 def property2_follower(params: ArmParameters) -> dict:
@@ -521,11 +548,13 @@ def property2_follower(params: ArmParameters) -> dict:
     the MultibodyPlant (:func:`drake_el.arms.mass_matrix_bounds`); k_c
     (:func:`coriolis_bounds`) and k_g (:func:`gravity_bound`) by search on
     the plant, each checked against the two-link closed form."""
-    return copy.deepcopy(_property2_cached(
-        tuple(float(m) for m in params.masses),
-        tuple(float(x) for x in params.lengths),
-        float(params.gravity),
-    ))
+    return copy.deepcopy(
+        _property2_cached(
+            tuple(float(m) for m in params.masses),
+            tuple(float(x) for x in params.lengths),
+            float(params.gravity),
+        )
+    )
 
 
 def property2_report(scenario: Scenario, norm_WH: float | None) -> dict:
@@ -538,23 +567,25 @@ def property2_report(scenario: Scenario, norm_WH: float | None) -> dict:
         row.update(property2_follower(fol.nominal))
         rows.append(row)
     km = min(r["k_m_lower"] for r in rows)
-    return _plain({
-        "followers": rows,
-        "k_m_lower": km,
-        "k_m_upper": max(r["k_m_upper"] for r in rows),
-        "k_c": max(r["k_c"] for r in rows),
-        "k_g": max(r["k_g"] for r in rows),
-        "all_agree": all(r["k_m_agree"] and r["k_c_agree"] and r["k_g_agree"] for r in rows),
-        "trigger_gain": None if norm_WH is None else norm_WH / km,
-        "note": (
-            "k_m from the closed form (M-hat depends on cos q2 only; extremes at cos q2 = +-1); "
-            "the plant search agrees. k_c is sup ||C-hat(q, u)|| over q and unit u for the "
-            "Christoffel matrix rebuilt from C-hat v by polarization; k_c_vector = "
-            "sup ||C-hat(q, u) u|| is a lower bound on it in general. k_g = max ||G-hat(q)||, "
-            "closed form g sqrt((t4 + t5)^2 + t5^2) at q = 0. trigger_gain = ||WH|| / k_m-lower "
-            "(eq. (10))."
-        ),
-    })
+    return _plain(
+        {
+            "followers": rows,
+            "k_m_lower": km,
+            "k_m_upper": max(r["k_m_upper"] for r in rows),
+            "k_c": max(r["k_c"] for r in rows),
+            "k_g": max(r["k_g"] for r in rows),
+            "all_agree": all(r["k_m_agree"] and r["k_c_agree"] and r["k_g_agree"] for r in rows),
+            "trigger_gain": None if norm_WH is None else norm_WH / km,
+            "note": (
+                "k_m from the closed form (M-hat depends on cos q2 only; extremes at cos q2 = +-1); "
+                "the plant search agrees. k_c is sup ||C-hat(q, u)|| over q and unit u for the "
+                "Christoffel matrix rebuilt from C-hat v by polarization; k_c_vector = "
+                "sup ||C-hat(q, u) u|| is a lower bound on it in general. k_g = max ||G-hat(q)||, "
+                "closed form g sqrt((t4 + t5)^2 + t5^2) at q = 0. trigger_gain = ||WH|| / k_m-lower "
+                "(eq. (10))."
+            ),
+        }
+    )
 
 
 # ----------------------------------------------------------- Assumption 2
@@ -571,8 +602,11 @@ def _joint_amplitudes(terms: Sequence[Sinusoid], m: int) -> float:
         if w == 0.0 or s.amplitude == 0.0:
             continue
         # A sin(w t + p) with w < 0 equals -A sin(|w| t - p).
-        a, p = (float(s.amplitude), float(s.phase)) if w > 0 else (-float(s.amplitude),
-                                                                    -float(s.phase))
+        a, p = (
+            (float(s.amplitude), float(s.phase))
+            if w > 0
+            else (-float(s.amplitude), -float(s.phase))
+        )
         key = round(abs(w), 12)
         groups[key] = groups.get(key, 0j) + a * complex(math.cos(p), math.sin(p))
     amps = [abs(z) * w**m for w, z in groups.items() if abs(z) > 1e-12]
@@ -599,28 +633,32 @@ def assumption2_report(scenario: Scenario) -> dict:
     for i, fol in enumerate(scenario.followers, start=1):
         amp = max((_joint_amplitudes(terms, m) for terms in fol.disturbance), default=0.0)
         model_error = fol.actual != fol.nominal
-        rows.append({
-            "follower": i,
-            "persistent_mth_derivative_amplitude": amp,
-            "external_in_L2": amp == 0.0,
-            "model_error": model_error,
-        })
+        rows.append(
+            {
+                "follower": i,
+                "persistent_mth_derivative_amplitude": amp,
+                "external_in_L2": amp == 0.0,
+                "model_error": model_error,
+            }
+        )
         if amp > 0.0:
             failing.append(i)
-    return _plain({
-        "order_m": m,
-        "followers": rows,
-        "external_holds": not failing,
-        "failing_followers": failing,
-        "model_error_followers": [r["follower"] for r in rows if r["model_error"]],
-        "note": (
-            "Bounded and smooth: yes (sums of sinusoids). d^m tau*/dt^m in L2: only if it "
-            "vanishes; a persistent sinusoid is not square-integrable. The lumped tau_i also "
-            "contains the model error (actual != nominal arm), persistent along the moving "
-            "leader; it is not judged here. Where Assumption 2 fails, Theorem 1's "
-            "'observer error -> 0' is not guaranteed (only an ultimately small error)."
-        ),
-    })
+    return _plain(
+        {
+            "order_m": m,
+            "followers": rows,
+            "external_holds": not failing,
+            "failing_followers": failing,
+            "model_error_followers": [r["follower"] for r in rows if r["model_error"]],
+            "note": (
+                "Bounded and smooth: yes (sums of sinusoids). d^m tau*/dt^m in L2: only if it "
+                "vanishes; a persistent sinusoid is not square-integrable. The lumped tau_i also "
+                "contains the model error (actual != nominal arm), persistent along the moving "
+                "leader; it is not judged here. Where Assumption 2 fails, Theorem 1's "
+                "'observer error -> 0' is not guaranteed (only an ultimately small error)."
+            ),
+        }
+    )
 
 
 # ------------------------------------------------------------- Theorem 1
@@ -706,8 +744,12 @@ def theorem1_gain_set(gains: Sequence[np.ndarray]) -> dict:
 def theorem1_report(scenario: Scenario) -> dict:
     """Theorem 1 per distinct gain set (all followers share
     ``scenario.observer``'s gains, so there is one set)."""
-    sets = [dict(theorem1_gain_set(observer_gains(scenario)),
-                 followers=list(range(1, scenario.num_followers + 1)))]
+    sets = [
+        dict(
+            theorem1_gain_set(observer_gains(scenario)),
+            followers=list(range(1, scenario.num_followers + 1)),
+        )
+    ]
     return {
         "gain_sets": sets,
         "hurwitz": all(s["hurwitz"] for s in sets),
@@ -719,8 +761,9 @@ def theorem1_report(scenario: Scenario) -> dict:
 # ----------------------------------------------------------- Assumption 4
 
 
-def _common_period(freqs: Sequence[float], max_den: int = 1000,
-                   rtol: float = 1e-9) -> tuple[float, int] | None:
+def _common_period(
+    freqs: Sequence[float], max_den: int = 1000, rtol: float = 1e-9
+) -> tuple[float, int] | None:
     """(T, r): T = a common period of sin(w_j t + p_j) for all w_j != 0 and
     r = T times the fastest frequency / 2 pi (cycles of the fastest term
     in T); None when the ratios w_j / w_1 are not rationals with
@@ -742,12 +785,19 @@ def _common_period(freqs: Sequence[float], max_den: int = 1000,
     return 2 * math.pi / omega0, max(ints) // g
 
 
-def _sup_sinusoid_norm(amp: np.ndarray, freq: np.ndarray, phase: np.ndarray,
-                       period: float, cycles: int, per_cycle: int = 512) -> float:
+def _sup_sinusoid_norm(
+    amp: np.ndarray,
+    freq: np.ndarray,
+    phase: np.ndarray,
+    period: float,
+    cycles: int,
+    per_cycle: int = 512,
+) -> float:
     """sup_t ||(amp_j sin(freq_j t + phase_j))_j|| over one common period:
     f = ||.||^2 sampled densely, then every sampled local maximum within
     the sampling error K h^2 / 8 of the best (K >= sup |f''|) refined by
     golden section."""
+
     def f(t):
         t = np.atleast_1d(t)
         return ((amp[None, :] * np.sin(freq[None, :] * t[:, None] + phase[None, :])) ** 2).sum(1)
@@ -790,58 +840,95 @@ def leader_bounds(leader: LeaderConfig, max_cycles: int = 4000) -> dict:
     phi_ub = float(np.linalg.norm(vel_amp))
     varphi_ub = float(np.linalg.norm(acc_amp))
     active = (A != 0) & (w != 0)
-    out = {"holds": True, "phi02_upper_bound": phi_ub, "varphi02_upper_bound": varphi_ub,
-           "phi02_is": "sup_t ||x02(t)||, the leader's velocity",
-           "varphi02_is": "sup_t ||xdot02(t)||, the leader's acceleration",
-           "common_period": None}
+    out = {
+        "holds": True,
+        "phi02_upper_bound": phi_ub,
+        "varphi02_upper_bound": varphi_ub,
+        "phi02_is": "sup_t ||x02(t)||, the leader's velocity",
+        "varphi02_is": "sup_t ||xdot02(t)||, the leader's acceleration",
+        "common_period": None,
+    }
     if not active.any():
-        out.update(phi02=0.0, varphi02=0.0, method="static",
-                   note="The leader does not move: phi02 = varphi02 = 0.")
+        out.update(
+            phi02=0.0,
+            varphi02=0.0,
+            method="static",
+            note="The leader does not move: phi02 = varphi02 = 0.",
+        )
         return _plain(out)
     cp = _common_period(w[active])
     if cp is not None and cp[1] <= max_cycles:
         T, cycles = cp
         phi = _sup_sinusoid_norm(vel_amp[active], w[active], p[active] + math.pi / 2, T, cycles)
         varphi = _sup_sinusoid_norm(acc_amp[active], w[active], p[active] + math.pi, T, cycles)
-        out.update(phi02=phi, varphi02=varphi, method="dense_search", common_period=T,
-                   note=f"sup over t by a dense search over the common period {_g(T)} s "
-                   f"(the plain bounds would give {_g(phi_ub)} and {_g(varphi_ub)}).")
+        out.update(
+            phi02=phi,
+            varphi02=varphi,
+            method="dense_search",
+            common_period=T,
+            note=f"sup over t by a dense search over the common period {_g(T)} s "
+            f"(the plain bounds would give {_g(phi_ub)} and {_g(varphi_ub)}).",
+        )
     else:
-        why = ("incommensurate frequencies" if cp is None
-               else f"common period spans {cp[1]} cycles")
-        out.update(phi02=phi_ub, varphi02=varphi_ub, method="upper_bound",
-                   note=f"{why}: upper bounds sqrt(sum (A_j w_j)^2) and "
-                   "sqrt(sum (A_j w_j^2)^2) used.")
+        why = "incommensurate frequencies" if cp is None else f"common period spans {cp[1]} cycles"
+        out.update(
+            phi02=phi_ub,
+            varphi02=varphi_ub,
+            method="upper_bound",
+            note=f"{why}: upper bounds sqrt(sum (A_j w_j)^2) and sqrt(sum (A_j w_j^2)^2) used.",
+        )
     return _plain(out)
 
 
 # ------------------------------------------------------------- Theorem 2
 
 
-def theorem2_bounds(lambda_min_R: float | None, norm_WH: float | None, sigma: float,
-                    phi02: float, varphi02: float, kappa: float, k1: float,
-                    k2: float) -> dict:
+def theorem2_bounds(
+    lambda_min_R: float | None,
+    norm_WH: float | None,
+    sigma: float,
+    phi02: float,
+    varphi02: float,
+    kappa: float,
+    k1: float,
+    k2: float,
+) -> dict:
     """Theorem 2's gain conditions: k1 > (2 sigma + ||WH||^2) / lambda_min(R)
     and k2 > varphi02 + kappa phi02 (sigma = max_i sigma_i). When R is not
     positive definite (Lemma 1 failing) no k1 satisfies the first; its
     bound is then None and ``holds`` False."""
     if lambda_min_R is None or norm_WH is None or lambda_min_R <= 0:
         b1 = None
-        k1_row = {"bound": None, "value": k1, "margin": None, "holds": False,
-                  "note": "lambda_min(R) <= 0 or undefined: the bound has no meaning."}
+        k1_row = {
+            "bound": None,
+            "value": k1,
+            "margin": None,
+            "holds": False,
+            "note": "lambda_min(R) <= 0 or undefined: the bound has no meaning.",
+        }
     else:
         b1 = (2 * sigma + norm_WH**2) / lambda_min_R
         k1_row = {"bound": b1, "value": k1, "margin": k1 - b1, "holds": k1 > b1}
     k1_row["formula"] = "(2 sigma + ||WH||^2) / lambda_min(R)"
     b2 = varphi02 + kappa * phi02
-    k2_row = {"bound": b2, "value": k2, "margin": k2 - b2, "holds": k2 > b2,
-              "formula": "varphi02 + kappa phi02"}
-    return _plain({
-        "sigma": sigma, "kappa": kappa, "k1": k1_row, "k2": k2_row,
-        "holds": bool(k1_row["holds"] and k2_row["holds"]),
-        "note": "Sufficient, not necessary: a run may reach consensus with gains below the "
-                "bounds. Theorem 2 also assumes Assumptions 1, 2 and 4.",
-    })
+    k2_row = {
+        "bound": b2,
+        "value": k2,
+        "margin": k2 - b2,
+        "holds": k2 > b2,
+        "formula": "varphi02 + kappa phi02",
+    }
+    return _plain(
+        {
+            "sigma": sigma,
+            "kappa": kappa,
+            "k1": k1_row,
+            "k2": k2_row,
+            "holds": bool(k1_row["holds"] and k2_row["holds"]),
+            "note": "Sufficient, not necessary: a run may reach consensus with gains below the "
+            "bounds. Theorem 2 also assumes Assumptions 1, 2 and 4.",
+        }
+    )
 
 
 # ---------------------------------------------------- trigger, Theorem 3
@@ -859,8 +946,9 @@ def trigger_parameters_report(scenario: Scenario) -> dict:
         "kappa": {"value": ctl.kappa, "range": "kappa > 0", "holds": ctl.kappa > 0},
     }
     if trg.c == 0:
-        rows["c"]["note"] = ("c = 0 gives the constant threshold a: a study variant, outside "
-                             "the letter's 0 < c < 1.")
+        rows["c"]["note"] = (
+            "c = 0 gives the constant threshold a: a study variant, outside the letter's 0 < c < 1."
+        )
     return _plain({**rows, "holds": all(r["holds"] for r in rows.values())})
 
 
@@ -869,21 +957,28 @@ def departures_from_letter(scenario: Scenario) -> list[str]:
     out = []
     trg, ctl = scenario.trigger, scenario.controller
     if trg.min_interval > 0:
-        out.append(f"trigger.min_interval = {_g(trg.min_interval)} s: time regularization (no "
-                   "event sooner than that after the previous one), not in the letter.")
+        out.append(
+            f"trigger.min_interval = {_g(trg.min_interval)} s: time regularization (no "
+            "event sooner than that after the previous one), not in the letter."
+        )
     if trg.mode == "periodic":
-        out.append(f"trigger.mode = periodic: h_i checked every {_g(trg.period)} s, not "
-                   "continuously.")
+        out.append(
+            f"trigger.mode = periodic: h_i checked every {_g(trg.period)} s, not continuously."
+        )
     elif trg.mode == "continuous":
         out.append("trigger.mode = continuous: no holding (continuous-communication baseline).")
     if ctl.switching == "saturation":
-        out.append(f"controller.switching = saturation: sat(s / {_g(ctl.boundary_layer)}) in "
-                   "place of sign(s).")
+        out.append(
+            f"controller.switching = saturation: sat(s / {_g(ctl.boundary_layer)}) in "
+            "place of sign(s)."
+        )
     if trg.c == 0:
         out.append("trigger.c = 0: constant threshold, outside 0 < c < 1.")
     if scenario.observer.period > 0:
-        out.append(f"observer.period = {_g(scenario.observer.period)} s: the HODO is sampled "
-                   "(forward Euler), not continuous.")
+        out.append(
+            f"observer.period = {_g(scenario.observer.period)} s: the HODO is sampled "
+            "(forward Euler), not continuous."
+        )
     return out
 
 
@@ -921,18 +1016,22 @@ def theorem3_report(scenario: Scenario) -> dict:
             "practical consensus (s_i ultimately in an O(eps) layer)."
         )
     if trg.min_interval > 0:
-        notes.append(f"min_interval = {_g(trg.min_interval)} s enforces inter-event times >= "
-                     "that floor by construction (time regularization).")
+        notes.append(
+            f"min_interval = {_g(trg.min_interval)} s enforces inter-event times >= "
+            "that floor by construction (time regularization)."
+        )
     if trg.mode == "periodic":
-        notes.append(f"mode = periodic: events only at multiples of {_g(trg.period)} s; Zeno "
-                     "behaviour is excluded by construction.")
+        notes.append(
+            f"mode = periodic: events only at multiples of {_g(trg.period)} s; Zeno "
+            "behaviour is excluded by construction."
+        )
     elif trg.mode == "continuous":
         notes.append("mode = continuous: no events (baseline); Theorem 3 does not apply.")
     return {
         "assumption3": {
             "holds": True,
             "note": "M-hat, C-hat, G-hat of the two-link arm are trigonometric polynomials in q "
-                    "(C-hat linear in qdot): smooth, hence differentiable and locally Lipschitz.",
+            "(C-hat linear in qdot): smooth, hence differentiable and locally Lipschitz.",
         },
         "switching": ctl.switching,
         "trigger_mode": trg.mode,
@@ -985,9 +1084,16 @@ def theory_report(scenario: Scenario) -> dict:
         "assumption2": assumption2_report(scenario),
         "theorem1": theorem1_report(scenario),
         "assumption4": a4,
-        "theorem2": theorem2_bounds(lem["lambda_min_R"], lem["norm_WH"],
-                                    float(scenario.trigger.sigma), a4["phi02"], a4["varphi02"],
-                                    float(ctl.kappa), float(ctl.k1), float(ctl.k2)),
+        "theorem2": theorem2_bounds(
+            lem["lambda_min_R"],
+            lem["norm_WH"],
+            float(scenario.trigger.sigma),
+            a4["phi02"],
+            a4["varphi02"],
+            float(ctl.kappa),
+            float(ctl.k1),
+            float(ctl.k2),
+        ),
         "trigger_parameters": trigger_parameters_report(scenario),
         "theorem3": theorem3_report(scenario),
         "departures": departures_from_letter(scenario),
@@ -995,8 +1101,12 @@ def theory_report(scenario: Scenario) -> dict:
     return _plain(report)
 
 
-def add_run_measurements(report: dict, min_inter_event_times: Sequence[float | None],
-                         events_per_follower: Sequence[int], t_final: float) -> dict:
+def add_run_measurements(
+    report: dict,
+    min_inter_event_times: Sequence[float | None],
+    events_per_follower: Sequence[int],
+    t_final: float,
+) -> dict:
     """A copy of ``report`` whose ``theorem3["measured"]`` holds, per
     follower, the smallest inter-event time (None: fewer than two events)
     and the number of events of a run that ended at ``t_final``, and a
@@ -1006,8 +1116,9 @@ def add_run_measurements(report: dict, min_inter_event_times: Sequence[float | N
     ``trigger.min_interval`` > 0 enforces a floor by construction."""
     mins, events = list(min_inter_event_times), list(events_per_follower)
     if len(mins) != len(events):
-        raise ValueError(f"add_run_measurements: {len(mins)} minimum intervals but "
-                         f"{len(events)} event counts")
+        raise ValueError(
+            f"add_run_measurements: {len(mins)} minimum intervals but {len(events)} event counts"
+        )
     N = report.get("scenario", {}).get("num_followers")
     if N is not None and len(mins) != N:
         raise ValueError(f"add_run_measurements: expected {N} followers, got {len(mins)}")
@@ -1017,40 +1128,56 @@ def add_run_measurements(report: dict, min_inter_event_times: Sequence[float | N
     rows, zero, at_floor = [], [], []
     for i, (dt, k) in enumerate(zip(mins, events), start=1):
         dt = None if dt is None else float(dt)
-        rows.append({"follower": i, "min_inter_event_time": dt, "events": int(k),
-                     "events_per_second": int(k) / t_final if t_final > 0 else None})
+        rows.append(
+            {
+                "follower": i,
+                "min_inter_event_time": dt,
+                "events": int(k),
+                "events_per_second": int(k) / t_final if t_final > 0 else None,
+            }
+        )
         if dt is not None and dt <= 0:
             zero.append(i)
         if dt is not None and floor > 0 and 0 < dt <= floor * (1 + 1e-6) + 1e-12:
             at_floor.append(i)
-    measured_mins = [r["min_inter_event_time"] for r in rows
-                     if r["min_inter_event_time"] is not None]
+    measured_mins = [
+        r["min_inter_event_time"] for r in rows if r["min_inter_event_time"] is not None
+    ]
     smallest = min(measured_mins, default=None)
     zeno_free = not zero
     if zeno_free:
-        verdict = ("Zeno-free in this run's sense: every follower's smallest inter-event time is "
-                   f"positive (smallest {_g(smallest)} s over {_g(t_final)} s).")
+        verdict = (
+            "Zeno-free in this run's sense: every follower's smallest inter-event time is "
+            f"positive (smallest {_g(smallest)} s over {_g(t_final)} s)."
+        )
     else:
-        verdict = (f"Not Zeno-free in this run: follower(s) {_names(zero)} had a zero "
-                   "inter-event time.")
+        verdict = (
+            f"Not Zeno-free in this run: follower(s) {_names(zero)} had a zero inter-event time."
+        )
     if any(r["min_inter_event_time"] is None for r in rows):
         few = [r["follower"] for r in rows if r["min_inter_event_time"] is None]
         verdict += f" Follower(s) {_names(few)} had fewer than two events (no interval)."
-    verdict += (" A positive minimum over a finite run cannot prove the absence of Zeno "
-                "behaviour.")
+    verdict += " A positive minimum over a finite run cannot prove the absence of Zeno behaviour."
     if floor > 0:
-        verdict += (f" trigger.min_interval = {_g(floor)} s enforces inter-event times >= "
-                    "that floor by construction")
-        verdict += (f"; follower(s) {_names(at_floor)} reached it (their trigger asked to fire "
-                    "sooner)." if at_floor else ".")
-    t3["measured"] = _plain({
-        "t_final": float(t_final),
-        "followers": rows,
-        "smallest_inter_event_time": smallest,
-        "zeno_free_in_run": zeno_free,
-        "at_regularization_floor": at_floor,
-        "verdict": verdict,
-    })
+        verdict += (
+            f" trigger.min_interval = {_g(floor)} s enforces inter-event times >= "
+            "that floor by construction"
+        )
+        verdict += (
+            f"; follower(s) {_names(at_floor)} reached it (their trigger asked to fire sooner)."
+            if at_floor
+            else "."
+        )
+    t3["measured"] = _plain(
+        {
+            "t_final": float(t_final),
+            "followers": rows,
+            "smallest_inter_event_time": smallest,
+            "zeno_free_in_run": zeno_free,
+            "at_regularization_floor": at_floor,
+            "verdict": verdict,
+        }
+    )
     return out
 
 
@@ -1060,8 +1187,10 @@ def failed_conditions(report: dict) -> list[str]:
     out = []
     a1 = report.get("assumption1", {})
     if a1 and not a1.get("holds", True):
-        out.append("Assumption 1: the leader cannot reach follower(s) "
-                   f"{_names(a1['unreachable_followers'])}")
+        out.append(
+            "Assumption 1: the leader cannot reach follower(s) "
+            f"{_names(a1['unreachable_followers'])}"
+        )
     lem = report.get("lemma1", {})
     if lem:
         if not lem.get("H_nonsingular", True):
@@ -1069,42 +1198,54 @@ def failed_conditions(report: dict) -> list[str]:
         elif not lem.get("W_positive_definite", True):
             out.append("Lemma 1: W is not positive definite")
         elif not lem.get("R_positive_definite", True):
-            out.append("Lemma 1: R = WH + H^T W is not positive definite "
-                       f"(lambda_min(R) = {_g(lem['lambda_min_R'])})")
+            out.append(
+                "Lemma 1: R = WH + H^T W is not positive definite "
+                f"(lambda_min(R) = {_g(lem['lambda_min_R'])})"
+            )
     a2 = report.get("assumption2", {})
     if a2 and not a2.get("external_holds", True):
-        out.append(f"Assumption 2: d^m tau*_i/dt^m (m = {a2['order_m']}) is a persistent "
-                   f"sinusoid, not in L2, for follower(s) {_names(a2['failing_followers'])}")
+        out.append(
+            f"Assumption 2: d^m tau*_i/dt^m (m = {a2['order_m']}) is a persistent "
+            f"sinusoid, not in L2, for follower(s) {_names(a2['failing_followers'])}"
+        )
     t1 = report.get("theorem1", {})
     for s in t1.get("gain_sets", []):
         if not s["hurwitz"]:
-            out.append(f"Theorem 1: A_i is not Hurwitz (max Re eigenvalue "
-                       f"{_g(max(e[0] for e in s['eigenvalues']))}) for follower(s) "
-                       f"{_names(s.get('followers', []))}")
+            out.append(
+                f"Theorem 1: A_i is not Hurwitz (max Re eigenvalue "
+                f"{_g(max(e[0] for e in s['eigenvalues']))}) for follower(s) "
+                f"{_names(s.get('followers', []))}"
+            )
     t2 = report.get("theorem2", {})
     if t2:
         k1 = t2["k1"]
         if not k1["holds"]:
             if k1["bound"] is None:
-                out.append("Theorem 2: no k1 satisfies k1 > (2 sigma + ||WH||^2)/lambda_min(R) "
-                           "since lambda_min(R) <= 0")
+                out.append(
+                    "Theorem 2: no k1 satisfies k1 > (2 sigma + ||WH||^2)/lambda_min(R) "
+                    "since lambda_min(R) <= 0"
+                )
             else:
-                out.append(f"Theorem 2: k1 = {_g(k1['value'])} <= {_g(k1['bound'])} = "
-                           "(2 sigma + ||WH||^2)/lambda_min(R)")
+                out.append(
+                    f"Theorem 2: k1 = {_g(k1['value'])} <= {_g(k1['bound'])} = "
+                    "(2 sigma + ||WH||^2)/lambda_min(R)"
+                )
         k2 = t2["k2"]
         if not k2["holds"]:
-            out.append(f"Theorem 2: k2 = {_g(k2['value'])} <= {_g(k2['bound'])} = "
-                       "varphi02 + kappa phi02")
+            out.append(
+                f"Theorem 2: k2 = {_g(k2['value'])} <= {_g(k2['bound'])} = varphi02 + kappa phi02"
+            )
     tp = report.get("trigger_parameters", {})
     for name in ("sigma", "a", "c", "kappa"):
         row = tp.get(name)
         if row and not row["holds"]:
-            out.append(f"Trigger parameters: {name} = {_g(row['value'])} is outside "
-                       f"{row['range']}")
+            out.append(f"Trigger parameters: {name} = {_g(row['value'])} is outside {row['range']}")
     t3 = report.get("theorem3", {})
     if t3 and not t3.get("premises_hold", True):
-        out.append(f"Theorem 3: switching = {t3.get('switching')}: e_i3 jumps when a component "
-                   "of s_i changes sign, so the premise that e_i grows continuously from 0 fails")
+        out.append(
+            f"Theorem 3: switching = {t3.get('switching')}: e_i3 jumps when a component "
+            "of s_i changes sign, so the premise that e_i grows continuously from 0 fails"
+        )
     return out
 
 
@@ -1114,26 +1255,42 @@ def format_report(report: dict) -> str:
     L: list[str] = ["Theory report of the letter's conditions (drake-el check)"]
     sc = report.get("scenario", {})
     if sc:
-        L.append(f"  {sc['num_followers']} followers, {sc['num_joints']} joints; graph: "
-                 + ("our default reading of Fig. 2" if sc["graph_is_our_default"] else
-                    "from the scenario")
-                 + "; arms: " + ("our default choice" if sc["arms_are_our_default"] else
-                                 "from the scenario") + ".")
+        L.append(
+            f"  {sc['num_followers']} followers, {sc['num_joints']} joints; graph: "
+            + (
+                "our default reading of Fig. 2"
+                if sc["graph_is_our_default"]
+                else "from the scenario"
+            )
+            + "; arms: "
+            + ("our default choice" if sc["arms_are_our_default"] else "from the scenario")
+            + "."
+        )
         L.append("  " + sc["choices_note"])
 
     a1 = report["assumption1"]
-    L += ["", "Assumption 1 (directed spanning tree rooted at the leader): "
-          + ("holds." if a1["holds"] else
-             f"FAILS: the leader cannot reach follower(s) {_names(a1['unreachable_followers'])}.")]
+    L += [
+        "",
+        "Assumption 1 (directed spanning tree rooted at the leader): "
+        + (
+            "holds."
+            if a1["holds"]
+            else f"FAILS: the leader cannot reach follower(s) {_names(a1['unreachable_followers'])}."
+        ),
+    ]
 
     lem = report["lemma1"]
     L.append("")
     if lem["H_nonsingular"] and lem["T"] is not None:
-        L.append(f"Lemma 1: H = L + B nonsingular; T = H^-1 1 = {_g(lem['T'])}; "
-                 f"W = diag{_g(lem['W_diagonal'])}.")
-        L.append(f"  lambda_min(R) = {_g(lem['lambda_min_R'])} (R "
-                 + ("positive definite" if lem["R_positive_definite"] else
-                    "NOT positive definite") + f"), ||WH|| = {_g(lem['norm_WH'])}.")
+        L.append(
+            f"Lemma 1: H = L + B nonsingular; T = H^-1 1 = {_g(lem['T'])}; "
+            f"W = diag{_g(lem['W_diagonal'])}."
+        )
+        L.append(
+            f"  lambda_min(R) = {_g(lem['lambda_min_R'])} (R "
+            + ("positive definite" if lem["R_positive_definite"] else "NOT positive definite")
+            + f"), ||WH|| = {_g(lem['norm_WH'])}."
+        )
         if not lem["R_positive_definite"]:
             L.append("  " + lem["note"])
     else:
@@ -1142,83 +1299,134 @@ def format_report(report: dict) -> str:
     p2 = report["property2"]
     L += ["", "Property 2 (nominal models):"]
     for r in p2["followers"]:
-        L.append(f"  follower {r['follower']}: k_m in [{_g(r['k_m_lower'])}, "
-                 f"{_g(r['k_m_upper'])}] (closed form; plant search differs by "
-                 f"{_g(r['k_m_search_difference'], 2)}), k_c = {_g(r['k_c'])} "
-                 f"(closed form {_g(r['k_c_closed_form'])}), k_g = {_g(r['k_g'])} "
-                 f"(closed form {_g(r['k_g_closed_form'])})"
-                 + ("" if r["k_m_agree"] and r["k_c_agree"] and r["k_g_agree"]
-                    else " -- search and closed form DISAGREE") + ".")
-    L.append(f"  Used by eq. (10): k_m-lower = {_g(p2['k_m_lower'])}, trigger gain ||WH||/k_m = "
-             f"{_g(p2['trigger_gain'])}.")
+        L.append(
+            f"  follower {r['follower']}: k_m in [{_g(r['k_m_lower'])}, "
+            f"{_g(r['k_m_upper'])}] (closed form; plant search differs by "
+            f"{_g(r['k_m_search_difference'], 2)}), k_c = {_g(r['k_c'])} "
+            f"(closed form {_g(r['k_c_closed_form'])}), k_g = {_g(r['k_g'])} "
+            f"(closed form {_g(r['k_g_closed_form'])})"
+            + (
+                ""
+                if r["k_m_agree"] and r["k_c_agree"] and r["k_g_agree"]
+                else " -- search and closed form DISAGREE"
+            )
+            + "."
+        )
+    L.append(
+        f"  Used by eq. (10): k_m-lower = {_g(p2['k_m_lower'])}, trigger gain ||WH||/k_m = "
+        f"{_g(p2['trigger_gain'])}."
+    )
 
     a2 = report.get("assumption2")
     if a2:
-        L += ["", f"Assumption 2 (d^m tau_i/dt^m in L2, m = {a2['order_m']}): "
-              + ("holds for the external disturbances." if a2["external_holds"] else
-                 f"FAILS for the external disturbances of follower(s) "
-                 f"{_names(a2['failing_followers'])} (persistent sinusoids).")]
+        L += [
+            "",
+            f"Assumption 2 (d^m tau_i/dt^m in L2, m = {a2['order_m']}): "
+            + (
+                "holds for the external disturbances."
+                if a2["external_holds"]
+                else f"FAILS for the external disturbances of follower(s) "
+                f"{_names(a2['failing_followers'])} (persistent sinusoids)."
+            ),
+        ]
         if a2["model_error_followers"]:
-            L.append(f"  Follower(s) {_names(a2['model_error_followers'])} also carry a model "
-                     "error (actual != nominal), persistent along the moving leader.")
+            L.append(
+                f"  Follower(s) {_names(a2['model_error_followers'])} also carry a model "
+                "error (actual != nominal), persistent along the moving leader."
+            )
         if not a2["external_holds"]:
-            L.append("  So Theorem 1's 'observer error -> 0' is not guaranteed; expect a small, "
-                     "not vanishing, error.")
+            L.append(
+                "  So Theorem 1's 'observer error -> 0' is not guaranteed; expect a small, "
+                "not vanishing, error."
+            )
 
     L.append("")
     for s in report["theorem1"]["gain_sets"]:
-        eig = ", ".join(_g(re) if abs(im) < 1e-12 else f"{_g(re)}{im:+.4g}j"
-                        for re, im in s["eigenvalues"])
-        flat = [K[0][0] if all(K[i][j] == (K[0][0] if i == j else 0)
-                               for i in range(len(K)) for j in range(len(K))) else K
-                for K in s["gains"]]
-        L.append(f"Theorem 1 (HODO of order {s['order_m']}, gains {_g(flat)} x I): A_i "
-                 + ("is Hurwitz" if s["hurwitz"] else "is NOT Hurwitz")
-                 + f"; eigenvalues {eig}.")
+        eig = ", ".join(
+            _g(re) if abs(im) < 1e-12 else f"{_g(re)}{im:+.4g}j" for re, im in s["eigenvalues"]
+        )
+        flat = [
+            K[0][0]
+            if all(
+                K[i][j] == (K[0][0] if i == j else 0) for i in range(len(K)) for j in range(len(K))
+            )
+            else K
+            for K in s["gains"]
+        ]
+        L.append(
+            f"Theorem 1 (HODO of order {s['order_m']}, gains {_g(flat)} x I): A_i "
+            + ("is Hurwitz" if s["hurwitz"] else "is NOT Hurwitz")
+            + f"; eigenvalues {eig}."
+        )
         if s["hurwitz"]:
-            L.append(f"  Q = I: lambda_max(P) = {_g(s['lambda_max_P'])}, lambda_min(Q) - "
-                     f"lambda_max(P)^2 = {_g(s['condition_value_Q_identity'])} ("
-                     + ("holds" if s["holds_for_Q_identity"] else "fails") + ").")
-            L.append(f"  Q = alpha I: holds iff alpha < {_g(s['alpha_max'])}; the condition is "
-                     "scale-dependent and can always be met by scaling Q down, so it adds "
-                     "nothing beyond A_i Hurwitz.")
+            L.append(
+                f"  Q = I: lambda_max(P) = {_g(s['lambda_max_P'])}, lambda_min(Q) - "
+                f"lambda_max(P)^2 = {_g(s['condition_value_Q_identity'])} ("
+                + ("holds" if s["holds_for_Q_identity"] else "fails")
+                + ")."
+            )
+            L.append(
+                f"  Q = alpha I: holds iff alpha < {_g(s['alpha_max'])}; the condition is "
+                "scale-dependent and can always be met by scaling Q down, so it adds "
+                "nothing beyond A_i Hurwitz."
+            )
         else:
             L.append("  " + s["note"])
 
     a4 = report["assumption4"]
-    L += ["", f"Assumption 4 (leader): phi02 = sup ||x02|| (velocity) = {_g(a4['phi02'])}, "
-          f"varphi02 = sup ||xdot02|| (acceleration) = {_g(a4['varphi02'])}; {a4['method']}: "
-          f"{a4['note']}"]
+    L += [
+        "",
+        f"Assumption 4 (leader): phi02 = sup ||x02|| (velocity) = {_g(a4['phi02'])}, "
+        f"varphi02 = sup ||xdot02|| (acceleration) = {_g(a4['varphi02'])}; {a4['method']}: "
+        f"{a4['note']}",
+    ]
 
     t2 = report["theorem2"]
-    L += ["", f"Theorem 2 (sigma = {_g(t2['sigma'])}, kappa = {_g(t2['kappa'])}; sufficient, "
-          "not necessary):"]
+    L += [
+        "",
+        f"Theorem 2 (sigma = {_g(t2['sigma'])}, kappa = {_g(t2['kappa'])}; sufficient, "
+        "not necessary):",
+    ]
     for name in ("k1", "k2"):
         r = t2[name]
         if r["bound"] is None:
-            L.append(f"  {name} = {_g(r['value'])}: bound {r['formula']} undefined "
-                     "(lambda_min(R) <= 0): FAILS.")
+            L.append(
+                f"  {name} = {_g(r['value'])}: bound {r['formula']} undefined "
+                "(lambda_min(R) <= 0): FAILS."
+            )
         else:
-            L.append(f"  {name} = {_g(r['value'])} vs {r['formula']} = {_g(r['bound'])}: "
-                     + ("holds" if r["holds"] else "FAILS") + f" (margin {_g(r['margin'])}).")
+            L.append(
+                f"  {name} = {_g(r['value'])} vs {r['formula']} = {_g(r['bound'])}: "
+                + ("holds" if r["holds"] else "FAILS")
+                + f" (margin {_g(r['margin'])})."
+            )
 
     tp = report["trigger_parameters"]
-    parts = [f"{k} = {_g(tp[k]['value'])} "
-             + ("(ok)" if tp[k]["holds"] else f"(outside {tp[k]['range']})")
-             for k in ("sigma", "a", "c", "kappa")]
+    parts = [
+        f"{k} = {_g(tp[k]['value'])} "
+        + ("(ok)" if tp[k]["holds"] else f"(outside {tp[k]['range']})")
+        for k in ("sigma", "a", "c", "kappa")
+    ]
     L += ["", "Trigger parameters of eq. (10): " + ", ".join(parts) + "."]
     if "note" in tp.get("c", {}):
         L.append("  " + tp["c"]["note"])
 
     t3 = report["theorem3"]
-    L += ["", "Theorem 3 (no Zeno behaviour): Assumption 3 "
-          + ("holds" if t3["assumption3"]["holds"] else "fails") + "; premises "
-          + ("hold" if t3["premises_hold"] else "FAIL") + "."]
+    L += [
+        "",
+        "Theorem 3 (no Zeno behaviour): Assumption 3 "
+        + ("holds" if t3["assumption3"]["holds"] else "fails")
+        + "; premises "
+        + ("hold" if t3["premises_hold"] else "FAIL")
+        + ".",
+    ]
     L.append("  " + t3["note"])
     m = t3.get("measured")
     if m:
-        per = "; ".join(f"follower {r['follower']}: {r['events']} events, "
-                        f"min {_g(r['min_inter_event_time'])} s" for r in m["followers"])
+        per = "; ".join(
+            f"follower {r['follower']}: {r['events']} events, min {_g(r['min_inter_event_time'])} s"
+            for r in m["followers"]
+        )
         L.append(f"  Measured over {_g(m['t_final'])} s: {per}.")
         L.append("  " + m["verdict"])
     else:
@@ -1229,7 +1437,11 @@ def format_report(report: dict) -> str:
         L += ["", "Departures from the letter in this scenario:"] + [f"  - {d}" for d in dep]
 
     failed = failed_conditions(report)
-    L += ["", "Sufficient conditions that fail:" if failed else
-          "All sufficient conditions that can be judged hold."]
+    L += [
+        "",
+        "Sufficient conditions that fail:"
+        if failed
+        else "All sufficient conditions that can be judged hold.",
+    ]
     L += [f"  - {f}" for f in failed]
     return "\n".join(L)

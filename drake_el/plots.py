@@ -126,8 +126,13 @@ def _footnote(fig: Figure, text: str, width_chars: int | None = None) -> float:
         width_chars = int(fig.get_figwidth() * 19)
     lines = textwrap.wrap(text, width=width_chars) or [""]
     fig.text(
-        0.01, 0.005, "\n".join(lines), ha="left", va="bottom",
-        fontsize=_FOOT_FONTSIZE, color="0.3",
+        0.01,
+        0.005,
+        "\n".join(lines),
+        ha="left",
+        va="bottom",
+        fontsize=_FOOT_FONTSIZE,
+        color="0.3",
     )
     line_h = _FOOT_FONTSIZE * 1.35 / 72.0 / fig.get_figheight()
     return min(0.3, len(lines) * line_h + 0.012)
@@ -139,8 +144,9 @@ def _finish(fig: Figure, bottom: float, top: float = 1.0) -> Figure:
 
 
 def _no_data(ax, text: str) -> None:
-    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center",
-            fontsize=10, color="0.35")
+    ax.text(
+        0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=10, color="0.35"
+    )
 
 
 def _colors(n: int) -> list:
@@ -194,8 +200,14 @@ def observer_figure(results_by_order: dict, follower: int = 0, joint: int = 0) -
     m_top = orders[-1]
     r = results_by_order[m_top]
     ax_traj.plot(r.t, r.tau[:, follower, joint], color="k", lw=1.2, label=f"{tau_s} (actual)")
-    ax_traj.plot(r.t, r.tau_hat[:, follower, joint], color=colors[m_top], lw=1.0, ls="--",
-                 label=f"{hat_s} ({_order_name(m_top)}-order DO)")
+    ax_traj.plot(
+        r.t,
+        r.tau_hat[:, follower, joint],
+        color=colors[m_top],
+        lw=1.0,
+        ls="--",
+        label=f"{hat_s} ({_order_name(m_top)}-order DO)",
+    )
     ax_traj.set_xlabel("time [s]")
     ax_traj.set_ylabel(f"disturbance {tau_s}, {hat_s} [rad/s$^2$]")
     ax_traj.set_title(f"Trajectory of {tau_s} and its estimate{_stopped(r)}")
@@ -204,8 +216,7 @@ def observer_figure(results_by_order: dict, follower: int = 0, joint: int = 0) -
     _set_time_axis(ax_traj, t_end)
 
     gains = "; ".join(
-        f"order {m}: gains {_fmt_list(results_by_order[m].scenario.observer.gains)}"
-        for m in orders
+        f"order {m}: gains {_fmt_list(results_by_order[m].scenario.observer.gains)}" for m in orders
     )
     sc = r.scenario
     obs = sc.observer
@@ -257,12 +268,24 @@ def tracking_figure(result) -> Figure:
     top = 0.96
     if N:
         handles = [
-            Line2D([], [], color=colors[i], ls=_LINESTYLES[i % len(_LINESTYLES)], lw=1.2,
-                   label=f"follower {i + 1}")
+            Line2D(
+                [],
+                [],
+                color=colors[i],
+                ls=_LINESTYLES[i % len(_LINESTYLES)],
+                lw=1.2,
+                label=f"follower {i + 1}",
+            )
             for i in range(N)
         ]
-        fig.legend(handles=handles, loc="upper center", ncol=min(N, 6), fontsize=9,
-                   bbox_to_anchor=(0.5, 0.96), frameon=False)
+        fig.legend(
+            handles=handles,
+            loc="upper center",
+            ncol=min(N, 6),
+            fontsize=9,
+            bbox_to_anchor=(0.5, 0.96),
+            frameon=False,
+        )
         top = 0.945 - 0.035 * ((N - 1) // 6)
     fig.suptitle(f"Position and velocity tracking errors{_stopped(r)}", y=0.995)
     note = (
@@ -327,14 +350,15 @@ def triggers_figure(result) -> Figure:
     t_end = _t_end(r)
     fig = Figure(figsize=(9.0, 8.6))
     ax_ev, ax_cum, ax_dt = fig.subplots(
-        3, 1, sharex=True,
+        3,
+        1,
+        sharex=True,
         gridspec_kw=dict(height_ratios=[max(N, 1) * 0.45 + 0.5, 1.6, 2.1]),
     )
     colors = _colors(N)
     continuous = r.scenario.trigger.mode == "continuous"
     events = [
-        np.asarray(r.events[i], dtype=float) if i < len(r.events) else np.zeros(0)
-        for i in range(N)
+        np.asarray(r.events[i], dtype=float) if i < len(r.events) else np.zeros(0) for i in range(N)
     ]
     counts = [e.size for e in events]
 
@@ -343,20 +367,32 @@ def triggers_figure(result) -> Figure:
         # ~1100 pixel columns: when several events share a column, translucent
         # ticks make the density visible instead of a uniform band.
         per_px = max(counts) / 1100.0
-        alpha = 1.0 if per_px <= 1.0 else max(0.12, 1.0 / per_px ** 0.75)
+        alpha = 1.0 if per_px <= 1.0 else max(0.12, 1.0 / per_px**0.75)
         ax_ev.eventplot(
-            events, orientation="horizontal", lineoffsets=np.arange(1, N + 1),
-            linelengths=0.7, linewidths=0.7 if per_px <= 0.5 else 0.4,
-            colors=colors, alpha=alpha, rasterized=True,
+            events,
+            orientation="horizontal",
+            lineoffsets=np.arange(1, N + 1),
+            linelengths=0.7,
+            linewidths=0.7 if per_px <= 0.5 else 0.4,
+            colors=colors,
+            alpha=alpha,
+            rasterized=True,
         )
         ax_ev.set_yticks(np.arange(1, N + 1))
         ax_ev.set_yticklabels([f"follower {i + 1}" for i in range(N)])
         ax_ev.set_ylim(N + 0.6, 0.4)  # follower 1 on top
         for i in range(N):
             rate = f"\n{counts[i] / t_end:.3g} /s" if t_end > 0 and counts[i] else ""
-            ax_ev.text(1.008, i + 1, _plural(counts[i], "event") + rate,
-                       transform=ax_ev.get_yaxis_transform(), va="center", ha="left",
-                       fontsize=7.5, color=colors[i])
+            ax_ev.text(
+                1.008,
+                i + 1,
+                _plural(counts[i], "event") + rate,
+                transform=ax_ev.get_yaxis_transform(),
+                va="center",
+                ha="left",
+                fontsize=7.5,
+                color=colors[i],
+            )
     else:
         ax_ev.set_yticks([])
     if continuous:
@@ -371,12 +407,24 @@ def triggers_figure(result) -> Figure:
     for i in range(N):
         ev = events[i]
         if ev.size:
-            ax_cum.step(np.concatenate(([0.0], ev)), np.arange(ev.size + 1), where="post",
-                        color=colors[i], ls=_LINESTYLES[i % len(_LINESTYLES)], lw=1.0)
+            ax_cum.step(
+                np.concatenate(([0.0], ev)),
+                np.arange(ev.size + 1),
+                where="post",
+                color=colors[i],
+                ls=_LINESTYLES[i % len(_LINESTYLES)],
+                lw=1.0,
+            )
     rate = _max_rate(r.scenario)
     if rate is not None and t_end > 0 and any(counts):
-        ax_cum.plot([0.0, t_end], [0.0, rate * t_end], color="0.4", ls=(0, (1, 2)), lw=0.9,
-                    label=f"bound t / {1.0 / rate:g} s (highest allowed rate)")
+        ax_cum.plot(
+            [0.0, t_end],
+            [0.0, rate * t_end],
+            color="0.4",
+            ls=(0, (1, 2)),
+            lw=0.9,
+            label=f"bound t / {1.0 / rate:g} s (highest allowed rate)",
+        )
         ax_cum.legend(loc="upper left", fontsize=7.5, framealpha=0.85)
     if continuous:
         _no_data(ax_cum, "no events (continuous control)")
@@ -390,10 +438,20 @@ def triggers_figure(result) -> Figure:
     for i in range(N):
         ev, dt = _inter_event(r, i)
         if dt.size:
-            lbl = (f"follower {i + 1}: {_plural(ev.size, 'event')}, min {dt.min():.3g} s, "
-                   f"median {np.median(dt):.3g} s")
-            ax_dt.plot(ev, dt, ls="none", marker=".", ms=_marker_size(dt.size),
-                       color=colors[i], alpha=0.7, rasterized=True)
+            lbl = (
+                f"follower {i + 1}: {_plural(ev.size, 'event')}, min {dt.min():.3g} s, "
+                f"median {np.median(dt):.3g} s"
+            )
+            ax_dt.plot(
+                ev,
+                dt,
+                ls="none",
+                marker=".",
+                ms=_marker_size(dt.size),
+                color=colors[i],
+                alpha=0.7,
+                rasterized=True,
+            )
         else:
             lbl = f"follower {i + 1}: {_plural(counts[i], 'event')}"
         labels.append(lbl)
@@ -404,16 +462,25 @@ def triggers_figure(result) -> Figure:
     trg = r.scenario.trigger
     if not continuous and trg.min_interval > 0 and all_dt.size:
         ax_dt.axhline(trg.min_interval, color="k", ls="--", lw=0.8)
-        ax_dt.text(0.003, trg.min_interval, f"min_interval {trg.min_interval:g} s",
-                   transform=ax_dt.get_yaxis_transform(), va="bottom", ha="left", fontsize=7,
-                   bbox=dict(boxstyle="square,pad=0.1", fc="white", ec="none", alpha=0.8))
+        ax_dt.text(
+            0.003,
+            trg.min_interval,
+            f"min_interval {trg.min_interval:g} s",
+            transform=ax_dt.get_yaxis_transform(),
+            va="bottom",
+            ha="left",
+            fontsize=7,
+            bbox=dict(boxstyle="square,pad=0.1", fc="white", ec="none", alpha=0.8),
+        )
     if continuous:
         _no_data(ax_dt, "no events (continuous control)")
     elif not all_dt.size:
         _no_data(ax_dt, "no inter-event times")
     if N:
-        handles = [Line2D([], [], ls="none", marker="o", ms=4, color=colors[i], label=labels[i])
-                   for i in range(N)]
+        handles = [
+            Line2D([], [], ls="none", marker="o", ms=4, color=colors[i], label=labels[i])
+            for i in range(N)
+        ]
         ax_dt.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
     ax_dt.set_xlabel("time [s]")
     ax_dt.set_ylabel(r"inter-event time $t_k^i - t_{k-1}^i$ [s]")
@@ -458,8 +525,16 @@ def compare_figure(rows: list, follower: int = 0) -> Figure:
             title += f"  (stopped at t = {_t_end(r):.4g} s: {_short_reason(r)})"
         ax.set_title(title, fontsize=9, loc="left", color="k" if r.complete else "C3")
         if dt.size:
-            ax.plot(ev, dt, ls="none", marker=".", ms=_marker_size(dt.size), color="C0",
-                    alpha=0.7, rasterized=True)
+            ax.plot(
+                ev,
+                dt,
+                ls="none",
+                marker=".",
+                ms=_marker_size(dt.size),
+                color="C0",
+                alpha=0.7,
+                rasterized=True,
+            )
         elif continuous:
             _no_data(ax, "no events (continuous control)")
         else:
@@ -467,9 +542,17 @@ def compare_figure(rows: list, follower: int = 0) -> Figure:
         trg = r.scenario.trigger
         if not continuous and trg.min_interval > 0 and dt.size:
             ax.axhline(trg.min_interval, color="k", ls="--", lw=0.8)
-        ax.text(0.995, 0.96, _trigger_note(r.scenario), transform=ax.transAxes, ha="right",
-                va="top", fontsize=7, color="0.3",
-                bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.8))
+        ax.text(
+            0.995,
+            0.96,
+            _trigger_note(r.scenario),
+            transform=ax.transAxes,
+            ha="right",
+            va="top",
+            fontsize=7,
+            color="0.3",
+            bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.8),
+        )
         _mark_stop(ax, r)
         ax.set_ylabel(r"$t_k - t_{k-1}$ [s]")
         _log_grid(ax)

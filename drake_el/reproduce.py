@@ -125,13 +125,14 @@ def claims_report(
     errs = {m: observer_error_tau11(by_order[m]) for m in orders}
     errs_all = {m: float(np.mean(metrics(by_order[m])["rms_observer_error"])) for m in orders}
     decreasing = all(errs[a] > errs[b] for a, b in zip(orders, orders[1:]))
+    spread = (max(errs.values()) - min(errs.values())) / max(errs.values())
     if decreasing:
         verdict1 = "holds"
     elif len(orders) > 1 and min(errs[m] for m in orders[1:]) < errs[orders[0]]:
         verdict1 = (
             "partly: a higher order beats order "
             f"{orders[0]}, but the error does not decrease with every order "
-            f"(relative spread {(max(errs.values()) - min(errs.values())) / max(errs.values()):.1%})"
+            f"(relative spread {spread:.1%})"
         )
     else:
         verdict1 = "does not hold"

@@ -1,7 +1,7 @@
 """Build the letter's diagram, simulate it, and print what happened.
 
-    python examples/quickstart.py            # 10 s of the letter's scenario
-    python examples/quickstart.py --short    # 0.2 s (what the tests run)
+python examples/quickstart.py            # 10 s of the letter's scenario
+python examples/quickstart.py --short    # 0.2 s (what the tests run)
 """
 
 import argparse

@@ -29,8 +29,11 @@ def letter_report(letter):
 def _three_followers(scenario, adjacency, pinning):
     return replace(
         scenario,
-        **{"followers": scenario.followers[:3], "graph.adjacency": adjacency,
-           "graph.pinning": pinning},
+        **{
+            "followers": scenario.followers[:3],
+            "graph.adjacency": adjacency,
+            "graph.pinning": pinning,
+        },
     )
 
 
@@ -92,9 +95,7 @@ CHAIN_HEAVY = (
     (2 + 200 / 11 - math.sqrt((200 / 11 - 2) ** 2 + 4 * (100 / 11) ** 2)) / 2,
     # ||WH||: sqrt of the largest eigenvalue of (WH)^T WH =
     # [[1 + (100/11)^2, -(100/11)^2], [-(100/11)^2, (100/11)^2]].
-    math.sqrt(
-        (1 + 2 * (100 / 11) ** 2 + math.sqrt(1 + 4 * (100 / 11) ** 4)) / 2
-    ),
+    math.sqrt((1 + 2 * (100 / 11) ** 2 + math.sqrt(1 + 4 * (100 / 11) ** 4)) / 2),
     False,
 )
 
@@ -135,8 +136,11 @@ def test_lemma1_in_theory_report(letter, scenario_graph):
     rep = checks.theory_report(s)
     np.testing.assert_allclose(rep["lemma1"]["lambda_min_R"], scenario_graph[6], rtol=1e-10)
     np.testing.assert_allclose(rep["lemma1"]["norm_WH"], scenario_graph[7], rtol=1e-10)
-    np.testing.assert_allclose(rep["property2"]["trigger_gain"],
-                               scenario_graph[7] / rep["property2"]["k_m_lower"], rtol=1e-12)
+    np.testing.assert_allclose(
+        rep["property2"]["trigger_gain"],
+        scenario_graph[7] / rep["property2"]["k_m_lower"],
+        rtol=1e-12,
+    )
 
 
 def test_no_spanning_tree(letter):
@@ -144,7 +148,9 @@ def test_no_spanning_tree(letter):
     adjacency = [[0, 0, 0], [0, 0, 1], [0, 1, 0]]
     pinning = [1, 0, 0]
     assert checks.assumption1(adjacency, pinning) == {
-        "holds": False, "unreachable_followers": [2, 3]}
+        "holds": False,
+        "unreachable_followers": [2, 3],
+    }
     rep = checks.lemma1_report(adjacency, pinning)
     assert rep["H_nonsingular"] is False and rep["lambda_min_R"] is None
     report = {"assumption1": checks.assumption1(adjacency, pinning), "lemma1": rep}
@@ -188,8 +194,12 @@ def test_two_link_mass_bounds_closed_form(letter_report):
 def test_two_link_mass_bounds_endpoints_vs_dense(masses, lengths):
     params = ArmParameters(masses=masses, lengths=lengths)
     model = arms.TwoLinkNominalModel(params)
-    eig = np.array([np.linalg.eigvalsh(model.mass_matrix(np.array([0.0, q2])))
-                    for q2 in np.linspace(-math.pi, math.pi, 4001)])
+    eig = np.array(
+        [
+            np.linalg.eigvalsh(model.mass_matrix(np.array([0.0, q2])))
+            for q2 in np.linspace(-math.pi, math.pi, 4001)
+        ]
+    )
     lo, hi = checks.two_link_mass_bounds_exact(params)
     np.testing.assert_allclose((eig[:, 0].min(), eig[:, 1].max()), (lo, hi), rtol=1e-12)
 
@@ -216,8 +226,9 @@ def test_christoffel_tensor_matches_closed_form():
         G = checks.christoffel_tensor(model.coriolis, q, 2)
         C = np.einsum("ijk,k->ij", G, v)
         h = model.k.t3 * math.sin(q[1])
-        np.testing.assert_allclose(C, h * np.array([[-v[1], -(v[0] + v[1])], [v[0], 0.0]]),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            C, h * np.array([[-v[1], -(v[0] + v[1])], [v[0], 0.0]]), atol=1e-12
+        )
         np.testing.assert_allclose(C @ v, model.coriolis(q, v), atol=1e-12)
         # Christoffel factorization: dM/dt - 2 C is skew-symmetric.
         eps = 1e-6
@@ -312,8 +323,7 @@ def test_assumption4_letter_leader(letter_report):
     ],
 )
 def test_assumption4_other_leaders(amplitude, frequency, phase, method):
-    leader = LeaderConfig(amplitude=amplitude, frequency=frequency, phase=phase,
-                          offset=[0.0, 0.0])
+    leader = LeaderConfig(amplitude=amplitude, frequency=frequency, phase=phase, offset=[0.0, 0.0])
     a4 = checks.leader_bounds(leader)
     assert a4["method"] == method
     A, w, p = (np.array(x) for x in (amplitude, frequency, phase))
@@ -363,8 +373,7 @@ def test_theorem2_letter_default(letter_report):
 )
 def test_theorem2_all_pinned_tiny_weights(letter, weight, bound):
     A = [[0, 0, 0, weight], [weight, 0, 0, 0], [0, weight, 0, 0], [0, 0, weight, 0]]
-    s = replace(letter, **{"graph.adjacency": A, "graph.pinning": [1.0] * 4,
-                           "trigger.sigma": 0.3})
+    s = replace(letter, **{"graph.adjacency": A, "graph.pinning": [1.0] * 4, "trigger.sigma": 0.3})
     rep = checks.theory_report(s)
     np.testing.assert_allclose(rep["lemma1"]["T"], np.ones(4), rtol=1e-12)
     np.testing.assert_allclose(rep["lemma1"]["lambda_min_R"], 2.0, rtol=1e-12)
@@ -387,15 +396,20 @@ def test_k1_bound_below_letter_k1_with_an_unpinned_follower():
     b = np.r_[0.85 * np.ones(k), 0.0]
     assert checks.assumption1(A, b)["holds"]
     lem = checks.lemma1_report(A, b)
-    t2 = checks.theorem2_bounds(lem["lambda_min_R"], lem["norm_WH"], 0.3, 1.0, 1.0, 0.1,
-                                0.9, 1.2)
+    t2 = checks.theorem2_bounds(lem["lambda_min_R"], lem["norm_WH"], 0.3, 1.0, 1.0, 0.1, 0.9, 1.2)
     assert t2["k1"]["bound"] < 0.9 and t2["k1"]["holds"]
     np.testing.assert_allclose(t2["k1"]["bound"], 0.8943, atol=1e-4)
 
 
 def test_theorem2_without_lemma1(letter):
-    s = replace(letter, **{"followers": letter.followers[:2], "graph.adjacency": CHAIN_HEAVY[0],
-                           "graph.pinning": CHAIN_HEAVY[1]})
+    s = replace(
+        letter,
+        **{
+            "followers": letter.followers[:2],
+            "graph.adjacency": CHAIN_HEAVY[0],
+            "graph.pinning": CHAIN_HEAVY[1],
+        },
+    )
     rep = checks.theory_report(s)
     assert rep["assumption1"]["holds"] and not rep["lemma1"]["R_positive_definite"]
     assert rep["theorem2"]["k1"]["bound"] is None and rep["theorem2"]["k1"]["holds"] is False
@@ -427,8 +441,9 @@ def test_trigger_parameters_and_theorem3_variants(letter, letter_report):
 
 def test_add_run_measurements(letter_report):
     before = json.dumps(letter_report, sort_keys=True)
-    rep = checks.add_run_measurements(letter_report, [0.0021, None, 0.001, 0.004],
-                                      [120, 1, 5000, 30], 100.0)
+    rep = checks.add_run_measurements(
+        letter_report, [0.0021, None, 0.001, 0.004], [120, 1, 5000, 30], 100.0
+    )
     assert json.dumps(letter_report, sort_keys=True) == before  # a copy
     m = rep["theorem3"]["measured"]
     assert m["zeno_free_in_run"] is True
@@ -464,11 +479,30 @@ def test_report_is_plain_json_and_readable(letter_report):
 
     walk(letter_report)
     json.dumps(letter_report, allow_nan=False)
-    for key in ("assumption1", "lemma1", "property2", "theorem1", "assumption4", "theorem2",
-                "trigger_parameters", "theorem3"):
+    for key in (
+        "assumption1",
+        "lemma1",
+        "property2",
+        "theorem1",
+        "assumption4",
+        "theorem2",
+        "trigger_parameters",
+        "theorem3",
+    ):
         assert key in letter_report
     text = checks.format_report(letter_report)
-    for word in ("Assumption 1", "Lemma 1", "Property 2", "Theorem 1", "Assumption 4",
-                 "Theorem 2", "Theorem 3", "our default", "0.06628", "7.714", "0.07697"):
+    for word in (
+        "Assumption 1",
+        "Lemma 1",
+        "Property 2",
+        "Theorem 1",
+        "Assumption 4",
+        "Theorem 2",
+        "Theorem 3",
+        "our default",
+        "0.06628",
+        "7.714",
+        "0.07697",
+    ):
         assert word in text, word
     assert "Assumption 2" in "\n".join(checks.failed_conditions(letter_report))

@@ -20,8 +20,16 @@ def scenario():
     return load_scenario()
 
 
-def make_result(scenario, *, K=201, t_final=2.0, events_per_follower=50, complete=True,
-                reason="finished", order=None):
+def make_result(
+    scenario,
+    *,
+    K=201,
+    t_final=2.0,
+    events_per_follower=50,
+    complete=True,
+    reason="finished",
+    order=None,
+):
     """A made-up Result: decaying tracking errors, a sinusoidal disturbance
     and its estimate, events at log-spaced intervals."""
     rng = np.random.default_rng(0)
@@ -46,9 +54,20 @@ def make_result(scenario, *, K=201, t_final=2.0, events_per_follower=50, complet
         else:
             events.append(np.zeros(0))
     return Result(
-        scenario=sc, t=t, q=q, v=v, u=np.zeros_like(q), tau=tau, tau_hat=tau_hat,
-        q_leader=q_leader, v_leader=v_leader, events=events, complete=complete,
-        reason=reason, t_reached=float(t[-1]) if K else 0.0, wall_time_s=0.0,
+        scenario=sc,
+        t=t,
+        q=q,
+        v=v,
+        u=np.zeros_like(q),
+        tau=tau,
+        tau_hat=tau_hat,
+        q_leader=q_leader,
+        v_leader=v_leader,
+        events=events,
+        complete=complete,
+        reason=reason,
+        t_reached=float(t[-1]) if K else 0.0,
+        wall_time_s=0.0,
     )
 
 
@@ -136,9 +155,14 @@ def test_triggers_figure_many_events_is_fast(scenario):
 
 
 def test_stopped_and_empty_results(scenario, tmp_path):
-    r = make_result(scenario, K=51, t_final=0.5, complete=False,
-                    reason="Zeno detection: follower2 had 20 events within 2e-07 s at t = 0.5 s "
-                           "(event rate 1e8 /s), far too many events to continue")
+    r = make_result(
+        scenario,
+        K=51,
+        t_final=0.5,
+        complete=False,
+        reason="Zeno detection: follower2 had 20 events within 2e-07 s at t = 0.5 s "
+        "(event rate 1e8 /s), far too many events to continue",
+    )
     for fig in (plots.tracking_figure(r), plots.triggers_figure(r)):
         assert "(stopped at t = 0.5 s)" in " ".join(
             [fig.get_suptitle()] + [a.get_title() for a in fig.axes]

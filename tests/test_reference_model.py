@@ -6,7 +6,8 @@ the letter and NOTES.md alone; here it is checked on its own and then
 compared with ``drake_el.simulate.run`` in trigger mode ``continuous``.
 
 Drake side: runge_kutta5 at accuracy 1e-8 (max_step 0.01; with the default
-1e-3 the errors were as below, 3x slower) is the fastest of runge_kutta3, runge_kutta5 and radau3 here. Measured
+1e-3 the errors were as below, 3x slower) is the fastest of runge_kutta3,
+runge_kutta5 and radau3 here. Measured
 max abs errors against the reference (on a loaded 2-core machine):
 
   letter, 4 followers, 10 s   runge_kutta5 (28-34 s): q 8.4e-8, v 1.1e-7,
