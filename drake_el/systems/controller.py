@@ -30,11 +30,13 @@ class EventTriggeredSlidingModeController(LeafSystem):
         - control
         - trigger
         - trigger_function
+        - current_terms
 
     Inputs: x_i = [q_i; v_i]; [x_i1r; x_i2r] of eq. (7); tau-hat_i.
     ``control`` is u_i; ``trigger`` is [t_k, number of events, time of the
     last periodic check]; the
-    ``trigger_function`` output is h_i(t) (for logging and tests).
+    ``trigger_function`` output is h_i(t) (for logging and tests);
+    ``current_terms`` is [the terms of eq. (9) now; s_i] (a cache).
 
     Discrete state (zero-order hold), four groups:
       ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
@@ -108,6 +110,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
             self._control_output = self.DeclareStateOutputPort("control", self._u_index)
             self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self._trigger_output = self.DeclareStateOutputPort("trigger", self._trigger_index)
+        # [terms of eq. (9) now; s_i now]: an output port, so that Drake caches
+        # it for the trigger function, the check and the sample.
+        self._terms_output = self.DeclareVectorOutputPort(
+            "current_terms", 6 * n, self._calc_terms, prerequisites_of_calc=inputs
+        )
         self._h_output = self.DeclareVectorOutputPort(
             "trigger_function",
             1,
@@ -165,7 +172,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
     # -- math on the current inputs
     def _current(self, context) -> tuple[np.ndarray, np.ndarray]:
-        """(current terms of eq. (9), s_i) at the context's time."""
+        """(current terms of eq. (9), s_i), through the cached output port."""
+        both = self._terms_output.Eval(context)
+        return both[: 5 * self._n], both[5 * self._n :]
+
+    def _calc_terms(self, context, output: BasicVector):
         n = self._n
         x = self._state_input.Eval(context)
         local = self._local_input.Eval(context)
@@ -174,7 +185,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
         s = laws.sliding_surface(local[:n], local[n:], self.params.kappa)
         switch = laws.switching_term(s, self._switching, self._boundary_layer)
         M, bias = self._model.mass_and_bias(q, v)
-        return laws.held_terms(M, v, s, switch, bias, tau_hat), s
+        output.SetFromVector(
+            np.concatenate((laws.held_terms(M, v, s, switch, bias, tau_hat), s))
+        )
 
     def _compute_h(self, context) -> float:
         current, s = self._current(context)
@@ -228,8 +241,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         count = info[1] + (1.0 if count_event else 0.0)
         discrete.get_mutable_vector(self._trigger_index).set_value([t, count, t])
         if count_event:
-            recent = np.roll(context.get_discrete_state(self._recent_index).value(), -1)
-            recent[-1] = t
+            old = context.get_discrete_state(self._recent_index).value()
+            recent = np.concatenate((old[1:], (t,)))
             discrete.get_mutable_vector(self._recent_index).set_value(recent)
             span = t - recent[0]
             if span < self._zeno_window:
