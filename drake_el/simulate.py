@@ -55,6 +55,9 @@ class Result:
         return np.diff(np.concatenate(([0.0], ev)))
 
 
+WITNESS_ISOLATION_FACTOR = 100.0  # Drake's window is 0.01 x context accuracy
+
+
 def make_simulator(built: BuiltDiagram) -> Simulator:
     """A Simulator with the scenario's integrator, accuracy and initial state."""
     sim_cfg = built.scenario.simulation
@@ -65,7 +68,11 @@ def make_simulator(built: BuiltDiagram) -> Simulator:
     integrator = simulator.get_mutable_integrator()
     if sim_cfg.integrator != "runge_kutta2":  # RK2 has no error estimate
         integrator.set_target_accuracy(sim_cfg.accuracy)
-    context.SetAccuracy(sim_cfg.accuracy)
+    # Drake isolates a witness crossing to within 0.01 x the context's
+    # accuracy (seconds); the integrator uses its own target accuracy above.
+    # Events are wanted to within simulation.accuracy seconds, not 100 times
+    # tighter: each factor of 2 costs one more re-integration of the diagram.
+    context.SetAccuracy(WITNESS_ISOLATION_FACTOR * sim_cfg.accuracy)
     return simulator
 
 

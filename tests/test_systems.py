@@ -18,6 +18,7 @@ from drake_el.scenario import (
     Sinusoid,
     TriggerConfig,
 )
+from drake_el.simulate import WITNESS_ISOLATION_FACTOR
 from drake_el.systems.controller import EventTriggeredSlidingModeController
 from drake_el.systems.graph_mux import GraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
@@ -256,7 +257,7 @@ def test_controller_zeno_detection_raises():
                 forced_sample(ctl, ctx)
 
 
-def _tiny_loop(ctl, local_traj, t_final, accuracy=1e-8):
+def _tiny_loop(ctl, local_traj, t_final, accuracy=1e-6):
     """Controller fed by constant state and tau-hat and a given trajectory of
     local differences; an Integrator gives the simulator continuous state."""
     builder = DiagramBuilder()
@@ -274,7 +275,8 @@ def _tiny_loop(ctl, local_traj, t_final, accuracy=1e-8):
     sim = Simulator(diagram)
     sim.get_mutable_integrator().set_maximum_step_size(0.01)
     sim.get_mutable_integrator().set_target_accuracy(accuracy)
-    sim.get_mutable_context().SetAccuracy(accuracy)
+    # As drake_el.simulate.make_simulator does: isolation to `accuracy` seconds.
+    sim.get_mutable_context().SetAccuracy(WITNESS_ISOLATION_FACTOR * accuracy)
     sim.AdvanceTo(t_final)
     return ctl.get_trigger_output_port().Eval(ctl.GetMyContextFromRoot(sim.get_context()))
 
@@ -305,7 +307,8 @@ def test_witness_event_fires_when_h_reaches_zero():
     assert 0.01 < t_star < 1.0
     t_k, count, _ = _tiny_loop(ctl, traj, t_star + 0.5 * t_star * 0.05)
     assert count == 1
-    np.testing.assert_allclose(t_k, t_star, atol=1e-6)
+    # Found to within simulation.accuracy (1e-6 s), after the crossing.
+    assert t_star - 1e-12 <= t_k <= t_star + 1e-6
 
 
 def test_periodic_checks_only_on_the_grid():
