@@ -27,6 +27,10 @@ class DivergenceError(RunStopped):
     """The state left the bound simulation.divergence_bound or became non-finite."""
 
 
+class StallError(RunStopped):
+    """The integrator's steps became so small that the run would not finish."""
+
+
 class SimulationError(RuntimeError):
     """Drake's integrator failed for a reason other than Zeno or divergence."""
 
@@ -37,5 +41,6 @@ __all__ = [
     "RunStopped",
     "ScenarioError",
     "SimulationError",
+    "StallError",
     "ZenoError",
 ]

@@ -172,13 +172,18 @@ class TriggerConfig:
 class SimulationConfig:
     """Integrator settings. ``accuracy`` is also the witness isolation
     accuracy; ``log_period`` the sampling period of the logged signals.
-    A run stops as diverged when |q| or |v| exceeds ``divergence_bound``."""
+    A run stops as diverged when |q| or |v| exceeds ``divergence_bound``,
+    and as stalled when the integrator needs more than
+    ``max_steps_per_second`` steps per simulated second (over 1000 steps):
+    a chattering discontinuous law (sign in continuous mode) would otherwise
+    run for hours."""
 
     accuracy: float = 1.0e-6
     max_step: float = 0.001
     log_period: float = 0.01
     integrator: str = "runge_kutta3"
     divergence_bound: float = 1.0e3
+    max_steps_per_second: float = 1.0e5
 
 
 @dataclass
@@ -359,6 +364,7 @@ def validate(scenario: Scenario) -> Scenario:
     _finite("simulation.log_period", sim.log_period, low=0.0, low_open=True)
     _choice("simulation.integrator", sim.integrator, INTEGRATORS)
     _finite("simulation.divergence_bound", sim.divergence_bound, low=0.0, low_open=True)
+    _finite("simulation.max_steps_per_second", sim.max_steps_per_second, low=1.0)
     return scenario
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
 from drake_el.builder import BuiltDiagram, build_diagram, set_initial_conditions
-from drake_el.errors import DivergenceError, RunStopped, SimulationError, ZenoError
+from drake_el.errors import DivergenceError, RunStopped, SimulationError, StallError, ZenoError
 from drake_el.scenario import Scenario, validate
 
 
@@ -126,6 +126,30 @@ def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
             )
 
 
+def _stall_monitor(max_steps_per_second: float, window: int = 1000):
+    """A Simulator monitor: raises StallError when ``window`` steps advance
+    simulated time by less than window / max_steps_per_second."""
+    last = {"steps": 0, "t": None}
+
+    def monitor(context):
+        last["steps"] += 1
+        if last["steps"] < window:
+            return None
+        t = context.get_time()
+        if last["t"] is not None and (t - last["t"]) * max_steps_per_second < window:
+            raise StallError(
+                f"stalled: {window} integrator steps advanced time by only {t - last['t']:.3g} s "
+                f"at t = {t:.6g} s (more than simulation.max_steps_per_second = "
+                f"{max_steps_per_second:g}); a discontinuous law evaluated continuously "
+                "(sign in continuous mode) chatters at the integrator's resolution: use "
+                "controller.switching: saturation"
+            )
+        last["steps"], last["t"] = 0, t
+        return None
+
+    return monitor
+
+
 def run(
     scenario: Scenario,
     *,
@@ -147,6 +171,7 @@ def run(
     context = simulator.get_mutable_context()
     bound = scenario.simulation.divergence_bound
 
+    simulator.set_monitor(_stall_monitor(scenario.simulation.max_steps_per_second))
     complete, reason, kind = True, "finished", "finished"
     wall0 = time.perf_counter()
     try:
@@ -162,6 +187,8 @@ def run(
         complete, reason, kind = False, str(e), "zeno"
     except DivergenceError as e:
         complete, reason, kind = False, str(e), "divergence"
+    except StallError as e:
+        complete, reason, kind = False, str(e), "stalled"
     except KeyboardInterrupt:
         complete, reason, kind = False, "interrupted by the user (Ctrl-C)", "interrupted"
     except RunStopped as e:

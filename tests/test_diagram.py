@@ -116,3 +116,12 @@ def test_cpp_tau_hat_equals_the_observer_output():
         cpp_value = built.diagram.GetOutputPort(f"follower{k + 1}/tau_hat").Eval(ctx)
         np.testing.assert_allclose(cpp_value, python_value, rtol=1e-12, atol=1e-12)
         assert np.linalg.norm(python_value) > 0
+
+
+def test_chattering_continuous_sign_is_stopped_as_stalled():
+    """sign(s) evaluated continuously chatters at the integrator's resolution;
+    the run must stop with a clear reason instead of running for hours."""
+    s = replace(LETTER, **{"trigger.mode": "continuous", "controller.switching": "sign"})
+    r = run(s, t_final=1.0)
+    assert not r.complete and r.stop_kind == "stalled"
+    assert "saturation" in r.reason
