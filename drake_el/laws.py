@@ -148,6 +148,27 @@ def observer_initial_state(v0: np.ndarray, gains: Sequence[np.ndarray]) -> np.nd
     return -np.concatenate([K @ v0 for K in gains])
 
 
+def checked_observer_gains(gains: Sequence, n: int) -> list[np.ndarray]:
+    """Gains K_i1..K_im as n x n matrices (a scalar k means k I); raises
+    ValueError when one is malformed or when A_i of eq. (6) is not Hurwitz."""
+    if len(gains) < 1:
+        raise ValueError("gains: the HODO needs at least one gain (order m >= 1)")
+    out = []
+    for j, K in enumerate(gains):
+        K = np.asarray(K, dtype=float)
+        K = K * np.eye(n) if K.ndim == 0 else K
+        if K.shape != (n, n) or not np.all(np.isfinite(K)):
+            raise ValueError(f"gains[{j}]: expected a finite scalar or {n} x {n} matrix")
+        out.append(K)
+    eig = np.linalg.eigvals(observer_error_matrix(out))
+    if np.max(eig.real) >= 0:
+        raise ValueError(
+            "gains: A_i of eq. (6) is not Hurwitz (Theorem 1 needs it); eigenvalues "
+            + ", ".join(f"{z.real:.4g}{z.imag:+.4g}j" for z in eig)
+        )
+    return out
+
+
 def observer_error_matrix(gains: Sequence[np.ndarray]) -> np.ndarray:
     """A_i of eq. (6) for gains K_i1..K_im (each n x n)."""
     m = len(gains)

@@ -324,13 +324,10 @@ def validate(scenario: Scenario) -> Scenario:
     _finite("observer.period", obs.period, low=0.0)
     from drake_el import laws
 
-    gains = observer_gains(scenario)
-    eig = np.linalg.eigvals(laws.observer_error_matrix(gains))
-    if np.max(eig.real) >= 0:
-        raise ScenarioError(
-            "observer.gains: A_i of eq. (6) is not Hurwitz (Theorem 1 needs it); eigenvalues "
-            + ", ".join(f"{z.real:.4g}{z.imag:+.4g}j" for z in eig)
-        )
+    try:
+        laws.checked_observer_gains(observer_gains(scenario), n)
+    except ValueError as e:
+        raise ScenarioError(f"observer.{e}") from None
 
     ctl = scenario.controller
     _finite("controller.kappa", ctl.kappa, low=0.0, low_open=True)

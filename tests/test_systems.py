@@ -333,3 +333,31 @@ def test_lumped_disturbance_monitor():
         mon.get_lumped_disturbance_output_port().Eval(ctx),
         qdd - MODEL.nominal_acceleration(X[:2], X[2:], U),
     )
+
+
+@pytest.mark.parametrize(
+    "gains, fragment",
+    [
+        ([], "at least one gain"),
+        ([20 * np.eye(2), 100 * np.eye(2), -50 * np.eye(2)], "not Hurwitz"),
+        ([np.ones((3, 3))], "2 x 2"),
+        ([np.nan], "finite"),
+    ],
+)
+def test_observer_refuses_bad_gains(gains, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        HighOrderDisturbanceObserver(MODEL, gains, 0.001)
+
+
+def test_observer_accepts_scalar_gains():
+    obs = HighOrderDisturbanceObserver(MODEL, [20.0, 100.0], 0.001)
+    assert obs.order == 2
+
+
+def test_controller_refuses_bad_arguments():
+    with pytest.raises(ValueError, match="trigger_gain"):
+        EventTriggeredSlidingModeController(MODEL, ControllerConfig(), TriggerConfig(), -1.0)
+    with pytest.raises(ValueError, match="trigger.mode"):
+        EventTriggeredSlidingModeController(
+            MODEL, ControllerConfig(), TriggerConfig(mode="often"), 18.0
+        )

@@ -69,6 +69,18 @@ class EventTriggeredSlidingModeController(LeafSystem):
         name: str = "controller",
     ):
         super().__init__()
+        if not (np.isfinite(trigger_gain) and trigger_gain > 0):
+            raise ValueError(
+                f"trigger_gain: ||WH|| / k_m must be finite and > 0, got {trigger_gain!r}"
+            )
+        if trigger.mode not in ("witness", "periodic", "continuous"):
+            raise ValueError(
+                f"trigger.mode: {trigger.mode!r} is not one of witness, periodic, continuous"
+            )
+        if controller.switching not in ("sign", "saturation"):
+            raise ValueError(
+                f"controller.switching: {controller.switching!r} is not sign or saturation"
+            )
         n = model.num_joints
         self._n = n
         self._model = model
@@ -185,9 +197,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         s = laws.sliding_surface(local[:n], local[n:], self.params.kappa)
         switch = laws.switching_term(s, self._switching, self._boundary_layer)
         M, bias = self._model.mass_and_bias(q, v)
-        output.SetFromVector(
-            np.concatenate((laws.held_terms(M, v, s, switch, bias, tau_hat), s))
-        )
+        output.SetFromVector(np.concatenate((laws.held_terms(M, v, s, switch, bias, tau_hat), s)))
 
     def _compute_h(self, context) -> float:
         current, s = self._current(context)

@@ -45,7 +45,9 @@ class HighOrderDisturbanceObserver(LeafSystem):
         n = model.num_joints
         m = len(gains)
         self._model = model
-        self._gains = [np.array(K, dtype=float).reshape(n, n) for K in gains]
+        self._gains = laws.checked_observer_gains(gains, n)
+        if not (np.isfinite(period) and period >= 0):
+            raise ValueError(f"period: must be a finite number >= 0, got {period!r}")
         self._n, self._m = n, m
         self._period = float(period)
         Az, Bv, Ba = laws.observer_rate_matrices(self._gains)

@@ -1,0 +1,80 @@
+"""drake-el compare on a short horizon: the numbers come from the runs."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from drake_el.compare import VARIANTS, compare
+from drake_el.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare")
+    data = compare(out, load_scenario(), t_final=0.3, jobs=1)
+    return out, data
+
+
+def rows_by_key(data):
+    return {r["key"]: r for r in data["variants"]}
+
+
+def events_csv(out, key):
+    with open(out / "variants" / key / "events.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def inter_event_times(rows, follower):
+    t = np.array([float(r["time"]) for r in rows if r["follower"] == str(follower)])
+    return np.diff(np.concatenate(([0.0], t)))
+
+
+def test_every_variant_is_reported(study):
+    out, data = study
+    assert [r["key"] for r in data["variants"]] == [v.key for v in VARIANTS]
+    text = (out / "compare.md").read_text()
+    for v in VARIANTS:
+        assert v.label in text
+    assert (out / "compare.png").stat().st_size > 0
+
+
+def test_letter_as_written_stops_on_zeno_and_the_study_goes_on(study):
+    _, data = study
+    rows = rows_by_key(data)
+    assert rows["letter"]["ended"].startswith("stopped by Zeno detection")
+    assert rows["regularized"]["complete"] and rows["periodic"]["complete"]
+
+
+def test_continuous_control_has_no_events(study):
+    out, data = study
+    assert rows_by_key(data)["continuous"]["events_per_follower"] == [0, 0, 0, 0]
+    assert events_csv(out, "continuous") == []
+
+
+def test_periodic_checks_never_come_faster_than_their_period(study):
+    out, _ = study
+    rows = events_csv(out, "periodic")
+    assert rows
+    for i in range(1, 5):
+        iet = inter_event_times(rows, i)
+        assert iet.min() >= 1e-3 * (1 - 1e-9)
+
+
+@pytest.mark.parametrize("key", ["regularized", "constant_threshold"])
+def test_regularized_runs_respect_min_interval(study, key):
+    out, _ = study
+    rows = events_csv(out, key)
+    assert rows
+    for i in range(1, 5):
+        assert inter_event_times(rows, i).min() >= 1e-3 * (1 - 1e-9)
+
+
+def test_event_counts_equal_the_rows_of_events_csv(study):
+    out, data = study
+    for row in data["variants"]:
+        csv_rows = events_csv(out, row["key"])
+        assert len(csv_rows) == sum(row["events_per_follower"])
+        summary = json.loads((out / "variants" / row["key"] / "summary.json").read_text())
+        assert summary["events_per_follower"] == row["events_per_follower"]
