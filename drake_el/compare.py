@@ -154,7 +154,8 @@ def compare(
         "",
         f"Scenario horizon {_fmt(t_final or base.t_final)} s, {base.num_followers} followers; "
         f"run on {time.strftime('%Y-%m-%d')}, {machine_description()}.",
-        "Inter-event times count from t_0 = 0; 'saved' is 1 - events / (t / 1 ms).",
+        "Inter-event times count from t_0 = 0; 'saved' is 1 - events / (t / 1 ms) "
+        "(negative: more updates than 1 kHz sampling).",
         "Rows of a stopped run cover [0, t reached].",
         "",
         "| variant | ended | events per follower | min / median inter-event [s] | "
@@ -167,7 +168,11 @@ def compare(
             f"{_fmt(a, 3)} / {_fmt(b, 3)}"
             for a, b in zip(r["min_inter_event_time"], r["median_inter_event_time"])
         )
-        saved = ", ".join(_fmt(x, 3) for x in r["fraction_saved"])
+        saved = (
+            "n/a (stopped before 1 ms)"
+            if r["t_reached"] < 1e-3
+            else ", ".join(_fmt(x, 3) for x in r["fraction_saved"])
+        )
         note = f" ({r['note']})" if r["note"] else ""
         lines.append(
             f"| {r['label']}{note} | {r['ended']} | {r['events_per_follower']} | {mins} | "

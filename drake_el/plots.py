@@ -523,6 +523,7 @@ def compare_figure(rows: list, follower: int = 0) -> Figure:
             title += f", min {dt.min():.3g} s, median {np.median(dt):.3g} s"
         if not r.complete:
             title += f"  (stopped at t = {_t_end(r):.4g} s: {_short_reason(r)})"
+        title = "\n".join(textwrap.wrap(title, 130))
         ax.set_title(title, fontsize=9, loc="left", color="k" if r.complete else "C3")
         if dt.size:
             ax.plot(
