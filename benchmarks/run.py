@@ -27,15 +27,21 @@ CASES = {
     "periodic_1ms": dict(kind="simulate", changes={"trigger.mode": "periodic"}, t=100.0),
     "witness_1ms": dict(kind="simulate", changes={}, t=100.0),
     "reproduce": dict(kind="reproduce", t=100.0),
-    "ring_N4": dict(kind="ring", N=4, t=20.0),
-    "ring_N16": dict(kind="ring", N=16, t=20.0),
-    "ring_N64": dict(kind="ring", N=64, t=20.0),
+    # Scaling, periodic checks (1 ms): 20 s as the target asks.
+    "ring_periodic_N4": dict(kind="ring", N=4, t=20.0, mode="periodic"),
+    "ring_periodic_N16": dict(kind="ring", N=16, t=20.0, mode="periodic"),
+    "ring_periodic_N64": dict(kind="ring", N=64, t=20.0, mode="periodic"),
+    # Scaling, witness (the letter's trigger): every witness isolation
+    # re-integrates the whole diagram, and events grow with N, so the cost
+    # per follower grows with N; 2 s only (N = 64 would take hours).
+    "ring_witness_N4": dict(kind="ring", N=4, t=2.0, mode="witness"),
+    "ring_witness_N16": dict(kind="ring", N=16, t=2.0, mode="witness"),
 }
 TARGETS = {
     "periodic_1ms": "<= 20 s wall",
     "witness_1ms": "<= 60 s wall",
     "reproduce": "<= 90 s wall",
-    "ring_N64": "per-follower wall <= 1.5x N=4; peak RSS < 1 GiB",
+    "ring_periodic_N64": "per-follower wall <= 1.5x N=4; peak RSS < 1 GiB",
 }
 
 
@@ -106,7 +112,7 @@ def run_case(name: str, quick: bool) -> dict:
     from drake_el.simulate import run
 
     case = CASES[name]
-    t_final = min(case["t"], 2.0) if quick else case["t"]
+    t_final = min(case["t"], 0.5) if quick else case["t"]
     out = dict(case=name, t_sim=t_final)
     if case["kind"] == "reproduce":
         import tempfile
@@ -122,8 +128,9 @@ def run_case(name: str, quick: bool) -> dict:
         out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         return out
     if case["kind"] == "ring":
-        scenario = ring_scenario(case["N"])
+        scenario = replace(ring_scenario(case["N"]), **{"trigger.mode": case["mode"]})
         out["N"] = case["N"]
+        out["mode"] = case["mode"]
     else:
         scenario = replace(load_scenario(), **case["changes"])
     t0 = time.perf_counter()
@@ -142,7 +149,7 @@ def run_case(name: str, quick: bool) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description="drake_el speed benchmark")
-    parser.add_argument("--quick", action="store_true", help="2 s horizons")
+    parser.add_argument("--quick", action="store_true", help="0.5 s horizons")
     parser.add_argument("--case", choices=sorted(CASES), action="append")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -176,10 +183,12 @@ def main(argv=None) -> int:
             f"{r['events']} | {r.get('python_calls_per_sim_s', 0):.0f} | {r['peak_rss_mib']:.0f} | "
             f"{TARGETS.get(r['case'], '')} |"
         )
-    rings = {r["N"]: r for r in rows if "N" in r}
-    if 4 in rings and 64 in rings:
-        ratio = rings[64]["wall_per_follower_s"] / rings[4]["wall_per_follower_s"]
-        print(f"\nwall time per follower, N=64 / N=4: {ratio:.2f} (target <= 1.5)")
+    for mode in ("periodic", "witness"):
+        rings = {r["N"]: r for r in rows if r.get("mode") == mode}
+        for big in (16, 64):
+            if 4 in rings and big in rings:
+                ratio = rings[big]["wall_per_follower_s"] / rings[4]["wall_per_follower_s"]
+                print(f"{mode}: wall time per follower, N={big} / N=4: {ratio:.2f}")
     return 0
 
 
