@@ -2,8 +2,9 @@
 chooses exit codes.
 
 Exit codes: 0 success; 1 (check) a sufficient condition fails; 2 bad input;
-3 a run stopped by Zeno detection or divergence (results kept, marked
-incomplete); 130 interrupted.
+3 a run stopped by Zeno detection, divergence or a stalled integrator
+(results kept, marked incomplete); 4 an internal error (a bug: please
+report it); 130 interrupted.
 """
 
 import argparse
@@ -13,7 +14,8 @@ import sys
 import time
 from pathlib import Path
 
-EXIT_OK, EXIT_CONDITION, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_OK, EXIT_CONDITION, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INTERNAL = 0, 1, 2, 3, 4
+EXIT_INTERRUPTED = 130
 REPO_DIAGRAMS = Path(__file__).resolve().parent.parent / "diagrams"
 
 
@@ -102,6 +104,37 @@ def _warn_checks(checks: dict) -> None:
         print(f"warning: {line}", file=sys.stderr)
 
 
+def _mark_failed(outdir: Path, error: BaseException) -> None:
+    """After a failure, the results folder says so (complete: false)."""
+    from drake_el.results import write_json
+
+    reason = (
+        "interrupted by the user (Ctrl-C)"
+        if isinstance(error, KeyboardInterrupt)
+        else (f"failed: {type(error).__name__}: {' '.join(str(error).split())}")
+    )
+    try:
+        write_json(outdir / "summary.json", {"complete": False, "reason": reason})
+    except OSError:
+        pass
+
+
+def _guarded(fn):
+    """Runs a command; if it fails after creating its folder, marks it."""
+
+    def wrapper(args):
+        try:
+            return fn(args)
+        except BaseException as e:
+            out = getattr(args, "output", None)
+            if out is not None and (Path(out) / "summary.json").exists():
+                _mark_failed(Path(out), e)
+            raise
+
+    return wrapper
+
+
+@_guarded
 def cmd_simulate(args) -> int:
     from drake_el.builder import build_diagram
     from drake_el.checks import add_run_measurements, theory_report
@@ -144,6 +177,7 @@ def cmd_simulate(args) -> int:
     return EXIT_INTERRUPTED if result.stop_kind == "interrupted" else EXIT_STOPPED
 
 
+@_guarded
 def cmd_reproduce(args) -> int:
     from drake_el.reproduce import reproduce
     from drake_el.scenario import load_scenario
@@ -208,6 +242,7 @@ def cmd_check(args) -> int:
     return EXIT_CONDITION if failed_conditions(report) else EXIT_OK
 
 
+@_guarded
 def cmd_compare(args) -> int:
     from drake_el.compare import compare
     from drake_el.scenario import load_scenario
@@ -247,6 +282,10 @@ def main(argv=None) -> int:
     except OSError as e:
         print(f"drake-el: {e.strerror or e}: {e.filename or ''}".rstrip(": "), file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Exception as e:  # a bug: one line, and the folder is marked incomplete
+        msg = " ".join(str(e).split())
+        print(f"drake-el: internal error: {type(e).__name__}: {msg}", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -151,3 +151,20 @@ def test_reproduce_short(tmp_path, capsys):
         assert (out / name).stat().st_size > 0
     for order in (1, 2, 3):
         assert (out / f"order{order}" / "events.csv").is_file()
+
+
+def test_a_failure_while_writing_marks_the_folder_incomplete(tmp_path, monkeypatch, capsys):
+    from drake_el import plots
+
+    def broken(result):
+        raise RuntimeError("figure backend exploded")
+
+    monkeypatch.setattr(plots, "tracking_figure", broken)
+    out = tmp_path / "broken"
+    code = cli.main(["simulate", "--output", str(out), "--t-final", "0.05"])
+    assert code == 4
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "figure backend exploded" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False and "figure backend exploded" in summary["reason"]
+    assert not list(out.glob(".*.tmp"))

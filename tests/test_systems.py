@@ -361,3 +361,13 @@ def test_controller_refuses_bad_arguments():
         EventTriggeredSlidingModeController(
             MODEL, ControllerConfig(), TriggerConfig(mode="often"), 18.0
         )
+
+
+def test_period_zero_gives_the_continuous_observer_class():
+    from drake_el.systems.observer import ContinuousHighOrderDisturbanceObserver
+
+    discrete, _ = make_observer(period=0.001)
+    continuous, _ = make_observer(period=0.0)
+    assert type(discrete) is HighOrderDisturbanceObserver
+    assert isinstance(continuous, ContinuousHighOrderDisturbanceObserver)
+    assert continuous.num_continuous_states() == 6 and discrete.num_continuous_states() == 0

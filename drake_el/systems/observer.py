@@ -34,6 +34,14 @@ class HighOrderDisturbanceObserver(LeafSystem):
     ``model`` is a nominal model (see drake_el.arms) giving f_i + g_i u_i.
     """
 
+    def __new__(cls, model, gains, period, initial_velocity=None):
+        # The continuous observer is a subclass: only it overrides
+        # DoCalcTimeDerivatives, so the discrete one costs no Python call per
+        # derivative evaluation (pybind11 decides per type, not per instance).
+        if cls is HighOrderDisturbanceObserver and period == 0:
+            cls = ContinuousHighOrderDisturbanceObserver
+        return super().__new__(cls)
+
     def __init__(
         self,
         model,
@@ -143,14 +151,6 @@ class HighOrderDisturbanceObserver(LeafSystem):
     def _discrete_update(self, context, discrete_state):
         discrete_state.get_mutable_vector(self._z_index).set_value(self._affine_map(context))
 
-    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
-        # Defined on the class for both modes: pybind11 caches per type
-        # whether a Python override exists, so an instance-level override is
-        # not safe. The discrete observer has no continuous state.
-        if self._z_index is not None:
-            return
-        derivatives.get_mutable_vector().SetFromVector(self._affine_map(context))
-
     def _calc_all(self, context, output: BasicVector):
         v = self._state_input.Eval(context)[self._n :]
         output.SetFromVector(laws.observer_estimates(self._z(context), v, self._gains))
@@ -158,3 +158,22 @@ class HighOrderDisturbanceObserver(LeafSystem):
     def _calc_estimate(self, context, output: BasicVector):
         v = self._state_input.Eval(context)[self._n :]
         output.SetFromVector(self._z(context)[: self._n] + self._K1 @ v)
+
+
+class ContinuousHighOrderDisturbanceObserver(HighOrderDisturbanceObserver):
+    """The HODO of eq. (5) with continuous z (``period == 0``); constructing
+    ``HighOrderDisturbanceObserver(..., period=0)`` gives this class.
+
+    .. pydrake_system::
+
+        name: HighOrderDisturbanceObserver
+        input_ports:
+        - state
+        - control
+        output_ports:
+        - disturbance_estimate
+        - all_estimates
+    """
+
+    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
+        derivatives.get_mutable_vector().SetFromVector(self._affine_map(context))
