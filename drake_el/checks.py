@@ -148,26 +148,12 @@ def lemma1_report(adjacency, pinning) -> dict:
         "repaired_W": None,
         "note": "",
     }
-    extra_note = ""
     try:
         lem = graph.lemma1(H)
     except graph.GraphError as e:
-        lem = None
-        if "singular" in str(e) and np.linalg.cond(H) < 1e12:
-            # graph.lemma1 tests |det H| against a fixed threshold, which
-            # small but well-conditioned H (e.g. 0.02 I_8) fail.
-            try:
-                lem = _lemma1_numpy(H)
-                extra_note = (
-                    " (computed here: graph.lemma1's determinant test called this "
-                    "well-conditioned H singular)"
-                )
-            except graph.GraphError as e2:
-                e = e2
-        if lem is None:
-            out["H_nonsingular"] = "singular" not in str(e)
-            out["note"] = f"{e}; Lemma 1's quantities are undefined."
-            return _plain(out)
+        out["H_nonsingular"] = "singular" not in str(e)
+        out["note"] = f"{e}; Lemma 1's quantities are undefined."
+        return _plain(out)
     out.update(
         H_nonsingular=True,
         T=lem.T,
@@ -179,40 +165,16 @@ def lemma1_report(adjacency, pinning) -> dict:
         norm_WH=lem.norm_WH,
     )
     if lem.R_positive_definite:
-        out["note"] = "H nonsingular, W and R positive definite, as Lemma 1 states" + extra_note
+        out["note"] = "H nonsingular, W and R positive definite, as Lemma 1 states"
     else:
         out["repaired_W"] = lemma1_repaired_W(H)
         out["note"] = (
             "R = WH + H^T W is NOT positive definite although Assumption 1 holds: Lemma 1's "
             "claim fails for this graph, and Theorem 2's k1 bound has no meaning. A diagonal "
             "W' = diag(xi_i / t_i), xi = H^-T 1, always gives W'H + H^T W' > 0 (shown under "
-            "repaired_W for reference; it is not the letter's W)" + extra_note + "."
+            "repaired_W for reference; it is not the letter's W)."
         )
     return _plain(out)
-
-
-def _lemma1_numpy(H: np.ndarray) -> graph.Lemma1:
-    """Lemma 1's T, W, R for a nonsingular H (same quantities as
-    :func:`drake_el.graph.lemma1`, with a condition-number test for
-    singularity instead of a determinant threshold)."""
-    H = np.asarray(H, dtype=float)
-    if np.linalg.cond(H) >= 1e12:
-        raise graph.GraphError("Lemma 1: H = L + B is singular")
-    T = np.linalg.solve(H, np.ones(H.shape[0]))
-    if np.any(T <= 0):
-        raise graph.GraphError("Lemma 1: T = H^-1 1 has a non-positive entry")
-    W = np.diag(1.0 / T)
-    R = W @ H + H.T @ W
-    eig_R = np.linalg.eigvalsh(0.5 * (R + R.T))
-    return graph.Lemma1(
-        T=T,
-        W=W,
-        R=R,
-        W_positive_definite=bool(np.all(np.diag(W) > 0)),
-        R_positive_definite=bool(eig_R.min() > 0),
-        lambda_min_R=float(eig_R.min()),
-        norm_WH=float(np.linalg.norm(W @ H, 2)),
-    )
 
 
 def lemma1_repaired_W(H: np.ndarray) -> dict:

@@ -163,8 +163,8 @@ def test_a_failure_while_writing_marks_the_folder_incomplete(tmp_path, monkeypat
     out = tmp_path / "broken"
     code = cli.main(["simulate", "--output", str(out), "--t-final", "0.05"])
     assert code == 4
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "figure backend exploded" in err
+    errors = [e for e in capsys.readouterr().err.splitlines() if not e.startswith("warning:")]
+    assert errors == ["drake-el: internal error: RuntimeError: figure backend exploded"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is False and "figure backend exploded" in summary["reason"]
     assert not list(out.glob(".*.tmp"))
