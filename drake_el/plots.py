@@ -19,14 +19,16 @@ switching, observer). Results of runs that stopped early (``complete`` False)
 are plotted as far as they go, with "(stopped at t = ... s)" in the title.
 """
 
+import io
 import os
-import tempfile
 import textwrap
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+
+from drake_el.files import atomic_write_bytes
 
 DPI = 150
 ORDER_NAMES = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth"}
@@ -41,20 +43,9 @@ _LINESTYLES = ["-", "--", "-.", ":"]
 def save_figure(fig: Figure, path: str | os.PathLike) -> Path:
     """Writes ``fig`` as a PNG at ``path`` (dpi 150) atomically: a temporary
     file in the same directory, then ``os.replace``. Returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            fig.savefig(f, format="png", dpi=DPI)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    return atomic_write_bytes(path, buf.getvalue())
 
 
 def _order_name(m: int) -> str:

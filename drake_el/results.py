@@ -7,7 +7,6 @@ writes a summary with ``"complete": false`` before a run begins; the final
 summary replaces it only after every other file is in place.
 """
 
-import contextlib
 import csv
 import io
 import json
@@ -17,11 +16,11 @@ import platform
 import re
 import shutil
 import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from drake_el.files import atomic_write_bytes, atomic_write_text
 from drake_el.simulate import Result
 
 CHOICES = (
@@ -31,26 +30,6 @@ CHOICES = (
     "(1.3, 1.25); the HODO is a 1 ms zero-order hold; min_interval (time regularization) "
     "defaults to 1 ms, which the letter does not have."
 )
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
 
 
 def _jsonable(x):
