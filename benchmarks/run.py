@@ -63,15 +63,18 @@ CALLBACKS = {
         "_on_check",
         "_on_witness",
         "_calc_trigger_function",
+        "_calc_terms",
         "_calc_continuous_control",
         "_initialize",
     ],
     "drake_el.systems.observer.HighOrderDisturbanceObserver": [
         "_discrete_update",
-        "DoCalcTimeDerivatives",
         "_calc_estimate",
         "_calc_all",
         "_initialize",
+    ],
+    "drake_el.systems.observer.ContinuousHighOrderDisturbanceObserver": [
+        "DoCalcTimeDerivatives"
     ],
     "drake_el.systems.monitors.LumpedDisturbanceMonitor": ["_calc"],
 }
