@@ -112,7 +112,7 @@ def summary(result: Result, checks: dict | None) -> dict:
         "complete": result.complete,
         "reason": result.reason,
         "stop_kind": result.stop_kind,
-        "t_final": s.t_final if result.complete else result.t_reached,
+        "t_final": result.t_reached,  # the end of the run (the requested end if complete)
         "t_requested": None,  # filled by the caller when it differs from the scenario
         "t_reached": result.t_reached,
         "num_followers": result.num_followers,

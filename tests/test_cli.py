@@ -75,6 +75,7 @@ def test_simulate_writes_a_consistent_results_folder(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
     assert summary["complete"] is True and summary["num_followers"] == 4
+    assert summary["t_final"] == pytest.approx(0.2)
     data = np.load(out / "trajectories.npz")
     K = data["t"].shape[0]
     for key in ("q", "v", "u", "tau", "tau_hat"):
