@@ -259,10 +259,3 @@ def mass_matrix_bounds(model, num_joints: int, samples: int = 4000, seed: int = 
             if not improved:
                 break
     return float(lo), float(hi)
-
-
-def nominal_model(params: ArmParameters, use_closed_form: bool = True):
-    """The nominal model for a two-link arm: closed form (fast) or plant-based."""
-    if use_closed_form:
-        return TwoLinkNominalModel(params)
-    return PlantNominalModel(make_two_link_arm(params))
