@@ -33,6 +33,7 @@ from functools import lru_cache
 import numpy as np
 
 from drake_el import arms, graph, laws
+from drake_el.files import plain
 from drake_el.scenario import (
     LETTER_ACTUAL_MASSES,
     LETTER_DISTURBANCES,
@@ -56,24 +57,6 @@ CHOICES_NOTE = (
 
 
 # ------------------------------------------------------------------ helpers
-
-
-def _plain(x):
-    """Converts numpy scalars/arrays (recursively) to plain Python values."""
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _plain(x.tolist())
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    return x
 
 
 def _g(x, digits: int = 4) -> str:
@@ -153,7 +136,7 @@ def lemma1_report(adjacency, pinning) -> dict:
     except graph.GraphError as e:
         out["H_nonsingular"] = "singular" not in str(e)
         out["note"] = f"{e}; Lemma 1's quantities are undefined."
-        return _plain(out)
+        return plain(out)
     out.update(
         H_nonsingular=True,
         T=lem.T,
@@ -174,7 +157,7 @@ def lemma1_report(adjacency, pinning) -> dict:
             "W' = diag(xi_i / t_i), xi = H^-T 1, always gives W'H + H^T W' > 0 (shown under "
             "repaired_W for reference; it is not the letter's W)."
         )
-    return _plain(out)
+    return plain(out)
 
 
 def lemma1_repaired_W(H: np.ndarray) -> dict:
@@ -195,7 +178,7 @@ def lemma1_repaired_W(H: np.ndarray) -> dict:
     w = xi / t
     R = np.diag(w) @ H + H.T @ np.diag(w)
     lam = float(np.linalg.eigvalsh(0.5 * (R + R.T)).min())
-    return _plain(
+    return plain(
         {
             "W_diagonal": w,
             "lambda_min_R": lam,
@@ -477,7 +460,7 @@ def _property2_cached(masses: tuple, lengths: tuple, gravity: float) -> dict:
     kg = gravity_bound(model, n)
     kg_x = two_link_gravity_bound(params)
     agreement = max(abs(lo - lo_s), abs(hi - hi_s))
-    return _plain(
+    return plain(
         {
             "nominal": {"masses": list(masses), "lengths": list(lengths), "gravity": gravity},
             "k_m_lower": lo,
@@ -529,7 +512,7 @@ def property2_report(scenario: Scenario, norm_WH: float | None) -> dict:
         row.update(property2_follower(fol.nominal))
         rows.append(row)
     km = min(r["k_m_lower"] for r in rows)
-    return _plain(
+    return plain(
         {
             "followers": rows,
             "k_m_lower": km,
@@ -605,7 +588,7 @@ def assumption2_report(scenario: Scenario) -> dict:
         )
         if amp > 0.0:
             failing.append(i)
-    return _plain(
+    return plain(
         {
             "order_m": m,
             "followers": rows,
@@ -700,7 +683,7 @@ def theorem1_gain_set(gains: Sequence[np.ndarray]) -> dict:
             "A_i is not Hurwitz: no P > 0 solves P A + A^T P = -Q with Q > 0, so Theorem 1 "
             "does not apply (the observer error need not decay)."
         )
-    return _plain(out)
+    return plain(out)
 
 
 def theorem1_report(scenario: Scenario) -> dict:
@@ -817,7 +800,7 @@ def leader_bounds(leader: LeaderConfig, max_cycles: int = 4000) -> dict:
             method="static",
             note="The leader does not move: phi02 = varphi02 = 0.",
         )
-        return _plain(out)
+        return plain(out)
     cp = _common_period(w[active])
     if cp is not None and cp[1] <= max_cycles:
         T, cycles = cp
@@ -839,7 +822,7 @@ def leader_bounds(leader: LeaderConfig, max_cycles: int = 4000) -> dict:
             method="upper_bound",
             note=f"{why}: upper bounds sqrt(sum (A_j w_j)^2) and sqrt(sum (A_j w_j^2)^2) used.",
         )
-    return _plain(out)
+    return plain(out)
 
 
 # ------------------------------------------------------------- Theorem 2
@@ -880,7 +863,7 @@ def theorem2_bounds(
         "holds": k2 > b2,
         "formula": "varphi02 + kappa phi02",
     }
-    return _plain(
+    return plain(
         {
             "sigma": sigma,
             "kappa": kappa,
@@ -911,7 +894,7 @@ def trigger_parameters_report(scenario: Scenario) -> dict:
         rows["c"]["note"] = (
             "c = 0 gives the constant threshold a: a study variant, outside the letter's 0 < c < 1."
         )
-    return _plain({**rows, "holds": all(r["holds"] for r in rows.values())})
+    return plain({**rows, "holds": all(r["holds"] for r in rows.values())})
 
 
 def departures_from_letter(scenario: Scenario) -> list[str]:
@@ -1060,7 +1043,7 @@ def theory_report(scenario: Scenario) -> dict:
         "theorem3": theorem3_report(scenario),
         "departures": departures_from_letter(scenario),
     }
-    return _plain(report)
+    return plain(report)
 
 
 def add_run_measurements(
@@ -1130,7 +1113,7 @@ def add_run_measurements(
             if at_floor
             else "."
         )
-    t3["measured"] = _plain(
+    t3["measured"] = plain(
         {
             "t_final": float(t_final),
             "followers": rows,

@@ -106,7 +106,7 @@ def _warn_checks(checks: dict) -> None:
 
 def _mark_failed(outdir: Path, error: BaseException) -> None:
     """After a failure, the results folder says so (complete: false)."""
-    from drake_el.results import write_json
+    from drake_el.files import write_json
 
     reason = (
         "interrupted by the user (Ctrl-C)"

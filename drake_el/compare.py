@@ -8,15 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_el.results import (
-    CHOICES,
-    atomic_write_text,
-    machine_description,
-    mark_started,
-    metrics,
-    write_json,
-    write_run,
-)
+from drake_el.files import atomic_write_text, write_json
+from drake_el.results import CHOICES, machine_description, mark_started, metrics, write_run
 from drake_el.scenario import Scenario, validate
 
 

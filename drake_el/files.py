@@ -2,6 +2,8 @@
 so that a reader never sees a half-written file."""
 
 import contextlib
+import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -35,3 +37,29 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write_bytes(path, text.encode())
+
+
+def plain(x):
+    """numpy scalars and arrays (recursively) as plain Python values, with
+    non-finite floats as None: what JSON can hold."""
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {str(k): plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return plain(x.tolist())
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+def write_json(path: str | os.PathLike, data) -> Path:
+    """``data`` as indented JSON, atomically."""
+    return atomic_write_text(path, json.dumps(plain(data), indent=2) + "\n")

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_el.results import CHOICES, machine_description, metrics, write_json, write_run
+from drake_el.files import write_json
+from drake_el.results import CHOICES, machine_description, metrics, write_run
 from drake_el.scenario import Scenario, load_scenario, replace, validate
 from drake_el.simulate import Result, run
 
@@ -281,7 +282,7 @@ def reproduce(
         write_run(outdir / f"order{order}", result, figures=False)
     date = time.strftime("%Y-%m-%d")
     report, rows = claims_report(by_order, zeno_probe, checks, date)
-    from drake_el.results import atomic_write_text
+    from drake_el.files import atomic_write_text
 
     atomic_write_text(outdir / "report.md", report)
     complete = all(r.complete for r in by_order.values())

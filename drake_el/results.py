@@ -9,8 +9,6 @@ summary replaces it only after every other file is in place.
 
 import csv
 import io
-import json
-import math
 import os
 import platform
 import re
@@ -20,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_el.files import atomic_write_bytes, atomic_write_text
+from drake_el.files import atomic_write_bytes, atomic_write_text, write_json
 from drake_el.simulate import Result
 
 CHOICES = (
@@ -30,27 +28,6 @@ CHOICES = (
     "(1.3, 1.25); the HODO is a 1 ms zero-order hold; min_interval (time regularization) "
     "defaults to 1 ms, which the letter does not have."
 )
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
-    return x
-
-
-def write_json(path: Path, data: dict) -> None:
-    atomic_write_text(path, json.dumps(_jsonable(data), indent=2) + "\n")
 
 
 def mark_started(outdir: Path, what: str) -> None:
