@@ -189,6 +189,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return both[: 5 * self._n], both[5 * self._n :]
 
     def _calc_terms(self, context, output: BasicVector):
+        current, s = self._terms_now(context)
+        output.SetFromVector(np.concatenate((current, s)))
+
+    def _terms_now(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """(current terms of eq. (9), s_i) computed from the inputs (no cache)."""
         n = self._n
         x = self._state_input.Eval(context)
         local = self._local_input.Eval(context)
@@ -197,7 +202,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         s = laws.sliding_surface(local[:n], local[n:], self.params.kappa)
         switch = laws.switching_term(s, self._switching, self._boundary_layer)
         M, bias = self._model.mass_and_bias(q, v)
-        output.SetFromVector(np.concatenate((laws.held_terms(M, v, s, switch, bias, tau_hat), s)))
+        return laws.held_terms(M, v, s, switch, bias, tau_hat), s
 
     def _compute_h(self, context) -> float:
         current, s = self._current(context)
@@ -237,11 +242,12 @@ class EventTriggeredSlidingModeController(LeafSystem):
         t_end = self.blackout_end(t_last) - 1e-9 * self._check_period
         return context.get_time() < t_end or t_check < t_end
 
-    def _sample(self, context, discrete, count_event: bool) -> None:
+    def _sample(self, context, discrete, count_event: bool, current=None) -> None:
         """Re-samples eq. (9)'s terms and u_i (eq. (11)) into ``discrete``
-        (the DiscreteValues being updated)."""
+        (the DiscreteValues being updated); ``current`` if already computed."""
         t = context.get_time()
-        current, _ = self._current(context)
+        if current is None:
+            current, _ = self._current(context)
         p = self.params
         discrete.get_mutable_vector(self._held_index).set_value(current)
         discrete.get_mutable_vector(self._u_index).set_value(
@@ -278,12 +284,20 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._sample(context, state.get_mutable_discrete_state(), count_event=True)
 
     def _on_check(self, context, discrete_state):
-        """Every trigger.period: an event when h_i >= 0 outside the blackout."""
-        if self._in_blackout(context) or self._h(context) < 0:
-            info = discrete_state.get_mutable_vector(self._trigger_index)
-            info.SetAtIndex(2, context.get_time())  # the check ran (see _witness_silent)
-            return EventStatus.Succeeded()
-        self._sample(context, discrete_state, count_event=True)
+        """Every trigger.period: an event when h_i >= 0 outside the blackout.
+
+        Computes h_i directly rather than through the cached output ports:
+        at a check the cache is almost never warm (the witness is silent in
+        the blackout), and each port evaluation is a Python callback more."""
+        if not self._in_blackout(context):
+            current, s = self._terms_now(context)
+            held = context.get_discrete_state(self._held_index).value()
+            h = laws.trigger_function(held, current, s, context.get_time(), self.params)
+            if h >= 0:
+                self._sample(context, discrete_state, count_event=True, current=current)
+                return EventStatus.Succeeded()
+        info = discrete_state.get_mutable_vector(self._trigger_index)
+        info.SetAtIndex(2, context.get_time())  # the check ran (see _witness_silent)
         return EventStatus.Succeeded()
 
     def DoGetWitnessFunctions(self, context):  # noqa: N802 (Drake's name)
