@@ -13,6 +13,7 @@ checks it against the plant to 1e-10.
 """
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -219,43 +220,55 @@ def two_link_mass_bounds(params: ArmParameters) -> tuple[float, float]:
     return float((mean - rad).min()), float((mean + rad).max())
 
 
+def maximize_over_q(
+    fun: Callable[[np.ndarray], float],
+    candidates: np.ndarray,
+    coarse: Callable[[np.ndarray], float] | None = None,
+    starts: int = 3,
+) -> tuple[float, np.ndarray]:
+    """max_q fun(q): ``coarse`` (default ``fun``) on every candidate, then a
+    coordinate search with ``fun`` from the best ``starts`` candidates."""
+    coarse = coarse or fun
+    vals = np.array([coarse(q) for q in candidates])
+    best, best_q = -math.inf, candidates[0]
+    n = candidates.shape[1]
+    for i in np.argsort(vals)[::-1][:starts]:
+        q = candidates[i].copy()
+        val = fun(q)
+        for step in (0.05, 0.01, 1e-3, 1e-4, 1e-5, 1e-6):
+            for _ in range(40):
+                improved = False
+                for axis in range(n):
+                    for sgn in (-1.0, 1.0):
+                        cand = q.copy()
+                        cand[axis] += sgn * step
+                        w = fun(cand)
+                        if w > val:
+                            val, q, improved = w, cand, True
+                if not improved:
+                    break
+        if val > best:
+            best, best_q = val, q
+    return float(best), best_q
+
+
 def mass_matrix_bounds(model, num_joints: int, samples: int = 4000, seed: int = 0):
     """k_m-lower and k_m-upper of Property 2 for any nominal model, by a
     search over q in [-pi, pi]^n (random samples plus a grid on each axis),
-    refined by a local coordinate search around the extremes. An estimate:
-    the true bounds are at least as extreme."""
+    refined by a coordinate search around the extremes. An estimate: the
+    true bounds are at least as extreme."""
     rng = np.random.default_rng(seed)
-    qs = list(rng.uniform(-np.pi, np.pi, size=(samples, num_joints)))
+    qs = [rng.uniform(-np.pi, np.pi, size=(samples, num_joints))]
     grid = np.linspace(-np.pi, np.pi, 73)
     for axis in range(num_joints):
-        for g in grid:
-            q = np.zeros(num_joints)
-            q[axis] = g
-            qs.append(q)
+        Q = np.zeros((grid.size, num_joints))
+        Q[:, axis] = grid
+        qs.append(Q)
+    candidates = np.vstack(qs)
 
     def eig(q):
-        w = np.linalg.eigvalsh(model.mass_matrix(q))
-        return w[0], w[-1]
+        return np.linalg.eigvalsh(model.mass_matrix(q))
 
-    vals = np.array([eig(q) for q in qs])
-    best_lo = qs[int(np.argmin(vals[:, 0]))].copy()
-    best_hi = qs[int(np.argmax(vals[:, 1]))].copy()
-    lo, hi = vals[:, 0].min(), vals[:, 1].max()
-    for step in (0.1, 0.01, 0.001, 1e-4):
-        for _ in range(20):
-            improved = False
-            for axis in range(num_joints):
-                for sgn in (-1.0, 1.0):
-                    q = best_lo.copy()
-                    q[axis] += sgn * step
-                    w = eig(q)[0]
-                    if w < lo:
-                        lo, best_lo, improved = w, q, True
-                    q = best_hi.copy()
-                    q[axis] += sgn * step
-                    w = eig(q)[1]
-                    if w > hi:
-                        hi, best_hi, improved = w, q, True
-            if not improved:
-                break
-    return float(lo), float(hi)
+    neg_lo, _ = maximize_over_q(lambda q: -eig(q)[0], candidates)
+    hi, _ = maximize_over_q(lambda q: eig(q)[-1], candidates)
+    return float(-neg_lo), float(hi)

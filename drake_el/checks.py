@@ -358,38 +358,6 @@ def _q_candidates(n: int, samples: int, rng: np.random.Generator) -> np.ndarray:
     return np.vstack(qs)
 
 
-def _maximize_over_q(
-    fun: Callable[[np.ndarray], float],
-    candidates: np.ndarray,
-    coarse: Callable[[np.ndarray], float] | None = None,
-    starts: int = 3,
-) -> tuple[float, np.ndarray]:
-    """max_q fun(q): ``coarse`` (default ``fun``) on every candidate, then a
-    coordinate search with ``fun`` from the best ``starts`` candidates."""
-    coarse = coarse or fun
-    vals = np.array([coarse(q) for q in candidates])
-    best, best_q = -math.inf, candidates[0]
-    n = candidates.shape[1]
-    for i in np.argsort(vals)[::-1][:starts]:
-        q = candidates[i].copy()
-        val = fun(q)
-        for step in (0.05, 0.01, 1e-3, 1e-4, 1e-5, 1e-6):
-            for _ in range(40):
-                improved = False
-                for axis in range(n):
-                    for sgn in (-1.0, 1.0):
-                        cand = q.copy()
-                        cand[axis] += sgn * step
-                        w = fun(cand)
-                        if w > val:
-                            val, q, improved = w, cand, True
-                if not improved:
-                    break
-        if val > best:
-            best, best_q = val, q
-    return float(best), best_q
-
-
 def coriolis_bounds(model, num_joints: int, samples: int = 1000, seed: int = 0) -> dict:
     """Search estimates of Property 2's k_c for any nominal model.
 
@@ -433,8 +401,8 @@ def coriolis_bounds(model, num_joints: int, samples: int = 1000, seed: int = 0) 
         return fun
 
     cands = _q_candidates(num_joints, samples, rng)
-    kc, q_kc = _maximize_over_q(make("matrix", True), cands, make("matrix", False))
-    kv, _ = _maximize_over_q(make("vector", True), cands, make("vector", False))
+    kc, q_kc = arms.maximize_over_q(make("matrix", True), cands, make("matrix", False))
+    kv, _ = arms.maximize_over_q(make("vector", True), cands, make("vector", False))
     return {"k_c": kc, "k_c_vector": kv, "q_at_max": q_kc.tolist()}
 
 
@@ -443,7 +411,7 @@ def gravity_bound(model, num_joints: int, samples: int = 1000, seed: int = 0) ->
     nominal model (random + grid candidates, coordinate refinement)."""
     rng = np.random.default_rng(seed)
     cands = _q_candidates(num_joints, samples, rng)
-    kg, q = _maximize_over_q(lambda q: float(np.linalg.norm(model.gravity(q))), cands)
+    kg, q = arms.maximize_over_q(lambda q: float(np.linalg.norm(model.gravity(q))), cands)
     return {"k_g": kg, "q_at_max": q.tolist()}
 
 
