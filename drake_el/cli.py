@@ -67,7 +67,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--output", required=True, type=Path)
     sp.add_argument("--t-final", type=_positive_time, default=None)
     sp.add_argument("--scenario", default=None, help="base scenario YAML (default: the letter's)")
-    sp.add_argument("--jobs", type=_jobs, default=None, help="parallel processes (default: cores)")
+    sp.add_argument(
+        "--jobs",
+        type=_jobs,
+        default=None,
+        help="parallel processes (default: one per run, up to 2 x cores)",
+    )
 
     sp = sub.add_parser("diagram", help="export the diagram as Graphviz")
     scenario_arg(sp)

@@ -55,8 +55,13 @@ def run_many(
     progress: Callable[[object, float], None] | None = None,
 ) -> dict:
     """Runs several scenarios, in parallel processes when ``jobs`` > 1.
-    ``progress(key, t)`` receives the simulated time of each run."""
-    jobs = min(len(scenarios), jobs or os.cpu_count() or 1)
+    ``progress(key, t)`` receives the simulated time of each run.
+
+    By default every run gets its own process (up to twice the cores): for
+    runs of similar length, time-slicing three runs over two cores ends
+    sooner than running two and then the third."""
+    cores = os.cpu_count() or 1
+    jobs = min(len(scenarios), jobs or 2 * cores)
     if jobs <= 1:
         out = {}
         for key, s in scenarios.items():
