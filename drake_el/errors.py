@@ -31,16 +31,11 @@ class StallError(RunStopped):
     """The integrator's steps became so small that the run would not finish."""
 
 
-class SimulationError(RuntimeError):
-    """Drake's integrator failed for a reason other than Zeno or divergence."""
-
-
 __all__ = [
     "DivergenceError",
     "GraphError",
     "RunStopped",
     "ScenarioError",
-    "SimulationError",
     "StallError",
     "ZenoError",
 ]

@@ -15,7 +15,7 @@ import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
 from drake_el.builder import BuiltDiagram, build_diagram, set_initial_conditions
-from drake_el.errors import DivergenceError, RunStopped, SimulationError, StallError, ZenoError
+from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.scenario import Scenario, validate
 
 
@@ -82,18 +82,15 @@ def _collect(built: BuiltDiagram, context) -> dict:
     n = built.scenario.num_joints
     lp = built.leader_loggers["position"].FindLog(context)
     lv = built.leader_loggers["velocity"].FindLog(context)
-    t = lp.sample_times().copy()
-    K = t.shape[0]
+    # Every logger publishes on the same grid; a run stopped mid-step may
+    # leave one logger a sample ahead: keep the common samples.
+    K = min([lp.num_samples()] + [p.loggers["state"].FindLog(context).num_samples() for p in parts])
+    t = lp.sample_times()[:K].copy()
 
     def stack(key, rows):
-        out = []
-        for p in parts:
-            d = p.loggers[key].FindLog(context).data()[rows].T
-            out.append(d[:K])
-        return np.stack(out, axis=1) if out else np.zeros((K, 0, n))
+        out = [p.loggers[key].FindLog(context).data()[rows].T[:K] for p in parts]
+        return np.stack(out, axis=1)
 
-    K = min([K] + [p.loggers["state"].FindLog(context).num_samples() for p in parts])
-    t = t[:K]
     events = []
     for p in parts:
         if "trigger" in p.loggers:
@@ -227,4 +224,4 @@ def run(
     )
 
 
-__all__ = ["Result", "make_simulator", "run", "SimulationError"]
+__all__ = ["Result", "make_simulator", "run"]

@@ -139,17 +139,17 @@ class EventTriggeredSlidingModeController(LeafSystem):
             # (CalcForcedUnrestrictedUpdate runs it without a simulator).
             self.DeclareForcedUnrestrictedUpdateEvent(self._on_forced)
 
-        self._witness = None
-        self._witnesses = []
+        self._witnesses = []  # kept on self: Drake holds no reference to them
         self._check_period = float(trigger.period)
         if self._mode == "witness":
-            self._witness = self.MakeWitnessFunction(
-                "h_i",
-                WitnessFunctionDirection.kNegativeThenNonNegative,
-                self._guard,
-                UnrestrictedUpdateEvent(self._on_witness),
+            self._witnesses.append(
+                self.MakeWitnessFunction(
+                    "h_i",
+                    WitnessFunctionDirection.kNegativeThenNonNegative,
+                    self._guard,
+                    UnrestrictedUpdateEvent(self._on_witness),
+                )
             )
-            self._witnesses = [self._witness]
         if self._mode in ("witness", "periodic"):
             # Periodic mode: the only check. Witness mode: h_i can also become
             # non-negative by a jump no witness sees at the start of a step
