@@ -15,7 +15,7 @@ import numpy as np
 
 from drake_el.files import write_json
 from drake_el.results import CHOICES, machine_description, metrics, write_run
-from drake_el.scenario import Scenario, load_scenario, replace, validate
+from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, validate
 from drake_el.simulate import Result, run
 
 
@@ -25,8 +25,13 @@ def order_scenario(base: Scenario, order: int) -> Scenario:
     for m = 3)."""
     s = copy.deepcopy(base)
     obs = s.observer
-    if order > len(obs.gain_matrices or obs.gains):
-        raise ValueError(f"observer: order {order} needs {order} gains")
+    available = len(obs.gain_matrices or obs.gains)
+    if order > available:
+        key = "observer.gain_matrices" if obs.gain_matrices else "observer.gains"
+        raise ScenarioError(
+            f"{key}: reproduce runs HODO orders 1-3 with the first m gains, so it needs "
+            f"at least {order}, got {available}"
+        )
     s.observer.order = order
     if obs.gain_matrices:
         s.observer.gain_matrices = obs.gain_matrices[:order]
@@ -265,8 +270,8 @@ def reproduce(
 
     base = load_scenario() if base is None else validate(base)
     outdir = Path(outdir)
+    scenarios = {m: order_scenario(base, m) for m in orders}  # bad input before any file
     mark_started(outdir, "reproduce")
-    scenarios = {m: order_scenario(base, m) for m in orders}
     by_order = run_many(scenarios, t_final=t_final, jobs=jobs, progress=progress)
     zeno_probe = run(replace(base, **{"trigger.min_interval": 0.0}), t_final=1.0)
 

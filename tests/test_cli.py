@@ -169,3 +169,13 @@ def test_a_failure_while_writing_marks_the_folder_incomplete(tmp_path, monkeypat
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is False and "figure backend exploded" in summary["reason"]
     assert not list(out.glob(".*.tmp"))
+
+
+def test_reproduce_with_too_few_gains_is_bad_input(tmp_path, capsys):
+    scen = tmp_path / "order2.yaml"
+    scen.write_text("observer: {order: 2, gains: [20.0, 100.0]}\n")
+    code = cli.main(["reproduce", "--scenario", str(scen), "--output", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert err.startswith("drake-el: observer.gains:") and len(err.splitlines()) == 1
+    assert not (tmp_path / "o").exists()  # refused before any file is written
