@@ -101,6 +101,17 @@ def test_other_modes_run(mode):
             np.testing.assert_allclose(ev / 0.001, np.round(ev / 0.001), atol=1e-6)
 
 
+def test_checks_and_observer_updates_share_their_instants():
+    """Equal periods: the trigger checks and the observer's zero-order-hold
+    updates fall on the same instants k * period (one discrete update each,
+    no step a few 1e-19 s after another)."""
+    s = replace(LETTER, **{"trigger.mode": "periodic"})
+    r = run(s, t_final=0.2)
+    assert r.complete, r.reason
+    # k = 0..199 (the one at t_final = 0.2 belongs to the next step).
+    assert r.stats["discrete_updates"] == 200
+
+
 def test_cpp_tau_hat_equals_the_observer_output():
     """The builder forms tau-hat = z_1 + K_1 v with C++ primitives; it must
     equal the observer's own output."""

@@ -155,9 +155,12 @@ class EventTriggeredSlidingModeController(LeafSystem):
             # non-negative by a jump no witness sees at the start of a step
             # (the end of the blackout, a zero-order-hold update of tau-hat);
             # the same check every trigger.period takes those events.
-            self.DeclarePeriodicDiscreteUpdateEvent(
-                self._check_period, self._check_period, self._on_check
-            )
+            # Offset 0, as the observer's zero-order hold: Drake puts both on
+            # the grid k * period, so checks and observer updates with equal
+            # periods fall on bit-identical times (with offset = period,
+            # 0.001 + (k - 1) * 0.001 != k * 0.001 for 31 % of k: two steps
+            # a few 1e-19 s apart, where one was due).
+            self.DeclarePeriodicDiscreteUpdateEvent(self._check_period, 0.0, self._on_check)
 
     # -- port handles
     def get_state_input_port(self):
