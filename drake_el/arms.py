@@ -173,27 +173,32 @@ class TwoLinkNominalModel:
 
     def mass_and_bias(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """M and C v + G in one pass over Python floats (the hot path)."""
+        m11, m12, m22, b1, b2 = self._terms(q, v)
+        return np.array(((m11, m12), (m12, m22))), np.array((b1, b2))
+
+    def _terms(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float, float, float, float]:
+        """(M11, M12, M22, b1, b2) as Python floats, b = C v + G."""
         k = self.k
-        q1, q2 = float(q[0]), float(q[1])
-        v1, v2 = float(v[0]), float(v[1])
-        c2, s2 = math.cos(q2), math.sin(q2)
-        c12 = math.cos(q1 + q2)
+        q1, q2 = q.tolist()
+        v1, v2 = v.tolist()
+        c2 = math.cos(q2)
         m12 = k.t2 + k.t3 * c2
-        h = k.t3 * s2
-        g2 = k.t5 * k.g * c12
-        M = np.array([[k.t1 + k.t2 + 2 * k.t3 * c2, m12], [m12, k.t2]])
-        b = np.array(
-            [-h * (2 * v1 * v2 + v2 * v2) + k.t4 * k.g * math.cos(q1) + g2, h * v1 * v1 + g2]
-        )
-        return M, b
+        h = k.t3 * math.sin(q2)
+        g2 = k.t5 * k.g * math.cos(q1 + q2)
+        b1 = -h * (2 * v1 * v2 + v2 * v2) + k.t4 * k.g * math.cos(q1) + g2
+        return k.t1 + k.t2 + 2 * k.t3 * c2, m12, k.t2, b1, h * v1 * v1 + g2
 
     def f(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         M, b = self.mass_and_bias(q, v)
         return -_solve2(M, b)
 
     def nominal_acceleration(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
-        M, b = self.mass_and_bias(q, v)
-        return _solve2(M, u - b)
+        """M^-1 (u - C v - G) by Cramer's rule on Python floats (hot path)."""
+        m11, m12, m22, b1, b2 = self._terms(q, v)
+        u1, u2 = u.tolist()
+        r1, r2 = u1 - b1, u2 - b2
+        det = m11 * m22 - m12 * m12
+        return np.array(((m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det))
 
 
 def _solve2(M: np.ndarray, r: np.ndarray) -> np.ndarray:

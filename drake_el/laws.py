@@ -60,11 +60,11 @@ def held_terms(
 ) -> np.ndarray:
     """The terms of eq. (9) at one instant, stacked (see HELD_TERMS):
     [g^-1 x_i2, g^-1 s_i, g^-1 sign(s_i), g^-1 f_i, g^-1 tau-hat_i]."""
-    out = np.empty(5 * v.shape[0])
-    terms = out.reshape(5, -1)
-    terms[[0, 1, 2, 4]] = (M @ np.array([v, s, switch, tau_hat]).T).T
+    # One product for the four g^-1-weighted terms (row k of X @ M^T is
+    # M @ X[k]); row 3 holds bias only to be overwritten.
+    terms = np.array((v, s, switch, bias, tau_hat)) @ M.T
     terms[3] = -bias
-    return out
+    return terms.reshape(-1)
 
 
 def control_from_held_terms(held: np.ndarray, kappa: float, k1: float, k2: float) -> np.ndarray:
@@ -72,6 +72,12 @@ def control_from_held_terms(held: np.ndarray, kappa: float, k1: float, k2: float
     n = held.shape[0] // 5
     t = held.reshape(5, n)
     return -kappa * t[0] - k1 * t[1] - k2 * t[2] - t[3] - t[4]
+
+
+def control_gain_matrix(kappa: float, k1: float, k2: float, n: int) -> np.ndarray:
+    """Eq. (11) as a linear map: u_i = U @ held for the held terms of
+    :func:`held_terms`, U = [-kappa I, -k1 I, -k2 I, -I, -I] (n x 5n)."""
+    return np.kron(np.array([[-kappa, -k1, -k2, -1.0, -1.0]]), np.eye(n))
 
 
 @dataclass(frozen=True)

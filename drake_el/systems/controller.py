@@ -91,6 +91,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._zeno_events = int(trigger.zeno_events)
         self._zeno_window = float(trigger.zeno_window)
         self._label = name
+        # Eq. (11) as one matrix applied to the held terms.
+        self._control_gain = laws.control_gain_matrix(
+            float(controller.kappa), float(controller.k1), float(controller.k2), n
+        )
         self.params = laws.TriggerParameters(
             gain=float(trigger_gain),
             kappa=float(controller.kappa),
@@ -226,12 +230,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
         P = self._check_period
         return P * math.ceil((t_last + self._min_interval) / P - 1e-9)
 
-    def _in_blackout(self, context) -> bool:
-        """For the periodic check: t < blackout_end."""
+    def _in_blackout(self, t: float, t_last: float) -> bool:
+        """For the periodic check: t < blackout_end(t_last)."""
         if self._min_interval <= 0:
             return False
-        t_end = self.blackout_end(context.get_discrete_state(self._trigger_index).value()[0])
-        return context.get_time() < t_end - 1e-9 * self._check_period
+        return t < self.blackout_end(t_last) - 1e-9 * self._check_period
 
     def _witness_silent(self, context) -> bool:
         """For the witness: silent until the periodic check at blackout_end
@@ -241,7 +244,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         after any zero-order-hold update made at that instant."""
         if self._min_interval <= 0:
             return False
-        t_last, _, t_check = context.get_discrete_state(self._trigger_index).value()
+        t_last, _, t_check = context.get_discrete_state().get_value(self._trigger_index)
         t_end = self.blackout_end(t_last) - 1e-9 * self._check_period
         return context.get_time() < t_end or t_check < t_end
 
@@ -251,19 +254,15 @@ class EventTriggeredSlidingModeController(LeafSystem):
         t = context.get_time()
         if current is None:
             current, _ = self._current(context)
-        p = self.params
-        discrete.get_mutable_vector(self._held_index).set_value(current)
-        discrete.get_mutable_vector(self._u_index).set_value(
-            laws.control_from_held_terms(current, p.kappa, p.k1, p.k2)
-        )
-        info = context.get_discrete_state(self._trigger_index).value()
-        count = info[1] + (1.0 if count_event else 0.0)
-        discrete.get_mutable_vector(self._trigger_index).set_value([t, count, t])
+        old = context.get_discrete_state()
+        discrete.set_value(self._held_index, current)
+        discrete.set_value(self._u_index, self._control_gain @ current)
+        count = old.get_value(self._trigger_index)[1] + (1.0 if count_event else 0.0)
+        discrete.set_value(self._trigger_index, np.array((t, count, t)))
         if count_event:
-            old = context.get_discrete_state(self._recent_index).value()
-            recent = np.concatenate((old[1:], (t,)))
-            discrete.get_mutable_vector(self._recent_index).set_value(recent)
-            span = t - recent[0]
+            recent = old.get_value(self._recent_index)
+            discrete.set_value(self._recent_index, np.append(recent[1:], t))
+            span = t - recent[1]
             if span < self._zeno_window:
                 raise ZenoError(self._label, t, self._zeno_events, span)
 
@@ -292,15 +291,17 @@ class EventTriggeredSlidingModeController(LeafSystem):
         Computes h_i directly rather than through the cached output ports:
         at a check the cache is almost never warm (the witness is silent in
         the blackout), and each port evaluation is a Python callback more."""
-        if not self._in_blackout(context):
+        t = context.get_time()
+        old = context.get_discrete_state()
+        info = old.get_value(self._trigger_index)
+        if not self._in_blackout(t, info[0]):
             current, s = self._terms_now(context)
-            held = context.get_discrete_state(self._held_index).value()
-            h = laws.trigger_function(held, current, s, context.get_time(), self.params)
+            h = laws.trigger_function(old.get_value(self._held_index), current, s, t, self.params)
             if h >= 0:
                 self._sample(context, discrete_state, count_event=True, current=current)
                 return EventStatus.Succeeded()
-        info = discrete_state.get_mutable_vector(self._trigger_index)
-        info.SetAtIndex(2, context.get_time())  # the check ran (see _witness_silent)
+        # The check ran (see _witness_silent).
+        discrete_state.set_value(self._trigger_index, np.array((info[0], info[1], t)))
         return EventStatus.Succeeded()
 
     def DoGetWitnessFunctions(self, context):  # noqa: N802 (Drake's name)

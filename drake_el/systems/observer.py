@@ -61,9 +61,11 @@ class HighOrderDisturbanceObserver(LeafSystem):
         Az, Bv, Ba = laws.observer_rate_matrices(self._gains)
         if self._period > 0:  # forward Euler: z+ = (I + T Az) z + T Bv v + T Ba (f + g u)
             T = self._period
-            self._Phi, self._Gv, self._Ga = np.eye(m * n) + T * Az, T * Bv, T * Ba
+            Phi, Gv, Ga = np.eye(m * n) + T * Az, T * Bv, T * Ba
         else:
-            self._Phi, self._Gv, self._Ga = Az, Bv, Ba
+            Phi, Gv, Ga = Az, Bv, Ba
+        # [Phi Gv Ga] applied to [z; v; f + g u] in one product.
+        self._affine_matrix = np.hstack((Phi, Gv, Ga))
         self._K1 = self._gains[0]
         v0 = np.zeros(n) if initial_velocity is None else np.asarray(initial_velocity, float)
         z0 = laws.observer_initial_state(v0, self._gains)
@@ -128,7 +130,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
     def _z(self, context) -> np.ndarray:
         if self._z_index is None:
             return context.get_continuous_state_vector().CopyToVector()
-        return context.get_discrete_state(self._z_index).value()
+        return context.get_discrete_state().get_value(self._z_index)
 
     def _affine_map(self, context) -> np.ndarray:
         """Phi z + Gv v + Ga (f + g u): the rates of eq. (5) (continuous) or
@@ -137,7 +139,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
         u = self._control_input.Eval(context)
         n = self._n
         accel = self._model.nominal_acceleration(x[:n], x[n:], u)
-        return self._Phi @ self._z(context) + self._Gv @ x[n:] + self._Ga @ accel
+        return self._affine_matrix @ np.concatenate((self._z(context), x[n:], accel))
 
     # -- callbacks
     def _initialize(self, context, state):
@@ -149,7 +151,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
             state.get_mutable_discrete_state(self._z_index).set_value(z0)
 
     def _discrete_update(self, context, discrete_state):
-        discrete_state.get_mutable_vector(self._z_index).set_value(self._affine_map(context))
+        discrete_state.set_value(self._z_index, self._affine_map(context))
 
     def _calc_all(self, context, output: BasicVector):
         v = self._state_input.Eval(context)[self._n :]
