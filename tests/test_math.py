@@ -93,6 +93,12 @@ def test_control_and_trigger_function():
     f = -np.linalg.solve(M, bias)
     u_expected = M @ (-kappa * v - k1 * s - k2 * sw - f - tau_hat)  # eq. (11)
     np.testing.assert_allclose(laws.control_from_held_terms(held, kappa, k1, k2), u_expected)
+    U = laws.control_gain_matrix(kappa, k1, k2, 2)
+    np.testing.assert_allclose(U @ held, u_expected)
+    # The held terms themselves, term by term (laws.HELD_TERMS).
+    np.testing.assert_allclose(
+        held.reshape(5, 2), [M @ v, M @ s, M @ sw, -bias, M @ tau_hat], rtol=1e-15
+    )
     p = laws.TriggerParameters(gain=18.0, kappa=kappa, k1=k1, k2=k2, sigma=0.3, a=1.0, c=0.5)
     # No error: h = -sigma/2 |s| - a e^{-ct}.
     h0 = laws.trigger_function(held, held, s, 2.0, p)
