@@ -2,8 +2,8 @@
 
 Per follower i (subsystem names in brackets):
   plant [followeri/plant]  MultibodyPlant of the actual arm
-  tau*  [followeri/disturbance]  external disturbance, added to u_i at the
-        actuation input [followeri/actuation]
+  tau*  [followeri/disturbance]  external disturbance, applied to the plant
+        as a generalized force (the plant adds it to u_i)
   HODO  [followeri/observer]  eq. (5)
   ETC   [followeri/controller]  eqs. (8)-(11)
   tau   [followeri/lumped_disturbance]  true lumped disturbance of eq. (3)
@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, LogVectorOutput, MatrixGain, Multiplexer
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 
 from drake_el import arms
 from drake_el.graph import CommunicationGraph
@@ -110,15 +110,17 @@ def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagra
         disturbance = builder.AddSystem(
             ExternalDisturbance(fc.disturbance, name=f"{name}/disturbance")
         )
-        actuation = builder.AddNamedSystem(f"{name}/actuation", Adder(2, n))
         monitor = builder.AddNamedSystem(
             f"{name}/lumped_disturbance", LumpedDisturbanceMonitor(model)
         )
         state = plant.get_state_output_port()
         u = controller.get_control_output_port()
-        builder.Connect(u, actuation.get_input_port(0))
-        builder.Connect(disturbance.GetOutputPort("tau_star"), actuation.get_input_port(1))
-        builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
+        # M q'' + C q' + G = u_i + tau*_i: u_i drives the actuators (B = I),
+        # tau*_i enters as an applied generalized force (the plant adds both).
+        builder.Connect(u, plant.get_actuation_input_port())
+        builder.Connect(
+            disturbance.GetOutputPort("tau_star"), plant.get_applied_generalized_force_input_port()
+        )
         builder.Connect(state, mux.GetInputPort(f"{name}/state"))
         builder.Connect(state, observer.get_state_input_port())
         builder.Connect(u, observer.get_control_input_port())
