@@ -59,6 +59,33 @@ class BuiltDiagram:
         return self.norm_WH / self.k_m_lower
 
 
+# What one logger per agent records, in this order (every log_period): one
+# logger through a Multiplexer costs less per step than one logger per signal.
+FOLLOWER_LOG = ("state", "u", "tau_hat", "tau")
+LEADER_LOG = ("position", "velocity")
+
+
+def log_rows(agent: str, n: int) -> dict[str, slice]:
+    """Rows of each signal in the log of ``agent`` ("leader" or a follower)."""
+    sizes = {"state": 2 * n, "u": n, "tau_hat": n, "tau": n, "position": n, "velocity": n}
+    keys = LEADER_LOG if agent == "leader" else FOLLOWER_LOG
+    rows, start = {}, 0
+    for key in keys:
+        rows[key] = slice(start, start + sizes[key])
+        start += sizes[key]
+    return rows
+
+
+def _add_signal_logger(builder, agent: str, ports, log_period: float):
+    """[agent/log_mux] stacks ``ports``; [agent/logger] records it."""
+    mux = builder.AddNamedSystem(f"{agent}/log_mux", Multiplexer([p.size() for p in ports]))
+    for k, port in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(k))
+    logger = LogVectorOutput(mux.get_output_port(), builder, log_period)
+    logger.set_name(f"{agent}/logger")
+    return logger
+
+
 def make_nominal_model(params):
     """The nominal model used in the hot path: the closed-form two-link model,
     which tests/test_arms.py checks against the nominal MultibodyPlant."""
@@ -81,11 +108,12 @@ def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagra
     mux = builder.AddSystem(GraphMux(graph, n, name="graph"))
     builder.Connect(leader.GetOutputPort("position"), mux.GetInputPort("leader_position"))
     builder.Connect(leader.GetOutputPort("velocity"), mux.GetInputPort("leader_velocity"))
-    leader_loggers = {}
-    for port in ("position", "velocity"):
-        logger = LogVectorOutput(leader.GetOutputPort(port), builder, log_period)
-        logger.set_name(f"leader/{port}_logger")
-        leader_loggers[port] = logger
+    leader_loggers = {
+        "signals": _add_signal_logger(
+            builder, "leader", [leader.GetOutputPort(port) for port in LEADER_LOG], log_period
+        )
+    }
+    for port in LEADER_LOG:
         builder.ExportOutput(leader.GetOutputPort(port), f"leader/{port}")
 
     followers = []
@@ -150,17 +178,18 @@ def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagra
         builder.Connect(u, monitor.get_control_input_port())
 
         tau = monitor.get_lumped_disturbance_output_port()
-        loggers = {}
-        for key, port in (("state", state), ("u", u), ("tau_hat", tau_hat), ("tau", tau)):
-            logger = LogVectorOutput(port, builder, log_period)
-            logger.set_name(f"{name}/{key}_logger")
-            loggers[key] = logger
+        signals = {"state": state, "u": u, "tau_hat": tau_hat, "tau": tau}
+        loggers = {
+            "signals": _add_signal_logger(
+                builder, name, [signals[key] for key in FOLLOWER_LOG], log_period
+            )
+        }
         if log_events and scenario.trigger.mode != "continuous":
             # Per-step log of [t_k, count]: a step ends at every event.
             logger = LogVectorOutput(controller.get_trigger_output_port(), builder, 0.0)
             logger.set_name(f"{name}/trigger_logger")
             loggers["trigger"] = logger
-        for key, port in (("state", state), ("u", u), ("tau_hat", tau_hat), ("tau", tau)):
+        for key, port in signals.items():
             builder.ExportOutput(port, f"{name}/{key}")
         followers.append(
             FollowerParts(name, plant, observer, controller, monitor, disturbance, loggers)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
-from drake_el.builder import BuiltDiagram, build_diagram, set_initial_conditions
+from drake_el.builder import BuiltDiagram, build_diagram, log_rows, set_initial_conditions
 from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.scenario import Scenario, validate
 
@@ -80,16 +80,17 @@ def _collect(built: BuiltDiagram, context) -> dict:
     """Reads the loggers into arrays."""
     parts = built.followers
     n = built.scenario.num_joints
-    lp = built.leader_loggers["position"].FindLog(context)
-    lv = built.leader_loggers["velocity"].FindLog(context)
+    leader_log = built.leader_loggers["signals"].FindLog(context)
+    logs = [p.loggers["signals"].FindLog(context) for p in parts]
     # Every logger publishes on the same grid; a run stopped mid-step may
     # leave one logger a sample ahead: keep the common samples.
-    K = min([lp.num_samples()] + [p.loggers["state"].FindLog(context).num_samples() for p in parts])
-    t = lp.sample_times()[:K].copy()
+    K = min([leader_log.num_samples()] + [log.num_samples() for log in logs])
+    t = leader_log.sample_times()[:K].copy()
+    rows = log_rows("follower", n)
+    leader_rows = log_rows("leader", n)
 
-    def stack(key, rows):
-        out = [p.loggers[key].FindLog(context).data()[rows].T[:K] for p in parts]
-        return np.stack(out, axis=1)
+    def stack(key):
+        return np.stack([log.data()[rows[key]].T[:K] for log in logs], axis=1)
 
     events = []
     for p in parts:
@@ -102,13 +103,13 @@ def _collect(built: BuiltDiagram, context) -> dict:
             events.append(np.zeros(0))
     return dict(
         t=t,
-        q=stack("state", slice(0, n)),
-        v=stack("state", slice(n, 2 * n)),
-        u=stack("u", slice(None)),
-        tau=stack("tau", slice(None)),
-        tau_hat=stack("tau_hat", slice(None)),
-        q_leader=lp.data().T[:K].copy(),
-        v_leader=lv.data().T[:K].copy(),
+        q=stack("state")[:, :, :n],
+        v=stack("state")[:, :, n:],
+        u=stack("u"),
+        tau=stack("tau"),
+        tau_hat=stack("tau_hat"),
+        q_leader=leader_log.data()[leader_rows["position"]].T[:K].copy(),
+        v_leader=leader_log.data()[leader_rows["velocity"]].T[:K].copy(),
         events=events,
     )
 
