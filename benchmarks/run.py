@@ -24,6 +24,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 CASES = {
+    # The bar (NOTES.md): a vectorized NumPy sampled-data model of the same
+    # loop, periodic checks at 1 ms, RK4 (benchmarks/numpy_bar.py). Measured
+    # in the same run, it calibrates the machine.
+    "numpy_bar": dict(kind="numpy_bar", t=100.0),
     "periodic_1ms": dict(kind="simulate", changes={"trigger.mode": "periodic"}, t=100.0),
     "witness_1ms": dict(kind="simulate", changes={}, t=100.0),
     "reproduce": dict(kind="reproduce", t=100.0),
@@ -38,6 +42,7 @@ CASES = {
     "ring_witness_N16": dict(kind="ring", N=16, t=2.0, mode="witness"),
 }
 TARGETS = {
+    "numpy_bar": "(the bar; NOTES.md: about 50 s)",
     "periodic_1ms": "<= 20 s wall",
     "witness_1ms": "<= 60 s wall",
     "reproduce": "<= 90 s wall",
@@ -73,9 +78,7 @@ CALLBACKS = {
         "_calc_all",
         "_initialize",
     ],
-    "drake_el.systems.observer.ContinuousHighOrderDisturbanceObserver": [
-        "DoCalcTimeDerivatives"
-    ],
+    "drake_el.systems.observer.ContinuousHighOrderDisturbanceObserver": ["DoCalcTimeDerivatives"],
     "drake_el.systems.monitors.LumpedDisturbanceMonitor": ["_calc"],
 }
 
@@ -128,6 +131,19 @@ def run_case(name: str, quick: bool) -> dict:
             out["wall_s"] = time.perf_counter() - t0
             out["events"] = sum(data["events_per_follower"])
             out["complete"] = data["complete"]
+        out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        return out
+    if case["kind"] == "numpy_bar":
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        import numpy_bar
+
+        t0 = time.perf_counter()
+        data = numpy_bar.simulate_sampled(load_scenario(), t_final=t_final)
+        out["wall_s"] = time.perf_counter() - t0
+        out["steps"] = len(data["t"]) - 1
+        out["events"] = int(sum(len(e) for e in data["events"]))
+        out["complete"] = True
+        out["python_calls_per_sim_s"] = 0.0
         out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         return out
     if case["kind"] == "ring":
@@ -186,6 +202,11 @@ def main(argv=None) -> int:
             f"{r['events']} | {r.get('python_calls_per_sim_s', 0):.0f} | {r['peak_rss_mib']:.0f} | "
             f"{TARGETS.get(r['case'], '')} |"
         )
+    bar = next((r for r in rows if r["case"] == "numpy_bar"), None)
+    if bar is not None:
+        for r in rows:
+            if r["case"] in ("periodic_1ms", "witness_1ms") and r["t_sim"] == bar["t_sim"]:
+                print(f"{r['case']}: {r['wall_s'] / bar['wall_s']:.2f} x the NumPy bar's wall time")
     for mode in ("periodic", "witness"):
         rings = {r["N"]: r for r in rows if r.get("mode") == mode}
         for big in (16, 64):
