@@ -331,6 +331,31 @@ def _mark_stop(ax, result) -> None:
         ax.axvline(_t_end(result), color="C3", lw=1.0, ls="-", alpha=0.8)
 
 
+EVENT_COLUMNS = 1100  # about the pixel columns of Fig. 5's time axis
+
+
+def _event_density_rows(ax, events, t_end: float, colors, alpha: float) -> None:
+    """Fig. 5 (a) when events outnumber the pixel columns: one bar per
+    column and follower, as opaque as ``c`` overlapping ticks of opacity
+    ``alpha`` would make it (1 - (1 - alpha)^c). Looks like the tick raster
+    at this resolution, with ~1000 rectangles instead of ~10^5 paths."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.colors import to_rgba
+
+    edges = np.linspace(0.0, max(t_end, 1e-12), EVENT_COLUMNS + 1)
+    polys, rgba = [], []
+    for i, ev in enumerate(events):
+        counts, _ = np.histogram(ev, bins=edges)
+        y0, y1 = i + 1 - 0.35, i + 1 + 0.35
+        base = to_rgba(colors[i])
+        for k in np.flatnonzero(counts):
+            x0, x1 = edges[k], edges[k + 1]
+            polys.append(((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
+            rgba.append((*base[:3], 1.0 - (1.0 - alpha) ** counts[k]))
+    ax.add_collection(PolyCollection(polys, facecolors=rgba, edgecolors="none"))
+    ax.set_xlim(0.0, t_end)
+
+
 def triggers_figure(result) -> Figure:
     """Fig. 5: (a) a row per follower with a tick at each triggering instant
     over [0, t_final] (dense stretches shade darker), (b) the cumulative
@@ -357,18 +382,21 @@ def triggers_figure(result) -> Figure:
     if N:
         # ~1100 pixel columns: when several events share a column, translucent
         # ticks make the density visible instead of a uniform band.
-        per_px = max(counts) / 1100.0
+        per_px = max(counts) / EVENT_COLUMNS
         alpha = 1.0 if per_px <= 1.0 else max(0.12, 1.0 / per_px**0.75)
-        ax_ev.eventplot(
-            events,
-            orientation="horizontal",
-            lineoffsets=np.arange(1, N + 1),
-            linelengths=0.7,
-            linewidths=0.7 if per_px <= 0.5 else 0.4,
-            colors=colors,
-            alpha=alpha,
-            rasterized=True,
-        )
+        if per_px <= 1.0:
+            ax_ev.eventplot(
+                events,
+                orientation="horizontal",
+                lineoffsets=np.arange(1, N + 1),
+                linelengths=0.7,
+                linewidths=0.7 if per_px <= 0.5 else 0.4,
+                colors=colors,
+                alpha=alpha,
+                rasterized=True,
+            )
+        else:
+            _event_density_rows(ax_ev, events, t_end, colors, alpha)
         ax_ev.set_yticks(np.arange(1, N + 1))
         ax_ev.set_yticklabels([f"follower {i + 1}" for i in range(N)])
         ax_ev.set_ylim(N + 0.6, 0.4)  # follower 1 on top

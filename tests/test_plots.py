@@ -2,7 +2,6 @@
 
 import io
 import os
-import time
 
 import numpy as np
 import pytest
@@ -144,14 +143,24 @@ def test_triggers_figure(scenario):
     assert "min_interval 0.001 s" in footnote(fig)
 
 
-def test_triggers_figure_many_events_is_fast(scenario):
+def test_triggers_figure_many_events_draws_densities(scenario):
+    """More events than pixel columns: one bar per column and follower (no
+    timed assert: speed is the benchmark's business), darker where denser."""
     r = make_result(scenario, K=2001, t_final=20.0, events_per_follower=0)
-    r.events = [np.sort(np.random.default_rng(i).uniform(0, 20.0, 20000)) for i in range(N)]
-    t0 = time.perf_counter()
+    rng = np.random.default_rng(0)
+    dense = np.sort(np.concatenate((rng.uniform(0, 10.0, 18000), rng.uniform(10.0, 20.0, 2000))))
+    r.events = [dense] + [np.sort(rng.uniform(0, 20.0, 20000)) for _ in range(N - 1)]
     fig = plots.triggers_figure(r)
     fig.savefig(io.BytesIO(), format="png", dpi=150)
-    assert time.perf_counter() - t0 < 10.0
     assert any("20000 events" in s for s in legend_texts(fig))
+    ax_ev = fig.axes[0]
+    (bars,) = ax_ev.collections
+    assert len(bars.get_paths()) <= N * plots.EVENT_COLUMNS
+    alphas = bars.get_facecolors()[:, 3]
+    corner = np.array([p.vertices[0] for p in bars.get_paths()])  # (x0, y0) of each bar
+    row1 = np.abs(corner[:, 1] - (1 - 0.35)) < 1e-9  # follower 1: 9x denser in [0, 10 s]
+    early, late = row1 & (corner[:, 0] < 10.0), row1 & (corner[:, 0] >= 10.0)
+    assert alphas[early].mean() > alphas[late].mean() + 0.2
 
 
 def test_stopped_and_empty_results(scenario, tmp_path):
