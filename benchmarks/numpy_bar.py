@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 
+from drake_el.errors import ScenarioError
 from drake_el.graph import CommunicationGraph
 from drake_el.scenario import Scenario, load_scenario, observer_gains
 
@@ -83,6 +84,8 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
     if sc.num_joints != 2:
         raise ValueError("the closed-form model is the two-link arm (n = 2)")
     t_end = sc.t_final if t_final is None else float(t_final)
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_final: must be a finite number > 0, got {t_final!r}")
     steps = int(round(t_end / T))
     N, n = sc.num_followers, 2
     nom = arm_constants([f.nominal for f in sc.followers])
@@ -210,10 +213,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--scenario", default=None, help="scenario YAML (default: the letter's)")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
-    sc = load_scenario(args.scenario)
-    t_final = sc.t_final if args.t_final is None else args.t_final
-    wall0 = time.perf_counter()
-    out = simulate_sampled(sc, t_final)
+    try:
+        sc = load_scenario(args.scenario)
+        t_final = sc.t_final if args.t_final is None else args.t_final
+        wall0 = time.perf_counter()
+        out = simulate_sampled(sc, t_final)
+    except (ScenarioError, ValueError) as e:
+        print(f"numpy_bar: error: {e}", file=sys.stderr)
+        return 2
     wall = time.perf_counter() - wall0
     samples = len(out["t"]) - 1
     print(

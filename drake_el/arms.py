@@ -189,8 +189,8 @@ class TwoLinkNominalModel:
         return k.t1 + k.t2 + 2 * k.t3 * c2, m12, k.t2, b1, h * v1 * v1 + g2
 
     def f(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        M, b = self.mass_and_bias(q, v)
-        return -_solve2(M, b)
+        """f_i = -M-hat^-1 (C-hat v + G-hat): the nominal acceleration at u = 0."""
+        return self.nominal_acceleration(q, v, np.zeros(2))
 
     def nominal_acceleration(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
         """M^-1 (u - C v - G) by Cramer's rule on Python floats (hot path)."""
@@ -199,13 +199,6 @@ class TwoLinkNominalModel:
         r1, r2 = u1 - b1, u2 - b2
         det = m11 * m22 - m12 * m12
         return np.array(((m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det))
-
-
-def _solve2(M: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """M^-1 r for a symmetric positive definite 2 x 2 M (Cramer's rule)."""
-    a, b, d = M[0, 0], M[0, 1], M[1, 1]
-    det = a * d - b * b
-    return np.array([(d * r[0] - b * r[1]) / det, (a * r[1] - b * r[0]) / det])
 
 
 def two_link_mass_bounds(params: ArmParameters) -> tuple[float, float]:

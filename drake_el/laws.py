@@ -68,10 +68,10 @@ def held_terms(
 
 
 def control_from_held_terms(held: np.ndarray, kappa: float, k1: float, k2: float) -> np.ndarray:
-    """Eq. (11): u_i = g^-1(t_k)(-kappa x_i2 - k1 s_i - k2 sign(s_i) - f_i - tau-hat_i)(t_k)."""
-    n = held.shape[0] // 5
-    t = held.reshape(5, n)
-    return -kappa * t[0] - k1 * t[1] - k2 * t[2] - t[3] - t[4]
+    """Eq. (11): u_i = g^-1(t_k)(-kappa x_i2 - k1 s_i - k2 sign(s_i) - f_i - tau-hat_i)(t_k).
+
+    A system applying it often precomputes :func:`control_gain_matrix`."""
+    return control_gain_matrix(kappa, k1, k2, held.shape[0] // 5) @ held
 
 
 def control_gain_matrix(kappa: float, k1: float, k2: float, n: int) -> np.ndarray:

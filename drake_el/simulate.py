@@ -101,10 +101,11 @@ def _collect(built: BuiltDiagram, context) -> dict:
             events.append(d[0, idx].copy())
         else:
             events.append(np.zeros(0))
+    state = stack("state")
     return dict(
         t=t,
-        q=stack("state")[:, :, :n],
-        v=stack("state")[:, :, n:],
+        q=state[:, :, :n],
+        v=state[:, :, n:],
         u=stack("u"),
         tau=stack("tau"),
         tau_hat=stack("tau_hat"),

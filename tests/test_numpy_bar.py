@@ -63,6 +63,20 @@ def test_numpy_bar_refuses_different_periods(bar):
         bar.simulate_sampled(scenario, 0.01)
 
 
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--t-final", "-1"], "t_final"),
+        (["--t-final", "nan"], "t_final"),
+        (["--scenario", "/nonexistent.yaml"], "no such scenario file"),
+    ],
+)
+def test_numpy_bar_bad_input_is_one_line(bar, capsys, argv, message):
+    assert bar.main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+
+
 def test_numpy_bar_main_runs(bar, capsys):
     assert bar.main(["--t-final", "0.05"]) == 0
     text = capsys.readouterr().out

@@ -314,8 +314,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
     def _calc_continuous_control(self, context, output: BasicVector):
         current, _ = self._current(context)
-        p = self.params
-        output.SetFromVector(laws.control_from_held_terms(current, p.kappa, p.k1, p.k2))
+        output.SetFromVector(self._control_gain @ current)
 
     def _calc_trigger_function(self, context, output: BasicVector):
         output.SetFromVector([self._compute_h(context)])
