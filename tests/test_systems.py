@@ -212,15 +212,14 @@ def test_blackout_ends_on_the_check_grid(t_last, min_interval, period, end):
     np.testing.assert_allclose(ctl.blackout_end(t_last), end, rtol=1e-12)
 
 
-def test_controller_blackout_silences_the_witness():
+def test_controller_blackout_makes_guard_negative():
     ctl, ctx = make_controller(min_interval=0.01)
     fix_controller_inputs(ctl, ctx, x=X + [0, 0, 0.5, 0.5], local=(0.2, -0.1, 0.8, 0.9))
     ctx.SetDiscreteState(2, [0.0, 0.0, 0.009])  # last event at t = 0, last check 9 ms
     for t in (0.005, 0.01, 0.0101):  # silent until the check at 10 ms has run
         ctx.SetTime(t)
-        assert ctl.GetWitnessFunctions(ctx) == []
+        assert ctl._guard(ctx) < 0
     ctx.SetDiscreteState(2, [0.0, 0.0, 0.01])
-    assert len(ctl.GetWitnessFunctions(ctx)) == 1
     assert ctl._guard(ctx) > 0
     # The periodic check: nothing at t < 0.01 (but it records itself), an
     # event at t = 0.01.

@@ -237,8 +237,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return t < self.blackout_end(t_last) - 1e-9 * self._check_period
 
     def _witness_silent(self, context) -> bool:
-        """The witness is silent (inactive) until the periodic check at
-        blackout_end has run. At blackout_end itself the step that ends there must not
+        """For the witness: silent until the periodic check at blackout_end
+        has run. At blackout_end itself the step that ends there must not
         see h_i (a jump exactly at the end of a step breaks Drake's witness
         isolation); the step that starts there sees h_i after the check and
         after any zero-order-hold update made at that instant."""
@@ -271,8 +271,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._sample(context, state.get_mutable_discrete_state(), count_event=False)
 
     def _guard(self, context) -> float:
-        """The witness value: h_i (the witness is active only outside the
-        blackout, see :meth:`DoGetWitnessFunctions`)."""
+        """The witness value: h_i, or its (negative) threshold in the closed
+        blackout [t_k, blackout_end] (the periodic check takes over there)."""
+        if self._witness_silent(context):
+            p = self.params
+            return -p.a * np.exp(-p.c * context.get_time()) - 1e-12
         return self._h(context)
 
     def _on_forced(self, context, state):
@@ -302,14 +305,6 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return EventStatus.Succeeded()
 
     def DoGetWitnessFunctions(self, context):  # noqa: N802 (Drake's name)
-        """The witness h_i, except while it is silent (:meth:`_witness_silent`).
-
-        Drake asks at the start of every step and keeps the answer for the
-        whole step; silence ends only at a check time, where a step ends, so
-        no step has the witness for part of its length. A silent witness
-        costs no guard evaluation at all (most events end a blackout)."""
-        if self._witnesses and self._witness_silent(context):
-            return []
         return self._witnesses
 
     def _calc_continuous_control(self, context, output: BasicVector):
