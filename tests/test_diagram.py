@@ -57,6 +57,18 @@ def test_short_witness_run_respects_min_interval_and_logs_everything():
         assert np.all(np.diff(r.events[i]) > 0)
 
 
+def test_witness_events_never_come_sooner_than_min_interval():
+    """Over 1.2 s both kinds of event occur: witness crossings (unrestricted
+    updates) and events taken by the periodic check at the end of a
+    blackout. Neither may follow another event sooner than min_interval
+    (a witness left active after a check's event did, at t = 0.733 s)."""
+    r = run(LETTER, t_final=1.2)
+    assert r.complete, r.reason
+    assert r.stats["unrestricted_updates"] > 3  # witness events beyond the initial sample
+    for i in range(4):
+        assert r.inter_event_times(i).min() >= 0.001 * (1 - 1e-9), f"follower {i + 1}"
+
+
 def test_lumped_disturbance_is_the_true_one():
     """tau_i logged by the monitor equals xdot_i2 - f_i - g_i u_i computed from
     the actual arm and tau*_i (eq. (3)), independently of the plant."""
