@@ -19,7 +19,10 @@ from drake_el.scenario import (
     TriggerConfig,
 )
 from drake_el.simulate import WITNESS_ISOLATION_FACTOR
-from drake_el.systems.controller import EventTriggeredSlidingModeController
+from drake_el.systems.controller import (
+    EventTriggeredSlidingModeController,
+    zeno_detection_possible,
+)
 from drake_el.systems.graph_mux import GraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
 from drake_el.systems.observer import HighOrderDisturbanceObserver
@@ -255,6 +258,35 @@ def test_controller_zeno_detection_raises():
         else:
             with pytest.raises(ZenoError, match="f1 had 3 events"):
                 forced_sample(ctl, ctx)
+
+
+@pytest.mark.parametrize(
+    "mode, min_interval, period, events, window, possible",
+    [
+        ("witness", 0.0, 0.001, 20, 0.001, True),  # the letter as written
+        ("witness", 0.001, 0.001, 20, 0.001, False),  # the default: >= 19 ms apart
+        ("witness", 0.0005, 0.001, 3, 0.001, True),  # 2 x 0.5 ms: at the margin
+        ("witness", 0.0004, 0.001, 3, 0.001, True),
+        ("periodic", 0.0, 0.001, 20, 0.001, False),  # one event per check at most
+        ("periodic", 0.0, 0.001, 3, 0.01, True),
+        ("periodic", 0.0, 0.01, 3, 0.01, False),
+    ],
+)
+def test_zeno_detection_possible(mode, min_interval, period, events, window, possible):
+    trg = TriggerConfig(
+        mode=mode, min_interval=min_interval, period=period, zeno_events=events, zeno_window=window
+    )
+    assert zeno_detection_possible(trg) is possible
+
+
+def test_controller_without_possible_zeno_keeps_no_event_record():
+    ctl, ctx = make_controller(min_interval=0.001)  # 20 events >= 19 ms apart
+    fix_controller_inputs(ctl, ctx)
+    for t in (0.1, 0.1001, 0.1002):  # forced events ignore the blackout
+        ctx.SetTime(t)
+        forced_sample(ctl, ctx)
+    assert np.all(ctx.get_discrete_state(3).value() == -np.inf)
+    np.testing.assert_allclose(ctl.get_trigger_output_port().Eval(ctx), [0.1002, 3.0, 0.1002])
 
 
 def _tiny_loop(ctl, local_traj, t_final, accuracy=1e-6):

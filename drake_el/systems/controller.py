@@ -16,6 +16,21 @@ from drake_el.errors import ZenoError
 from drake_el.scenario import ControllerConfig, TriggerConfig
 
 
+def zeno_detection_possible(trigger: TriggerConfig) -> bool:
+    """Whether ``trigger.zeno_events`` events of one follower can fall within
+    ``trigger.zeno_window`` seconds in a simulation: no event comes sooner
+    than ``min_interval`` after the last one, and in periodic mode none
+    sooner than ``period`` (events come only at checks). When they cannot,
+    the controller keeps no record of recent events (a cost per event saved).
+    A forced update ignores the blackout: forced events are checked only
+    where simulated ones could pile up."""
+    spacing = float(trigger.min_interval)
+    if trigger.mode == "periodic":
+        spacing = max(spacing, float(trigger.period))
+    # The blackout ends up to 1e-9 periods early (see blackout_end): margin.
+    return (int(trigger.zeno_events) - 1) * spacing * (1.0 - 1e-6) < float(trigger.zeno_window)
+
+
 class EventTriggeredSlidingModeController(LeafSystem):
     """Controller (11) of one follower, re-sampled when h_i of eq. (10) reaches 0.
 
@@ -43,7 +58,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
       ``u``      u_i(t_k) of eq. (11);
       ``trigger`` [t_k, events so far (the sample at t = 0 is not counted),
                  time of the last periodic check];
-      ``recent`` the last ``zeno_events`` event times (Zeno detection).
+      ``recent`` the last ``zeno_events`` event times (Zeno detection;
+                 written only where it can fire, see
+                 :func:`zeno_detection_possible`).
 
     Trigger modes (``trigger.mode``):
       ``witness``    h_i is a witness function (negative then non-negative);
@@ -91,6 +108,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._zeno_events = int(trigger.zeno_events)
         self._zeno_window = float(trigger.zeno_window)
         self._label = name
+        self._zeno_possible = zeno_detection_possible(trigger)
         # Eq. (11) as one matrix applied to the held terms.
         self._control_gain = laws.control_gain_matrix(
             float(controller.kappa), float(controller.k1), float(controller.k2), n
@@ -216,10 +234,6 @@ class EventTriggeredSlidingModeController(LeafSystem):
         held = context.get_discrete_state(self._held_index).value()
         return laws.trigger_function(held, current, s, context.get_time(), self.params)
 
-    def _h(self, context) -> float:
-        """h_i(t) of eq. (10), through the cached trigger_function output."""
-        return self._h_output.Eval(context)[0]
-
     def blackout_end(self, t_last: float) -> float:
         """The first check time (a multiple of trigger.period) at or after
         t_k + min_interval: no event comes before it. The witness is silent
@@ -248,18 +262,20 @@ class EventTriggeredSlidingModeController(LeafSystem):
         t_end = self.blackout_end(t_last) - 1e-9 * self._check_period
         return context.get_time() < t_end or t_check < t_end
 
-    def _sample(self, context, discrete, count_event: bool, current=None) -> None:
+    def _sample(self, context, discrete, count_event: bool, current=None, old=None) -> None:
         """Re-samples eq. (9)'s terms and u_i (eq. (11)) into ``discrete``
-        (the DiscreteValues being updated); ``current`` if already computed."""
+        (the DiscreteValues being updated). ``current`` (the terms now) and
+        ``old`` (the context's DiscreteValues) if the caller has them."""
         t = context.get_time()
         if current is None:
             current, _ = self._current(context)
-        old = context.get_discrete_state()
+        if old is None:
+            old = context.get_discrete_state()
         discrete.set_value(self._held_index, current)
         discrete.set_value(self._u_index, self._control_gain @ current)
         count = old.get_value(self._trigger_index)[1] + (1.0 if count_event else 0.0)
         discrete.set_value(self._trigger_index, np.array((t, count, t)))
-        if count_event:
+        if count_event and self._zeno_possible:
             recent = old.get_value(self._recent_index)
             discrete.set_value(self._recent_index, np.append(recent[1:], t))
             span = t - recent[1]
@@ -272,11 +288,18 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
     def _guard(self, context) -> float:
         """The witness value: h_i, or its (negative) threshold in the closed
-        blackout [t_k, blackout_end] (the periodic check takes over there)."""
+        blackout [t_k, blackout_end] (the periodic check takes over there).
+
+        Computes h_i directly, as the check does: the simulator evaluates the
+        guard at the ends of steps and inside isolation searches, where the
+        state has always moved, so a cached output port would almost never
+        be warm and would cost two Python callbacks more."""
         if self._witness_silent(context):
             p = self.params
-            return -p.a * np.exp(-p.c * context.get_time()) - 1e-12
-        return self._h(context)
+            return -p.a * math.exp(-p.c * context.get_time()) - 1e-12
+        current, s = self._terms_now(context)
+        held = context.get_discrete_state().get_value(self._held_index)
+        return laws.trigger_function(held, current, s, context.get_time(), self.params)
 
     def _on_forced(self, context, state):
         self._sample(context, state.get_mutable_discrete_state(), count_event=True)
@@ -298,7 +321,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
             current, s = self._terms_now(context)
             h = laws.trigger_function(old.get_value(self._held_index), current, s, t, self.params)
             if h >= 0:
-                self._sample(context, discrete_state, count_event=True, current=current)
+                self._sample(context, discrete_state, True, current, old)
                 return EventStatus.Succeeded()
         # The check ran (see _witness_silent).
         discrete_state.set_value(self._trigger_index, np.array((info[0], info[1], t)))
