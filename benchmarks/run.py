@@ -29,6 +29,10 @@ CASES = {
     # in the same run, it calibrates the machine.
     "numpy_bar": dict(kind="numpy_bar", t=100.0),
     "periodic_1ms": dict(kind="simulate", changes={"trigger.mode": "periodic"}, t=100.0),
+    # The floor (benchmarks/drake_floor.py): the same diagram and integrator
+    # with C++ stand-ins for the HODO and the controller, no Python at run
+    # time: what no change to drake_el's Python can remove.
+    "drake_floor": dict(kind="drake_floor", t=100.0),
     "witness_1ms": dict(kind="simulate", changes={}, t=100.0),
     "reproduce": dict(kind="reproduce", t=100.0),
     # Scaling, periodic checks (1 ms): 20 s as the target asks.
@@ -44,6 +48,7 @@ CASES = {
 TARGETS = {
     "numpy_bar": "(the bar; NOTES.md: about 50 s)",
     "periodic_1ms": "<= 20 s wall",
+    "drake_floor": "(no Python: a lower bound for periodic_1ms)",
     "witness_1ms": "<= 60 s wall",
     "reproduce": "<= 90 s wall",
     "ring_periodic_N64": "per-follower wall <= 1.5x N=4; peak RSS < 1 GiB",
@@ -146,6 +151,20 @@ def run_case(name: str, quick: bool) -> dict:
         out["python_calls_per_sim_s"] = 0.0
         out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         return out
+    if case["kind"] == "drake_floor":
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        import drake_floor
+
+        data = drake_floor.simulate_floor(
+            replace(load_scenario(), **{"trigger.mode": "periodic"}), t_final
+        )
+        out["wall_s"] = data["wall_s"]
+        out["steps"] = data["steps"]
+        out["events"] = 0
+        out["complete"] = True
+        out["python_calls_per_sim_s"] = data["python_calls"] / t_final
+        out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        return out
     if case["kind"] == "ring":
         scenario = replace(ring_scenario(case["N"]), **{"trigger.mode": case["mode"]})
         out["N"] = case["N"]
@@ -205,7 +224,9 @@ def main(argv=None) -> int:
     bar = next((r for r in rows if r["case"] == "numpy_bar"), None)
     if bar is not None:
         for r in rows:
-            if r["case"] in ("periodic_1ms", "witness_1ms") and r["t_sim"] == bar["t_sim"]:
+            if r["case"] in ("periodic_1ms", "witness_1ms", "drake_floor") and (
+                r["t_sim"] == bar["t_sim"]
+            ):
                 print(f"{r['case']}: {r['wall_s'] / bar['wall_s']:.2f} x the NumPy bar's wall time")
     for mode in ("periodic", "witness"):
         rings = {r["N"]: r for r in rows if r.get("mode") == mode}

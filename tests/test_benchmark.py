@@ -15,3 +15,38 @@ def test_benchmark_case_runs_and_reports_its_columns():
     for key in ("wall_s", "t_sim", "steps", "events", "python_calls_per_sim_s", "peak_rss_mib"):
         assert key in row
     assert row["complete"] and row["events"] > 0 and row["python_calls_per_sim_s"] > 0
+
+
+def _load(name):
+    path = BENCH.parent / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_drake_floor_runs_the_diagram_without_python_systems_but_the_monitors():
+    import numpy as np
+
+    from drake_el.scenario import load_scenario, replace
+
+    floor = _load("drake_floor")
+    scenario = replace(load_scenario(), **{"trigger.mode": "periodic"})
+    out = floor.simulate_floor(scenario, 0.05)
+    # Only the tau monitors are Python, and they run at log times only
+    # (every 10 ms, 4 followers: 6 samples each in 0.05 s, and the first).
+    assert out["python_systems"] == [f"follower{i}/lumped_disturbance" for i in range(1, 5)]
+    assert out["python_calls"] <= 4 * 7
+    # The stand-ins are sampled every 1 ms (both per follower: one event
+    # time), as drake_el's observer and controller are.
+    assert out["discrete_updates"] == 50
+    assert out["steps"] >= 50 and np.all(np.isfinite(out["q_final"]))
+    # The stand-in controller drives the arms: they move from q(0).
+    q0 = np.array([f.q0 for f in scenario.followers])
+    assert np.max(np.abs(out["q_final"] - q0)) > 1e-3
+
+
+def test_drake_floor_cli_refuses_a_bad_horizon(capsys):
+    floor = _load("drake_floor")
+    assert floor.main(["--t-final", "nan"]) == 2
+    assert "--t-final" in capsys.readouterr().err

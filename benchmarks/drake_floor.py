@@ -1,0 +1,223 @@
+"""The floor: what Drake itself costs for the letter's diagram, with no Python at run time.
+
+    python benchmarks/drake_floor.py [--t-final 100]
+
+drake_el's diagram (builder.build_diagram) with each follower's two Python
+LeafSystems, the HODO and the event-triggered controller, replaced by C++
+``LinearSystem`` stand-ins with the same ports, the same sampling period
+(1 ms) and the same discrete-state sizes. Everything else is the same
+diagram: the four MultibodyPlant arms with the same integrator (RK3, error
+controlled, accuracy 1e-6, max step 1 ms), the disturbance and leader
+sources, the graph mux, tau-hat's MatrixGain, the loggers (the tau monitor,
+evaluated at log times only, stays Python).
+
+The stand-in controller is a sampled PD law on the local differences of
+eq. (7) (u_i = -Kp x_i1r - Kd x_i2r, held 1 ms), so the arms follow the leader
+and the integrator takes about as many steps as in drake_el's periodic mode;
+the stand-in observer is a stable linear filter of [v_i; u_i]. It computes
+nothing of the letter: its wall time is the part of a run that no change to
+drake_el's Python can remove (the plants' integration, Drake's event
+dispatch, cache invalidation and logging).
+"""
+
+import argparse
+import contextlib
+import sys
+import time
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, LinearSystem, Multiplexer
+
+from drake_el import builder as builder_module
+from drake_el.errors import ScenarioError
+from drake_el.scenario import load_scenario, replace
+
+
+class FloorObserver(Diagram):
+    """C++ stand-in for HighOrderDisturbanceObserver: z+ = 0.9 z + G [v; u],
+    sampled every ``period`` (same ports and state size)."""
+
+    def __init__(self, model, gains, period, initial_velocity=None):
+        super().__init__()
+        n, m = model.num_joints, len(gains)
+        self.order = m
+        self._n = n
+        b = DiagramBuilder()
+        inputs = b.AddNamedSystem("inputs", Multiplexer([2 * n, n]))
+        G = np.zeros((m * n, 3 * n))
+        G[:n, n : 2 * n] = 0.01 * np.eye(n)
+        G[:n, 2 * n :] = 0.01 * np.eye(n)
+        filt = b.AddNamedSystem(
+            "filter",
+            LinearSystem(0.9 * np.eye(m * n), G, np.eye(m * n), np.zeros((m * n, 3 * n)), period),
+        )
+        b.Connect(inputs.get_output_port(), filt.get_input_port())
+        b.ExportInput(inputs.get_input_port(0), "state")
+        b.ExportInput(inputs.get_input_port(1), "control")
+        b.ExportOutput(filt.get_output_port(), "observer_state")
+        b.BuildInto(self)
+
+    def get_state_input_port(self):
+        return self.GetInputPort("state")
+
+    def get_control_input_port(self):
+        return self.GetInputPort("control")
+
+    def get_observer_state_output_port(self):
+        return self.GetOutputPort("observer_state")
+
+    def get_disturbance_estimate_output_port(self):
+        # build_diagram replaces it by tau-hat's MatrixGain on [z; x].
+        return self.GetOutputPort("observer_state")
+
+    def estimate_matrix(self) -> np.ndarray:
+        n, m = self._n, self.order
+        E = np.zeros((n, m * n + 2 * n))
+        E[:, :n] = np.eye(n)
+        return E
+
+
+class FloorController(Diagram):
+    """C++ stand-in for EventTriggeredSlidingModeController: a PD law on the
+    local differences, held every ``trigger.period``; discrete state [u; 3
+    trigger values] (the trigger output is logged every step, as drake_el's)."""
+
+    def __init__(self, model, controller, trigger, trigger_gain, name="controller"):
+        super().__init__()
+        n = model.num_joints
+        b = DiagramBuilder()
+        inputs = b.AddNamedSystem("inputs", Multiplexer([2 * n, 2 * n, n]))
+        B = np.zeros((n + 3, 5 * n))
+        B[:n, 2 * n : 3 * n] = -20.0 * np.eye(n)  # -Kp x_i1r
+        B[:n, 3 * n : 4 * n] = -5.0 * np.eye(n)  # -Kd x_i2r
+        hold = b.AddNamedSystem(
+            "hold",
+            LinearSystem(
+                np.zeros((n + 3, n + 3)),
+                B,
+                np.eye(n + 3),
+                np.zeros((n + 3, 5 * n)),
+                float(trigger.period),
+            ),
+        )
+        split = b.AddNamedSystem("split", Demultiplexer([n, 3]))
+        b.Connect(inputs.get_output_port(), hold.get_input_port())
+        b.Connect(hold.get_output_port(), split.get_input_port())
+        for k, port in enumerate(("state", "local_differences", "disturbance_estimate")):
+            b.ExportInput(inputs.get_input_port(k), port)
+        b.ExportOutput(split.get_output_port(0), "control")
+        b.ExportOutput(split.get_output_port(1), "trigger")
+        b.BuildInto(self)
+
+    def get_state_input_port(self):
+        return self.GetInputPort("state")
+
+    def get_local_differences_input_port(self):
+        return self.GetInputPort("local_differences")
+
+    def get_disturbance_estimate_input_port(self):
+        return self.GetInputPort("disturbance_estimate")
+
+    def get_control_output_port(self):
+        return self.GetOutputPort("control")
+
+    def get_trigger_output_port(self):
+        return self.GetOutputPort("trigger")
+
+
+@contextlib.contextmanager
+def floor_systems():
+    """builder.build_diagram with the stand-ins in place of the Python systems."""
+    saved = (
+        builder_module.HighOrderDisturbanceObserver,
+        builder_module.EventTriggeredSlidingModeController,
+    )
+    builder_module.HighOrderDisturbanceObserver = FloorObserver
+    builder_module.EventTriggeredSlidingModeController = FloorController
+    try:
+        yield
+    finally:
+        (
+            builder_module.HighOrderDisturbanceObserver,
+            builder_module.EventTriggeredSlidingModeController,
+        ) = saved
+
+
+def python_leaf_systems(system) -> list[str]:
+    """Names of the leaf systems under ``system`` whose class is written in
+    Python (defined outside pydrake)."""
+    if isinstance(system, Diagram):
+        return [name for sub in system.GetSystems() for name in python_leaf_systems(sub)]
+    return [] if type(system).__module__.startswith("pydrake") else [system.get_name()]
+
+
+def simulate_floor(scenario, t_final: float) -> dict:
+    """Runs the floor diagram for ``t_final`` s: wall time, steps, discrete
+    updates, the calls into Python (the tau monitors', at log times only)
+    and the followers' final q."""
+    from drake_el.simulate import make_simulator
+    from drake_el.systems.monitors import LumpedDisturbanceMonitor
+
+    calls = [0]
+    calc = LumpedDisturbanceMonitor._calc
+
+    def counted(*args):
+        calls[0] += 1
+        return calc(*args)
+
+    # Patched before the build: a system binds its output's calc at construction.
+    LumpedDisturbanceMonitor._calc = counted
+    try:
+        with floor_systems():
+            built = builder_module.build_diagram(scenario)
+        simulator = make_simulator(built)
+        simulator.Initialize()
+        t0 = time.perf_counter()
+        simulator.AdvanceTo(t_final)
+        wall = time.perf_counter() - t0
+    finally:
+        LumpedDisturbanceMonitor._calc = calc
+    context = simulator.get_context()
+    q = np.array(
+        [p.plant.GetPositions(p.plant.GetMyContextFromRoot(context)) for p in built.followers]
+    )
+    return dict(
+        wall_s=wall,
+        steps=simulator.get_num_steps_taken(),
+        discrete_updates=simulator.get_num_discrete_updates(),
+        python_calls=calls[0],
+        python_systems=python_leaf_systems(built.diagram),
+        q_final=q,
+    )
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--t-final", default="100", help="simulated seconds (default 100)")
+    args = parser.parse_args(argv)
+    try:
+        t_final = float(args.t_final)
+        if not (np.isfinite(t_final) and t_final > 0):
+            raise ValueError
+    except ValueError:
+        print(
+            f"error: --t-final: expected a finite number > 0, got {args.t_final!r}", file=sys.stderr
+        )
+        return 2
+    try:
+        scenario = replace(load_scenario(), **{"trigger.mode": "periodic"})
+    except ScenarioError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = simulate_floor(scenario, t_final)
+    print(
+        f"floor: {t_final:g} s simulated in {out['wall_s']:.1f} s wall, "
+        f"{out['steps']} steps, {out['discrete_updates']} discrete updates, "
+        f"{out['python_calls']} Python calls (Python systems: {', '.join(out['python_systems'])})"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
