@@ -99,11 +99,12 @@ def trigger_function(
     """Eq. (10): h_i(t) from the held terms at t_k and the current terms
     (both as built by :func:`held_terms`); the errors e_i1..e_i5 of eq. (9)
     are ``held - current``."""
-    n = held.shape[0] // 5
-    e = held - current
-    norms = np.sqrt((e * e).reshape(5, n).sum(axis=1)).tolist()
+    e = (held - current).tolist()
+    n = len(e) // 5
+    # Python floats: for these few numbers math.hypot beats NumPy's reductions.
+    norms = [math.hypot(*e[k * n : (k + 1) * n]) for k in range(5)]
     weighted = p.kappa * norms[0] + p.k1 * norms[1] + p.k2 * norms[2] + norms[3] + norms[4]
-    return p.gain * weighted - 0.5 * p.sigma * math.sqrt(float(s @ s)) - p.a * math.exp(-p.c * t)
+    return p.gain * weighted - 0.5 * p.sigma * math.hypot(*s.tolist()) - p.a * math.exp(-p.c * t)
 
 
 def observer_estimates(z: np.ndarray, v: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:

@@ -250,7 +250,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
             return False
         return t < self.blackout_end(t_last) - 1e-9 * self._check_period
 
-    def _witness_silent(self, context) -> bool:
+    def _witness_silent(self, t: float, trigger_state) -> bool:
         """For the witness: silent until the periodic check at blackout_end
         has run. At blackout_end itself the step that ends there must not
         see h_i (a jump exactly at the end of a step breaks Drake's witness
@@ -258,9 +258,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
         after any zero-order-hold update made at that instant."""
         if self._min_interval <= 0:
             return False
-        t_last, _, t_check = context.get_discrete_state().get_value(self._trigger_index)
+        t_last, _, t_check = trigger_state.tolist()
         t_end = self.blackout_end(t_last) - 1e-9 * self._check_period
-        return context.get_time() < t_end or t_check < t_end
+        return t < t_end or t_check < t_end
 
     def _sample(self, context, discrete, count_event: bool, current=None, old=None) -> None:
         """Re-samples eq. (9)'s terms and u_i (eq. (11)) into ``discrete``
@@ -294,12 +294,13 @@ class EventTriggeredSlidingModeController(LeafSystem):
         guard at the ends of steps and inside isolation searches, where the
         state has always moved, so a cached output port would almost never
         be warm and would cost two Python callbacks more."""
-        if self._witness_silent(context):
+        t = context.get_time()
+        old = context.get_discrete_state()
+        if self._witness_silent(t, old.get_value(self._trigger_index)):
             p = self.params
-            return -p.a * math.exp(-p.c * context.get_time()) - 1e-12
+            return -p.a * math.exp(-p.c * t) - 1e-12
         current, s = self._terms_now(context)
-        held = context.get_discrete_state().get_value(self._held_index)
-        return laws.trigger_function(held, current, s, context.get_time(), self.params)
+        return laws.trigger_function(old.get_value(self._held_index), current, s, t, self.params)
 
     def _on_forced(self, context, state):
         self._sample(context, state.get_mutable_discrete_state(), count_event=True)
@@ -316,7 +317,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         the blackout), and each port evaluation is a Python callback more."""
         t = context.get_time()
         old = context.get_discrete_state()
-        info = old.get_value(self._trigger_index)
+        info = old.get_value(self._trigger_index).tolist()
         if not self._in_blackout(t, info[0]):
             current, s = self._terms_now(context)
             h = laws.trigger_function(old.get_value(self._held_index), current, s, t, self.params)
