@@ -9,6 +9,7 @@ import os
 import queue as queue_module
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +41,9 @@ def order_scenario(base: Scenario, order: int) -> Scenario:
     return validate(s)
 
 
-def _worker(scenario: Scenario, t_final: float | None, key, progress_queue) -> Result:
+def _worker(
+    scenario: Scenario, t_final: float | None, key, progress_queue, outdir: Path | None = None
+) -> Result:
     last = [0.0]
 
     def report(t):
@@ -49,7 +52,10 @@ def _worker(scenario: Scenario, t_final: float | None, key, progress_queue) -> R
             last[0] = now
             progress_queue.put((key, t))
 
-    return run(scenario, t_final=t_final, progress=report)
+    result = run(scenario, t_final=t_final, progress=report)
+    if outdir is not None:  # in the worker: runs that end early write while others run
+        write_run(outdir, result, figures=False)
+    return result
 
 
 def run_many(
@@ -58,9 +64,12 @@ def run_many(
     t_final: float | None = None,
     jobs: int | None = None,
     progress: Callable[[object, float], None] | None = None,
+    outdirs: dict | None = None,
 ) -> dict:
     """Runs several scenarios, in parallel processes when ``jobs`` > 1.
-    ``progress(key, t)`` receives the simulated time of each run.
+    ``progress(key, t)`` receives the simulated time of each run. With
+    ``outdirs`` (key -> folder), each run's files (results.write_run, no
+    figures) are written by its own process as soon as it ends.
 
     By default every run gets its own process (up to twice the cores): for
     runs of similar length, time-slicing three runs over two cores ends
@@ -73,13 +82,18 @@ def run_many(
             out[key] = run(
                 s, t_final=t_final, progress=(lambda t, k=key: progress(k, t)) if progress else None
             )
+            if outdirs is not None:
+                write_run(outdirs[key], out[key], figures=False)
         return out
     ctx = mp.get_context("spawn")
     with ctx.Manager() as manager:
         q = manager.Queue() if progress else None
         with ctx.Pool(jobs) as pool:
             pending = {
-                key: pool.apply_async(_worker, (s, t_final, key, q)) for key, s in scenarios.items()
+                key: pool.apply_async(
+                    _worker, (s, t_final, key, q, outdirs[key] if outdirs else None)
+                )
+                for key, s in scenarios.items()
             }
             while not all(p.ready() for p in pending.values()):
                 if q is not None:
@@ -272,14 +286,30 @@ def reproduce(
     outdir = Path(outdir)
     scenarios = {m: order_scenario(base, m) for m in orders}  # bad input before any file
     mark_started(outdir, "reproduce")
-    by_order = run_many(scenarios, t_final=t_final, jobs=jobs, progress=progress)
-    zeno_probe = run(replace(base, **{"trigger.min_interval": 0.0}), t_final=1.0)
-
     main_order = max(orders)
+    # What needs no run (Theorem 1-3 checks, the diagram, the short probe of
+    # the letter as written) is done in a thread while the runs go on in
+    # their processes: the main process only waits for them.
+    with ThreadPoolExecutor(max_workers=1) as side:
+        theory = side.submit(theory_report, scenarios[main_order])
+        diagram_files = side.submit(
+            lambda: write_diagram(outdir, build_diagram(scenarios[main_order]).diagram)
+        )
+        probe = side.submit(run, replace(base, **{"trigger.min_interval": 0.0}), t_final=1.0)
+        by_order = run_many(
+            scenarios,
+            t_final=t_final,
+            jobs=jobs,
+            progress=progress,
+            outdirs={order: outdir / f"order{order}" for order in orders},
+        )
+        zeno_probe, theory_checks = probe.result(), theory.result()
+        diagram_files.result()
+
     main = by_order[main_order]
     m = metrics(main)
     checks = add_run_measurements(
-        theory_report(scenarios[main_order]),
+        theory_checks,
         m["min_inter_event_time"],
         m["events_per_follower"],
         main.t_reached,
@@ -287,9 +317,6 @@ def reproduce(
     plots.save_figure(plots.observer_figure(by_order), outdir / "observer.png")
     plots.save_figure(plots.tracking_figure(main), outdir / "tracking.png")
     plots.save_figure(plots.triggers_figure(main), outdir / "triggers.png")
-    write_diagram(outdir, build_diagram(scenarios[main_order]).diagram)
-    for order, result in by_order.items():
-        write_run(outdir / f"order{order}", result, figures=False)
     date = time.strftime("%Y-%m-%d")
     report, rows = claims_report(by_order, zeno_probe, checks, date)
     from drake_el.files import atomic_write_text
