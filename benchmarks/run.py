@@ -39,6 +39,9 @@ CASES = {
     "ring_periodic_N4": dict(kind="ring", N=4, t=20.0, mode="periodic"),
     "ring_periodic_N16": dict(kind="ring", N=16, t=20.0, mode="periodic"),
     "ring_periodic_N64": dict(kind="ring", N=64, t=20.0, mode="periodic"),
+    # The floor on the same rings: how Drake alone scales with N.
+    "ring_floor_N4": dict(kind="drake_floor", N=4, t=20.0),
+    "ring_floor_N64": dict(kind="drake_floor", N=64, t=20.0),
     # Scaling, witness (the letter's trigger): every witness isolation
     # re-integrates the whole diagram, and events grow with N, so the cost
     # per follower grows with N; 2 s only (N = 64 would take hours).
@@ -155,15 +158,18 @@ def run_case(name: str, quick: bool) -> dict:
         sys.path.insert(0, str(ROOT / "benchmarks"))
         import drake_floor
 
-        data = drake_floor.simulate_floor(
-            replace(load_scenario(), **{"trigger.mode": "periodic"}), t_final
-        )
+        base = ring_scenario(case["N"]) if "N" in case else load_scenario()
+        data = drake_floor.simulate_floor(replace(base, **{"trigger.mode": "periodic"}), t_final)
         out["wall_s"] = data["wall_s"]
         out["steps"] = data["steps"]
         out["events"] = 0
         out["complete"] = True
         out["python_calls_per_sim_s"] = data["python_calls"] / t_final
         out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        if "N" in case:
+            out["N"] = case["N"]
+            out["mode"] = "floor"
+            out["wall_per_follower_s"] = out["wall_s"] / out["N"]
         return out
     if case["kind"] == "ring":
         scenario = replace(ring_scenario(case["N"]), **{"trigger.mode": case["mode"]})
@@ -228,12 +234,17 @@ def main(argv=None) -> int:
                 r["t_sim"] == bar["t_sim"]
             ):
                 print(f"{r['case']}: {r['wall_s'] / bar['wall_s']:.2f} x the NumPy bar's wall time")
-    for mode in ("periodic", "witness"):
+    for mode in ("periodic", "witness", "floor"):
         rings = {r["N"]: r for r in rows if r.get("mode") == mode}
         for big in (16, 64):
             if 4 in rings and big in rings:
-                ratio = rings[big]["wall_per_follower_s"] / rings[4]["wall_per_follower_s"]
-                print(f"{mode}: wall time per follower, N={big} / N=4: {ratio:.2f}")
+                small, large = rings[4], rings[big]
+                ratio = large["wall_per_follower_s"] / small["wall_per_follower_s"]
+                per_step = ratio * small["steps"] / large["steps"]
+                print(
+                    f"{mode}: wall time per follower, N={big} / N=4: {ratio:.2f} "
+                    f"(per follower and step: {per_step:.2f})"
+                )
     return 0
 
 
