@@ -39,9 +39,11 @@ CASES = {
     "ring_periodic_N4": dict(kind="ring", N=4, t=20.0, mode="periodic"),
     "ring_periodic_N16": dict(kind="ring", N=16, t=20.0, mode="periodic"),
     "ring_periodic_N64": dict(kind="ring", N=64, t=20.0, mode="periodic"),
-    # The floor on the same rings: how Drake alone scales with N.
-    "ring_floor_N4": dict(kind="drake_floor", N=4, t=20.0),
-    "ring_floor_N64": dict(kind="drake_floor", N=64, t=20.0),
+    # The floor on the same rings: how Drake alone scales with N. Its PD
+    # stand-in moves the arms of a large ring otherwise than drake_el does
+    # (more steps), so compare per follower and step; 2 s only.
+    "ring_floor_N4": dict(kind="drake_floor", N=4, t=2.0),
+    "ring_floor_N64": dict(kind="drake_floor", N=64, t=2.0),
     # Scaling, witness (the letter's trigger): every witness isolation
     # re-integrates the whole diagram, and events grow with N, so the cost
     # per follower grows with N; 2 s only (N = 64 would take hours).
