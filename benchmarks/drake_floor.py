@@ -13,7 +13,9 @@ evaluated at log times only, stays Python).
 
 The stand-in controller is a sampled PD law on the local differences of
 eq. (7) (u_i = -Kp x_i1r - Kd x_i2r, held 1 ms), so the arms follow the leader
-and the integrator takes about as many steps as in drake_el's periodic mode;
+and, in the letter's scenario, the integrator takes about as many steps as in
+drake_el's periodic mode (113,996 against 114,855 in 100 s; on a ring of 64
+it takes more, so compare per step there);
 the stand-in observer is a stable linear filter of [v_i; u_i]. It computes
 nothing of the letter: its wall time is the part of a run that no change to
 drake_el's Python can remove (the plants' integration, Drake's event
