@@ -11,25 +11,34 @@ controlled, accuracy 1e-6, max step 1 ms), the disturbance and leader
 sources, the graph mux, tau-hat's MatrixGain, the loggers (the tau monitor,
 evaluated at log times only, stays Python).
 
-The stand-in controller is a sampled PD law on the local differences of
-eq. (7) (u_i = -Kp x_i1r - Kd x_i2r, held 1 ms), so the arms follow the leader
-and, in the letter's scenario, the integrator takes about as many steps as in
-drake_el's periodic mode (113,996 against 114,855 in 100 s; on a ring of 64
-it takes more, so compare per step there);
-the stand-in observer is a stable linear filter of [v_i; u_i]. It computes
-nothing of the letter: its wall time is the part of a run that no change to
-drake_el's Python can remove (the plants' integration, Drake's event
-dispatch, cache invalidation and logging).
+The stand-in controller drives its arm with drake_el's own u_i(t): computed
+first (not timed) by the NumPy model of benchmarks/numpy_bar.py, which a test
+holds to drake_el's periodic mode, and replayed through a C++ TrajectorySource
+sampled and held every 1 ms. So the arms take drake_el's trajectories (q
+within about 1e-8) and the integrator its steps; ``replay=False`` uses a
+sampled PD law on the local differences of eq. (7) instead. The stand-in
+observer is a stable linear filter of [v_i; u_i]. Neither computes anything
+of the letter at run time: the floor's wall time is the part of a run that
+no change to drake_el's Python can remove (the plants' integration, Drake's
+event dispatch, cache invalidation and logging).
 """
 
 import argparse
 import contextlib
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, LinearSystem, Multiplexer
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    LinearSystem,
+    Multiplexer,
+    TrajectorySource,
+    ZeroOrderHold,
+)
+from pydrake.trajectories import PiecewisePolynomial
 
 from drake_el import builder as builder_module
 from drake_el.errors import ScenarioError
@@ -85,7 +94,7 @@ class FloorController(Diagram):
     local differences, held every ``trigger.period``; discrete state [u; 3
     trigger values] (the trigger output is logged every step, as drake_el's)."""
 
-    def __init__(self, model, controller, trigger, trigger_gain, name="controller"):
+    def __init__(self, model, controller, trigger, trigger_gain, name="controller", replay=None):
         super().__init__()
         n = model.num_joints
         b = DiagramBuilder()
@@ -108,7 +117,18 @@ class FloorController(Diagram):
         b.Connect(hold.get_output_port(), split.get_input_port())
         for k, port in enumerate(("state", "local_differences", "disturbance_estimate")):
             b.ExportInput(inputs.get_input_port(k), port)
-        b.ExportOutput(split.get_output_port(0), "control")
+        if replay is None:
+            b.ExportOutput(split.get_output_port(0), "control")
+        else:  # u_i(t) replayed: the plants move as in drake_el
+            breaks, samples = replay
+            source = b.AddNamedSystem(
+                "replayed_u", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(breaks, samples))
+            )
+            # Sampled at each t_k and held, as drake_el's controller holds u:
+            # the plants never see the source's jumps inside a step.
+            hold_u = b.AddNamedSystem("hold_u", ZeroOrderHold(float(trigger.period), n))
+            b.Connect(source.get_output_port(), hold_u.get_input_port())
+            b.ExportOutput(hold_u.get_output_port(), "control")
         b.ExportOutput(split.get_output_port(1), "trigger")
         b.BuildInto(self)
 
@@ -129,14 +149,20 @@ class FloorController(Diagram):
 
 
 @contextlib.contextmanager
-def floor_systems():
-    """builder.build_diagram with the stand-ins in place of the Python systems."""
+def floor_systems(replay: dict | None = None):
+    """builder.build_diagram with the stand-ins in place of the Python systems;
+    ``replay`` (follower name -> (breaks, u samples)) makes each stand-in
+    controller output a recorded u_i(t) instead of its PD law."""
     saved = (
         builder_module.HighOrderDisturbanceObserver,
         builder_module.EventTriggeredSlidingModeController,
     )
+
+    def controller(*args, name="controller", **kwargs):
+        return FloorController(*args, name=name, replay=(replay or {}).get(name), **kwargs)
+
     builder_module.HighOrderDisturbanceObserver = FloorObserver
-    builder_module.EventTriggeredSlidingModeController = FloorController
+    builder_module.EventTriggeredSlidingModeController = controller
     try:
         yield
     finally:
@@ -154,10 +180,27 @@ def python_leaf_systems(system) -> list[str]:
     return [] if type(system).__module__.startswith("pydrake") else [system.get_name()]
 
 
-def simulate_floor(scenario, t_final: float) -> dict:
+def replayed_controls(scenario, t_final: float) -> dict:
+    """u_i(t) of drake_el's periodic mode for each follower, from the NumPy
+    model of benchmarks/numpy_bar.py (which a test holds to drake_el: same
+    events, q to 1e-8): follower name -> (breaks, samples), u held on each
+    [t_k, t_k+1)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import numpy_bar
+
+    data = numpy_bar.simulate_sampled(scenario, t_final)
+    t, U = data["t"], data["u"]  # U[k] is the u held before t_k's update
+    held = np.concatenate((U[1:], U[-1:]), axis=0)  # u held on [t_k, t_k+1)
+    return {f"follower{i + 1}": (t, held[:, i, :].T.copy()) for i in range(U.shape[1])}
+
+
+def simulate_floor(scenario, t_final: float, replay: bool = True) -> dict:
     """Runs the floor diagram for ``t_final`` s: wall time, steps, discrete
     updates, the calls into Python (the tau monitors', at log times only)
-    and the followers' final q."""
+    and the followers' final q. With ``replay`` the arms are driven by
+    drake_el's own u_i(t) (see replayed_controls, computed before the timed
+    run), so they take drake_el's trajectories and steps; without it by the
+    stand-in PD law."""
     from drake_el.simulate import make_simulator
     from drake_el.systems.monitors import LumpedDisturbanceMonitor
 
@@ -171,7 +214,8 @@ def simulate_floor(scenario, t_final: float) -> dict:
     # Patched before the build: a system binds its output's calc at construction.
     LumpedDisturbanceMonitor._calc = counted
     try:
-        with floor_systems():
+        controls = replayed_controls(scenario, t_final) if replay else None
+        with floor_systems(controls):
             built = builder_module.build_diagram(scenario)
         simulator = make_simulator(built)
         simulator.Initialize()

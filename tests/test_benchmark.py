@@ -41,9 +41,26 @@ def test_drake_floor_runs_the_diagram_without_python_systems_but_the_monitors():
     # time), as drake_el's observer and controller are.
     assert out["discrete_updates"] == 50
     assert out["steps"] >= 50 and np.all(np.isfinite(out["q_final"]))
-    # The stand-in controller drives the arms: they move from q(0).
+    # The arms are driven by drake_el's u_i(t), replayed: they take drake_el's
+    # trajectories (numpy_bar holds drake_el's periodic mode to 1e-8).
+    from drake_el.simulate import run
+
+    reference = run(scenario, t_final=0.05)
     q0 = np.array([f.q0 for f in scenario.followers])
     assert np.max(np.abs(out["q_final"] - q0)) > 1e-3
+    np.testing.assert_allclose(out["q_final"], reference.q[-1], atol=1e-7)
+
+
+def test_drake_floor_without_replay_uses_its_pd_law():
+    import numpy as np
+
+    from drake_el.scenario import load_scenario, replace
+
+    floor = _load("drake_floor")
+    scenario = replace(load_scenario(), **{"trigger.mode": "periodic"})
+    out = floor.simulate_floor(scenario, 0.05, replay=False)
+    q0 = np.array([f.q0 for f in scenario.followers])
+    assert np.max(np.abs(out["q_final"] - q0)) > 1e-3 and out["discrete_updates"] == 50
 
 
 def test_drake_floor_cli_refuses_a_bad_horizon(capsys):
