@@ -11,13 +11,18 @@ controlled, accuracy 1e-6, max step 1 ms), the disturbance and leader
 sources, the graph mux, tau-hat's MatrixGain, the loggers (the tau monitor,
 evaluated at log times only, stays Python).
 
-The stand-in controller drives its arm with drake_el's own u_i(t): computed
-first (not timed) by the NumPy model of benchmarks/numpy_bar.py, which a test
-holds to drake_el's periodic mode, and replayed through a C++ TrajectorySource
-sampled and held every 1 ms. So the arms take drake_el's trajectories (q
-within about 1e-8) and the integrator its steps; ``replay=False`` uses a
-sampled PD law on the local differences of eq. (7) instead. The stand-in
-observer is a stable linear filter of [v_i; u_i]. Neither computes anything
+The stand-in controller is a sampled PD law on the local differences of
+eq. (7) (u_i = -Kp x_i1r - Kd x_i2r, held 1 ms): the arms follow the leader,
+and in the letter's scenario the integrator takes about as many steps as in
+drake_el's periodic mode (113,996 against 114,855 in 100 s), but on a ring
+of 64 it moves the arms otherwise and takes more. With ``replay=True`` the
+stand-in instead drives its arm with drake_el's own u_i(t): computed first
+(not timed) by the NumPy model of benchmarks/numpy_bar.py, which a test
+holds to drake_el's periodic mode, and replayed through a C++
+TrajectorySource sampled and held every 1 ms. Then the arms take drake_el's
+trajectories (q within about 1e-8 over 2 s) and the integrator its steps;
+but replay is open loop, so only short horizons (the ring cases: 2 s). The
+stand-in observer is a stable linear filter of [v_i; u_i]. Neither computes anything
 of the letter at run time: the floor's wall time is the part of a run that
 no change to drake_el's Python can remove (the plants' integration, Drake's
 event dispatch, cache invalidation and logging).
@@ -194,13 +199,15 @@ def replayed_controls(scenario, t_final: float) -> dict:
     return {f"follower{i + 1}": (t, held[:, i, :].T.copy()) for i in range(U.shape[1])}
 
 
-def simulate_floor(scenario, t_final: float, replay: bool = True) -> dict:
+def simulate_floor(scenario, t_final: float, replay: bool = False) -> dict:
     """Runs the floor diagram for ``t_final`` s: wall time, steps, discrete
     updates, the calls into Python (the tau monitors', at log times only)
     and the followers' final q. With ``replay`` the arms are driven by
     drake_el's own u_i(t) (see replayed_controls, computed before the timed
     run), so they take drake_el's trajectories and steps; without it by the
-    stand-in PD law."""
+    stand-in PD law. Replay is open loop: the arms drift away from drake_el's
+    trajectories exponentially (after some seconds they tumble and the
+    integrator's steps shrink), so replay only short horizons."""
     from drake_el.simulate import make_simulator
     from drake_el.systems.monitors import LumpedDisturbanceMonitor
 

@@ -39,9 +39,9 @@ CASES = {
     "ring_periodic_N4": dict(kind="ring", N=4, t=20.0, mode="periodic"),
     "ring_periodic_N16": dict(kind="ring", N=16, t=20.0, mode="periodic"),
     "ring_periodic_N64": dict(kind="ring", N=64, t=20.0, mode="periodic"),
-    # The floor on the same rings: how Drake alone scales with N. Its PD
-    # stand-in moves the arms of a large ring otherwise than drake_el does
-    # (more steps), so compare per follower and step; 2 s only.
+    # The floor on the same rings: how Drake alone scales with N. The arms
+    # are driven by drake_el's own u_i(t), replayed open loop (so 2 s only):
+    # they take drake_el's trajectories and steps.
     "ring_floor_N4": dict(kind="drake_floor", N=4, t=2.0),
     "ring_floor_N64": dict(kind="drake_floor", N=64, t=2.0),
     # Scaling, witness (the letter's trigger): every witness isolation
@@ -161,7 +161,9 @@ def run_case(name: str, quick: bool) -> dict:
         import drake_floor
 
         base = ring_scenario(case["N"]) if "N" in case else load_scenario()
-        data = drake_floor.simulate_floor(replace(base, **{"trigger.mode": "periodic"}), t_final)
+        data = drake_floor.simulate_floor(
+            replace(base, **{"trigger.mode": "periodic"}), t_final, replay="N" in case
+        )
         out["wall_s"] = data["wall_s"]
         out["steps"] = data["steps"]
         out["events"] = 0

@@ -32,7 +32,7 @@ def test_drake_floor_runs_the_diagram_without_python_systems_but_the_monitors():
 
     floor = _load("drake_floor")
     scenario = replace(load_scenario(), **{"trigger.mode": "periodic"})
-    out = floor.simulate_floor(scenario, 0.05)
+    out = floor.simulate_floor(scenario, 0.05, replay=True)
     # Only the tau monitors are Python, and they run at log times only
     # (every 10 ms, 4 followers: 6 samples each in 0.05 s, and the first).
     assert out["python_systems"] == [f"follower{i}/lumped_disturbance" for i in range(1, 5)]
@@ -51,14 +51,14 @@ def test_drake_floor_runs_the_diagram_without_python_systems_but_the_monitors():
     np.testing.assert_allclose(out["q_final"], reference.q[-1], atol=1e-7)
 
 
-def test_drake_floor_without_replay_uses_its_pd_law():
+def test_drake_floor_by_default_uses_its_pd_law():
     import numpy as np
 
     from drake_el.scenario import load_scenario, replace
 
     floor = _load("drake_floor")
     scenario = replace(load_scenario(), **{"trigger.mode": "periodic"})
-    out = floor.simulate_floor(scenario, 0.05, replay=False)
+    out = floor.simulate_floor(scenario, 0.05)
     q0 = np.array([f.q0 for f in scenario.followers])
     assert np.max(np.abs(out["q_final"] - q0)) > 1e-3 and out["discrete_updates"] == 50
 
