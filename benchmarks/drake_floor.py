@@ -97,7 +97,9 @@ class FloorObserver(Diagram):
 class FloorController(Diagram):
     """C++ stand-in for EventTriggeredSlidingModeController: a PD law on the
     local differences, held every ``trigger.period``; discrete state [u; 3
-    trigger values] (the trigger output is logged every step, as drake_el's)."""
+    trigger values] (the trigger output is logged every step, as drake_el's).
+    With ``replay`` = (breaks, samples) the control output is that recorded
+    u_i(t), sampled and held every ``trigger.period``, instead of the PD law."""
 
     def __init__(self, model, controller, trigger, trigger_gain, name="controller", replay=None):
         super().__init__()

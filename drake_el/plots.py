@@ -383,7 +383,6 @@ def triggers_figure(result) -> Figure:
         # ~1100 pixel columns: when several events share a column, translucent
         # ticks make the density visible instead of a uniform band.
         per_px = max(counts) / EVENT_COLUMNS
-        alpha = 1.0 if per_px <= 1.0 else max(0.12, 1.0 / per_px**0.75)
         if per_px <= 1.0:
             ax_ev.eventplot(
                 events,
@@ -392,11 +391,10 @@ def triggers_figure(result) -> Figure:
                 linelengths=0.7,
                 linewidths=0.7 if per_px <= 0.5 else 0.4,
                 colors=colors,
-                alpha=alpha,
                 rasterized=True,
             )
         else:
-            _event_density_rows(ax_ev, events, t_end, colors, alpha)
+            _event_density_rows(ax_ev, events, t_end, colors, max(0.12, 1.0 / per_px**0.75))
         ax_ev.set_yticks(np.arange(1, N + 1))
         ax_ev.set_yticklabels([f"follower {i + 1}" for i in range(N)])
         ax_ev.set_ylim(N + 0.6, 0.4)  # follower 1 on top

@@ -244,11 +244,16 @@ class EventTriggeredSlidingModeController(LeafSystem):
         P = self._check_period
         return P * math.ceil((t_last + self._min_interval) / P - 1e-9)
 
+    def _blackout_cutoff(self, t_last: float) -> float:
+        """blackout_end(t_last), less a tolerance of 1e-9 periods for the
+        rounding of check times."""
+        return self.blackout_end(t_last) - 1e-9 * self._check_period
+
     def _in_blackout(self, t: float, t_last: float) -> bool:
         """For the periodic check: t < blackout_end(t_last)."""
         if self._min_interval <= 0:
             return False
-        return t < self.blackout_end(t_last) - 1e-9 * self._check_period
+        return t < self._blackout_cutoff(t_last)
 
     def _witness_silent(self, t: float, trigger_state) -> bool:
         """For the witness: silent until the periodic check at blackout_end
@@ -259,7 +264,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         if self._min_interval <= 0:
             return False
         t_last, _, t_check = trigger_state.tolist()
-        t_end = self.blackout_end(t_last) - 1e-9 * self._check_period
+        t_end = self._blackout_cutoff(t_last)
         return t < t_end or t_check < t_end
 
     def _sample(self, context, discrete, count_event: bool, current=None, old=None) -> None:
@@ -299,8 +304,14 @@ class EventTriggeredSlidingModeController(LeafSystem):
         if self._witness_silent(t, old.get_value(self._trigger_index)):
             p = self.params
             return -p.a * math.exp(-p.c * t) - 1e-12
+        return self._h_now(context, t, old)[0]
+
+    def _h_now(self, context, t: float, old) -> tuple[float, np.ndarray]:
+        """(h_i(t) of eq. (10), the current terms) from the inputs; ``old`` is
+        the context's DiscreteValues."""
         current, s = self._terms_now(context)
-        return laws.trigger_function(old.get_value(self._held_index), current, s, t, self.params)
+        h = laws.trigger_function(old.get_value(self._held_index), current, s, t, self.params)
+        return h, current
 
     def _on_forced(self, context, state):
         self._sample(context, state.get_mutable_discrete_state(), count_event=True)
@@ -319,8 +330,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         old = context.get_discrete_state()
         info = old.get_value(self._trigger_index).tolist()
         if not self._in_blackout(t, info[0]):
-            current, s = self._terms_now(context)
-            h = laws.trigger_function(old.get_value(self._held_index), current, s, t, self.params)
+            h, current = self._h_now(context, t, old)
             if h >= 0:
                 self._sample(context, discrete_state, True, current, old)
                 return EventStatus.Succeeded()
