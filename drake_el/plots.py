@@ -5,7 +5,8 @@ takes data and returns a :class:`matplotlib.figure.Figure`;
 :func:`save_figure` writes it as a PNG, atomically.
 
 * :func:`observer_figure` -- Fig. 3: HODO estimate errors for several orders
-  and the trajectory of tau_11 against its estimate.
+  (trailing RMS together, raw errors one panel each) and the trajectory of
+  tau_11 against its estimate.
 * :func:`tracking_figure` -- Fig. 4: position and velocity tracking errors.
 * :func:`triggers_figure` -- Fig. 5: triggering instants of each follower and
   the inter-event times.
@@ -153,25 +154,52 @@ def _check_index(name: str, value: int, size: int) -> None:
 # ----------------------------------------------------------------- Fig. 3
 
 
+def trailing_rms(t: np.ndarray, x: np.ndarray, window: float) -> np.ndarray:
+    """RMS of ``x`` over the trailing window (t_k - window, t_k] at every
+    sample t_k (``t`` increasing; shorter windows at the start). Any
+    sampling: cumulative sums, not a fixed number of samples."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if t.shape != x.shape or t.ndim != 1:
+        raise ValueError(f"t and x must be 1-D of one length, got {t.shape} and {x.shape}")
+    if not (np.isfinite(window) and window > 0):
+        raise ValueError(f"window: must be a finite number > 0, got {window!r}")
+    sums = np.concatenate(([0.0], np.cumsum(x * x)))
+    hi = np.arange(1, t.size + 1)
+    lo = np.searchsorted(t, t - window, side="right")
+    return np.sqrt((sums[hi] - sums[lo]) / (hi - lo))
+
+
+RMS_WINDOW = 1.0  # s, the window of Fig. 3's trailing RMS
+
+
 def observer_figure(results_by_order: dict, follower: int = 0, joint: int = 0) -> Figure:
-    """Fig. 3: top, the estimate errors tau_ij - tau_hat_ij of each HODO
-    order given (``{order: Result}``); bottom, tau_ij and tau_hat_ij of the
+    """Fig. 3 for the HODO orders given (``{order: Result}``): first the RMS
+    of the estimate error tau_ij - tau_hat_ij over a trailing
+    :data:`RMS_WINDOW` for every order (the comparison: the raw errors
+    chatter in bands of similar width, so drawn over each other the last
+    one hides the others), then the raw error of each order in a panel of
+    its own (one y range for all), last tau_ij and tau_hat_ij of the
     highest order. ``follower`` and ``joint`` are 0-based (0, 0 is tau_11)."""
-    fig = Figure(figsize=(8.0, 6.4))
-    ax_err, ax_traj = fig.subplots(2, 1, sharex=True)
+    orders = sorted(results_by_order)
+    rows = len(orders) + 2 if orders else 2
+    ratios = [1.3] + [0.8] * len(orders) + [1.3] if orders else [1, 1]
+    fig = Figure(figsize=(8.0, 4.4 + 1.4 * len(orders)))
+    axes = fig.subplots(rows, 1, sharex=True, gridspec_kw={"height_ratios": ratios})
+    ax_rms, ax_traj = axes[0], axes[-1]
     i, j = follower + 1, joint + 1
     sub = f"{{{i}{j}}}"
     tau_s, hat_s = rf"$\tau_{sub}$", rf"$\hat\tau_{sub}$"
-    orders = sorted(results_by_order)
     if not orders:
-        for ax in (ax_err, ax_traj):
+        for ax in (ax_rms, ax_traj):
             _no_data(ax, "no results")
         fig.suptitle("Disturbance observer: no results")
         return _finish(fig, _footnote(fig, "no HODO results given"))
 
     t_end = max(_t_end(results_by_order[m]) for m in orders)
     colors = {m: c for m, c in zip(orders, ["C1", "C2", "C0", "C3", "C4", "C5", "C6"])}
-    for m in orders:
+    unit = "[rad/s$^2$]"
+    for ax_raw, m in zip(axes[1:-1], orders):
         r = results_by_order[m]
         _check_index("follower", follower, r.tau.shape[1] if r.tau.ndim == 3 else 0)
         _check_index("joint", joint, r.tau.shape[2])
@@ -181,12 +209,28 @@ def observer_figure(results_by_order: dict, follower: int = 0, joint: int = 0) -
         if tail.size:
             label += f" (RMS, 2nd half: {np.sqrt(np.mean(tail**2)):.3g})"
         label += _stopped(r)
-        ax_err.plot(r.t, err, color=colors[m], lw=1.0, label=label)
-    ax_err.axhline(0.0, color="0.5", lw=0.6)
-    ax_err.set_ylabel(rf"estimate error $\tau_{sub} - \hat\tau_{sub}$ [rad/s$^2$]")
-    ax_err.set_title(f"Estimate error of the disturbance observer, follower {i}, joint {j}")
-    ax_err.legend(loc="lower right", fontsize=8, framealpha=0.85)
-    ax_err.grid(True, alpha=0.3)
+        ax_rms.plot(r.t, trailing_rms(r.t, err, RMS_WINDOW), color=colors[m], lw=1.2, label=label)
+        ax_raw.plot(r.t, err, color=colors[m], lw=0.6, label=f"{_order_name(m)}-order DO")
+        ax_raw.axhline(0.0, color="0.5", lw=0.6)
+        ax_raw.set_ylabel(f"error {unit}", fontsize=8)
+        ax_raw.legend(loc="lower right", fontsize=7.5, framealpha=0.85)
+        ax_raw.grid(True, alpha=0.3)
+    raws = axes[1:-1]
+    lims = [ax.get_ylim() for ax in raws]
+    for ax in raws:  # one y range: the panels compare by eye
+        ax.set_ylim(min(lo for lo, _ in lims), max(hi for _, hi in lims))
+    raws[0].set_title(
+        f"Estimate error {tau_s} $-$ {hat_s}, one panel per order (same y range)", fontsize=10
+    )
+    ax_rms.set_ylim(bottom=0.0)
+    ax_rms.set_ylabel(f"RMS of the error {unit}")
+    ax_rms.set_title(
+        f"Estimate error of the disturbance observer, follower {i}, joint {j}: "
+        f"RMS over the last {RMS_WINDOW:g} s",
+        fontsize=10,
+    )
+    ax_rms.legend(loc="upper right", fontsize=8, framealpha=0.85)
+    ax_rms.grid(True, alpha=0.3)
 
     m_top = orders[-1]
     r = results_by_order[m_top]
@@ -200,8 +244,8 @@ def observer_figure(results_by_order: dict, follower: int = 0, joint: int = 0) -
         label=f"{hat_s} ({_order_name(m_top)}-order DO)",
     )
     ax_traj.set_xlabel("time [s]")
-    ax_traj.set_ylabel(f"disturbance {tau_s}, {hat_s} [rad/s$^2$]")
-    ax_traj.set_title(f"Trajectory of {tau_s} and its estimate{_stopped(r)}")
+    ax_traj.set_ylabel(f"{tau_s}, {hat_s} {unit}")
+    ax_traj.set_title(f"Trajectory of {tau_s} and its estimate{_stopped(r)}", fontsize=10)
     ax_traj.legend(loc="upper right", fontsize=8, framealpha=0.85)
     ax_traj.grid(True, alpha=0.3)
     _set_time_axis(ax_traj, t_end)

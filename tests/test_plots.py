@@ -91,27 +91,75 @@ def test_observer_figure_three_orders(scenario):
     rs = {m: make_result(scenario, order=m) for m in (1, 2, 3)}
     fig = plots.observer_figure(rs)
     assert isinstance(fig, Figure)
-    assert len(fig.axes) == 2
-    top, bottom = fig.axes
-    assert len(top.get_lines()) >= 3
-    texts = legend_texts(fig)
+    # trailing RMS of every order, one raw-error panel per order, trajectory
+    assert len(fig.axes) == 5
+    rms, *raws, bottom = fig.axes
+    assert len(rms.get_lines()) == 3
+    for ax, m in zip(raws, (1, 2, 3)):
+        err = rs[m].tau[:, 0, 0] - rs[m].tau_hat[:, 0, 0]
+        (line,) = [ln for ln in ax.get_lines() if len(ln.get_xdata()) > 2]
+        np.testing.assert_allclose(line.get_ydata(), err)
+        assert ax.get_legend().get_texts()[0].get_text() == f"{plots.ORDER_NAMES[m]}-order DO"
+    assert len({ax.get_ylim() for ax in raws}) == 1  # one y range
+    rms_lines = [ln for ln in rms.get_lines()]
+    for line, m in zip(rms_lines, (1, 2, 3)):
+        err = rs[m].tau[:, 0, 0] - rs[m].tau_hat[:, 0, 0]
+        np.testing.assert_allclose(
+            line.get_ydata(), plots.trailing_rms(rs[m].t, err, plots.RMS_WINDOW)
+        )
+    texts = [t.get_text() for t in rms.get_legend().get_texts()]
     for name in ("first-order DO", "second-order DO", "third-order DO"):
-        assert any(name in s for s in texts)
+        assert sum(name in s and "RMS, 2nd half" in s for s in texts) == 1
     assert any("third-order" in s for s in bottom.get_legend().get_texts() for s in [s.get_text()])
     labels = all_labels(fig)
     assert "time [s]" in labels
-    assert "[rad/s$^2$]" in top.get_ylabel() and "[rad/s$^2$]" in bottom.get_ylabel()
+    assert all("[rad/s$^2$]" in ax.get_ylabel() for ax in fig.axes)
     assert "trigger: witness" in footnote(fig) and "min_interval" in footnote(fig)
 
 
 def test_observer_figure_single_order_and_other_follower(scenario):
     fig = plots.observer_figure({3: make_result(scenario)}, follower=2, joint=1)
-    assert len(fig.axes) == 2
+    assert len(fig.axes) == 3
     texts = legend_texts(fig)
     assert sum("-order DO" in s and "RMS" in s for s in texts) == 1
-    assert r"\tau_{32}" in fig.axes[0].get_ylabel()
+    assert r"\tau_{32}" in fig.axes[1].get_title()
     with pytest.raises(IndexError):
         plots.observer_figure({3: make_result(scenario)}, follower=7)
+
+
+@pytest.mark.parametrize(
+    "t, x, window, expected",
+    [
+        # constant: RMS = |c| wherever the window starts
+        ([0.0, 1.0, 2.0, 3.0], [-2.0, -2.0, -2.0, -2.0], 1.5, [2.0, 2.0, 2.0, 2.0]),
+        # window (t - 2, t]: the last two samples, once there are two
+        ([0.0, 1.0, 2.0, 3.0], [3.0, 4.0, 0.0, 0.0], 2.0, [3.0, 5 / 2**0.5, 2**0.5 * 2, 0.0]),
+        # uneven sampling: the window is in seconds, not samples
+        ([0.0, 0.1, 0.2, 1.0], [1.0, 1.0, 1.0, 3.0], 0.5, [1.0, 1.0, 1.0, 3.0]),
+        ([], [], 1.0, []),
+    ],
+)
+def test_trailing_rms_table(t, x, window, expected):
+    got = plots.trailing_rms(np.array(t), np.array(x), window)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_trailing_rms_of_a_sine_is_its_amplitude_over_sqrt2():
+    t = np.arange(0.0, 10.0, 1e-3)
+    x = 0.7 * np.sin(2 * np.pi * t)
+    rms = plots.trailing_rms(t, x, 1.0)
+    np.testing.assert_allclose(rms[t >= 1.0], 0.7 / np.sqrt(2), rtol=2e-3)
+
+
+@pytest.mark.parametrize("window", [0.0, -1.0, float("nan"), float("inf")])
+def test_trailing_rms_refuses_bad_windows(window):
+    with pytest.raises(ValueError, match="window"):
+        plots.trailing_rms(np.zeros(3), np.zeros(3), window)
+
+
+def test_trailing_rms_refuses_mismatched_sizes():
+    with pytest.raises(ValueError, match="one length"):
+        plots.trailing_rms(np.zeros(3), np.zeros(4), 1.0)
 
 
 def test_tracking_figure(scenario):
@@ -177,7 +225,7 @@ def test_stopped_and_empty_results(scenario, tmp_path):
             [fig.get_suptitle()] + [a.get_title() for a in fig.axes]
         )
     fig = plots.observer_figure({3: r})
-    assert "(stopped at t = 0.5 s)" in fig.axes[1].get_title()
+    assert "(stopped at t = 0.5 s)" in fig.axes[-1].get_title()
 
     empty = make_result(scenario, K=0, events_per_follower=0, complete=False, reason="error")
     for fig in (
