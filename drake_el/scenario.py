@@ -405,6 +405,36 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     return validate(scenario)
 
 
+def _yaml12_float_loader():
+    """PyYAML's SafeLoader with YAML 1.2's float syntax: PyYAML (YAML 1.1)
+    reads ``1e-7`` as a string, Drake's loader as a number; this walk must
+    agree with Drake's."""
+    import re
+
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.yaml_implicit_resolvers = {
+        k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
+        for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+    }
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(
+            r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+            |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+            |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+            |[-+]?\.(?:inf|Inf|INF)
+            |\.(?:nan|NaN|NAN))$""",
+            re.X,
+        ),
+        list("-+0123456789."),
+    )
+    return Loader
+
+
 def _check_yaml_types(where: str, text: str) -> None:
     """Walks the raw YAML against the dataclass schema so that a wrong type
     is reported with its dotted key (yaml_load_typed's messages lack it)."""
@@ -413,7 +443,7 @@ def _check_yaml_types(where: str, text: str) -> None:
     import yaml
 
     try:
-        raw = yaml.safe_load(text)
+        raw = yaml.load(text, Loader=_yaml12_float_loader())
     except yaml.YAMLError as e:
         raise ScenarioError(f"{where}: not valid YAML: {' '.join(str(e).split())}") from None
     if raw is None:

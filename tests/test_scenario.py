@@ -73,6 +73,28 @@ def test_bad_values_name_their_key(yaml_text, key):
     assert "\n" not in message
 
 
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("1e-7", 1e-7),  # a string for PyYAML (YAML 1.1), a number for Drake
+        ("1E-7", 1e-7),
+        ("+2.5e-6", 2.5e-6),
+        (".5e-6", 5e-7),
+        ("1.0e-7", 1e-7),
+        ("0.001", 1e-3),
+    ],
+)
+def test_exponent_floats_load_as_numbers(text, expected):
+    s = load_scenario(data=f"simulation: {{accuracy: {text}}}")
+    assert s.simulation.accuracy == expected
+
+
+@pytest.mark.parametrize("text", ["'1e-7'", "1e", "e-7", "1e-7x"])
+def test_number_lookalikes_are_refused(text):
+    with pytest.raises(ScenarioError, match="simulation.accuracy: expected a number"):
+        load_scenario(data=f"simulation: {{accuracy: {text}}}")
+
+
 def test_missing_file():
     with pytest.raises(ScenarioError, match="no such scenario file"):
         load_scenario("/nonexistent/scenario.yaml")
