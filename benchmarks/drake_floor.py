@@ -101,7 +101,7 @@ class FloorController(Diagram):
     With ``replay`` = (breaks, samples) the control output is that recorded
     u_i(t), sampled and held every ``trigger.period``, instead of the PD law."""
 
-    def __init__(self, model, controller, trigger, trigger_gain, name="controller", replay=None):
+    def __init__(self, model, controller, trigger, trigger_gain, label="controller", replay=None):
         super().__init__()
         n = model.num_joints
         b = DiagramBuilder()
@@ -165,8 +165,8 @@ def floor_systems(replay: dict | None = None):
         builder_module.EventTriggeredSlidingModeController,
     )
 
-    def controller(*args, name="controller", **kwargs):
-        return FloorController(*args, name=name, replay=(replay or {}).get(name), **kwargs)
+    def controller(*args, label="controller", **kwargs):
+        return FloorController(*args, label=label, replay=(replay or {}).get(label), **kwargs)
 
     builder_module.HighOrderDisturbanceObserver = FloorObserver
     builder_module.EventTriggeredSlidingModeController = controller

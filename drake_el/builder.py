@@ -88,7 +88,7 @@ def _add_signal_logger(builder, agent: str, ports, log_period: float):
 
 def make_nominal_model(params):
     """The nominal model used in the hot path: the closed-form two-link model,
-    which tests/test_arms.py checks against the nominal MultibodyPlant."""
+    which tests/test_math.py checks against the nominal MultibodyPlant."""
     return arms.TwoLinkNominalModel(params)
 
 
@@ -132,7 +132,7 @@ def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagra
         controller = builder.AddNamedSystem(
             f"{name}/controller",
             EventTriggeredSlidingModeController(
-                model, scenario.controller, scenario.trigger, trigger_gain, name=name
+                model, scenario.controller, scenario.trigger, trigger_gain, label=name
             ),
         )
         disturbance = builder.AddSystem(

@@ -10,13 +10,14 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 class GraphError(ValueError):
     """The graph is malformed or violates Assumption 1."""
 
 
-def _as_matrix(adjacency) -> np.ndarray:
+def _as_matrix(adjacency: ArrayLike) -> np.ndarray:
     try:
         A = np.array(adjacency, dtype=float)
     except (TypeError, ValueError):
@@ -66,7 +67,7 @@ class CommunicationGraph:
     names the followers the leader cannot reach).
     """
 
-    def __init__(self, adjacency, pinning):
+    def __init__(self, adjacency: ArrayLike, pinning: ArrayLike):
         A = _as_matrix(adjacency)
         try:
             b = np.array(pinning, dtype=float).reshape(-1)
@@ -158,7 +159,9 @@ def lemma1(H: np.ndarray) -> Lemma1:
     )
 
 
-def directed_ring(N: int, pinned: tuple[int, ...] = (1,), weight: float = 1.0):
+def directed_ring(
+    N: int, pinned: tuple[int, ...] = (1,), weight: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Adjacency and pinning of a ring 1 -> 2 -> ... -> N -> 1 (follower i
     receives from i-1), with the leader pinning the 1-based ``pinned``."""
     A = np.zeros((N, N))
@@ -167,3 +170,18 @@ def directed_ring(N: int, pinned: tuple[int, ...] = (1,), weight: float = 1.0):
     b = np.zeros(N)
     b[[p - 1 for p in pinned]] = 1.0
     return A, b
+
+
+def mux_matrix(graph: CommunicationGraph, n: int) -> np.ndarray:
+    """The map from the mux input [x_1; x_2; ...; x_N; x_01; x_02] (x_i =
+    [q_i; v_i]) to [x_11r; x_12r; x_21r; x_22r; ...] (eq. (7)): the local
+    difference matrix with the inputs reordered from per-follower states."""
+    N = graph.num_followers
+    D = graph.local_difference_matrix(n)  # expects [q_1..q_N; v_1..v_N; x01; x02]
+    P = np.zeros((2 * N * n + 2 * n, 2 * N * n + 2 * n))
+    for i in range(N):
+        for k in range(n):
+            P[i * n + k, 2 * i * n + k] = 1.0  # q_i
+            P[N * n + i * n + k, 2 * i * n + n + k] = 1.0  # v_i
+    P[2 * N * n :, 2 * N * n :] = np.eye(2 * n)
+    return D @ P

@@ -42,7 +42,8 @@ def sliding_surface(x1r: np.ndarray, x2r: np.ndarray, kappa: float) -> np.ndarra
 
 
 def switching_term(s: np.ndarray, kind: str, boundary_layer: float) -> np.ndarray:
-    """sign(s) (the letter, with sign(0) = 0) or sat(s / boundary_layer)."""
+    """The switching term of eqs. (9) and (11): sign(s_i) (the letter, with
+    sign(0) = 0) or sat(s_i / boundary_layer) (a boundary layer)."""
     if kind == "sign":
         return np.sign(s)
     if kind == "saturation":
@@ -104,7 +105,22 @@ def trigger_function(
     # Python floats: for these few numbers math.hypot beats NumPy's reductions.
     norms = [math.hypot(*e[k * n : (k + 1) * n]) for k in range(5)]
     weighted = p.kappa * norms[0] + p.k1 * norms[1] + p.k2 * norms[2] + norms[3] + norms[4]
-    return p.gain * weighted - 0.5 * p.sigma * math.hypot(*s.tolist()) - p.a * math.exp(-p.c * t)
+    return p.gain * weighted - 0.5 * p.sigma * math.hypot(*s.tolist()) - decay_term(t, p)
+
+
+def decay_term(t: float, p: TriggerParameters) -> float:
+    """The decaying part a e^{-c t} of eq. (10)'s threshold."""
+    return p.a * math.exp(-p.c * t)
+
+
+def blackout_end(t_last: float, min_interval: float, period: float) -> float:
+    """The first check time (a multiple of ``period``) at or after
+    t_k + ``min_interval``: with time regularization no event comes before
+    it. ``t_last`` itself when ``min_interval`` <= 0. The 1e-9 periods of
+    slack keep a sum that rounds just above a grid point on that point."""
+    if min_interval <= 0:
+        return t_last
+    return period * math.ceil((t_last + min_interval) / period - 1e-9)
 
 
 def observer_estimates(z: np.ndarray, v: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:
@@ -148,6 +164,27 @@ def observer_rate_matrices(
         S[j * n : (j + 1) * n, (j + 1) * n : (j + 2) * n] = np.eye(n)
     E1 = np.hstack([np.eye(n), np.zeros((n, (m - 1) * n))])
     return S - Kc @ E1, S @ Kc - Kc @ gains[0], -Kc
+
+
+def observer_update_matrix(gains: Sequence[np.ndarray], period: float) -> np.ndarray:
+    """[Phi Gv Ga], applied to [z; v; f + g u], of eq. (5) in one product:
+    the rates (Az, Bv, Ba of :func:`observer_rate_matrices`) for
+    ``period == 0``, else their forward-Euler step over ``period``,
+    z+ = (I + T Az) z + T Bv v + T Ba (f + g u)."""
+    Az, Bv, Ba = observer_rate_matrices(gains)
+    if period > 0:
+        Az, Bv, Ba = np.eye(Az.shape[0]) + period * Az, period * Bv, period * Ba
+    return np.hstack((Az, Bv, Ba))
+
+
+def estimate_matrix(gains: Sequence[np.ndarray]) -> np.ndarray:
+    """E with tau-hat = E @ [z; q; v]: eq. (5)'s first line, z_1 + K_1 x_i2,
+    as one matrix (for a C++ MatrixGain)."""
+    m, n = len(gains), gains[0].shape[0]
+    E = np.zeros((n, m * n + 2 * n))
+    E[:, :n] = np.eye(n)
+    E[:, m * n + n :] = gains[0]
+    return E
 
 
 def observer_initial_state(v0: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:

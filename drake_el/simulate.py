@@ -117,7 +117,7 @@ def _collect(built: BuiltDiagram, context) -> dict:
 
 def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
     for p in built.followers:
-        x = p.plant.GetOutputPort("state").Eval(p.plant.GetMyContextFromRoot(context))
+        x = p.plant.get_state_output_port().Eval(p.plant.GetMyContextFromRoot(context))
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > bound:
             raise DivergenceError(
                 f"divergence: {p.name} state {np.array2string(x, precision=3)} left the "

@@ -169,3 +169,48 @@ def test_observer_rate_matrices_equal_eq5(m):
         np.testing.assert_allclose(
             Az @ z + Bv @ v + Ba @ acc, laws.observer_rates(z, v, acc, gains), atol=1e-10
         )
+
+
+@pytest.mark.parametrize("m, period", [(1, 0.0), (2, 0.001), (3, 0.001), (3, 0.0), (4, 0.01)])
+def test_observer_update_matrix_is_eq5_or_its_euler_step(m, period):
+    rng = np.random.default_rng(10 + m)
+    gains = [np.diag(rng.uniform(1, 50, 2)) for _ in range(m)]
+    F = laws.observer_update_matrix(gains, period)
+    assert F.shape == (2 * m, 2 * m + 4)
+    for _ in range(5):
+        z, v, acc = rng.normal(size=2 * m), rng.normal(size=2), rng.normal(size=2)
+        rates = laws.observer_rates(z, v, acc, gains)
+        expected = rates if period == 0 else z + period * rates
+        np.testing.assert_allclose(F @ np.concatenate((z, v, acc)), expected, atol=1e-10)
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_estimate_matrix_gives_tau_hat(m):
+    rng = np.random.default_rng(20 + m)
+    gains = [rng.uniform(1, 9) * np.eye(2) + 0.1 * rng.normal(size=(2, 2)) for _ in range(m)]
+    z, q, v = rng.normal(size=2 * m), rng.normal(size=2), rng.normal(size=2)
+    tau_hat = laws.estimate_matrix(gains) @ np.concatenate((z, q, v))
+    np.testing.assert_allclose(tau_hat, z[:2] + gains[0] @ v, rtol=1e-12)
+    np.testing.assert_allclose(tau_hat, laws.observer_estimates(z, v, gains)[:2], rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "t_last, min_interval, period, end",
+    [
+        (0.0, 0.01, 0.001, 0.01),
+        (0.0123, 0.001, 0.001, 0.014),  # t_k off the grid: the next grid point
+        (0.5, 0.0025, 0.001, 0.503),
+        # 9 * 0.001 is 0.009000000000000001: (t + 0.001) / 0.001 = 10.000000000000002,
+        # which a bare ceil would take to 0.011; the slack keeps 0.010
+        (9 * 0.001, 0.001, 0.001, 0.010),
+        (0.7, 0.0, 0.001, 0.7),  # no regularization: no blackout
+        (0.7, -1.0, 0.001, 0.7),
+    ],
+)
+def test_blackout_end_table(t_last, min_interval, period, end):
+    np.testing.assert_allclose(laws.blackout_end(t_last, min_interval, period), end, rtol=1e-12)
+
+
+def test_decay_term_is_a_exp_minus_ct():
+    p = laws.TriggerParameters(gain=1.0, kappa=0.1, k1=0.9, k2=1.2, sigma=0.3, a=2.0, c=0.5)
+    np.testing.assert_allclose(laws.decay_term(3.0, p), 2.0 * np.exp(-1.5), rtol=1e-15)

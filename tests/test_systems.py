@@ -144,7 +144,7 @@ def test_observer_has_no_feedthrough_from_control():
 def make_controller(mode="witness", switching="sign", min_interval=0.0, **trigger):
     ctl_cfg = ControllerConfig(switching=switching)
     trg = TriggerConfig(mode=mode, min_interval=min_interval, **trigger)
-    ctl = EventTriggeredSlidingModeController(MODEL, ctl_cfg, trg, trigger_gain=18.0, name="f1")
+    ctl = EventTriggeredSlidingModeController(MODEL, ctl_cfg, trg, trigger_gain=18.0, label="f1")
     ctx = ctl.CreateDefaultContext()
     return ctl, ctx
 
@@ -183,7 +183,8 @@ def test_controller_forced_update_samples_eq11():
     s = np.array([0.3 + 0.1 * 0.2, 0.4 - 0.1 * 0.1])
     u = M @ (-0.1 * v - 0.9 * s - 1.2 * np.sign(s) - MODEL.f(q, v) - np.array(tau_hat))
     np.testing.assert_allclose(ctl.get_control_output_port().Eval(ctx), u, rtol=1e-12)
-    np.testing.assert_allclose(ctx.get_discrete_state(0).value(), held)
+    held_group = ctl.discrete_state_index("held")
+    np.testing.assert_allclose(ctx.get_discrete_state(held_group).value(), held)
     np.testing.assert_allclose(ctl.get_trigger_output_port().Eval(ctx), [1.5, 1.0, 1.5])
     # Right after a sample every error is zero: h = -sigma/2 |s| - a e^{-ct}.
     h = ctl.get_trigger_function_output_port().Eval(ctx)[0]
@@ -199,7 +200,7 @@ def test_controller_witness_value_on_both_sides():
     # Move the velocity: e_i1, e_i2 grow; far enough, h >= 0.
     fix_controller_inputs(ctl, ctx, x=X + [0, 0, 0.5, 0.5], local=(0.2, -0.1, 0.8, 0.9))
     assert ctl._guard(ctx) > 0
-    held = ctx.get_discrete_state(0).value()
+    held = ctx.get_discrete_state(ctl.discrete_state_index("held")).value()
     current, s = expected_terms(X + [0, 0, 0.5, 0.5], (0.2, -0.1, 0.8, 0.9), (0.05, -0.02))
     np.testing.assert_allclose(
         ctl._guard(ctx), laws.trigger_function(held, current, s, 0.0, ctl.params), rtol=1e-12
@@ -218,22 +219,37 @@ def test_blackout_ends_on_the_check_grid(t_last, min_interval, period, end):
 def test_controller_blackout_makes_guard_negative():
     ctl, ctx = make_controller(min_interval=0.01)
     fix_controller_inputs(ctl, ctx, x=X + [0, 0, 0.5, 0.5], local=(0.2, -0.1, 0.8, 0.9))
-    ctx.SetDiscreteState(2, [0.0, 0.0, 0.009])  # last event at t = 0, last check 9 ms
+    trigger = ctl.discrete_state_index("trigger")
+    ctx.SetDiscreteState(trigger, [0.0, 0.0, 0.009])  # last event at t = 0, last check 9 ms
     for t in (0.005, 0.01, 0.0101):  # silent until the check at 10 ms has run
         ctx.SetTime(t)
         assert ctl._guard(ctx) < 0
-    ctx.SetDiscreteState(2, [0.0, 0.0, 0.01])
+    ctx.SetDiscreteState(trigger, [0.0, 0.0, 0.01])
     assert ctl._guard(ctx) > 0
-    # The periodic check: nothing at t < 0.01 (but it records itself), an
-    # event at t = 0.01.
-    updated = ctl.AllocateDiscreteVariables()
-    ctx.SetDiscreteState(2, [0.0, 0.0, 0.0])
+    # The periodic check (the system's one periodic update): nothing at
+    # t < 0.01 (but it records itself), an event at t = 0.01.
+    ctx.SetDiscreteState(trigger, [0.0, 0.0, 0.0])
     ctx.SetTime(0.009)
-    ctl._on_check(ctx, updated)
-    np.testing.assert_allclose(updated.get_vector(2).value(), [0.0, 0.0, 0.009])
+    updated = ctl.EvalUniquePeriodicDiscreteUpdate(ctx)
+    np.testing.assert_allclose(updated.get_vector(trigger).value(), [0.0, 0.0, 0.009])
     ctx.SetTime(0.01)
-    ctl._on_check(ctx, updated)
-    np.testing.assert_allclose(updated.get_vector(2).value(), [0.01, 1.0, 0.01])
+    updated = ctl.EvalUniquePeriodicDiscreteUpdate(ctx)
+    np.testing.assert_allclose(updated.get_vector(trigger).value(), [0.01, 1.0, 0.01])
+    current, _ = expected_terms(X + [0, 0, 0.5, 0.5], (0.2, -0.1, 0.8, 0.9), (0.05, -0.02))
+    np.testing.assert_allclose(
+        updated.get_vector(ctl.discrete_state_index("held")).value(), current
+    )
+
+
+def test_controller_state_groups_by_name():
+    ctl, ctx = make_controller()
+    sizes = {
+        g: ctx.get_discrete_state(ctl.discrete_state_index(g)).size()
+        for g in ("held", "u", "trigger", "recent")
+    }
+    assert sizes == {"held": 10, "u": 2, "trigger": 3, "recent": 20}
+    with pytest.raises(ValueError, match="group: 'z' is not one of held, u, trigger, recent"):
+        ctl.discrete_state_index("z")
 
 
 def test_controller_continuous_mode_has_no_hold():
@@ -285,7 +301,7 @@ def test_controller_without_possible_zeno_keeps_no_event_record():
     for t in (0.1, 0.1001, 0.1002):  # forced events ignore the blackout
         ctx.SetTime(t)
         forced_sample(ctl, ctx)
-    assert np.all(ctx.get_discrete_state(3).value() == -np.inf)
+    assert np.all(ctx.get_discrete_state(ctl.discrete_state_index("recent")).value() == -np.inf)
     np.testing.assert_allclose(ctl.get_trigger_output_port().Eval(ctx), [0.1002, 3.0, 0.1002])
 
 

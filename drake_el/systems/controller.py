@@ -1,7 +1,5 @@
 """The event-triggered distributed sliding-mode controller, eqs. (8)-(11)."""
 
-import math
-
 import numpy as np
 from pydrake.systems.framework import (
     BasicVector,
@@ -13,7 +11,7 @@ from pydrake.systems.framework import (
 
 from drake_el import laws
 from drake_el.errors import ZenoError
-from drake_el.scenario import ControllerConfig, TriggerConfig
+from drake_el.scenario import SWITCHING_KINDS, TRIGGER_MODES, ControllerConfig, TriggerConfig
 
 
 def zeno_detection_possible(trigger: TriggerConfig) -> bool:
@@ -44,14 +42,15 @@ class EventTriggeredSlidingModeController(LeafSystem):
         output_ports:
         - control
         - trigger
-        - trigger_function
         - current_terms
+        - trigger_function
 
     Inputs: x_i = [q_i; v_i]; [x_i1r; x_i2r] of eq. (7); tau-hat_i.
     ``control`` is u_i; ``trigger`` is [t_k, number of events, time of the
-    last periodic check]; the
-    ``trigger_function`` output is h_i(t) (for logging and tests);
-    ``current_terms`` is [the terms of eq. (9) now; s_i] (a cache).
+    last periodic check]; ``current_terms`` is [the terms of eq. (9) now;
+    s_i]; ``trigger_function`` is h_i(t) of eq. (10). The last two are for
+    logging and tests: the check and the witness compute h_i themselves.
+    ``label`` (the follower's name) appears in error messages.
 
     Discrete state (zero-order hold), four groups:
       ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
@@ -83,20 +82,21 @@ class EventTriggeredSlidingModeController(LeafSystem):
         controller: ControllerConfig,
         trigger: TriggerConfig,
         trigger_gain: float,
-        name: str = "controller",
+        label: str = "controller",
     ):
         super().__init__()
         if not (np.isfinite(trigger_gain) and trigger_gain > 0):
             raise ValueError(
                 f"trigger_gain: ||WH|| / k_m must be finite and > 0, got {trigger_gain!r}"
             )
-        if trigger.mode not in ("witness", "periodic", "continuous"):
+        if trigger.mode not in TRIGGER_MODES:
             raise ValueError(
-                f"trigger.mode: {trigger.mode!r} is not one of witness, periodic, continuous"
+                f"trigger.mode: {trigger.mode!r} is not one of {', '.join(TRIGGER_MODES)}"
             )
-        if controller.switching not in ("sign", "saturation"):
+        if controller.switching not in SWITCHING_KINDS:
             raise ValueError(
-                f"controller.switching: {controller.switching!r} is not sign or saturation"
+                f"controller.switching: {controller.switching!r} is not one of "
+                f"{', '.join(SWITCHING_KINDS)}"
             )
         n = model.num_joints
         self._n = n
@@ -107,7 +107,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._min_interval = float(trigger.min_interval)
         self._zeno_events = int(trigger.zeno_events)
         self._zeno_window = float(trigger.zeno_window)
-        self._label = name
+        self._label = label
         self._zeno_possible = zeno_detection_possible(trigger)
         # Eq. (11) as one matrix applied to the held terms.
         self._control_gain = laws.control_gain_matrix(
@@ -207,6 +207,19 @@ class EventTriggeredSlidingModeController(LeafSystem):
     def mode(self) -> str:
         return self._mode
 
+    def discrete_state_index(self, group: str) -> int:
+        """The index of a discrete-state group: "held", "u", "trigger" or
+        "recent" (see the class docstring)."""
+        groups = {
+            "held": self._held_index,
+            "u": self._u_index,
+            "trigger": self._trigger_index,
+            "recent": self._recent_index,
+        }
+        if group not in groups:
+            raise ValueError(f"group: {group!r} is not one of {', '.join(groups)}")
+        return groups[group]
+
     # -- math on the current inputs
     def _current(self, context) -> tuple[np.ndarray, np.ndarray]:
         """(current terms of eq. (9), s_i), through the cached output port."""
@@ -230,19 +243,18 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return laws.held_terms(M, v, s, switch, bias, tau_hat), s
 
     def _compute_h(self, context) -> float:
+        """h_i(t) of eq. (10), through the cached ``current_terms`` port."""
         current, s = self._current(context)
         held = context.get_discrete_state(self._held_index).value()
         return laws.trigger_function(held, current, s, context.get_time(), self.params)
 
     def blackout_end(self, t_last: float) -> float:
-        """The first check time (a multiple of trigger.period) at or after
-        t_k + min_interval: no event comes before it. The witness is silent
-        until then, so an event due at the blackout's end is taken by the
-        periodic check, on its grid, without a witness isolation search."""
-        if self._min_interval <= 0:
-            return t_last
-        P = self._check_period
-        return P * math.ceil((t_last + self._min_interval) / P - 1e-9)
+        """:func:`drake_el.laws.blackout_end` with this controller's
+        min_interval and check period: no event comes before it. The witness
+        is silent until then, so an event due at the blackout's end is taken
+        by the periodic check, on its grid, without a witness isolation
+        search."""
+        return laws.blackout_end(t_last, self._min_interval, self._check_period)
 
     def _blackout_cutoff(self, t_last: float) -> float:
         """blackout_end(t_last), less a tolerance of 1e-9 periods for the
@@ -302,8 +314,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         t = context.get_time()
         old = context.get_discrete_state()
         if self._witness_silent(t, old.get_value(self._trigger_index)):
-            p = self.params
-            return -p.a * math.exp(-p.c * t) - 1e-12
+            # Below h_i's lowest value (all errors zero, s_i = 0): no crossing.
+            return -laws.decay_term(t, self.params) - 1e-12
         return self._h_now(context, t, old)[0]
 
     def _h_now(self, context, t: float, old) -> tuple[float, np.ndarray]:
@@ -342,6 +354,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return self._witnesses
 
     def _calc_continuous_control(self, context, output: BasicVector):
+        """Eq. (11) on the current terms (continuous mode: nothing held)."""
         current, _ = self._current(context)
         output.SetFromVector(self._control_gain @ current)
 

@@ -1,25 +1,12 @@
 """The graph-defined mux: local differences of eq. (7) for every follower,
 as one C++ MatrixGain (no Python at run time)."""
 
-import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
-from drake_el.graph import CommunicationGraph
+from drake_el.graph import CommunicationGraph, mux_matrix
 
-
-def mux_matrix(graph: CommunicationGraph, n: int) -> np.ndarray:
-    """The map from the mux input [x_1; x_2; ...; x_N; x_01; x_02] (x_i =
-    [q_i; v_i]) to [x_11r; x_12r; x_21r; x_22r; ...] (eq. (7))."""
-    N = graph.num_followers
-    D = graph.local_difference_matrix(n)  # expects [q_1..q_N; v_1..v_N; x01; x02]
-    P = np.zeros((2 * N * n + 2 * n, 2 * N * n + 2 * n))
-    for i in range(N):
-        for k in range(n):
-            P[i * n + k, 2 * i * n + k] = 1.0  # q_i
-            P[N * n + i * n + k, 2 * i * n + n + k] = 1.0  # v_i
-    P[2 * N * n :, 2 * N * n :] = np.eye(2 * n)
-    return D @ P
+__all__ = ["GraphMux", "mux_matrix"]
 
 
 class GraphMux(Diagram):

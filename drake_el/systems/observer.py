@@ -20,10 +20,14 @@ class HighOrderDisturbanceObserver(LeafSystem):
         output_ports:
         - disturbance_estimate
         - all_estimates
+        - observer_state
 
     ``state`` is x_i = [q_i; v_i], ``control`` is u_i. ``disturbance_estimate``
     is tau-hat_i = z_i1 + K_i1 v_i; ``all_estimates`` stacks tau-hat_i and the
-    estimates of its first m-1 derivatives.
+    estimates of its first m-1 derivatives; ``observer_state`` is z itself
+    (a state output port, no Python; the discrete observer only: the
+    continuous one, :class:`ContinuousHighOrderDisturbanceObserver`, has
+    the first two outputs).
 
     With ``period > 0`` the state z is discrete (zero-order hold), updated
     every ``period`` by forward Euler of eq. (5); with ``period == 0`` z is
@@ -58,15 +62,8 @@ class HighOrderDisturbanceObserver(LeafSystem):
             raise ValueError(f"period: must be a finite number >= 0, got {period!r}")
         self._n, self._m = n, m
         self._period = float(period)
-        Az, Bv, Ba = laws.observer_rate_matrices(self._gains)
-        if self._period > 0:  # forward Euler: z+ = (I + T Az) z + T Bv v + T Ba (f + g u)
-            T = self._period
-            Phi, Gv, Ga = np.eye(m * n) + T * Az, T * Bv, T * Ba
-        else:
-            Phi, Gv, Ga = Az, Bv, Ba
-        # [Phi Gv Ga] applied to [z; v; f + g u] in one product.
-        self._affine_matrix = np.hstack((Phi, Gv, Ga))
-        self._K1 = self._gains[0]
+        # [Phi Gv Ga] applied to [z; v; f + g u] in one product (eq. (5)).
+        self._affine_matrix = laws.observer_update_matrix(self._gains, self._period)
         v0 = np.zeros(n) if initial_velocity is None else np.asarray(initial_velocity, float)
         z0 = laws.observer_initial_state(v0, self._gains)
 
@@ -121,11 +118,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
 
     def estimate_matrix(self) -> np.ndarray:
         """E with tau-hat = E @ [z; x] (x = [q; v]), eq. (5)'s first line."""
-        n, m = self._n, self._m
-        E = np.zeros((n, m * n + 2 * n))
-        E[:, :n] = np.eye(n)
-        E[:, m * n + n :] = self._K1
-        return E
+        return laws.estimate_matrix(self._gains)
 
     def _z(self, context) -> np.ndarray:
         if self._z_index is None:
@@ -154,12 +147,15 @@ class HighOrderDisturbanceObserver(LeafSystem):
         discrete_state.set_value(self._z_index, self._affine_map(context))
 
     def _calc_all(self, context, output: BasicVector):
+        """tau-hat_i and its first m-1 derivatives (eq. (5), first lines)."""
         v = self._state_input.Eval(context)[self._n :]
         output.SetFromVector(laws.observer_estimates(self._z(context), v, self._gains))
 
     def _calc_estimate(self, context, output: BasicVector):
+        """tau-hat_i = z_i1 + K_i1 x_i2 (eq. (5), first line)."""
         v = self._state_input.Eval(context)[self._n :]
-        output.SetFromVector(self._z(context)[: self._n] + self._K1 @ v)
+        z1 = self._z(context)[: self._n]
+        output.SetFromVector(laws.observer_estimates(z1, v, self._gains[:1]))
 
 
 class ContinuousHighOrderDisturbanceObserver(HighOrderDisturbanceObserver):

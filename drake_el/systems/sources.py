@@ -51,7 +51,7 @@ class ExternalDisturbance(Diagram):
 
     .. pydrake_system::
 
-        name: follower1/disturbance
+        name: disturbance
         output_ports:
         - tau_star
     """
