@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from drake_el import arms
-from drake_el.builder import build_diagram
+from drake_el.builder import build_diagram, set_initial_conditions
+from drake_el.laws import local_differences
 from drake_el.scenario import load_scenario, replace
 from drake_el.simulate import run
 from drake_el.systems.sources import disturbance_value
@@ -40,6 +41,20 @@ def test_builds_for_any_number_of_followers(n_followers):
     )
     built = build_diagram(s)
     assert len(built.followers) == n_followers
+    # Wiring: each controller receives its own row of eq. (7), computed by
+    # the graph mux from every follower's state and the leader's.
+    context = built.diagram.CreateDefaultContext()
+    set_initial_conditions(built, context)
+    leader_ctx = built.leader.GetMyContextFromRoot(context)
+    p0 = built.leader.GetOutputPort("position").Eval(leader_ctx)
+    v0 = built.leader.GetOutputPort("velocity").Eval(leader_ctx)
+    q = np.array([f.q0 for f in fol], dtype=float)
+    v = np.array([f.v0 for f in fol], dtype=float)
+    x1r, x2r = local_differences(A, b, q, v, p0, v0)
+    for i, part in enumerate(built.followers):
+        ctl = part.controller
+        got = ctl.get_local_differences_input_port().Eval(ctl.GetMyContextFromRoot(context))
+        np.testing.assert_allclose(got, np.concatenate((x1r[i], x2r[i])), atol=1e-14)
 
 
 def test_short_witness_run_respects_min_interval_and_logs_everything():

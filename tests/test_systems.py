@@ -398,8 +398,21 @@ def test_observer_refuses_bad_gains(gains, fragment):
 
 
 def test_observer_accepts_scalar_gains():
-    obs = HighOrderDisturbanceObserver(MODEL, [20.0, 100.0], 0.001)
-    assert obs.order == 2
+    """A scalar k means k I: the same updates as the matrix gains."""
+    scalar = HighOrderDisturbanceObserver(MODEL, [20.0, 100.0], 0.001)
+    matrix = HighOrderDisturbanceObserver(MODEL, [20.0 * np.eye(2), 100.0 * np.eye(2)], 0.001)
+    assert scalar.order == 2
+    updates = []
+    for obs in (scalar, matrix):
+        ctx = obs.CreateDefaultContext()
+        obs.get_state_input_port().FixValue(ctx, X)
+        obs.get_control_input_port().FixValue(ctx, U)
+        ctx.SetDiscreteState(0, np.array([0.1, -0.2, 0.3, 0.4]))
+        updated = obs.AllocateDiscreteVariables()
+        obs.CalcForcedDiscreteVariableUpdate(ctx, updated)
+        updates.append(updated.get_vector(0).value().copy())
+    np.testing.assert_array_equal(updates[0], updates[1])
+    assert np.abs(updates[0] - [0.1, -0.2, 0.3, 0.4]).max() > 1e-3  # it did update
 
 
 def test_controller_refuses_bad_arguments():
@@ -419,3 +432,48 @@ def test_period_zero_gives_the_continuous_observer_class():
     assert type(discrete) is HighOrderDisturbanceObserver
     assert isinstance(continuous, ContinuousHighOrderDisturbanceObserver)
     assert continuous.num_continuous_states() == 6 and discrete.num_continuous_states() == 0
+
+
+def _documented_ports(cls) -> tuple[list[str], list[str]]:
+    """input_ports and output_ports of the class's ``.. pydrake_system::``."""
+    doc = cls.__doc__
+    assert ".. pydrake_system::" in doc, cls.__name__
+    block = doc.split(".. pydrake_system::", 1)[1]
+    ports = {"input_ports": [], "output_ports": []}
+    current = None
+    for line in block.splitlines()[1:]:
+        text = line.strip()
+        if not text:
+            if current is not None and ports[current]:
+                break
+            continue
+        if text.rstrip(":") in ports:
+            current = text.rstrip(":")
+        elif text.startswith("- ") and current is not None:
+            ports[current].append(text[2:])
+        elif not text.startswith("name:"):
+            break
+    return ports["input_ports"], ports["output_ports"]
+
+
+def _declared_ports(system) -> tuple[list[str], list[str]]:
+    return (
+        [system.get_input_port(i).get_name() for i in range(system.num_input_ports())],
+        [system.get_output_port(i).get_name() for i in range(system.num_output_ports())],
+    )
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: make_observer(period=0.001)[0],
+        lambda: make_observer(period=0.0)[0],
+        lambda: make_controller()[0],
+        lambda: make_controller(mode="continuous")[0],
+        lambda: LumpedDisturbanceMonitor(MODEL),
+    ],
+    ids=["observer", "continuous_observer", "controller", "continuous_controller", "monitor"],
+)
+def test_port_diagrams_list_the_declared_ports_in_order(make):
+    system = make()
+    assert _documented_ports(type(system)) == _declared_ports(system)
