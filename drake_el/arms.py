@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_el.scenario import ArmParameters
+from drake_el.scenario import ArmParameters, validate_arm
 
 
 def make_two_link_arm(params: ArmParameters, plant=None):
@@ -32,6 +32,7 @@ def make_two_link_arm(params: ArmParameters, plant=None):
         SpatialInertia,
     )
 
+    validate_arm(params, "params")
     if plant is None:
         plant = MultibodyPlant(time_step=0.0)
     m1, m2 = (float(m) for m in params.masses)
@@ -151,7 +152,7 @@ class TwoLinkNominalModel:
     num_joints = 2
 
     def __init__(self, params: ArmParameters):
-        self.k = TwoLinkConstants.from_parameters(params)
+        self.k = TwoLinkConstants.from_parameters(validate_arm(params, "params"))
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         k = self.k

@@ -244,12 +244,134 @@ def _choice(key: str, value, allowed) -> str:
     return value
 
 
-def _arm(key: str, arm: ArmParameters, n: int) -> None:
-    _vector(f"{key}.masses", arm.masses, n, low=0.0, low_open=True)
-    _vector(f"{key}.lengths", arm.lengths, n, low=0.0, low_open=True)
-    _finite(f"{key}.gravity", arm.gravity, low=0.0)
-    if n != 2:
-        raise ScenarioError(f"{key}: the two-link arm needs 2 joints, got {n}")
+# Ranges drake_el is built and tested for. Wider values are refused, not
+# simulated: they make M-hat ill-conditioned or the run far too long.
+MASS_RANGE = (1.0e-4, 1.0e4)  # kg
+LENGTH_RANGE = (1.0e-3, 1.0e3)  # m
+GRAVITY_RANGE = (0.0, 1.0e3)  # m/s^2
+WEIGHT_RANGE = (1.0e-6, 1.0e6)  # a non-zero a_ij or b_i
+MIN_PERIOD = 1.0e-5  # s: trigger.period, observer.period (if > 0)
+MIN_LOG_PERIOD = 1.0e-4  # s
+MAX_ZENO_EVENTS = 10_000
+NUM_JOINTS = 2  # the arms are two-link arms
+
+
+def _check_structure(tp, value, key: str) -> None:
+    """``value`` has the declared type ``tp`` (dataclasses, lists, numbers,
+    strings), recursively, so that the range checks below never meet a
+    wrong type (a section set to None, a list of floats for sinusoids...)."""
+    import typing
+
+    name = key or "scenario"
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, tp):
+            raise ScenarioError(f"{name}: expected a {tp.__name__}, got {value!r}")
+        for f in dataclasses.fields(tp):
+            _check_structure(f.type, getattr(value, f.name), f"{key}.{f.name}" if key else f.name)
+    elif typing.get_origin(tp) is list:
+        if not isinstance(value, list):
+            raise ScenarioError(f"{name}: expected a list, got {value!r}")
+        (item,) = typing.get_args(tp)
+        for i, v in enumerate(value):
+            _check_structure(item, v, f"{key}[{i}]")
+    elif tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{name}: expected a number, got {value!r}")
+    elif tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{name}: expected an integer, got {value!r}")
+    elif tp is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{name}: expected a string, got {value!r}")
+
+
+def _weight(key: str, value) -> float:
+    """A graph weight: 0 (no edge) or in WEIGHT_RANGE."""
+    value = _finite(key, value)
+    lo, hi = WEIGHT_RANGE
+    if value != 0.0 and not (lo <= value <= hi):
+        what = "negative weight" if value < 0 else "weight"
+        raise ScenarioError(f"{key}: {what} {value!r} (allowed: 0 or [{lo:g}, {hi:g}])")
+    return value
+
+
+def validate_arm(arm: ArmParameters, key: str = "arm") -> ArmParameters:
+    """Checks one arm's parameters (two-link, values in MASS_RANGE,
+    LENGTH_RANGE, GRAVITY_RANGE); returns it or raises ScenarioError."""
+    _check_structure(ArmParameters, arm, key)
+    lo, hi = MASS_RANGE
+    _vector(f"{key}.masses", arm.masses, NUM_JOINTS, low=lo, high=hi)
+    lo, hi = LENGTH_RANGE
+    _vector(f"{key}.lengths", arm.lengths, NUM_JOINTS, low=lo, high=hi)
+    lo, hi = GRAVITY_RANGE
+    _finite(f"{key}.gravity", arm.gravity, low=lo, high=hi)
+    return arm
+
+
+def validate_leader(lead: LeaderConfig, key: str = "leader") -> LeaderConfig:
+    """Checks the leader's sinusoids: NUM_JOINTS finite values per list."""
+    _check_structure(LeaderConfig, lead, key)
+    if len(lead.amplitude) != NUM_JOINTS:
+        raise ScenarioError(
+            f"{key}.amplitude: the arms are two-link arms: expected {NUM_JOINTS} joints, "
+            f"got {len(lead.amplitude)}"
+        )
+    for name in ("amplitude", "frequency", "phase", "offset"):
+        _vector(f"{key}.{name}", getattr(lead, name), NUM_JOINTS)
+    return lead
+
+
+def validate_disturbance(terms: list, n: int, key: str = "disturbance") -> list:
+    """Checks one follower's tau*: one list of finite sinusoids per joint."""
+    _check_structure(list[list[Sinusoid]], terms, key)
+    if len(terms) != n:
+        raise ScenarioError(f"{key}: expected one list of sinusoids per joint ({n})")
+    for j, joint in enumerate(terms):
+        for k, term in enumerate(joint):
+            tk = f"{key}[{j}][{k}]"
+            _finite(f"{tk}.amplitude", term.amplitude)
+            _finite(f"{tk}.frequency", term.frequency)
+            _finite(f"{tk}.phase", term.phase)
+    return terms
+
+
+def validate_controller(ctl: ControllerConfig, key: str = "controller") -> ControllerConfig:
+    """Checks the gains of eqs. (8), (11): kappa, k1, k2, boundary_layer > 0."""
+    _check_structure(ControllerConfig, ctl, key)
+    _finite(f"{key}.kappa", ctl.kappa, low=0.0, low_open=True)
+    _finite(f"{key}.k1", ctl.k1, low=0.0, low_open=True)
+    _finite(f"{key}.k2", ctl.k2, low=0.0, low_open=True)
+    _choice(f"{key}.switching", ctl.switching, SWITCHING_KINDS)
+    _finite(f"{key}.boundary_layer", ctl.boundary_layer, low=0.0, low_open=True)
+    return ctl
+
+
+def validate_trigger(trg: TriggerConfig, key: str = "trigger") -> TriggerConfig:
+    """Checks the trigger of eq. (10) and its settings."""
+    _check_structure(TriggerConfig, trg, key)
+    _choice(f"{key}.mode", trg.mode, TRIGGER_MODES)
+    _finite(f"{key}.sigma", trg.sigma, low=0.0, high=1.0, low_open=True, high_open=True)
+    _finite(f"{key}.a", trg.a, low=0.0, low_open=True)
+    # c = 0 (a constant threshold) lies outside the letter (0 < c < 1) but is
+    # allowed as a study variant; checks.py reports it.
+    _finite(f"{key}.c", trg.c, low=0.0, high=1.0, high_open=True)
+    _finite(f"{key}.min_interval", trg.min_interval, low=0.0)
+    _finite(f"{key}.period", trg.period, low=MIN_PERIOD)
+    if not 2 <= trg.zeno_events <= MAX_ZENO_EVENTS:
+        raise ScenarioError(
+            f"{key}.zeno_events: {trg.zeno_events!r} is outside the allowed range "
+            f"[2, {MAX_ZENO_EVENTS}]"
+        )
+    _finite(f"{key}.zeno_window", trg.zeno_window, low=0.0, low_open=True)
+    return trg
+
+
+def validate_observer_period(period, key: str = "observer.period") -> float:
+    """0 (continuous) or a zero-order-hold period >= MIN_PERIOD."""
+    period = _finite(key, period, low=0.0)
+    if 0.0 < period < MIN_PERIOD:
+        raise ScenarioError(f"{key}: {period!r} is neither 0 nor >= {MIN_PERIOD:g}")
+    return period
 
 
 def validate(scenario: Scenario) -> Scenario:
@@ -259,54 +381,40 @@ def validate(scenario: Scenario) -> Scenario:
 
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
+    _check_structure(Scenario, scenario, "")
     _finite("t_final", scenario.t_final, low=0.0, low_open=True)
 
-    lead = scenario.leader
-    n = len(lead.amplitude) if isinstance(lead.amplitude, list) else 0
-    if n < 1:
-        raise ScenarioError("leader.amplitude: expected at least one joint")
-    _vector("leader.amplitude", lead.amplitude, n)
-    _vector("leader.frequency", lead.frequency, n)
-    _vector("leader.phase", lead.phase, n)
-    _vector("leader.offset", lead.offset, n)
+    validate_leader(scenario.leader)
+    n = NUM_JOINTS
 
     N = len(scenario.followers)
     if N < 1:
         raise ScenarioError("followers: expected at least one follower")
     adjacency = scenario.graph.adjacency
-    if not isinstance(adjacency, list) or any(not isinstance(r, list) for r in adjacency):
-        raise ScenarioError("graph.adjacency: expected a list of rows")
     if len(adjacency) != N:
         raise ScenarioError(
             f"graph.adjacency: expected {N} rows (one per follower), got {len(adjacency)}"
         )
     for i, row in enumerate(adjacency):
-        _vector(f"graph.adjacency[{i}]", row)
-    _vector("graph.pinning", scenario.graph.pinning)
+        for j, a in enumerate(row):
+            _weight(f"graph.adjacency[{i}][{j}]", a)
+    for i, b in enumerate(scenario.graph.pinning):
+        _weight(f"graph.pinning[{i}]", b)
     try:
-        graph_math.CommunicationGraph(adjacency, scenario.graph.pinning)
+        graph_math.CommunicationGraph(adjacency, scenario.graph.pinning).lemma1()
     except graph_math.GraphError as e:
         raise ScenarioError(f"graph: {e}") from None
 
     for i, fol in enumerate(scenario.followers):
         key = f"followers[{i}]"
-        _arm(f"{key}.nominal", fol.nominal, n)
-        _arm(f"{key}.actual", fol.actual, n)
+        validate_arm(fol.nominal, f"{key}.nominal")
+        validate_arm(fol.actual, f"{key}.actual")
         _vector(f"{key}.q0", fol.q0, n)
         _vector(f"{key}.v0", fol.v0, n)
-        if not isinstance(fol.disturbance, list) or len(fol.disturbance) != n:
-            raise ScenarioError(
-                f"{key}.disturbance: expected one list of sinusoids per joint ({n})"
-            )
-        for j, terms in enumerate(fol.disturbance):
-            for k, term in enumerate(terms):
-                tk = f"{key}.disturbance[{j}][{k}]"
-                _finite(f"{tk}.amplitude", term.amplitude)
-                _finite(f"{tk}.frequency", term.frequency)
-                _finite(f"{tk}.phase", term.phase)
+        validate_disturbance(fol.disturbance, n, f"{key}.disturbance")
 
     obs = scenario.observer
-    if isinstance(obs.order, bool) or not isinstance(obs.order, int) or obs.order < 1:
+    if obs.order < 1:
         raise ScenarioError(f"observer.order: expected an integer >= 1, got {obs.order!r}")
     if obs.gain_matrices:
         if len(obs.gain_matrices) != obs.order:
@@ -321,7 +429,7 @@ def validate(scenario: Scenario) -> Scenario:
                 _vector(f"observer.gain_matrices[{j}][{r}]", row, n)
     else:
         _vector("observer.gains", obs.gains, obs.order)
-    _finite("observer.period", obs.period, low=0.0)
+    validate_observer_period(obs.period)
     from drake_el import laws
 
     try:
@@ -329,36 +437,13 @@ def validate(scenario: Scenario) -> Scenario:
     except ValueError as e:
         raise ScenarioError(f"observer.{e}") from None
 
-    ctl = scenario.controller
-    _finite("controller.kappa", ctl.kappa, low=0.0, low_open=True)
-    _finite("controller.k1", ctl.k1, low=0.0, low_open=True)
-    _finite("controller.k2", ctl.k2, low=0.0, low_open=True)
-    _choice("controller.switching", ctl.switching, SWITCHING_KINDS)
-    _finite("controller.boundary_layer", ctl.boundary_layer, low=0.0, low_open=True)
-
-    trg = scenario.trigger
-    _choice("trigger.mode", trg.mode, TRIGGER_MODES)
-    _finite("trigger.sigma", trg.sigma, low=0.0, high=1.0, low_open=True, high_open=True)
-    _finite("trigger.a", trg.a, low=0.0, low_open=True)
-    # c = 0 (a constant threshold) lies outside the letter (0 < c < 1) but is
-    # allowed as a study variant; checks.py reports it.
-    _finite("trigger.c", trg.c, low=0.0, high=1.0, high_open=True)
-    _finite("trigger.min_interval", trg.min_interval, low=0.0)
-    _finite("trigger.period", trg.period, low=0.0, low_open=True)
-    if (
-        isinstance(trg.zeno_events, bool)
-        or not isinstance(trg.zeno_events, int)
-        or trg.zeno_events < 2
-    ):
-        raise ScenarioError(
-            f"trigger.zeno_events: expected an integer >= 2, got {trg.zeno_events!r}"
-        )
-    _finite("trigger.zeno_window", trg.zeno_window, low=0.0, low_open=True)
+    validate_controller(scenario.controller)
+    validate_trigger(scenario.trigger)
 
     sim = scenario.simulation
     _finite("simulation.accuracy", sim.accuracy, low=0.0, high=0.1, low_open=True)
     _finite("simulation.max_step", sim.max_step, low=0.0, low_open=True)
-    _finite("simulation.log_period", sim.log_period, low=0.0, low_open=True)
+    _finite("simulation.log_period", sim.log_period, low=MIN_LOG_PERIOD)
     _choice("simulation.integrator", sim.integrator, INTEGRATORS)
     _finite("simulation.divergence_bound", sim.divergence_bound, low=0.0, low_open=True)
     _finite("simulation.max_steps_per_second", sim.max_steps_per_second, low=1.0)
@@ -385,13 +470,31 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
 
     if filename is None and data is None:
         return validate(Scenario())
-    where = str(filename) if filename is not None else "<yaml>"
+    if filename is not None and data is not None:
+        raise ScenarioError("load_scenario: give a file name or YAML data, not both")
     if filename is not None:
+        if not isinstance(filename, (str, Path)):
+            raise ScenarioError(
+                f"scenario: expected a file name (str or Path), got {type(filename).__name__}"
+            )
+        where = str(filename)
         path = Path(filename)
+        if path.is_dir():
+            raise ScenarioError(f"{where}: is a directory, not a scenario file")
         if not path.is_file():
             raise ScenarioError(f"{where}: no such scenario file")
-        data = path.read_text()
-    _check_yaml_types(where, data)
+        try:
+            data = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise ScenarioError(f"{where}: not a text (UTF-8) file") from None
+        except OSError as e:
+            raise ScenarioError(f"{where}: cannot be read: {e.strerror or e}") from None
+    else:
+        where = "<yaml>"
+        if not isinstance(data, str):
+            raise ScenarioError(f"data: expected YAML text (str), got {type(data).__name__}")
+    if _check_yaml_types(where, data) is None:  # empty, or comments only
+        return validate(Scenario())
     try:
         scenario = yaml_load_typed(schema=Scenario, data=data, defaults=Scenario())
     except Exception as e:  # yaml_load_typed raises RuntimeError / yaml errors
@@ -414,7 +517,17 @@ def _yaml12_float_loader():
     import yaml
 
     class Loader(yaml.SafeLoader):
-        pass
+        def construct_mapping(self, node, deep=False):
+            seen = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=deep)
+                if key in seen:
+                    line = key_node.start_mark.line + 1
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"duplicate key {key!r} (line {line})", key_node.start_mark
+                    )
+                seen.add(key)
+            return super().construct_mapping(node, deep=deep)
 
     Loader.yaml_implicit_resolvers = {
         k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
@@ -435,9 +548,10 @@ def _yaml12_float_loader():
     return Loader
 
 
-def _check_yaml_types(where: str, text: str) -> None:
+def _check_yaml_types(where: str, text: str):
     """Walks the raw YAML against the dataclass schema so that a wrong type
-    is reported with its dotted key (yaml_load_typed's messages lack it)."""
+    is reported with its dotted key (yaml_load_typed's messages lack it).
+    Returns the raw document (None when it is empty)."""
     import typing
 
     import yaml
@@ -447,7 +561,7 @@ def _check_yaml_types(where: str, text: str) -> None:
     except yaml.YAMLError as e:
         raise ScenarioError(f"{where}: not valid YAML: {' '.join(str(e).split())}") from None
     if raw is None:
-        return
+        return None
 
     def walk(tp, value, key):
         origin = typing.get_origin(tp)
@@ -478,22 +592,41 @@ def _check_yaml_types(where: str, text: str) -> None:
                 raise ScenarioError(f"{key}: expected a string, got {value!r}")
 
     walk(Scenario, raw, "")
+    return raw
+
+
+def _plain_value(value):
+    """numpy arrays and scalars and tuples as the lists and Python numbers
+    the dataclasses hold (for :func:`replace`)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, tuple):
+        value = list(value)
+    if isinstance(value, list):
+        return [_plain_value(v) for v in value]
+    return value
 
 
 def replace(scenario: Scenario, **changes) -> Scenario:
     """A deep copy of ``scenario`` with dotted-key changes, e.g.
-    ``replace(s, **{"trigger.mode": "periodic"})``; the result is validated."""
+    ``replace(s, **{"trigger.mode": "periodic"})``; the result is validated.
+    numpy values and tuples are taken as the lists and numbers they hold."""
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
     out = copy.deepcopy(scenario)
     for dotted, value in changes.items():
         obj = out
         parts = dotted.split(".")
-        for p in parts[:-1]:
-            obj = getattr(obj, p)
-        if not dataclasses.is_dataclass(obj) or parts[-1] not in {
-            f.name for f in dataclasses.fields(obj)
-        }:
-            raise ScenarioError(f"{dotted}: no such scenario key")
-        setattr(obj, parts[-1], value)
+        for depth, p in enumerate(parts):
+            if not dataclasses.is_dataclass(obj) or p not in {
+                f.name for f in dataclasses.fields(obj)
+            }:
+                raise ScenarioError(f"{dotted}: no such scenario key")
+            if depth < len(parts) - 1:
+                obj = getattr(obj, p)
+        setattr(obj, parts[-1], _plain_value(value))
     return validate(out)
 
 

@@ -139,9 +139,10 @@ def _stall_monitor(max_steps_per_second: float, window: int = 1000):
             raise StallError(
                 f"stalled: {window} integrator steps advanced time by only {t - last['t']:.3g} s "
                 f"at t = {t:.6g} s (more than simulation.max_steps_per_second = "
-                f"{max_steps_per_second:g}); a discontinuous law evaluated continuously "
-                "(sign in continuous mode) chatters at the integrator's resolution: use "
-                "controller.switching: saturation"
+                f"{max_steps_per_second:g}): a discontinuous law evaluated continuously "
+                "(sign in continuous mode) chatters at the integrator's resolution (use "
+                "controller.switching: saturation), or the periods (trigger.period, "
+                "observer.period, simulation.log_period) ask for more steps than that"
             )
         last["steps"], last["t"] = 0, t
         return None
@@ -159,12 +160,23 @@ def run(
     """Builds and simulates ``scenario`` to ``t_final`` (default: the
     scenario's). Never raises on Zeno, divergence or Ctrl-C: the Result says
     how the run ended."""
-    validate(scenario)
-    t_end = scenario.t_final if t_final is None else float(t_final)
-    if not (math.isfinite(t_end) and t_end > 0):
-        from drake_el.errors import ScenarioError
+    from drake_el.errors import ScenarioError
 
-        raise ScenarioError(f"t_final: must be a finite number > 0, got {t_final!r}")
+    validate(scenario)
+
+    def positive(name, value):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+            raise ScenarioError(f"{name}: expected a number, got {value!r}")
+        if not (math.isfinite(value) and value > 0):
+            raise ScenarioError(f"{name}: must be a finite number > 0, got {value!r}")
+        return float(value)
+
+    t_end = scenario.t_final if t_final is None else positive("t_final", t_final)
+    chunk = positive("chunk", chunk)
+    if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
+        raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
+    if progress is not None and not callable(progress):
+        raise ScenarioError(f"progress: expected a callable, got {progress!r}")
     built = build_diagram(scenario)
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()

@@ -1,5 +1,7 @@
 """The whole diagram: names, wiring, short runs, Zeno detection."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -163,3 +165,25 @@ def test_chattering_continuous_sign_is_stopped_as_stalled():
     r = run(s, t_final=1.0)
     assert not r.complete and r.stop_kind == "stalled"
     assert "saturation" in r.reason
+
+
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [
+        ({"t_final": "abc"}, "t_final: expected a number"),
+        ({"t_final": [0.1]}, "t_final: expected a number"),
+        ({"t_final": True}, "t_final: expected a number"),
+        ({"t_final": -1.0}, "t_final: must be a finite number > 0"),
+        ({"chunk": -0.1}, "chunk: must be a finite number > 0"),
+        ({"chunk": float("nan")}, "chunk: must be a finite number > 0"),
+        ({"chunk": 0}, "chunk: must be a finite number > 0"),
+        ({"chunk": 1e-9}, "chunk: must be >= 0.0001 s"),
+        ({"chunk": "x"}, "chunk: expected a number"),
+        ({"progress": 3}, "progress: expected a callable"),
+    ],
+)
+def test_run_checks_its_arguments(kwargs, fragment):
+    from drake_el.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=re.escape(fragment)):
+        run(LETTER, **kwargs)

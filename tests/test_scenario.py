@@ -1,11 +1,13 @@
 """Scenario loading and validation: every bad value gets a one-line error
 that names its key."""
 
+import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace
+from drake_el.scenario import FollowerConfig, Scenario, ScenarioError, load_scenario, replace
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -42,7 +44,34 @@ def test_shipped_scenarios_load(name):
         ("observer: {period: -1}", "observer.period"),
         ("simulation: {accuracy: 0}", "simulation.accuracy"),
         ("simulation: {integrator: euler}", "simulation.integrator"),
-        ("leader: {amplitude: [1.0]}", "leader.frequency"),
+        ("leader: {amplitude: [1.0]}", "leader.amplitude: the arms are two-link arms"),
+        ("leader: {amplitude: [1.0, 1.0, 1.0]}", "expected 2 joints, got 3"),
+        ("leader: {frequency: [1.0]}", "leader.frequency: expected 2 values"),
+        ("trigger: {zeno_events: 1000000000000}", "trigger.zeno_events"),
+        ("trigger: {period: 1.0e-12}", "trigger.period"),
+        ("observer: {period: 1.0e-300}", "observer.period: 1e-300 is neither 0 nor >= 1e-05"),
+        ("simulation: {log_period: 1.0e-9}", "simulation.log_period"),
+        ("graph: {pinning: [1.0e-300, 0, 1, 0]}", "graph.pinning[0]: weight 1e-300"),
+        (
+            "graph: {adjacency: [[0, 0, 0, 1.0e+308], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]}",
+            "graph.adjacency[0][3]",
+        ),
+        (
+            "followers: [{nominal: {lengths: [1.0e-200, 1.0e-200]}}]\n"
+            "graph: {adjacency: [[0]], pinning: [1]}",
+            "followers[0].nominal.lengths[0]",
+        ),
+        (
+            "followers: [{nominal: {masses: [1.0e+300, 1.0e+300]}}]\n"
+            "graph: {adjacency: [[0]], pinning: [1]}",
+            "followers[0].nominal.masses[0]",
+        ),
+        (
+            "followers: [{actual: {gravity: -9.81}}]\ngraph: {adjacency: [[0]], pinning: [1]}",
+            "followers[0].actual.gravity",
+        ),
+        ("t_final: 0.1\nt_final: 0.2", "duplicate key 't_final'"),
+        ("trigger: {a: 1.0, a: 2.0}", "duplicate key 'a'"),
         ("graph: {pinning: [1, 0, 1]}", "graph"),
         ("graph: {pinning: [0, 0, 0, 0]}", "cannot reach follower(s) 1, 2, 3, 4"),
         ("graph: {adjacency: [[0, 1], [1, 0]]}", "graph.adjacency"),
@@ -113,3 +142,73 @@ def test_gain_matrices_override_scalars():
 
     K = observer_gains(s)
     assert K[0][1, 1] == 10 and K[1][1, 1] == 25
+
+
+@pytest.mark.parametrize("text", ["", "# only a comment\n", "\n\n"])
+def test_an_empty_scenario_is_the_letter(text, tmp_path):
+    assert load_scenario(data=text) == Scenario()
+    path = tmp_path / "empty.yaml"
+    path.write_text(text)
+    assert load_scenario(path) == Scenario()
+
+
+def test_unreadable_scenario_files(tmp_path):
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"\xff\xfe\x00garbage\x80")
+    with pytest.raises(ScenarioError, match="binary.yaml: not a text \\(UTF-8\\) file"):
+        load_scenario(binary)
+    with pytest.raises(ScenarioError, match="is a directory"):
+        load_scenario(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [
+        ({"filename": 123}, "scenario: expected a file name"),
+        ({"data": 123}, "data: expected YAML text"),
+        ({"filename": "x.yaml", "data": "t_final: 1"}, "not both"),
+    ],
+)
+def test_load_scenario_checks_its_arguments(kwargs, fragment):
+    with pytest.raises(ScenarioError, match=fragment):
+        load_scenario(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "changes, fragment",
+    [
+        ({"nonexistent.x": 1}, "nonexistent.x: no such scenario key"),
+        ({"followers.0.q0": [0, 0]}, "followers.0.q0: no such scenario key"),
+        ({"graph": None}, "graph: expected a GraphConfig, got None"),
+        ({"controller": None}, "controller: expected a ControllerConfig"),
+        ({"followers": "abcd"}, "followers: expected a list"),
+        ({"followers": [None] * 4}, "followers[0]: expected a FollowerConfig"),
+        ({"observer.gain_matrices": [[[20, 0], [0, 20]], 5, 5]}, "observer.gain_matrices[1]"),
+        (
+            {"followers": [FollowerConfig(disturbance=[[1.0], [2.0]])] * 4},
+            "followers[0].disturbance[0][0]: expected a Sinusoid",
+        ),
+        ({"t_final": "abc"}, "t_final: expected a number"),
+        ({"t_final": True}, "t_final: expected a number"),
+    ],
+)
+def test_replace_refuses_bad_values_with_their_key(changes, fragment):
+    with pytest.raises(ScenarioError, match=re.escape(fragment)):
+        replace(Scenario(), **changes)
+
+
+def test_replace_takes_numpy_values_and_tuples():
+    s = replace(
+        Scenario(),
+        **{
+            "leader.amplitude": np.array([1.0, 2.0]),
+            "leader.offset": (0.5, 0.5),
+            "t_final": np.float32(0.5),
+            "observer.order": np.int64(2),
+            "observer.gains": np.array([20.0, 100.0]),
+        },
+    )
+    assert s.leader.amplitude == [1.0, 2.0] and type(s.leader.amplitude[0]) is float
+    assert s.leader.offset == [0.5, 0.5]
+    assert s.t_final == 0.5 and type(s.t_final) is float
+    assert s.observer.order == 2 and type(s.observer.order) is int

@@ -1,6 +1,8 @@
 """Each LeafSystem (and small Diagram) on its own: fixed inputs, outputs,
 forced updates, witness values, and events in tiny diagrams."""
 
+import re
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -477,3 +479,83 @@ def _declared_ports(system) -> tuple[list[str], list[str]]:
 def test_port_diagrams_list_the_declared_ports_in_order(make):
     system = make()
     assert _documented_ports(type(system)) == _declared_ports(system)
+
+
+@pytest.mark.parametrize(
+    "make, fragment",
+    [
+        (lambda: make_controller(sigma=5.0), "trigger.sigma"),
+        (lambda: make_controller(min_interval=-1.0), "trigger.min_interval"),
+        (lambda: make_controller(period=0.0), "trigger.period"),
+        (lambda: make_controller(zeno_events=0), "trigger.zeno_events"),
+        (lambda: make_controller(zeno_events=-3), "trigger.zeno_events"),
+        (lambda: make_controller(zeno_window=float("nan")), "trigger.zeno_window"),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(kappa=float("nan")), TriggerConfig(), 18.0
+            ),
+            "controller.kappa",
+        ),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(k1=-5.0), TriggerConfig(), 18.0
+            ),
+            "controller.k1",
+        ),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                MODEL,
+                ControllerConfig(switching="saturation", boundary_layer=0.0),
+                TriggerConfig(),
+                18.0,
+            ),
+            "controller.boundary_layer",
+        ),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(), TriggerConfig(), "18"
+            ),
+            "trigger_gain",
+        ),
+        (
+            lambda: HighOrderDisturbanceObserver(MODEL, GAINS, 0.001, initial_velocity=np.zeros(3)),
+            "initial_velocity",
+        ),
+        (
+            lambda: HighOrderDisturbanceObserver(
+                MODEL, GAINS, 0.001, initial_velocity=[float("nan"), 0.0]
+            ),
+            "initial_velocity",
+        ),
+        (lambda: HighOrderDisturbanceObserver(MODEL, GAINS, "0.001"), "period"),
+        (lambda: HighOrderDisturbanceObserver(MODEL, GAINS, 1e-300), "period"),
+        (lambda: LeaderTrajectory(LeaderConfig(amplitude=[1.0, 1.0, 1.0])), "leader.amplitude"),
+        (
+            lambda: LeaderTrajectory(LeaderConfig(amplitude=[float("nan"), 1.0])),
+            "leader.amplitude[0]",
+        ),
+        (
+            lambda: ExternalDisturbance([[Sinusoid(amplitude=float("nan"))], []]),
+            "terms[0][0].amplitude",
+        ),
+        (
+            lambda: ExternalDisturbance([[Sinusoid(frequency=float("inf"))], []]),
+            "terms[0][0].frequency",
+        ),
+        (lambda: ExternalDisturbance([]), "terms"),
+        (lambda: GraphMux(CommunicationGraph([[0]], [1]), 0), "n: expected the number of joints"),
+        (lambda: GraphMux(CommunicationGraph([[0]], [1]), -1), "n: expected"),
+        (lambda: GraphMux([[0]], 2), "graph: expected a CommunicationGraph"),
+        (
+            lambda: arms.make_two_link_arm(ArmParameters(masses=[-1.0, 1.0])),
+            "params.masses[0]",
+        ),
+        (lambda: arms.TwoLinkNominalModel(ArmParameters(lengths=[0.0, 1.0])), "params.lengths"),
+    ],
+)
+def test_constructors_refuse_bad_arguments_in_one_line(make, fragment):
+    """Never a crash of the process (Drake's asserts abort it) nor a silent
+    NaN: a ValueError naming the argument."""
+    with pytest.raises(ValueError, match=re.escape(fragment)) as info:
+        make()
+    assert "\n" not in str(info.value)

@@ -11,7 +11,12 @@ from pydrake.systems.framework import (
 
 from drake_el import laws
 from drake_el.errors import ZenoError
-from drake_el.scenario import SWITCHING_KINDS, TRIGGER_MODES, ControllerConfig, TriggerConfig
+from drake_el.scenario import (
+    ControllerConfig,
+    TriggerConfig,
+    validate_controller,
+    validate_trigger,
+)
 
 
 def zeno_detection_possible(trigger: TriggerConfig) -> bool:
@@ -85,18 +90,16 @@ class EventTriggeredSlidingModeController(LeafSystem):
         label: str = "controller",
     ):
         super().__init__()
-        if not (np.isfinite(trigger_gain) and trigger_gain > 0):
+        # The scenario's own checks (one place), for a controller built by hand.
+        validate_controller(controller)
+        validate_trigger(trigger)
+        if (
+            isinstance(trigger_gain, bool)
+            or not isinstance(trigger_gain, (int, float, np.floating))
+            or not (np.isfinite(trigger_gain) and trigger_gain > 0)
+        ):
             raise ValueError(
                 f"trigger_gain: ||WH|| / k_m must be finite and > 0, got {trigger_gain!r}"
-            )
-        if trigger.mode not in TRIGGER_MODES:
-            raise ValueError(
-                f"trigger.mode: {trigger.mode!r} is not one of {', '.join(TRIGGER_MODES)}"
-            )
-        if controller.switching not in SWITCHING_KINDS:
-            raise ValueError(
-                f"controller.switching: {controller.switching!r} is not one of "
-                f"{', '.join(SWITCHING_KINDS)}"
             )
         n = model.num_joints
         self._n = n

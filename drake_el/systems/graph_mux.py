@@ -30,6 +30,10 @@ class GraphMux(Diagram):
 
     def __init__(self, graph: CommunicationGraph, n: int, name: str = "graph"):
         super().__init__()
+        if not isinstance(graph, CommunicationGraph):
+            raise ValueError(f"graph: expected a CommunicationGraph, got {graph!r}")
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"n: expected the number of joints, an integer >= 1, got {n!r}")
         N = graph.num_followers
         builder = DiagramBuilder()
         mux = builder.AddNamedSystem("mux", Multiplexer([2 * n] * N + [n, n]))

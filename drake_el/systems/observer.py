@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_el import laws
+from drake_el.scenario import validate_observer_period
 
 
 class HighOrderDisturbanceObserver(LeafSystem):
@@ -58,13 +59,16 @@ class HighOrderDisturbanceObserver(LeafSystem):
         m = len(gains)
         self._model = model
         self._gains = laws.checked_observer_gains(gains, n)
-        if not (np.isfinite(period) and period >= 0):
-            raise ValueError(f"period: must be a finite number >= 0, got {period!r}")
+        period = validate_observer_period(period, "period")  # the scenario's rule
         self._n, self._m = n, m
         self._period = float(period)
         # [Phi Gv Ga] applied to [z; v; f + g u] in one product (eq. (5)).
         self._affine_matrix = laws.observer_update_matrix(self._gains, self._period)
         v0 = np.zeros(n) if initial_velocity is None else np.asarray(initial_velocity, float)
+        if v0.shape != (n,) or not np.all(np.isfinite(v0)):
+            raise ValueError(
+                f"initial_velocity: expected {n} finite numbers, got {initial_velocity!r}"
+            )
         z0 = laws.observer_initial_state(v0, self._gains)
 
         self._state_input = self.DeclareVectorInputPort("state", 2 * n)

@@ -5,7 +5,7 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Sine
 
-from drake_el.scenario import LeaderConfig, Sinusoid
+from drake_el.scenario import LeaderConfig, Sinusoid, validate_disturbance, validate_leader
 
 
 class LeaderTrajectory(Diagram):
@@ -23,6 +23,7 @@ class LeaderTrajectory(Diagram):
 
     def __init__(self, config: LeaderConfig, name: str = "leader"):
         super().__init__()
+        validate_leader(config)  # Drake's Sine aborts the process on mismatched sizes
         builder = DiagramBuilder()
         n = len(config.amplitude)
         sine = builder.AddNamedSystem(
@@ -58,6 +59,9 @@ class ExternalDisturbance(Diagram):
 
     def __init__(self, terms: list[list[Sinusoid]], name: str = "disturbance"):
         super().__init__()
+        if not isinstance(terms, list) or not terms:
+            raise ValueError(f"terms: expected one list of sinusoids per joint, got {terms!r}")
+        validate_disturbance(terms, len(terms), "terms")
         builder = DiagramBuilder()
         n = len(terms)
         flat = [(j, s) for j, joint in enumerate(terms) for s in joint]
