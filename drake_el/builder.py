@@ -106,15 +106,19 @@ def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagra
     builder = DiagramBuilder()
     leader = builder.AddSystem(LeaderTrajectory(scenario.leader, name="leader"))
     mux = builder.AddSystem(GraphMux(graph, n, name="graph"))
-    builder.Connect(leader.GetOutputPort("position"), mux.GetInputPort("leader_position"))
-    builder.Connect(leader.GetOutputPort("velocity"), mux.GetInputPort("leader_velocity"))
+    builder.Connect(leader.get_position_output_port(), mux.get_leader_position_input_port())
+    builder.Connect(leader.get_velocity_output_port(), mux.get_leader_velocity_input_port())
+    leader_ports = {
+        "position": leader.get_position_output_port(),
+        "velocity": leader.get_velocity_output_port(),
+    }
     leader_loggers = {
         "signals": _add_signal_logger(
-            builder, "leader", [leader.GetOutputPort(port) for port in LEADER_LOG], log_period
+            builder, "leader", [leader_ports[key] for key in LEADER_LOG], log_period
         )
     }
-    for port in LEADER_LOG:
-        builder.ExportOutput(leader.GetOutputPort(port), f"leader/{port}")
+    for key in LEADER_LOG:
+        builder.ExportOutput(leader_ports[key], f"leader/{key}")
 
     followers = []
     for i, fc in enumerate(scenario.followers):
@@ -147,14 +151,14 @@ def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagra
         # tau*_i enters as an applied generalized force (the plant adds both).
         builder.Connect(u, plant.get_actuation_input_port())
         builder.Connect(
-            disturbance.GetOutputPort("tau_star"), plant.get_applied_generalized_force_input_port()
+            disturbance.get_tau_star_output_port(), plant.get_applied_generalized_force_input_port()
         )
-        builder.Connect(state, mux.GetInputPort(f"{name}/state"))
+        builder.Connect(state, mux.get_state_input_port(i))
         builder.Connect(state, observer.get_state_input_port())
         builder.Connect(u, observer.get_control_input_port())
         builder.Connect(state, controller.get_state_input_port())
         builder.Connect(
-            mux.GetOutputPort(f"{name}/local_differences"),
+            mux.get_local_differences_output_port(i),
             controller.get_local_differences_input_port(),
         )
         tau_hat = observer.get_disturbance_estimate_output_port()

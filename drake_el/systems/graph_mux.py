@@ -49,3 +49,23 @@ class GraphMux(Diagram):
         builder.BuildInto(self)
         self.set_name(name)
         self.graph = graph
+        self._state_inputs = [self.GetInputPort(f"follower{i + 1}/state") for i in range(N)]
+        self._local_outputs = [
+            self.GetOutputPort(f"follower{i + 1}/local_differences") for i in range(N)
+        ]
+        self._leader_position_input = self.GetInputPort("leader_position")
+        self._leader_velocity_input = self.GetInputPort("leader_velocity")
+
+    def get_state_input_port(self, follower: int):
+        """x_i of follower ``follower`` (0-based)."""
+        return self._state_inputs[follower]
+
+    def get_local_differences_output_port(self, follower: int):
+        """[x_i1r; x_i2r] of eq. (7) for follower ``follower`` (0-based)."""
+        return self._local_outputs[follower]
+
+    def get_leader_position_input_port(self):
+        return self._leader_position_input
+
+    def get_leader_velocity_input_port(self):
+        return self._leader_velocity_input

@@ -45,6 +45,18 @@ class LeaderTrajectory(Diagram):
         builder.ExportOutput(sine.get_output_port(2), "acceleration")
         builder.BuildInto(self)
         self.set_name(name)
+        self._position_output = self.GetOutputPort("position")
+        self._velocity_output = self.GetOutputPort("velocity")
+        self._acceleration_output = self.GetOutputPort("acceleration")
+
+    def get_position_output_port(self):
+        return self._position_output
+
+    def get_velocity_output_port(self):
+        return self._velocity_output
+
+    def get_acceleration_output_port(self):
+        return self._acceleration_output
 
 
 class ExternalDisturbance(Diagram):
@@ -85,6 +97,10 @@ class ExternalDisturbance(Diagram):
             builder.ExportOutput(zero.get_output_port(), "tau_star")
         builder.BuildInto(self)
         self.set_name(name)
+        self._tau_star_output = self.GetOutputPort("tau_star")
+
+    def get_tau_star_output_port(self):
+        return self._tau_star_output
 
 
 def disturbance_value(terms: list[list[Sinusoid]], t: np.ndarray) -> np.ndarray:
