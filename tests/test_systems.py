@@ -258,11 +258,12 @@ def test_controller_continuous_mode_has_no_hold():
     ctl, ctx = make_controller(mode="continuous", switching="saturation")
     local, tau_hat = (0.2, -0.1, 0.3, 0.4), (0.05, -0.02)
     fix_controller_inputs(ctl, ctx, X, local, tau_hat)
-    current, _ = expected_terms(X, local, tau_hat, "saturation")
-    np.testing.assert_allclose(
-        ctl.get_control_output_port().Eval(ctx),
-        laws.control_from_held_terms(current, 0.1, 0.9, 1.2),
-    )
+    # Eq. (11) written out on the current values, sat(s / 0.05) for sign(s).
+    q, v = X[:2], X[2:]
+    s = np.array([0.3 + 0.1 * 0.2, 0.4 - 0.1 * 0.1])
+    sat = np.clip(s / 0.05, -1.0, 1.0)
+    u = MODEL.mass_matrix(q) @ (-0.1 * v - 0.9 * s - 1.2 * sat - MODEL.f(q, v) - np.array(tau_hat))
+    np.testing.assert_allclose(ctl.get_control_output_port().Eval(ctx), u, rtol=1e-12)
     assert ctl.GetWitnessFunctions(ctx) == []
 
 
