@@ -256,12 +256,14 @@ def test_controller_state_groups_by_name():
 
 def test_controller_continuous_mode_has_no_hold():
     ctl, ctx = make_controller(mode="continuous", switching="saturation")
-    local, tau_hat = (0.2, -0.1, 0.3, 0.4), (0.05, -0.02)
+    # s inside the boundary layer on joint 1 (sat = 0.6), outside on joint 2
+    local, tau_hat = (0.2, -0.1, 0.01, -0.09), (0.05, -0.02)
     fix_controller_inputs(ctl, ctx, X, local, tau_hat)
     # Eq. (11) written out on the current values, sat(s / 0.05) for sign(s).
     q, v = X[:2], X[2:]
-    s = np.array([0.3 + 0.1 * 0.2, 0.4 - 0.1 * 0.1])
+    s = np.array([0.01 + 0.1 * 0.2, -0.09 - 0.1 * 0.1])
     sat = np.clip(s / 0.05, -1.0, 1.0)
+    np.testing.assert_allclose(sat, [0.6, -1.0])
     u = MODEL.mass_matrix(q) @ (-0.1 * v - 0.9 * s - 1.2 * sat - MODEL.f(q, v) - np.array(tau_hat))
     np.testing.assert_allclose(ctl.get_control_output_port().Eval(ctx), u, rtol=1e-12)
     assert ctl.GetWitnessFunctions(ctx) == []
