@@ -8,9 +8,14 @@ report it); 130 interrupted.
 """
 
 import argparse
+import contextlib
+import importlib
 import json
 import math
+import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -38,6 +43,26 @@ def _positive_time(text: str) -> float:
     return value
 
 
+MAX_DEPTH_RANGE = (0, 100)  # Graphviz nesting; the diagram is 3 levels deep
+
+
+def _max_depth(text: str) -> int:
+    lo, hi = MAX_DEPTH_RANGE
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if not lo <= value <= hi:
+        raise argparse.ArgumentTypeError(f"must be an integer from {lo} to {hi}, got {value}")
+    return value
+
+
+def _output_dir(text: str) -> Path:
+    if not text:  # Path("") is the current folder: refuse rather than write there
+        raise argparse.ArgumentTypeError("expected a folder path, got an empty string")
+    return Path(text)
+
+
 def _jobs(text: str) -> int:
     try:
         value = int(text)
@@ -59,12 +84,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("simulate", help="simulate one scenario into a results folder")
     scenario_arg(sp)
-    sp.add_argument("--output", required=True, type=Path)
+    sp.add_argument("--output", required=True, type=_output_dir)
     sp.add_argument("--t-final", type=_positive_time, default=None)
     sp.add_argument("--no-figures", action="store_true")
 
     sp = sub.add_parser("reproduce", help="the letter's simulation, HODO orders 1-3, report.md")
-    sp.add_argument("--output", required=True, type=Path)
+    sp.add_argument("--output", required=True, type=_output_dir)
     sp.add_argument("--t-final", type=_positive_time, default=None)
     sp.add_argument("--scenario", default=None, help="base scenario YAML (default: the letter's)")
     sp.add_argument(
@@ -76,8 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("diagram", help="export the diagram as Graphviz")
     scenario_arg(sp)
-    sp.add_argument("--output", required=True, type=Path)
-    sp.add_argument("--max-depth", type=int, default=1)
+    sp.add_argument("--output", required=True, type=_output_dir)
+    sp.add_argument(
+        "--max-depth",
+        type=_max_depth,
+        default=1,
+        help=f"Graphviz nesting depth, {MAX_DEPTH_RANGE[0]}..{MAX_DEPTH_RANGE[1]} (default 1)",
+    )
 
     sp = sub.add_parser("check", help="the letter's conditions for a scenario")
     scenario_arg(sp)
@@ -85,7 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("compare", help="the trigger variants on one scenario")
     scenario_arg(sp)
-    sp.add_argument("--output", required=True, type=Path)
+    sp.add_argument("--output", required=True, type=_output_dir)
     sp.add_argument("--t-final", type=_positive_time, default=None)
     sp.add_argument("--jobs", type=_jobs, default=None)
     return p
@@ -109,13 +139,69 @@ def _warn_checks(checks: dict) -> None:
         print(f"warning: {line}", file=sys.stderr)
 
 
+def _interrupted(error: BaseException) -> bool:
+    """True for Ctrl-C, and for an error raised because of one: a
+    KeyboardInterrupt inside a C++ module's initialisation (pybind11, as in
+    pydrake) comes out as ImportError("initialization failed") whose
+    __cause__ is the KeyboardInterrupt."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
+
+
+@contextlib.contextmanager
+def _interrupts_deferred():
+    """Holds a Ctrl-C until the block ends, then raises KeyboardInterrupt.
+    Only where Python's own handler is installed (the main thread, SIGINT
+    not ignored): otherwise the block runs as it is."""
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
+        yield
+        return
+    received = []
+    signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if received:
+        raise KeyboardInterrupt
+
+
+# The modules whose import loads pydrake's C++ libraries (drake_el imports
+# them lazily, where they are used).
+DRAKE_MODULES = (
+    "drake_el.errors",
+    "pydrake.common.yaml",
+    "pydrake.math",
+    "pydrake.multibody.plant",
+    "pydrake.multibody.tree",
+    "drake_el.simulate",
+)
+
+
+def _load_libraries() -> None:
+    """Imports pydrake with Ctrl-C held: a KeyboardInterrupt inside its
+    module initialisation would be an ImportError, a multi-line log from
+    pydrake, and a half-initialised pydrake."""
+    with _interrupts_deferred():
+        for name in DRAKE_MODULES:
+            importlib.import_module(name)
+
+
 def _mark_failed(outdir: Path, error: BaseException) -> None:
     """After a failure, the results folder says so (complete: false)."""
     from drake_el.files import write_json
 
     reason = (
         "interrupted by the user (Ctrl-C)"
-        if isinstance(error, KeyboardInterrupt)
+        if _interrupted(error)
         else (f"failed: {type(error).__name__}: {' '.join(str(error).split())}")
     )
     try:
@@ -124,16 +210,32 @@ def _mark_failed(outdir: Path, error: BaseException) -> None:
         pass
 
 
+def _file_identity(path: Path):
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_mtime_ns)
+
+
 def _guarded(fn):
-    """Runs a command; if it fails after creating its folder, marks it."""
+    """Runs a command; if it fails after starting to write its folder, marks
+    the folder incomplete. A command starts a folder with
+    results.mark_started, which replaces summary.json (a new file: atomic
+    rename); a summary.json still the same file as before the command ran
+    belongs to an earlier run, which a refused input must not touch."""
 
     def wrapper(args):
+        out = getattr(args, "output", None)
+        summary = Path(out) / "summary.json" if out is not None else None
+        before = _file_identity(summary) if summary is not None else None
         try:
             return fn(args)
         except BaseException as e:
-            out = getattr(args, "output", None)
-            if out is not None and (Path(out) / "summary.json").exists():
-                _mark_failed(Path(out), e)
+            if summary is not None:
+                after = _file_identity(summary)
+                if after is not None and after != before:
+                    _mark_failed(Path(out), e)
             raise
 
     return wrapper
@@ -227,8 +329,6 @@ def cmd_diagram(args) -> int:
     from drake_el.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    if args.max_depth < 0:
-        raise UsageError("--max-depth: must be >= 0")
     args.output.mkdir(parents=True, exist_ok=True)
     files = write_diagram(args.output, build_diagram(scenario).diagram, args.max_depth)
     print(f"wrote {', '.join(files)} in {args.output}")
@@ -269,17 +369,21 @@ COMMANDS = {
 }
 
 
-def main(argv=None) -> int:
-    from drake_el.errors import GraphError, ScenarioError
+def _bad_input_errors() -> tuple:
+    try:
+        from drake_el.errors import GraphError, ScenarioError
+    except ImportError:  # not loaded: neither can have been raised
+        return ()
+    return (ScenarioError, GraphError)
 
+
+def main(argv=None) -> int:
     try:
         args = build_parser().parse_args(argv)
+        _load_libraries()
         return COMMANDS[args.command](args)
     except UsageError as e:
         print(str(e), file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except (ScenarioError, GraphError) as e:
-        print(f"drake-el: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("drake-el: interrupted", file=sys.stderr)
@@ -287,7 +391,14 @@ def main(argv=None) -> int:
     except OSError as e:
         print(f"drake-el: {e.strerror or e}: {e.filename or ''}".rstrip(": "), file=sys.stderr)
         return EXIT_BAD_INPUT
-    except Exception as e:  # a bug: one line, and the folder is marked incomplete
+    except Exception as e:
+        if _interrupted(e):  # e.g. Ctrl-C inside a C++ module's initialisation
+            print("drake-el: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        if isinstance(e, _bad_input_errors()):
+            print(f"drake-el: {e}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        # a bug: one line, and the folder is marked incomplete
         msg = " ".join(str(e).split())
         print(f"drake-el: internal error: {type(e).__name__}: {msg}", file=sys.stderr)
         return EXIT_INTERNAL

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_el.files import atomic_write_text, write_json
-from drake_el.results import CHOICES, machine_description, mark_started, metrics, write_run
+from drake_el.results import CHOICES, machine_description, mark_started, metrics
 from drake_el.scenario import Scenario, validate
 
 
@@ -114,13 +114,19 @@ def compare(
     from drake_el.reproduce import run_many
 
     outdir = Path(outdir)
+    scenarios = {v.key: variant_scenario(base, v) for v in variants}  # bad input before any file
     mark_started(outdir, "compare")
-    scenarios = {v.key: variant_scenario(base, v) for v in variants}
-    results = run_many(scenarios, t_final=t_final, jobs=jobs)
+    # Each variant's folder is written as soon as its run ends (and, after a
+    # Ctrl-C, with its partial results): see reproduce.run_many.
+    results = run_many(
+        scenarios,
+        t_final=t_final,
+        jobs=jobs,
+        outdirs={v.key: outdir / "variants" / v.key for v in variants},
+    )
     rows = []
     for v in variants:
         r = results[v.key]
-        write_run(outdir / "variants" / v.key, r, figures=False)
         m = metrics(r)
         pos = r.q - r.q_leader[:, None, :]
         rms_track = float(np.sqrt(np.mean(pos**2))) if pos.size else float("nan")

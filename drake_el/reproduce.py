@@ -3,10 +3,12 @@
 Library code: no printing, no exit codes (cli.py does that).
 """
 
+import contextlib
 import copy
 import multiprocessing as mp
 import os
 import queue as queue_module
+import signal
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -15,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_el.files import write_json
-from drake_el.results import CHOICES, machine_description, metrics, write_run
+from drake_el.results import CHOICES, machine_description, mark_started, metrics, write_run
 from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, validate
 from drake_el.simulate import Result, run
 
@@ -41,12 +43,41 @@ def order_scenario(base: Scenario, order: int) -> Scenario:
     return validate(s)
 
 
-def _worker(
-    scenario: Scenario, t_final: float | None, key, progress_queue, outdir: Path | None = None
-) -> Result:
+# After a Ctrl-C, how long run_many waits for the runs to stop (each at its
+# next chunk, 0.1 s of simulated time) and write their partial results.
+INTERRUPT_GRACE_S = 30.0
+
+# State of a worker process (set by _init_worker, never in the parent).
+_worker_state = {"interrupted": False, "progress_queue": None}
+
+
+def _on_sigint(signum, frame) -> None:
+    _worker_state["interrupted"] = True
+
+
+def _init_worker(progress_queue) -> None:
+    """Pool initializer, in each worker process before its first task.
+
+    A worker starts with SIGINT blocked (run_many blocks it while it spawns
+    the workers, and the mask is inherited), so that a Ctrl-C during its
+    start-up (unpickling, importing pydrake) waits until here. From now on
+    SIGINT only sets a flag, which the run's progress callback turns into a
+    KeyboardInterrupt: the run stops between two chunks with everything it
+    has logged (simulate.run), and _worker writes it. A SIGINT that the
+    parent ignores (a background job) stays ignored."""
+    _worker_state["progress_queue"] = progress_queue
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _on_sigint)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+def _worker(scenario: Scenario, t_final: float | None, key, outdir: Path | None = None) -> Result:
     last = [0.0]
+    progress_queue = _worker_state["progress_queue"]
 
     def report(t):
+        if _worker_state["interrupted"]:
+            raise KeyboardInterrupt  # run() ends the run here, as for Ctrl-C
         now = time.monotonic()
         if progress_queue is not None and (now - last[0] > 0.5):
             last[0] = now
@@ -56,6 +87,33 @@ def _worker(
     if outdir is not None:  # in the worker: runs that end early write while others run
         write_run(outdir, result, figures=False)
     return result
+
+
+def _wait(pending: dict, progress_queue, progress, timeout: float | None = None) -> bool:
+    """Waits for every AsyncResult of ``pending``, passing progress on;
+    False if ``timeout`` seconds passed first."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    while not all(p.ready() for p in pending.values()):
+        if deadline is not None and time.monotonic() >= deadline:
+            return False
+        if progress_queue is None:
+            time.sleep(0.2)
+            continue
+        try:
+            key, t = progress_queue.get(timeout=0.2)
+        except queue_module.Empty:
+            continue
+        progress(key, t)
+    return True
+
+
+def _interrupt_workers() -> None:
+    """Passes a Ctrl-C on to this process's worker processes. From a
+    terminal they have it already (it goes to the whole process group); a
+    second one only sets the same flag."""
+    for child in mp.active_children():
+        with contextlib.suppress(OSError):
+            os.kill(child.pid, signal.SIGINT)
 
 
 def run_many(
@@ -69,13 +127,23 @@ def run_many(
     """Runs several scenarios, in parallel processes when ``jobs`` > 1.
     ``progress(key, t)`` receives the simulated time of each run. With
     ``outdirs`` (key -> folder), each run's files (results.write_run, no
-    figures) are written by its own process as soon as it ends.
+    figures) are written by its own process as soon as it ends; each folder
+    says "complete": false from the start.
+
+    Ctrl-C (KeyboardInterrupt in this process, SIGINT in the workers) stops
+    every run at its next chunk; each writes its partial results (marked
+    incomplete) into its folder, within INTERRUPT_GRACE_S, and then
+    run_many raises KeyboardInterrupt. A run not started keeps its
+    placeholder summary.
 
     By default every run gets its own process (up to twice the cores): for
     runs of similar length, time-slicing three runs over two cores ends
     sooner than running two and then the third."""
     cores = os.cpu_count() or 1
     jobs = min(len(scenarios), jobs or 2 * cores)
+    if outdirs is not None:
+        for key in scenarios:
+            mark_started(outdirs[key], "run")
     if jobs <= 1:
         out = {}
         for key, s in scenarios.items():
@@ -84,27 +152,34 @@ def run_many(
             )
             if outdirs is not None:
                 write_run(outdirs[key], out[key], figures=False)
+            if out[key].stop_kind == "interrupted":
+                raise KeyboardInterrupt  # Ctrl-C: the runs not started are not started
         return out
     ctx = mp.get_context("spawn")
-    with ctx.Manager() as manager:
-        q = manager.Queue() if progress else None
-        with ctx.Pool(jobs) as pool:
-            pending = {
-                key: pool.apply_async(
-                    _worker, (s, t_final, key, q, outdirs[key] if outdirs else None)
-                )
-                for key, s in scenarios.items()
-            }
-            while not all(p.ready() for p in pending.values()):
-                if q is not None:
-                    try:
-                        key, t = q.get(timeout=0.2)
-                        progress(key, t)
-                    except queue_module.Empty:
-                        pass
-                else:
-                    time.sleep(0.2)
-            return {key: p.get() for key, p in pending.items()}
+    q = ctx.Queue() if progress else None
+    # The workers inherit the blocked SIGINT; _init_worker unblocks it.
+    unblocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        pool = ctx.Pool(jobs, initializer=_init_worker, initargs=(q,))
+    except BaseException:
+        signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)
+        raise
+    with pool:  # terminates the workers on the way out
+        pending = {}
+        try:
+            try:
+                for key, s in scenarios.items():
+                    outdir = outdirs[key] if outdirs else None
+                    pending[key] = pool.apply_async(_worker, (s, t_final, key, outdir))
+            finally:
+                # A Ctrl-C held meanwhile is raised here, with the runs submitted.
+                signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)
+            _wait(pending, q, progress)
+        except KeyboardInterrupt:
+            _interrupt_workers()
+            _wait(pending, q, progress, timeout=INTERRUPT_GRACE_S)
+            raise
+        return {key: p.get() for key, p in pending.items()}
 
 
 # ------------------------------------------------------------------ report
@@ -296,13 +371,17 @@ def reproduce(
             lambda: write_diagram(outdir, build_diagram(scenarios[main_order]).diagram)
         )
         probe = side.submit(run, replace(base, **{"trigger.min_interval": 0.0}), t_final=1.0)
-        by_order = run_many(
-            scenarios,
-            t_final=t_final,
-            jobs=jobs,
-            progress=progress,
-            outdirs={order: outdir / f"order{order}" for order in orders},
-        )
+        try:
+            by_order = run_many(
+                scenarios,
+                t_final=t_final,
+                jobs=jobs,
+                progress=progress,
+                outdirs={order: outdir / f"order{order}" for order in orders},
+            )
+        except BaseException:  # e.g. Ctrl-C: the side jobs not started are dropped
+            side.shutdown(wait=False, cancel_futures=True)
+            raise
         zeno_probe, theory_checks = probe.result(), theory.result()
         diagram_files.result()
 

@@ -3,8 +3,9 @@ figures and the diagram export.
 
 Every file is written to a temporary name in the same folder and renamed
 into place, so a reader never sees a half-written file. ``mark_started``
-writes a summary with ``"complete": false`` before a run begins; the final
-summary replaces it only after every other file is in place.
+writes a summary with ``"complete": false`` before a run begins (and removes
+the files an earlier run of this program left there); the final summary
+replaces it only after every other file is in place.
 """
 
 import csv
@@ -30,14 +31,74 @@ CHOICES = (
 )
 
 
+# Every file name this program writes into a results folder (write_run,
+# write_diagram, reproduce.reproduce, compare.compare), and the subfolders
+# that hold runs (reproduce's order<m>/, compare's variants/<key>/). The one
+# list that mark_started cleans up; tests/test_cli_folders.py checks that
+# every command writes nothing else.
+RUN_FILES = ("summary.json", "trajectories.npz", "events.csv")
+FIGURE_FILES = ("observer.png", "tracking.png", "triggers.png")
+DIAGRAM_FILES = ("diagram.dot", "diagram.svg")
+REPORT_FILES = ("report.md", "compare.md", "compare.png")
+PROGRAM_FILES = RUN_FILES + FIGURE_FILES + DIAGRAM_FILES + REPORT_FILES
+RUN_SUBFOLDER = re.compile(r"order\d+|variants/[^/]+")  # relative to a results folder
+
+
+def _remove_program_files(folder: Path, keep: tuple[str, ...] = ()) -> None:
+    """Removes the files of PROGRAM_FILES (and temporary files of those
+    names that a killed process left) from ``folder``; nothing else."""
+    for name in PROGRAM_FILES:
+        if name in keep:
+            continue
+        for path in (folder / name, *folder.glob(f".{name}.*.tmp")):
+            if path.is_file() or path.is_symlink():
+                path.unlink(missing_ok=True)
+
+
+def _run_subfolders(outdir: Path) -> list[Path]:
+    candidates = [*outdir.glob("order*"), *outdir.glob("variants/*")]
+    return sorted(
+        p
+        for p in candidates
+        if RUN_SUBFOLDER.fullmatch(p.relative_to(outdir).as_posix())
+        and p.is_dir()
+        and not p.is_symlink()
+    )
+
+
+def _remove_if_empty(folder: Path) -> None:
+    if folder.is_dir() and not folder.is_symlink():
+        try:
+            folder.rmdir()  # refused when anything is left in it
+        except OSError:
+            pass
+
+
+def remove_stale_files(outdir: Path) -> None:
+    """Removes what an earlier run of this program left in ``outdir``: the
+    files of PROGRAM_FILES at the top (but summary.json, which the caller
+    has just replaced) and in the run subfolders, which are removed when
+    that leaves them empty. Files of other names are never touched."""
+    outdir = Path(outdir)
+    _remove_program_files(outdir, keep=("summary.json",))
+    for sub in _run_subfolders(outdir):
+        _remove_program_files(sub)
+        _remove_if_empty(sub)
+    _remove_if_empty(outdir / "variants")
+
+
 def mark_started(outdir: Path, what: str) -> None:
-    """A placeholder summary: the folder is incomplete until replaced."""
+    """A placeholder summary: the folder is incomplete until replaced. Then
+    the files an earlier run left in the folder are removed, so that a
+    finished run's folder holds only its own files. The placeholder comes
+    first: a folder being cleaned already says it is incomplete."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     write_json(
         outdir / "summary.json",
         {"complete": False, "reason": f"{what} started and has not finished"},
     )
+    remove_stale_files(outdir)
 
 
 def machine_description() -> str:

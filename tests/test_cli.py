@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cli_folders import assert_only_program_files
 
 from drake_el import cli
 from drake_el.builder import build_diagram
@@ -59,6 +60,55 @@ def test_bad_input_exits_2_with_one_line(args, fragment, capsys):
     assert len(err.splitlines()) == 1 and "Traceback" not in err
 
 
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (
+            ["diagram", "--output", "dd", "--max-depth", "3000000000"],
+            "drake-el diagram: argument --max-depth: must be an integer from 0 to 100, "
+            "got 3000000000",
+        ),
+        (
+            ["diagram", "--output", "dd", "--max-depth", "-1"],
+            "drake-el diagram: argument --max-depth: must be an integer from 0 to 100, got -1",
+        ),
+        (
+            ["diagram", "--output", "dd", "--max-depth", "two"],
+            "drake-el diagram: argument --max-depth: expected an integer, got 'two'",
+        ),
+    ]
+    + [
+        (
+            [command, "--output", "", *horizon],
+            f"drake-el {command}: argument --output: expected a folder path, got an empty string",
+        )
+        for command, horizon in (
+            ("simulate", ["--t-final", "0.05"]),
+            ("reproduce", ["--t-final", "0.05", "--jobs", "1"]),
+            ("diagram", []),
+            ("compare", ["--t-final", "0.05", "--jobs", "1"]),
+        )
+    ],
+)
+def test_bad_output_or_depth_is_refused_before_any_file(
+    args, message, tmp_path, monkeypatch, capsys
+):
+    monkeypatch.chdir(tmp_path)  # --output "" would be the current folder
+    code = cli.main(args)
+    assert code == 2
+    assert capsys.readouterr().err.splitlines() == [message]
+    assert list(tmp_path.iterdir()) == []  # no folder, no file
+
+
+def test_every_depth_in_the_range_exports(tmp_path):
+    for depth in (0, 100):
+        assert (
+            cli.main(["diagram", "--output", str(tmp_path / str(depth)), "--max-depth", str(depth)])
+            == 0
+        )
+        assert (tmp_path / str(depth) / "diagram.dot").read_text().startswith("digraph")
+
+
 def test_bad_yaml_value_from_the_shell(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("trigger: {sigma: 2.0}\n")
@@ -91,6 +141,7 @@ def test_simulate_writes_a_consistent_results_folder(tmp_path):
         assert (out / name).stat().st_size > 0
     assert not list(out.glob(".*.tmp"))
     assert "checks" in summary and summary["checks"]["theorem2"]
+    assert_only_program_files(out)  # the names mark_started cleans up in a reused folder
 
 
 def test_zeno_run_exits_3_and_keeps_results(tmp_path):
@@ -152,6 +203,7 @@ def test_reproduce_short(tmp_path, capsys):
         assert (out / name).stat().st_size > 0
     for order in (1, 2, 3):
         assert (out / f"order{order}" / "events.csv").is_file()
+    assert_only_program_files(out)
 
 
 def test_parallel_runs_write_their_own_files(tmp_path):

@@ -1,0 +1,129 @@
+"""A results folder that is reused: a refused input leaves an earlier run's
+folder as it was; a new run removes the files of the earlier one (the names
+this program writes, nothing else); every command writes only those names."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from drake_el import cli
+from drake_el.results import PROGRAM_FILES, RUN_SUBFOLDER
+
+
+@pytest.fixture
+def complete_folder(tmp_path):
+    out = tmp_path / "out_ok"
+    assert cli.main(["simulate", "--output", str(out), "--t-final", "0.05", "--no-figures"]) == 0
+    summary = (out / "summary.json").read_bytes()
+    assert json.loads(summary)["complete"] is True
+    return out, summary
+
+
+@pytest.fixture
+def bad_yaml(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("t_finall: 1\n")
+    return bad
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["simulate", "{bad}", "--output", "{out}", "--t-final", "0.05"],
+        ["compare", "{bad}", "--output", "{out}", "--t-final", "0.05"],
+        ["reproduce", "--scenario", "{bad}", "--output", "{out}", "--t-final", "0.05"],
+        ["diagram", "{bad}", "--output", "{out}"],
+    ],
+    ids=lambda c: c[0],
+)
+def test_a_refused_input_leaves_an_earlier_complete_folder_alone(
+    command, complete_folder, bad_yaml, capsys
+):
+    out, summary = complete_folder
+    files = sorted(p.name for p in out.iterdir())
+    args = [a.format(bad=bad_yaml, out=out) for a in command]
+    assert cli.main(args) == 2
+    err = [e for e in capsys.readouterr().err.splitlines() if not e.startswith("warning:")]
+    assert err == [f"drake-el: t_finall: unknown key {err[0].split('unknown key ', 1)[1]}"]
+    assert (out / "summary.json").read_bytes() == summary
+    assert sorted(p.name for p in out.iterdir()) == files
+
+
+def test_a_failure_in_a_reused_folder_marks_it(complete_folder, monkeypatch, capsys):
+    """The folder was complete before, but this run started it: marked."""
+    from drake_el import results
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("disk full of figures")
+
+    monkeypatch.setattr(results, "write_events", broken)
+    out, _ = complete_folder
+    assert cli.main(["simulate", "--output", str(out), "--t-final", "0.05"]) == 4
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False and "disk full of figures" in summary["reason"]
+    assert not (out / "events.csv").exists()  # the earlier run's file is gone, not kept as ours
+
+
+def tree(folder: Path) -> set[str]:
+    return {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()}
+
+
+def assert_only_program_files(folder: Path) -> None:
+    """Every file a command wrote has a name of the one list that
+    mark_started cleans up, in the folder or a run subfolder."""
+    for rel in tree(folder):
+        subfolder, _, name = rel.rpartition("/")
+        assert name in PROGRAM_FILES, rel
+        assert not subfolder or RUN_SUBFOLDER.fullmatch(subfolder), rel
+
+
+# What earlier runs (simulate with figures, reproduce, compare) leave.
+EARLIER = (
+    "trajectories.npz events.csv observer.png tracking.png triggers.png diagram.dot "
+    "diagram.svg report.md compare.md compare.png .tracking.png.x81kq2.tmp "
+    "order1/summary.json order1/events.csv order1/trajectories.npz order3/summary.json "
+    "order3/.events.csv.w1s0a9.tmp variants/letter/summary.json variants/letter/events.csv "
+    "variants/periodic/trajectories.npz"
+).split()
+USERS = (
+    "notes.txt",
+    "events.csv.bak",
+    "order1/mine.txt",
+    "variants/periodic/plot.py",
+    "misc/events.csv",
+)
+
+
+def test_a_reused_folder_holds_only_the_new_runs_files(tmp_path):
+    out = tmp_path / "stale"
+    for rel in (*EARLIER, *USERS, "summary.json"):
+        (out / rel).parent.mkdir(parents=True, exist_ok=True)
+        (out / rel).write_text("earlier\n")
+    (out / "order2").mkdir()  # an empty run folder of an earlier reproduce
+    cont = tmp_path / "cont.yaml"
+    cont.write_text("trigger: {mode: continuous}\ncontroller: {switching: saturation}\n")
+    argv = ["simulate", str(cont), "--output", str(out), "--t-final", "0.05", "--no-figures"]
+    assert cli.main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is True
+    assert tree(out) == {"summary.json", *summary["files"]} | set(USERS)
+    for rel in ("trajectories.npz", "events.csv", "diagram.dot"):
+        assert (out / rel).read_bytes() != b"earlier\n"  # written by this run
+    for rel in USERS:
+        assert (out / rel).read_text() == "earlier\n"
+    # Run folders left empty are removed; those holding a user's file stay.
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["misc", "order1", "variants"]
+    assert [p.name for p in (out / "variants").iterdir()] == ["periodic"]
+
+
+def test_compare_writes_only_listed_names(tmp_path):
+    """(simulate and reproduce: tests/test_cli.py)"""
+    from drake_el.compare import VARIANTS, compare
+    from drake_el.scenario import load_scenario
+
+    compare(tmp_path, load_scenario(), t_final=0.05, jobs=1, variants=VARIANTS[:2])
+    assert {"compare.md", "compare.png", "summary.json", "variants/letter/events.csv"} <= tree(
+        tmp_path
+    )
+    assert_only_program_files(tmp_path)

@@ -1,0 +1,180 @@
+"""Ctrl-C: at start-up (inside pydrake's module initialisation), while
+writing, and in reproduce's worker processes. Exit code 130, one line, and
+the results folder consistent and marked incomplete."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import types
+from pathlib import Path
+
+import pytest
+
+from drake_el import cli
+
+INTERRUPTED = "interrupted by the user (Ctrl-C)"
+
+
+def import_failure_from_ctrl_c(name):
+    """A module whose names raise what pybind11 raises when a
+    KeyboardInterrupt lands in a C++ module's initialisation."""
+
+    def getattr_(attr):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as e:
+            raise ImportError("initialization failed") from e
+
+    module = types.ModuleType(name)
+    module.__getattr__ = getattr_
+    return module
+
+
+def test_ctrl_c_inside_an_import_exits_130(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "drake_el.builder", import_failure_from_ctrl_c("builder"))
+    out = tmp_path / "out"
+    assert cli.main(["simulate", "--output", str(out), "--t-final", "0.05"]) == 130
+    assert capsys.readouterr().err.splitlines() == ["drake-el: interrupted"]
+    assert not out.exists()
+
+
+def test_ctrl_c_inside_an_import_while_writing_marks_the_folder(tmp_path, monkeypatch, capsys):
+    from drake_el import results
+
+    def write_events(path, result):
+        import_failure_from_ctrl_c("csv_writer").writer  # noqa: B018
+
+    monkeypatch.setattr(results, "write_events", write_events)
+    out = tmp_path / "out"
+    assert cli.main(["simulate", "--output", str(out), "--t-final", "0.05"]) == 130
+    errors = [e for e in capsys.readouterr().err.splitlines() if not e.startswith("warning:")]
+    assert errors == ["drake-el: interrupted"]
+    assert json.loads((out / "summary.json").read_text()) == {
+        "complete": False,
+        "reason": INTERRUPTED,
+    }
+
+
+@pytest.mark.skipif(
+    signal.getsignal(signal.SIGINT) is not signal.default_int_handler,
+    reason="SIGINT is not Python's default handler in this process",
+)
+def test_ctrl_c_during_the_drake_imports_is_held_until_they_end():
+    done = []
+    with pytest.raises(KeyboardInterrupt):
+        with cli._interrupts_deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # the handler runs here: it only records
+            done.append(True)
+    assert done == [True]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_sequential_runs_stop_at_ctrl_c(tmp_path):
+    """run_many with jobs=1: the interrupted run is written, marked
+    incomplete; the next one is not started (its placeholder stays)."""
+    from drake_el.reproduce import order_scenario, run_many
+    from drake_el.scenario import load_scenario
+
+    def progress(key, t):
+        if t >= 0.1:
+            raise KeyboardInterrupt
+
+    base = load_scenario()
+    scenarios = {m: order_scenario(base, m) for m in (1, 2)}
+    outdirs = {m: tmp_path / f"order{m}" for m in scenarios}
+    with pytest.raises(KeyboardInterrupt):
+        run_many(scenarios, t_final=1.0, jobs=1, progress=progress, outdirs=outdirs)
+    first = json.loads((outdirs[1] / "summary.json").read_text())
+    assert first["complete"] is False and first["stop_kind"] == "interrupted"
+    assert 0.09 < first["t_reached"] < 0.2 and (outdirs[1] / "events.csv").is_file()
+    second = json.loads((outdirs[2] / "summary.json").read_text())
+    assert second["complete"] is False and not (outdirs[2] / "events.csv").exists()
+
+
+# ------------------------------------------------------------ subprocesses
+
+
+def start(*args, cwd):
+    """drake-el in its own process group, with SIGINT at its default (a
+    test run in the background would otherwise pass on SIG_IGN)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "drake_el.cli", *map(str, args)],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+
+
+def finish(proc, timeout=60):
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:  # a hang: stop the group, then fail
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    return [e for e in err.splitlines() if not e.startswith("warning:")]
+
+
+def wait_until(condition, proc, timeout=60):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert proc.poll() is None, "drake-el ended before the signal"
+        assert time.monotonic() < deadline, "timed out waiting"
+        time.sleep(0.005)
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("delay", [0.0, 0.05])
+def test_ctrl_c_while_pydrake_initialises(tmp_path, delay):
+    """SIGINT right after libdrake.so is mapped, while pydrake's modules
+    initialise (before: ImportError "initialization failed", exit code 4)."""
+    proc = start("simulate", "--output", tmp_path / "out", "--t-final", "50", cwd=tmp_path)
+
+    def drake_loading():
+        return "libdrake" in Path(f"/proc/{proc.pid}/maps").read_text()
+
+    wait_until(drake_loading, proc)
+    time.sleep(delay)
+    os.kill(proc.pid, signal.SIGINT)
+    assert finish(proc) == ["drake-el: interrupted"]
+    assert proc.returncode == 130
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("target", ["process group", "main process"])
+def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target):
+    """SIGINT to the process group (Ctrl-C in a terminal), or to the main
+    process only (which passes it on to its workers): every run stops,
+    writes its partial results and is marked incomplete."""
+    out = tmp_path / "rep"
+    proc = start("reproduce", "--output", out, "--t-final", "30", cwd=tmp_path)
+    orders = [out / f"order{m}" for m in (1, 2, 3)]
+    # The runs' placeholders are written just before the workers start.
+    wait_until(lambda: all((d / "summary.json").exists() for d in orders), proc)
+    time.sleep(3.0)
+    assert proc.poll() is None
+    if target == "process group":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        os.kill(proc.pid, signal.SIGINT)
+    t0 = time.monotonic()
+    errors = finish(proc)
+    assert errors == ["drake-el: interrupted"]
+    assert proc.returncode == 130
+    assert time.monotonic() - t0 < 20
+    top = json.loads((out / "summary.json").read_text())
+    assert top == {"complete": False, "reason": INTERRUPTED}
+    for d in orders:
+        summary = json.loads((d / "summary.json").read_text())
+        assert summary["complete"] is False, d
+        assert summary["stop_kind"] == "interrupted" and summary["reason"] == INTERRUPTED
+        assert 0 < summary["t_reached"] < 30
+        assert (d / "events.csv").is_file() and (d / "trajectories.npz").is_file()
+    assert not list(out.rglob(".*.tmp"))
