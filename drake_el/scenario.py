@@ -256,24 +256,36 @@ MAX_ZENO_EVENTS = 10_000
 NUM_JOINTS = 2  # the arms are two-link arms
 
 
-def _check_structure(tp, value, key: str) -> None:
+def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
     """``value`` has the declared type ``tp`` (dataclasses, lists, numbers,
-    strings), recursively, so that the range checks below never meet a
-    wrong type (a section set to None, a list of floats for sinusoids...)."""
+    strings), recursively, so that the range checks never meet a wrong type
+    (a section set to None, a list of floats for sinusoids...). With
+    ``from_yaml`` a dataclass is a mapping of its fields (the raw YAML), and
+    unknown keys are refused."""
     import typing
 
     name = key or "scenario"
     if dataclasses.is_dataclass(tp):
-        if not isinstance(value, tp):
+        fields = {f.name: f.type for f in dataclasses.fields(tp)}
+        if from_yaml:
+            if not isinstance(value, dict):
+                raise ScenarioError(f"{name}: expected a mapping, got {value!r}")
+            items = value.items()
+        elif isinstance(value, tp):
+            items = ((k, getattr(value, k)) for k in fields)
+        else:
             raise ScenarioError(f"{name}: expected a {tp.__name__}, got {value!r}")
-        for f in dataclasses.fields(tp):
-            _check_structure(f.type, getattr(value, f.name), f"{key}.{f.name}" if key else f.name)
+        for k, v in items:
+            sub = f"{key}.{k}" if key else str(k)
+            if k not in fields:
+                raise ScenarioError(f"{sub}: unknown key (allowed: {', '.join(fields)})")
+            _check_structure(fields[k], v, sub, from_yaml=from_yaml)
     elif typing.get_origin(tp) is list:
         if not isinstance(value, list):
             raise ScenarioError(f"{name}: expected a list, got {value!r}")
         (item,) = typing.get_args(tp)
         for i, v in enumerate(value):
-            _check_structure(item, v, f"{key}[{i}]")
+            _check_structure(item, v, f"{key}[{i}]", from_yaml=from_yaml)
     elif tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"{name}: expected a number, got {value!r}")
@@ -552,8 +564,6 @@ def _check_yaml_types(where: str, text: str):
     """Walks the raw YAML against the dataclass schema so that a wrong type
     is reported with its dotted key (yaml_load_typed's messages lack it).
     Returns the raw document (None when it is empty)."""
-    import typing
-
     import yaml
 
     try:
@@ -562,36 +572,7 @@ def _check_yaml_types(where: str, text: str):
         raise ScenarioError(f"{where}: not valid YAML: {' '.join(str(e).split())}") from None
     if raw is None:
         return None
-
-    def walk(tp, value, key):
-        origin = typing.get_origin(tp)
-        if dataclasses.is_dataclass(tp):
-            if not isinstance(value, dict):
-                raise ScenarioError(f"{key or 'scenario'}: expected a mapping, got {value!r}")
-            fields = {f.name: f.type for f in dataclasses.fields(tp)}
-            for k, v in value.items():
-                sub = f"{key}.{k}" if key else str(k)
-                if k not in fields:
-                    allowed = ", ".join(fields)
-                    raise ScenarioError(f"{sub}: unknown key (allowed: {allowed})")
-                walk(fields[k], v, sub)
-        elif origin is list:
-            if not isinstance(value, list):
-                raise ScenarioError(f"{key}: expected a list, got {value!r}")
-            (item,) = typing.get_args(tp)
-            for i, v in enumerate(value):
-                walk(item, v, f"{key}[{i}]")
-        elif tp is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ScenarioError(f"{key}: expected a number, got {value!r}")
-        elif tp is int:
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ScenarioError(f"{key}: expected an integer, got {value!r}")
-        elif tp is str:
-            if not isinstance(value, str):
-                raise ScenarioError(f"{key}: expected a string, got {value!r}")
-
-    walk(Scenario, raw, "")
+    _check_structure(Scenario, raw, "", from_yaml=True)
     return raw
 
 
