@@ -359,6 +359,10 @@ def reproduce(
 
     base = load_scenario() if base is None else validate(base)
     outdir = Path(outdir)
+    orders = tuple(orders)
+    if not orders:
+        raise ScenarioError("orders: expected at least one HODO order")
+    order_scenario(base, max(orders))  # names the gains it needs: all of the highest order
     scenarios = {m: order_scenario(base, m) for m in orders}  # bad input before any file
     mark_started(outdir, "reproduce")
     main_order = max(orders)

@@ -241,11 +241,14 @@ def test_a_failure_while_writing_marks_the_folder_incomplete(tmp_path, monkeypat
     assert not list(out.glob(".*.tmp"))
 
 
-def test_reproduce_with_too_few_gains_is_bad_input(tmp_path, capsys):
-    scen = tmp_path / "order2.yaml"
-    scen.write_text("observer: {order: 2, gains: [20.0, 100.0]}\n")
+@pytest.mark.parametrize("gains", ["[20.0]", "[20.0, 100.0]"])
+def test_reproduce_with_too_few_gains_is_bad_input(tmp_path, capsys, gains):
+    scen = tmp_path / "few.yaml"
+    order = gains.count(",") + 1
+    scen.write_text(f"observer: {{order: {order}, gains: {gains}}}\n")
     code = cli.main(["reproduce", "--scenario", str(scen), "--output", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip()
     assert code == 2
     assert err.startswith("drake-el: observer.gains:") and len(err.splitlines()) == 1
+    assert f"needs at least 3, got {order}" in err  # the highest order's need
     assert not (tmp_path / "o").exists()  # refused before any file is written
