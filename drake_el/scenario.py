@@ -13,6 +13,7 @@ Note: this module must not use ``from __future__ import annotations``:
 import copy
 import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -485,9 +486,9 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     if filename is not None and data is not None:
         raise ScenarioError("load_scenario: give a file name or YAML data, not both")
     if filename is not None:
-        if not isinstance(filename, (str, Path)):
+        if not isinstance(filename, (str, os.PathLike)):
             raise ScenarioError(
-                f"scenario: expected a file name (str or Path), got {type(filename).__name__}"
+                f"scenario: expected a file name (str or path), got {type(filename).__name__}"
             )
         where = str(filename)
         path = Path(filename)
