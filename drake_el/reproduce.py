@@ -89,13 +89,35 @@ def _worker(scenario: Scenario, t_final: float | None, key, outdir: Path | None 
     return result
 
 
-def _wait(pending: dict, progress_queue, progress, timeout: float | None = None) -> bool:
-    """Waits for every AsyncResult of ``pending``, passing progress on;
-    False if ``timeout`` seconds passed first."""
+class WorkerDied(RuntimeError):
+    """A worker process ended without returning its run (killed, or aborted
+    by a C++ assertion, which Python cannot catch)."""
+
+
+def _wait(
+    pending: dict,
+    progress_queue,
+    progress,
+    timeout: float | None = None,
+    workers=(),
+    lost: int = 0,
+) -> bool:
+    """Waits for every AsyncResult of ``pending`` but ``lost`` (the tasks of
+    dead workers, which never return), passing progress on; False if
+    ``timeout`` seconds passed first. Raises WorkerDied when one of
+    ``workers`` (the pool's processes, which never exit while it runs) has
+    ended: multiprocessing.Pool would wait for its task for ever."""
     deadline = None if timeout is None else time.monotonic() + timeout
-    while not all(p.ready() for p in pending.values()):
+    while sum(not p.ready() for p in pending.values()) > lost:
         if deadline is not None and time.monotonic() >= deadline:
             return False
+        dead = [w for w in workers if w.exitcode is not None]
+        if dead:
+            codes = ", ".join(str(w.exitcode) for w in dead)
+            raise WorkerDied(
+                f"a run's worker process ended without its result (exit code {codes}; "
+                "a negative code is the signal that killed it)"
+            )
         if progress_queue is None:
             time.sleep(0.2)
             continue
@@ -165,7 +187,7 @@ def run_many(
         signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)
         raise
     with pool:  # terminates the workers on the way out
-        pending = {}
+        pending, workers = {}, []
         try:
             try:
                 for key, s in scenarios.items():
@@ -174,10 +196,16 @@ def run_many(
             finally:
                 # A Ctrl-C held meanwhile is raised here, with the runs submitted.
                 signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)
-            _wait(pending, q, progress)
-        except KeyboardInterrupt:
+            # The pool's processes, as started (Pool's own list changes when
+            # it replaces a dead one, and then the lost task never returns).
+            workers = list(pool._pool)
+            _wait(pending, q, progress, workers=workers)
+        except (KeyboardInterrupt, WorkerDied):
+            # The other runs stop at their next chunk and write their
+            # partial results (marked incomplete), as after Ctrl-C.
             _interrupt_workers()
-            _wait(pending, q, progress, timeout=INTERRUPT_GRACE_S)
+            lost = sum(w.exitcode is not None for w in workers)
+            _wait(pending, q, progress, timeout=INTERRUPT_GRACE_S, lost=lost)
             raise
         return {key: p.get() for key, p in pending.items()}
 

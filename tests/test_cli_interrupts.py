@@ -178,3 +178,50 @@ def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target):
         assert 0 < summary["t_reached"] < 30
         assert (d / "events.csv").is_file() and (d / "trajectories.npz").is_file()
     assert not list(out.rglob(".*.tmp"))
+
+
+def worker_pids(pid: int) -> list[int]:
+    """The multiprocessing workers among the children of ``pid`` (Linux)."""
+    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    out = []
+    for child in children:
+        try:
+            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"spawn_main" in cmdline:
+            out.append(int(child))
+    return out
+
+
+@pytest.mark.skipif(
+    not Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exists(),
+    reason="needs Linux /proc/PID/task/PID/children",
+)
+def test_a_worker_that_dies_does_not_hang_reproduce(tmp_path):
+    """A worker killed (or aborted by a C++ assertion, which Python cannot
+    catch) would leave multiprocessing.Pool waiting for its task for ever:
+    reproduce ends with one line and exit code 4, the other runs keep their
+    partial results, and the folder says it is incomplete."""
+    out = tmp_path / "rep"
+    proc = start("reproduce", "--output", out, "--t-final", "30", cwd=tmp_path)
+    orders = [out / f"order{m}" for m in (1, 2, 3)]
+    wait_until(lambda: all((d / "summary.json").exists() for d in orders), proc)
+    wait_until(lambda: len(worker_pids(proc.pid)) == 3, proc)
+    time.sleep(3.0)
+    assert proc.poll() is None
+    os.kill(worker_pids(proc.pid)[0], signal.SIGKILL)
+    t0 = time.monotonic()
+    errors = finish(proc)
+    assert proc.returncode == 4
+    assert len(errors) == 1 and errors[0].startswith("drake-el: internal error: WorkerDied:")
+    assert "exit code -9" in errors[0]
+    assert time.monotonic() - t0 < 25  # not the 30 s grace: the lost run is not awaited
+    top = json.loads((out / "summary.json").read_text())
+    assert top["complete"] is False and "WorkerDied" in top["reason"]
+    kinds = sorted(
+        json.loads((d / "summary.json").read_text()).get("stop_kind", "none") for d in orders
+    )
+    # the killed run keeps its placeholder; the two others stopped and wrote
+    assert kinds == ["interrupted", "interrupted", "none"]
+    assert not list(out.rglob(".*.tmp"))
