@@ -148,6 +148,34 @@ def test_ctrl_c_while_pydrake_initialises(tmp_path, delay):
     assert not (tmp_path / "out").exists()
 
 
+def worker_pids(pid: int) -> list[int]:
+    """The multiprocessing workers among the children of ``pid`` (Linux)."""
+    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    out = []
+    for child in children:
+        try:
+            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"spawn_main" in cmdline:
+            out.append(int(child))
+    return out
+
+
+def workers_running(pid: int, count: int) -> bool:
+    """``count`` workers have pydrake loaded (so their runs are starting)."""
+    pids = worker_pids(pid)
+    if len(pids) != count:
+        return False
+    try:
+        return all("libdrake" in Path(f"/proc/{w}/maps").read_text() for w in pids)
+    except OSError:
+        return False
+
+
+HAS_CHILDREN_FILE = Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exists()
+
+
 @pytest.mark.parametrize("target", ["process group", "main process"])
 def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target):
     """SIGINT to the process group (Ctrl-C in a terminal), or to the main
@@ -158,6 +186,8 @@ def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target):
     orders = [out / f"order{m}" for m in (1, 2, 3)]
     # The runs' placeholders are written just before the workers start.
     wait_until(lambda: all((d / "summary.json").exists() for d in orders), proc)
+    if HAS_CHILDREN_FILE:  # a slow machine: let the workers load pydrake first
+        wait_until(lambda: workers_running(proc.pid, 3), proc)
     time.sleep(3.0)
     assert proc.poll() is None
     if target == "process group":
@@ -180,24 +210,7 @@ def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target):
     assert not list(out.rglob(".*.tmp"))
 
 
-def worker_pids(pid: int) -> list[int]:
-    """The multiprocessing workers among the children of ``pid`` (Linux)."""
-    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
-    out = []
-    for child in children:
-        try:
-            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
-        except OSError:
-            continue
-        if b"spawn_main" in cmdline:
-            out.append(int(child))
-    return out
-
-
-@pytest.mark.skipif(
-    not Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exists(),
-    reason="needs Linux /proc/PID/task/PID/children",
-)
+@pytest.mark.skipif(not HAS_CHILDREN_FILE, reason="needs Linux /proc/PID/task/PID/children")
 def test_a_worker_that_dies_does_not_hang_reproduce(tmp_path):
     """A worker killed (or aborted by a C++ assertion, which Python cannot
     catch) would leave multiprocessing.Pool waiting for its task for ever:
@@ -207,7 +220,7 @@ def test_a_worker_that_dies_does_not_hang_reproduce(tmp_path):
     proc = start("reproduce", "--output", out, "--t-final", "30", cwd=tmp_path)
     orders = [out / f"order{m}" for m in (1, 2, 3)]
     wait_until(lambda: all((d / "summary.json").exists() for d in orders), proc)
-    wait_until(lambda: len(worker_pids(proc.pid)) == 3, proc)
+    wait_until(lambda: workers_running(proc.pid, 3), proc)
     time.sleep(3.0)
     assert proc.poll() is None
     os.kill(worker_pids(proc.pid)[0], signal.SIGKILL)
