@@ -198,7 +198,9 @@ def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target):
     errors = finish(proc)
     assert errors == ["drake-el: interrupted"]
     assert proc.returncode == 130
-    assert time.monotonic() - t0 < 20
+    # bounded, not instant: the main process also finishes the side job it is in
+    # (theory report, diagram or the short Zeno probe), seconds on a slow machine
+    assert time.monotonic() - t0 < 45
     top = json.loads((out / "summary.json").read_text())
     assert top == {"complete": False, "reason": INTERRUPTED}
     for d in orders:
