@@ -83,8 +83,14 @@ def _worker(scenario: Scenario, t_final: float | None, key, outdir: Path | None 
             last[0] = now
             progress_queue.put((key, t))
 
-    result = run(scenario, t_final=t_final, progress=report)
-    if outdir is not None:  # in the worker: runs that end early write while others run
+    return _run_and_write(scenario, t_final, report, outdir)
+
+
+def _run_and_write(scenario: Scenario, t_final, progress, outdir: Path | None) -> Result:
+    """One run, and its files (no figures) in ``outdir`` as soon as it ends:
+    in a worker, runs that end early write while the others run."""
+    result = run(scenario, t_final=t_final, progress=progress)
+    if outdir is not None:
         write_run(outdir, result, figures=False)
     return result
 
@@ -169,11 +175,8 @@ def run_many(
     if jobs <= 1:
         out = {}
         for key, s in scenarios.items():
-            out[key] = run(
-                s, t_final=t_final, progress=(lambda t, k=key: progress(k, t)) if progress else None
-            )
-            if outdirs is not None:
-                write_run(outdirs[key], out[key], figures=False)
+            report = (lambda t, k=key: progress(k, t)) if progress else None
+            out[key] = _run_and_write(s, t_final, report, outdirs[key] if outdirs else None)
             if out[key].stop_kind == "interrupted":
                 raise KeyboardInterrupt  # Ctrl-C: the runs not started are not started
         return out

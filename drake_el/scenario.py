@@ -12,6 +12,7 @@ Note: this module must not use ``from __future__ import annotations``:
 
 import copy
 import dataclasses
+import functools
 import math
 import os
 from dataclasses import dataclass, field
@@ -521,10 +522,11 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     return validate(scenario)
 
 
+@functools.cache
 def _yaml12_float_loader():
     """PyYAML's SafeLoader with YAML 1.2's float syntax: PyYAML (YAML 1.1)
     reads ``1e-7`` as a string, Drake's loader as a number; this walk must
-    agree with Drake's."""
+    agree with Drake's. Built once (a class)."""
     import re
 
     import yaml

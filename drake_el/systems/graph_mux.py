@@ -6,8 +6,6 @@ from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from drake_el.graph import CommunicationGraph, mux_matrix
 
-__all__ = ["GraphMux", "mux_matrix"]
-
 
 class GraphMux(Diagram):
     """Local differences (x_i1r, x_i2r) of eq. (7) for all N followers,
