@@ -16,7 +16,7 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 
-from drake_el import arms
+from drake_el import arms, laws
 from drake_el.graph import CommunicationGraph
 from drake_el.scenario import Scenario, observer_gains, validate
 from drake_el.systems.controller import EventTriggeredSlidingModeController
@@ -92,8 +92,16 @@ def make_nominal_model(params):
     return arms.TwoLinkNominalModel(params)
 
 
-def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagram:
-    """Builds the whole closed loop of the letter for ``scenario``."""
+def build_diagram(
+    scenario: Scenario,
+    *,
+    log_events: bool = True,
+    trigger_law: laws.TriggerLaw | None = None,
+) -> BuiltDiagram:
+    """Builds the whole closed loop of the letter for ``scenario``.
+
+    ``trigger_law`` replaces eq. (10) in every follower's controller (see
+    :class:`EventTriggeredSlidingModeController`); None is the letter's."""
     validate(scenario)
     n = scenario.num_joints
     graph = CommunicationGraph(scenario.graph.adjacency, scenario.graph.pinning)
@@ -136,7 +144,12 @@ def build_diagram(scenario: Scenario, *, log_events: bool = True) -> BuiltDiagra
         controller = builder.AddNamedSystem(
             f"{name}/controller",
             EventTriggeredSlidingModeController(
-                model, scenario.controller, scenario.trigger, trigger_gain, label=name
+                model,
+                scenario.controller,
+                scenario.trigger,
+                trigger_gain,
+                label=name,
+                trigger_law=trigger_law,
             ),
         )
         disturbance = builder.AddSystem(

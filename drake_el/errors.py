@@ -27,6 +27,10 @@ class DivergenceError(RunStopped):
     """The state left the bound simulation.divergence_bound or became non-finite."""
 
 
+class TriggerLawError(RunStopped):
+    """A user-supplied trigger law returned something other than a finite number."""
+
+
 class StallError(RunStopped):
     """The integrator's steps became so small that the run would not finish."""
 
@@ -37,5 +41,6 @@ __all__ = [
     "RunStopped",
     "ScenarioError",
     "StallError",
+    "TriggerLawError",
     "ZenoError",
 ]

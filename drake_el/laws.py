@@ -6,7 +6,7 @@ g_i^-1 f_i = -bias (eq. (3)).
 """
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,6 +106,11 @@ def trigger_function(
     norms = [math.hypot(*e[k * n : (k + 1) * n]) for k in range(5)]
     weighted = p.kappa * norms[0] + p.k1 * norms[1] + p.k2 * norms[2] + norms[3] + norms[4]
     return p.gain * weighted - 0.5 * p.sigma * math.hypot(*s.tolist()) - decay_term(t, p)
+
+
+# A trigger law: h(held, current, s, t, params) -> float, the signature of
+# :func:`trigger_function`. An event comes when it reaches 0 from below.
+TriggerLaw = Callable[[np.ndarray, np.ndarray, np.ndarray, float, TriggerParameters], float]
 
 
 def decay_term(t: float, p: TriggerParameters) -> float:

@@ -160,6 +160,7 @@ def summary(result: Result, checks: dict | None) -> dict:
             "mode": s.trigger.mode,
             "min_interval": s.trigger.min_interval,
             "switching": s.controller.switching,
+            "law": result.trigger_law,
             "note": "min_interval > 0 is time regularization, not in the letter"
             if s.trigger.min_interval > 0
             else "no time regularization (the letter as written)",

@@ -180,6 +180,7 @@ def test_chattering_continuous_sign_is_stopped_as_stalled():
         ({"chunk": 1e-9}, "chunk: must be >= 0.0001 s"),
         ({"chunk": "x"}, "chunk: expected a number"),
         ({"progress": 3}, "progress: expected a callable"),
+        ({"trigger_law": "eq10"}, "trigger_law: expected a function"),
     ],
 )
 def test_run_checks_its_arguments(kwargs, fragment):
@@ -187,3 +188,35 @@ def test_run_checks_its_arguments(kwargs, fragment):
 
     with pytest.raises(ScenarioError, match=re.escape(fragment)):
         run(LETTER, **kwargs)
+
+
+def test_a_trigger_law_given_to_run_drives_every_controller():
+    """Eq. (10) passed as a user's law (through the checking wrapper) gives
+    the letter's run; a law that never fires gives no event at all, and a
+    law returning nan stops the run with a reason naming the follower."""
+    from drake_el import laws
+    from drake_el.results import summary
+
+    s = replace(LETTER, **{"trigger.mode": "periodic"})
+
+    def my_eq10(held, current, s_i, t, params):
+        return laws.trigger_function(held, current, s_i, t, params)
+
+    letter = run(s, t_final=0.05)
+    mine = run(s, t_final=0.05, trigger_law=my_eq10)
+    assert letter.trigger_law == "eq. (10)"
+    assert mine.trigger_law.endswith("my_eq10") and mine.complete
+    np.testing.assert_array_equal(mine.q, letter.q)
+    for a, b in zip(mine.events, letter.events):
+        assert len(a) > 10
+        np.testing.assert_array_equal(a, b)
+    assert summary(mine, None)["trigger"]["law"] == mine.trigger_law
+
+    silent = run(s, t_final=0.05, trigger_law=lambda *args: -1.0)
+    assert silent.complete and all(len(e) == 0 for e in silent.events)
+    # u_i stays at its sample at t = 0
+    np.testing.assert_array_equal(silent.u[-1], silent.u[0])
+
+    broken = run(s, t_final=0.05, trigger_law=lambda *args: float("nan"))
+    assert not broken.complete and broken.stop_kind == "error"
+    assert "follower1: the trigger law <lambda> returned nan at t = 0.001 s" in broken.reason

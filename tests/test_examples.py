@@ -3,6 +3,7 @@
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -31,3 +32,27 @@ def test_trigger_study(tmp_path, capsys):
 def test_every_example_has_main_and_short_flag(script):
     text = (EXAMPLES / f"{script}.py").read_text()
     assert "def main(" in text and "--short" in text
+
+
+def test_custom_trigger(capsys):
+    module = load("custom_trigger")
+    assert module.main(["--short"]) == 0
+    out = capsys.readouterr().out
+    assert "eq. (10): finished" in out and "floor 0.2: finished" in out
+
+
+def test_custom_trigger_law_is_eq10_with_a_floored_decay():
+    from drake_el import laws
+
+    module = load("custom_trigger")
+    p = laws.TriggerParameters(gain=18.0, kappa=0.1, k1=0.9, k2=1.2, sigma=0.3, a=1.0, c=0.5)
+    rng = np.random.default_rng(3)
+    held, current, s = rng.normal(size=10), rng.normal(size=10), rng.normal(size=2)
+    eq10 = laws.trigger_function(held, current, s, 1.0, p)
+    # floor below a e^(-ct) = e^-0.5: eq. (10) itself
+    np.testing.assert_allclose(module.floored_trigger_law(0.1)(held, current, s, 1.0, p), eq10)
+    # floor above it: the threshold's decaying part is the floor
+    law = module.floored_trigger_law(0.9)
+    np.testing.assert_allclose(law(held, current, s, 1.0, p), eq10 + np.exp(-0.5) - 0.9)
+    with pytest.raises(ValueError, match="floor: must be a finite number >= 0"):
+        module.floored_trigger_law(-1.0)

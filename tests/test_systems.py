@@ -11,12 +11,13 @@ from pydrake.systems.primitives import ConstantVectorSource, Integrator, Traject
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_el import arms, laws
-from drake_el.errors import ZenoError
+from drake_el.errors import TriggerLawError, ZenoError
 from drake_el.graph import CommunicationGraph
 from drake_el.scenario import (
     ArmParameters,
     ControllerConfig,
     LeaderConfig,
+    ScenarioError,
     Sinusoid,
     TriggerConfig,
 )
@@ -373,6 +374,97 @@ def test_periodic_checks_only_on_the_grid():
     t_k, count, _ = _tiny_loop(ctl, traj, 2.0)
     assert count >= 1
     np.testing.assert_allclose(t_k / 0.01, np.round(t_k / 0.01), atol=1e-9)
+
+
+def _error_law(threshold):
+    """A user's trigger law: an event when the held terms of eq. (9) are
+    ``threshold`` away from the current ones (Euclidean norm)."""
+
+    def error_norm_law(held, current, s, t, params):
+        return float(np.linalg.norm(held - current)) - threshold
+
+    return error_norm_law
+
+
+@pytest.mark.parametrize("mode", ["witness", "periodic"])
+def test_custom_trigger_law_replaces_eq10(mode):
+    # s(t) = s0 + d t outside the boundary layer: of the held terms only
+    # M s moves, so |held - current| = |M d| (t - t_k) and the law fires
+    # every t* = threshold / |M d| (witness: found to within the accuracy;
+    # periodic: at the first check at or after it).
+    ctl_cfg = ControllerConfig(switching="saturation")
+    period = 0.01
+    trg = TriggerConfig(mode=mode, min_interval=0.0, period=period)
+    threshold = 0.05
+    ctl = EventTriggeredSlidingModeController(
+        MODEL, ctl_cfg, trg, 18.0, label="f1", trigger_law=_error_law(threshold)
+    )
+    s0, d = np.array([0.3, 0.4]), np.array([0.2, 0.1])
+    traj = PiecewisePolynomial.FirstOrderHold(
+        [0.0, 10.0], np.column_stack([np.r_[0, 0, s0], np.r_[0, 0, s0 + 10 * d]])
+    )
+    t_star = threshold / np.linalg.norm(MODEL.mass_matrix(X[:2]) @ d)
+    assert 0.05 < t_star < 0.5
+    t_k, count, _ = _tiny_loop(ctl, traj, 2.5 * t_star)
+    assert count == 2
+    if mode == "witness":
+        assert 2 * t_star - 1e-12 <= t_k <= 2 * t_star + 2e-6
+    else:
+        first = period * np.ceil(t_star / period)
+        np.testing.assert_allclose(t_k, first + period * np.ceil(t_star / period), atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "law, fragment",
+    [
+        (lambda *args: float("nan"), "returned nan at t = 0.25 s; expected a finite number"),
+        (lambda *args: np.zeros(2), "returned array"),
+        (lambda *args: True, "returned True"),
+        (lambda *args: "0", "returned '0'"),
+    ],
+)
+def test_custom_trigger_law_must_return_a_finite_number(law, fragment):
+    ctl = EventTriggeredSlidingModeController(
+        MODEL, ControllerConfig(), TriggerConfig(), 18.0, label="f3", trigger_law=law
+    )
+    ctx = ctl.CreateDefaultContext()
+    fix_controller_inputs(ctl, ctx)
+    ctx.SetTime(0.25)
+    with pytest.raises(TriggerLawError, match=re.escape(fragment)) as info:
+        ctl.get_trigger_function_output_port().Eval(ctx)
+    assert str(info.value).startswith("f3: the trigger law <lambda> returned")
+
+
+def test_custom_trigger_law_is_given_eq9_terms_and_parameters():
+    seen = []
+
+    def spy(held, current, s, t, params):
+        seen.append((held.copy(), current.copy(), s.copy(), t, params))
+        return -1.0
+
+    ctl = EventTriggeredSlidingModeController(
+        MODEL, ControllerConfig(), TriggerConfig(), 18.0, label="f1", trigger_law=spy
+    )
+    ctx = ctl.CreateDefaultContext()
+    local, tau_hat = (0.2, -0.1, 0.3, 0.4), (0.05, -0.02)
+    fix_controller_inputs(ctl, ctx, X, local, tau_hat)
+    forced_sample(ctl, ctx)
+    ctx.SetTime(0.5)
+    fix_controller_inputs(ctl, ctx, X + [0, 0, 0.1, 0.0], local, tau_hat)
+    assert ctl.get_trigger_function_output_port().Eval(ctx)[0] == -1.0
+    held, current, s, t, params = seen[-1]
+    np.testing.assert_allclose(held, expected_terms(X, local, tau_hat)[0], rtol=1e-12)
+    expected_current, expected_s = expected_terms(X + [0, 0, 0.1, 0.0], local, tau_hat)
+    np.testing.assert_allclose(current, expected_current, rtol=1e-12)
+    np.testing.assert_allclose(s, expected_s, rtol=1e-12)
+    assert t == 0.5 and params is ctl.params
+
+
+def test_controller_refuses_a_trigger_law_that_is_not_a_function():
+    with pytest.raises(ScenarioError, match="trigger_law: expected a function"):
+        EventTriggeredSlidingModeController(
+            MODEL, ControllerConfig(), TriggerConfig(), 18.0, trigger_law=0.3
+        )
 
 
 def test_lumped_disturbance_monitor():

@@ -1,5 +1,7 @@
 """The event-triggered distributed sliding-mode controller, eqs. (8)-(11)."""
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import (
     BasicVector,
@@ -10,9 +12,10 @@ from pydrake.systems.framework import (
 )
 
 from drake_el import laws
-from drake_el.errors import ZenoError
+from drake_el.errors import TriggerLawError, ZenoError
 from drake_el.scenario import (
     ControllerConfig,
+    ScenarioError,
     TriggerConfig,
     validate_controller,
     validate_trigger,
@@ -32,6 +35,34 @@ def zeno_detection_possible(trigger: TriggerConfig) -> bool:
         spacing = max(spacing, float(trigger.period))
     # The blackout ends up to 1e-9 periods early (see blackout_end): margin.
     return (int(trigger.zeno_events) - 1) * spacing * (1.0 - 1e-6) < float(trigger.zeno_window)
+
+
+def _checked_trigger_law(law, label: str) -> laws.TriggerLaw:
+    """Eq. (10) itself when ``law`` is None; otherwise ``law`` wrapped so
+    that a value that is not a finite number stops the run with a message
+    naming the follower, the time and the value."""
+    if law is None or law is laws.trigger_function:
+        return laws.trigger_function
+    if not callable(law):
+        raise ScenarioError(
+            f"trigger_law: expected a function h(held, current, s, t, params), got {law!r}"
+        )
+    name = getattr(law, "__name__", repr(law))
+
+    def checked(held, current, s, t, params):
+        h = law(held, current, s, t, params)
+        if (
+            isinstance(h, bool)
+            or not isinstance(h, (int, float, np.floating, np.integer))
+            or not math.isfinite(h)
+        ):
+            raise TriggerLawError(
+                f"{label}: the trigger law {name} returned {h!r} at t = {t:.6g} s; "
+                "expected a finite number"
+            )
+        return float(h)
+
+    return checked
 
 
 class EventTriggeredSlidingModeController(LeafSystem):
@@ -56,6 +87,16 @@ class EventTriggeredSlidingModeController(LeafSystem):
     s_i]; ``trigger_function`` is h_i(t) of eq. (10). The last two are for
     logging and tests: the check and the witness compute h_i themselves.
     ``label`` (the follower's name) appears in error messages.
+
+    ``trigger_law`` replaces eq. (10): any function with the signature of
+    :func:`drake_el.laws.trigger_function`, ``h(held, current, s, t,
+    params) -> float`` (held and current terms of eq. (9) ordered as
+    ``laws.HELD_TERMS``, s_i, the time, and :class:`laws.TriggerParameters`).
+    An event comes where it reaches 0 (from below, for the witness); the
+    blackout, the checks and Zeno detection work as for eq. (10). A value
+    that is not a finite number stops the run with
+    :class:`drake_el.errors.TriggerLawError`. It must be a pure function of
+    its arguments (no state of its own: see the brief's rule on Contexts).
 
     Discrete state (zero-order hold), four groups:
       ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
@@ -88,6 +129,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         trigger: TriggerConfig,
         trigger_gain: float,
         label: str = "controller",
+        trigger_law: laws.TriggerLaw | None = None,
     ):
         super().__init__()
         # The scenario's own checks (one place), for a controller built by hand.
@@ -101,6 +143,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
             raise ValueError(
                 f"trigger_gain: ||WH|| / k_m must be finite and > 0, got {trigger_gain!r}"
             )
+        if not isinstance(label, str):
+            raise ScenarioError(f"label: expected a string, got {label!r}")
+        self._trigger_law = _checked_trigger_law(trigger_law, label)
         n = model.num_joints
         self._n = n
         self._model = model
@@ -249,7 +294,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         """h_i(t) of eq. (10), through the cached ``current_terms`` port."""
         current, s = self._current(context)
         held = context.get_discrete_state(self._held_index).value()
-        return laws.trigger_function(held, current, s, context.get_time(), self.params)
+        return self._trigger_law(held, current, s, context.get_time(), self.params)
 
     def blackout_end(self, t_last: float) -> float:
         """:func:`drake_el.laws.blackout_end` with this controller's
@@ -325,7 +370,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         """(h_i(t) of eq. (10), the current terms) from the inputs; ``old`` is
         the context's DiscreteValues."""
         current, s = self._terms_now(context)
-        h = laws.trigger_function(old.get_value(self._held_index), current, s, t, self.params)
+        h = self._trigger_law(old.get_value(self._held_index), current, s, t, self.params)
         return h, current
 
     def _on_forced(self, context, state):
