@@ -101,8 +101,18 @@ class FloorController(Diagram):
     With ``replay`` = (breaks, samples) the control output is that recorded
     u_i(t), sampled and held every ``trigger.period``, instead of the PD law."""
 
-    def __init__(self, model, controller, trigger, trigger_gain, label="controller", replay=None):
+    def __init__(
+        self,
+        model,
+        controller,
+        trigger,
+        trigger_gain,
+        label="controller",
+        replay=None,
+        trigger_law=None,
+    ):
         super().__init__()
+        assert trigger_law is None, "the floor has no trigger function"
         n = model.num_joints
         b = DiagramBuilder()
         inputs = b.AddNamedSystem("inputs", Multiplexer([2 * n, 2 * n, n]))

@@ -1,10 +1,14 @@
 """Robot models: MultibodyPlant builders and the nominal model the observer
 and controller use (M-hat, C-hat v, G-hat, f_i, g_i of eq. (3)).
 
-``make_two_link_arm`` builds a planar two-link arm in the vertical plane:
-gravity along -y, joint axes along +z, q measured from +x, q2 relative to
-link 1. Links are uniform rods (centre of mass at mid-length, inertia
-m l^2 / 12 about it).
+``make_planar_arm`` builds a planar arm in the vertical plane (the letter's
+two-link arm, or any number of links in JOINTS_RANGE): gravity along -y,
+joint axes along +z, q1 measured from +x, q_k relative to link k - 1. Links
+are uniform rods (centre of mass at mid-length, inertia m l^2 / 12 about it).
+
+:func:`nominal_model` and :func:`mass_bounds` choose, for an arm's
+parameters, the closed form when it exists (two links) and the plant
+otherwise.
 
 :class:`PlantNominalModel` evaluates any finalized MultibodyPlant
 (``CalcMassMatrix``, ``CalcBiasTerm``, ``CalcGravityGeneralizedForces``).
@@ -12,6 +16,7 @@ m l^2 / 12 about it).
 checks it against the plant to 1e-10.
 """
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,9 +26,12 @@ import numpy as np
 from drake_el.scenario import ArmParameters, validate_arm
 
 
-def make_two_link_arm(params: ArmParameters, plant=None):
-    """A finalized, continuous-time MultibodyPlant of the two-link arm, both
-    joints actuated (actuation input = joint torques)."""
+def make_planar_arm(params: ArmParameters, plant=None):
+    """A finalized, continuous-time MultibodyPlant of the planar arm of
+    ``params`` (one uniform rod per entry of ``params.masses``, each joint a
+    revolute joint about +z at the end of the previous link, every joint
+    actuated: actuation input = joint torques). With two links it is the
+    letter's two-link arm."""
     from pydrake.math import RigidTransform
     from pydrake.multibody.plant import MultibodyPlant
     from pydrake.multibody.tree import (
@@ -35,27 +43,25 @@ def make_two_link_arm(params: ArmParameters, plant=None):
     validate_arm(params, "params")
     if plant is None:
         plant = MultibodyPlant(time_step=0.0)
-    m1, m2 = (float(m) for m in params.masses)
-    l1, l2 = (float(x) for x in params.lengths)
-    bodies = []
-    for k, (m, length) in enumerate(((m1, l1), (m2, l2)), start=1):
+    z = np.array([0.0, 0.0, 1.0])
+    parent = plant.world_frame()
+    joints = []
+    for k, (m, length) in enumerate(zip(params.masses, params.lengths), start=1):
+        m, length = float(m), float(length)
         inertia = SpatialInertia.MakeFromCentralInertia(
             mass=m,
             p_PScm_E=np.array([length / 2, 0.0, 0.0]),
             I_SScm_E=RotationalInertia(0.0, m * length**2 / 12, m * length**2 / 12),
         )
-        bodies.append(plant.AddRigidBody(f"link{k}", inertia))
-    z = np.array([0.0, 0.0, 1.0])
-    j1 = plant.AddJoint(
-        RevoluteJoint("joint1", plant.world_frame(), bodies[0].body_frame(), z, damping=0.0)
-    )
-    frame_elbow = plant.AddFrame(
-        _fixed_offset_frame("elbow", bodies[0].body_frame(), RigidTransform([l1, 0.0, 0.0]))
-    )
-    j2 = plant.AddJoint(
-        RevoluteJoint("joint2", frame_elbow, bodies[1].body_frame(), z, damping=0.0)
-    )
-    for j in (j1, j2):
+        body = plant.AddRigidBody(f"link{k}", inertia)
+        joints.append(
+            plant.AddJoint(RevoluteJoint(f"joint{k}", parent, body.body_frame(), z, damping=0.0))
+        )
+        # The next joint sits at this link's far end (the letter's "elbow").
+        parent = plant.AddFrame(
+            _fixed_offset_frame(f"link{k}_end", body.body_frame(), RigidTransform([length, 0, 0]))
+        )
+    for j in joints:
         plant.AddJointActuator(f"{j.name()}_actuator", j)
     plant.mutable_gravity_field().set_gravity_vector([0.0, -float(params.gravity), 0.0])
     plant.Finalize()
@@ -131,6 +137,7 @@ class TwoLinkConstants:
 
     @staticmethod
     def from_parameters(params: ArmParameters) -> "TwoLinkConstants":
+        validate_arm(params, "params", 2)
         m1, m2 = (float(m) for m in params.masses)
         l1, l2 = (float(x) for x in params.lengths)
         lc1, lc2 = l1 / 2, l2 / 2
@@ -152,7 +159,7 @@ class TwoLinkNominalModel:
     num_joints = 2
 
     def __init__(self, params: ArmParameters):
-        self.k = TwoLinkConstants.from_parameters(validate_arm(params, "params"))
+        self.k = TwoLinkConstants.from_parameters(validate_arm(params, "params", 2))
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         k = self.k
@@ -271,3 +278,38 @@ def mass_matrix_bounds(model, num_joints: int, samples: int = 4000, seed: int = 
     neg_lo, _ = maximize_over_q(lambda q: -eig(q)[0], candidates)
     hi, _ = maximize_over_q(lambda q: eig(q)[-1], candidates)
     return float(-neg_lo), float(hi)
+
+
+def nominal_model(params: ArmParameters):
+    """The nominal model of an arm for the observer and the controller: the
+    closed form (:class:`TwoLinkNominalModel`, checked against the plant to
+    1e-10) for two links, :class:`PlantNominalModel` of
+    :func:`make_planar_arm` otherwise."""
+    validate_arm(params, "params")
+    if len(params.masses) == 2:
+        return TwoLinkNominalModel(params)
+    return PlantNominalModel(make_planar_arm(params))
+
+
+def mass_bounds(params: ArmParameters) -> tuple[float, float]:
+    """k_m-lower and k_m-upper of Property 2 for an arm: closed form for two
+    links (:func:`two_link_mass_bounds`), exact for one (M = m l^2 / 3 is
+    constant), and for more links the search :func:`mass_matrix_bounds`
+    (an estimate: the true bounds are at least as extreme)."""
+    validate_arm(params, "params")
+    return _mass_bounds_cached(
+        tuple(float(m) for m in params.masses),
+        tuple(float(x) for x in params.lengths),
+        float(params.gravity),
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def _mass_bounds_cached(masses: tuple, lengths: tuple, gravity: float) -> tuple[float, float]:
+    params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
+    if len(masses) == 2:
+        return two_link_mass_bounds(params)
+    if len(masses) == 1:
+        k = masses[0] * lengths[0] ** 2 / 3.0
+        return k, k
+    return mass_matrix_bounds(nominal_model(params), len(masses))

@@ -86,12 +86,6 @@ def _add_signal_logger(builder, agent: str, ports, log_period: float):
     return logger
 
 
-def make_nominal_model(params):
-    """The nominal model used in the hot path: the closed-form two-link model,
-    which tests/test_math.py checks against the nominal MultibodyPlant."""
-    return arms.TwoLinkNominalModel(params)
-
-
 def build_diagram(
     scenario: Scenario,
     *,
@@ -106,7 +100,7 @@ def build_diagram(
     n = scenario.num_joints
     graph = CommunicationGraph(scenario.graph.adjacency, scenario.graph.pinning)
     lemma = graph.lemma1()
-    k_m_lower = min(arms.two_link_mass_bounds(f.nominal)[0] for f in scenario.followers)
+    k_m_lower = min(arms.mass_bounds(f.nominal)[0] for f in scenario.followers)
     trigger_gain = lemma.norm_WH / k_m_lower
     gains = observer_gains(scenario)
     log_period = scenario.simulation.log_period
@@ -131,10 +125,10 @@ def build_diagram(
     followers = []
     for i, fc in enumerate(scenario.followers):
         name = f"follower{i + 1}"
-        plant = arms.make_two_link_arm(fc.actual)
+        plant = arms.make_planar_arm(fc.actual)
         plant.set_name(f"{name}/plant")
         builder.AddSystem(plant)
-        model = make_nominal_model(fc.nominal)
+        model = arms.nominal_model(fc.nominal)
         observer = builder.AddNamedSystem(
             f"{name}/observer",
             HighOrderDisturbanceObserver(

@@ -418,49 +418,64 @@ def gravity_bound(model, num_joints: int, samples: int = 1000, seed: int = 0) ->
 @lru_cache(maxsize=32)
 def _property2_cached(masses: tuple, lengths: tuple, gravity: float) -> dict:
     params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
-    lo, hi = arms.two_link_mass_bounds(params)
-    lo_x, hi_x = two_link_mass_bounds_exact(params)
-    model = arms.PlantNominalModel(arms.make_two_link_arm(params))
+    model = arms.PlantNominalModel(arms.make_planar_arm(params))
     n = model.num_joints
     lo_s, hi_s = arms.mass_matrix_bounds(model, n)
     kc = coriolis_bounds(model, n)
-    kc_m, kc_v = two_link_coriolis_bounds(params)
     kg = gravity_bound(model, n)
+    lo, hi = arms.mass_bounds(params)  # what eq. (10) uses
+    row = {
+        "nominal": {"masses": list(masses), "lengths": list(lengths), "gravity": gravity},
+        "k_m_lower": lo,
+        "k_m_upper": hi,
+        "k_m_lower_search": lo_s,
+        "k_m_upper_search": hi_s,
+        "k_m_search_difference": max(abs(lo - lo_s), abs(hi - hi_s)),
+        "k_c": kc["k_c"],
+        "k_c_vector": kc["k_c_vector"],
+        "k_g": kg["k_g"],
+    }
+    if n != 2:
+        # No closed form to hold the search against: k_m, k_c, k_g are the
+        # plant search's estimates (exact for k_m of one link).
+        row.update(
+            k_m_source="exact (constant M)" if n == 1 else "plant search (an estimate)",
+            k_m_lower_endpoints=None,
+            k_m_upper_endpoints=None,
+            k_m_agree=None,
+            k_c_closed_form=None,
+            k_c_vector_closed_form=None,
+            k_c_agree=None,
+            k_g_closed_form=None,
+            k_g_agree=None,
+        )
+        return plain(row)
+    lo_x, hi_x = two_link_mass_bounds_exact(params)
+    kc_m, kc_v = two_link_coriolis_bounds(params)
     kg_x = two_link_gravity_bound(params)
-    agreement = max(abs(lo - lo_s), abs(hi - hi_s))
-    return plain(
-        {
-            "nominal": {"masses": list(masses), "lengths": list(lengths), "gravity": gravity},
-            "k_m_lower": lo,
-            "k_m_upper": hi,
-            "k_m_lower_endpoints": lo_x,
-            "k_m_upper_endpoints": hi_x,
-            "k_m_lower_search": lo_s,
-            "k_m_upper_search": hi_s,
-            "k_m_search_difference": agreement,
-            "k_m_agree": _agree(lo, lo_s)
-            and _agree(hi, hi_s)
-            and _agree(lo, lo_x)
-            and _agree(hi, hi_x),
-            "k_c": kc["k_c"],
-            "k_c_vector": kc["k_c_vector"],
-            "k_c_closed_form": kc_m,
-            "k_c_vector_closed_form": kc_v,
-            "k_c_agree": _agree(kc["k_c"], kc_m) and _agree(kc["k_c_vector"], kc_v),
-            "k_g": kg["k_g"],
-            "k_g_closed_form": kg_x,
-            "k_g_agree": _agree(kg["k_g"], kg_x),
-        }
+    row.update(
+        k_m_source="closed form",
+        k_m_lower_endpoints=lo_x,
+        k_m_upper_endpoints=hi_x,
+        k_m_agree=_agree(lo, lo_s) and _agree(hi, hi_s) and _agree(lo, lo_x) and _agree(hi, hi_x),
+        k_c_closed_form=kc_m,
+        k_c_vector_closed_form=kc_v,
+        k_c_agree=_agree(kc["k_c"], kc_m) and _agree(kc["k_c_vector"], kc_v),
+        k_g_closed_form=kg_x,
+        k_g_agree=_agree(kg["k_g"], kg_x),
     )
+    return plain(row)
 
 
 def property2_follower(params: ArmParameters) -> dict:
-    """Property 2 for one nominal two-link arm: k_m-lower/upper in closed
+    """Property 2 for one nominal arm. Two links: k_m-lower/upper in closed
     form (:func:`drake_el.arms.two_link_mass_bounds`, checked against the
     end-point formula :func:`two_link_mass_bounds_exact`) and by search on
     the MultibodyPlant (:func:`drake_el.arms.mass_matrix_bounds`); k_c
     (:func:`coriolis_bounds`) and k_g (:func:`gravity_bound`) by search on
-    the plant, each checked against the two-link closed form."""
+    the plant, each checked against the two-link closed form. Other link
+    counts: the plant searches alone (``*_agree`` and the closed forms are
+    None; ``k_m_source`` says where k_m comes from)."""
     return copy.deepcopy(
         _property2_cached(
             tuple(float(m) for m in params.masses),
@@ -487,14 +502,17 @@ def property2_report(scenario: Scenario, norm_WH: float | None) -> dict:
             "k_m_upper": max(r["k_m_upper"] for r in rows),
             "k_c": max(r["k_c"] for r in rows),
             "k_g": max(r["k_g"] for r in rows),
-            "all_agree": all(r["k_m_agree"] and r["k_c_agree"] and r["k_g_agree"] for r in rows),
+            "all_agree": all(
+                r[key] is not False for r in rows for key in ("k_m_agree", "k_c_agree", "k_g_agree")
+            ),
             "trigger_gain": None if norm_WH is None else norm_WH / km,
             "note": (
-                "k_m from the closed form (M-hat depends on cos q2 only; extremes at cos q2 = +-1); "
-                "the plant search agrees. k_c is sup ||C-hat(q, u)|| over q and unit u for the "
+                "Two links: k_m from the closed form (M-hat depends on cos q2 only; extremes at "
+                "cos q2 = +-1), held against the plant search; other link counts: the plant "
+                "search's estimates (k_m_source). k_c is sup ||C-hat(q, u)|| over q and unit u for the "
                 "Christoffel matrix rebuilt from C-hat v by polarization; k_c_vector = "
                 "sup ||C-hat(q, u) u|| is a lower bound on it in general. k_g = max ||G-hat(q)||, "
-                "closed form g sqrt((t4 + t5)^2 + t5^2) at q = 0. trigger_gain = ||WH|| / k_m-lower "
+                "closed form (two links) g sqrt((t4 + t5)^2 + t5^2) at q = 0. trigger_gain = ||WH|| / k_m-lower "
                 "(eq. (10))."
             ),
         }
@@ -899,8 +917,8 @@ def theorem3_report(scenario: Scenario) -> dict:
     """Theorem 3's premises that can be judged before a run.
 
     Assumption 3: M-hat, C-hat, G-hat differentiable and locally Lipschitz;
-    for the two-link arm they are trigonometric polynomials in q (C-hat
-    linear in qdot): smooth, so it holds.
+    for planar arms of rods (any link count) they are trigonometric
+    polynomials in q (C-hat linear in qdot): smooth, so it holds.
 
     The proof also needs every e_i of eq. (9) to start from 0 at t_k and
     grow continuously, so that h_i needs a positive time to climb from
@@ -943,7 +961,7 @@ def theorem3_report(scenario: Scenario) -> dict:
     return {
         "assumption3": {
             "holds": True,
-            "note": "M-hat, C-hat, G-hat of the two-link arm are trigonometric polynomials in q "
+            "note": "M-hat, C-hat, G-hat of a planar arm of rods are trigonometric polynomials in q "
             "(C-hat linear in qdot): smooth, hence differentiable and locally Lipschitz.",
         },
         "switching": ctl.switching,
@@ -1212,6 +1230,13 @@ def format_report(report: dict) -> str:
     p2 = report["property2"]
     L += ["", "Property 2 (nominal models):"]
     for r in p2["followers"]:
+        if r["k_m_agree"] is None:  # no closed form: the plant search alone
+            L.append(
+                f"  follower {r['follower']}: k_m in [{_g(r['k_m_lower'])}, "
+                f"{_g(r['k_m_upper'])}] ({r['k_m_source']}), k_c = {_g(r['k_c'])}, "
+                f"k_g = {_g(r['k_g'])} (plant search, estimates)."
+            )
+            continue
         L.append(
             f"  follower {r['follower']}: k_m in [{_g(r['k_m_lower'])}, "
             f"{_g(r['k_m_upper'])}] (closed form; plant search differs by "

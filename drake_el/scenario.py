@@ -71,8 +71,9 @@ class GraphConfig:
 
 @dataclass
 class ArmParameters:
-    """A planar two-link arm of uniform rods (centre of mass at mid-length,
-    inertia m l^2 / 12 about it), moving in the vertical plane."""
+    """A planar arm of uniform rods (centre of mass at mid-length, inertia
+    m l^2 / 12 about it), moving in the vertical plane; one link per entry
+    of ``masses`` and ``lengths`` (the letter's arms have two)."""
 
     masses: list[float] = field(default_factory=lambda: [1.0, 1.0])
     lengths: list[float] = field(default_factory=lambda: [1.0, 1.0])
@@ -255,7 +256,7 @@ WEIGHT_RANGE = (1.0e-6, 1.0e6)  # a non-zero a_ij or b_i
 MIN_PERIOD = 1.0e-5  # s: trigger.period, observer.period (if > 0)
 MIN_LOG_PERIOD = 1.0e-4  # s
 MAX_ZENO_EVENTS = 10_000
-NUM_JOINTS = 2  # the arms are two-link arms
+JOINTS_RANGE = (1, 6)  # links per arm (the letter's arms have 2)
 
 
 def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
@@ -309,29 +310,39 @@ def _weight(key: str, value) -> float:
     return value
 
 
-def validate_arm(arm: ArmParameters, key: str = "arm") -> ArmParameters:
-    """Checks one arm's parameters (two-link, values in MASS_RANGE,
-    LENGTH_RANGE, GRAVITY_RANGE); returns it or raises ScenarioError."""
+def _num_joints(key: str, count: int) -> int:
+    lo, hi = JOINTS_RANGE
+    if not lo <= count <= hi:
+        raise ScenarioError(f"{key}: expected {lo} to {hi} joints, got {count}")
+    return count
+
+
+def validate_arm(
+    arm: ArmParameters, key: str = "arm", num_joints: int | None = None
+) -> ArmParameters:
+    """Checks one arm's parameters (one mass and one length per link, as many
+    links as ``num_joints`` when given, within JOINTS_RANGE; values in
+    MASS_RANGE, LENGTH_RANGE, GRAVITY_RANGE); returns it or raises
+    ScenarioError."""
     _check_structure(ArmParameters, arm, key)
+    n = _num_joints(f"{key}.masses", len(arm.masses)) if num_joints is None else num_joints
     lo, hi = MASS_RANGE
-    _vector(f"{key}.masses", arm.masses, NUM_JOINTS, low=lo, high=hi)
+    _vector(f"{key}.masses", arm.masses, n, low=lo, high=hi)
     lo, hi = LENGTH_RANGE
-    _vector(f"{key}.lengths", arm.lengths, NUM_JOINTS, low=lo, high=hi)
+    _vector(f"{key}.lengths", arm.lengths, n, low=lo, high=hi)
     lo, hi = GRAVITY_RANGE
     _finite(f"{key}.gravity", arm.gravity, low=lo, high=hi)
     return arm
 
 
 def validate_leader(lead: LeaderConfig, key: str = "leader") -> LeaderConfig:
-    """Checks the leader's sinusoids: NUM_JOINTS finite values per list."""
+    """Checks the leader's sinusoids: one finite value per joint in each
+    list; the length of ``amplitude`` is the number of joints of every arm
+    (within JOINTS_RANGE)."""
     _check_structure(LeaderConfig, lead, key)
-    if len(lead.amplitude) != NUM_JOINTS:
-        raise ScenarioError(
-            f"{key}.amplitude: the arms are two-link arms: expected {NUM_JOINTS} joints, "
-            f"got {len(lead.amplitude)}"
-        )
+    n = _num_joints(f"{key}.amplitude", len(lead.amplitude))
     for name in ("amplitude", "frequency", "phase", "offset"):
-        _vector(f"{key}.{name}", getattr(lead, name), NUM_JOINTS)
+        _vector(f"{key}.{name}", getattr(lead, name), n)
     return lead
 
 
@@ -399,7 +410,7 @@ def validate(scenario: Scenario) -> Scenario:
     _finite("t_final", scenario.t_final, low=0.0, low_open=True)
 
     validate_leader(scenario.leader)
-    n = NUM_JOINTS
+    n = scenario.num_joints  # the leader's joints: every arm must have as many
 
     N = len(scenario.followers)
     if N < 1:
@@ -421,8 +432,8 @@ def validate(scenario: Scenario) -> Scenario:
 
     for i, fol in enumerate(scenario.followers):
         key = f"followers[{i}]"
-        validate_arm(fol.nominal, f"{key}.nominal")
-        validate_arm(fol.actual, f"{key}.actual")
+        validate_arm(fol.nominal, f"{key}.nominal", n)
+        validate_arm(fol.actual, f"{key}.actual", n)
         _vector(f"{key}.q0", fol.q0, n)
         _vector(f"{key}.v0", fol.v0, n)
         validate_disturbance(fol.disturbance, n, f"{key}.disturbance")

@@ -506,3 +506,25 @@ def test_report_is_plain_json_and_readable(letter_report):
     ):
         assert word in text, word
     assert "Assumption 2" in "\n".join(checks.failed_conditions(letter_report))
+
+
+def test_property2_of_a_three_link_arm_is_the_plant_search():
+    """No closed form for three links: k_m, k_c, k_g come from the plant
+    search alone, the report says so, and nothing claims an agreement."""
+    from pathlib import Path
+
+    from drake_el.scenario import load_scenario
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "three_link.yaml"
+    rep = checks.theory_report(load_scenario(path))
+    p2 = rep["property2"]
+    for row in p2["followers"]:
+        assert row["k_m_source"] == "plant search (an estimate)"
+        assert row["k_m_agree"] is None and row["k_c_closed_form"] is None
+        assert row["k_m_lower"] == row["k_m_lower_search"] > 0
+        assert row["k_c"] > 0 and row["k_g"] > 0
+    assert p2["all_agree"]
+    np.testing.assert_allclose(p2["trigger_gain"], rep["lemma1"]["norm_WH"] / p2["k_m_lower"])
+    text = checks.format_report(rep)
+    assert "(plant search (an estimate))" in text and "DISAGREE" not in text
+    assert "4 followers, 3 joints" in text

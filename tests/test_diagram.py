@@ -1,6 +1,7 @@
 """The whole diagram: names, wiring, short runs, Zeno detection."""
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -86,13 +87,20 @@ def test_witness_events_never_come_sooner_than_min_interval():
         assert r.inter_event_times(i).min() >= 0.001 * (1 - 1e-9), f"follower {i + 1}"
 
 
-def test_lumped_disturbance_is_the_true_one():
+THREE_LINK = load_scenario(Path(__file__).resolve().parent.parent / "examples" / "three_link.yaml")
+
+
+@pytest.mark.parametrize("scenario", [LETTER, THREE_LINK], ids=["letter", "three_link"])
+def test_lumped_disturbance_is_the_true_one(scenario):
     """tau_i logged by the monitor equals xdot_i2 - f_i - g_i u_i computed from
-    the actual arm and tau*_i (eq. (3)), independently of the plant."""
-    r = run(LETTER, t_final=0.2)
-    for i, fc in enumerate(LETTER.followers):
-        actual = arms.TwoLinkNominalModel(fc.actual)
-        nominal = arms.TwoLinkNominalModel(fc.nominal)
+    the actual arm and tau*_i (eq. (3)), independently of the simulated plant
+    (two links: the closed form; three: a second plant of the actual arm)."""
+    r = run(scenario, t_final=0.2)
+    assert r.complete, r.reason
+    assert r.q.shape[2] == scenario.num_joints
+    for i, fc in enumerate(scenario.followers):
+        actual = arms.nominal_model(fc.actual)
+        nominal = arms.nominal_model(fc.nominal)
         tau_star = disturbance_value(fc.disturbance, r.t)
         for k in range(0, len(r.t), 5):
             q, v, u = r.q[k, i], r.v[k, i], r.u[k, i]

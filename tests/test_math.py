@@ -132,7 +132,7 @@ def test_observer_error_matrix_and_rates():
 @pytest.mark.parametrize("masses", [[1.0, 1.0], [1.2, 1.1], [1.3, 1.25]])
 def test_two_link_plant_equals_closed_form(masses):
     params = ArmParameters(masses=masses, lengths=[1.0, 0.8])
-    plant_model = arms.PlantNominalModel(arms.make_two_link_arm(params))
+    plant_model = arms.PlantNominalModel(arms.make_planar_arm(params))
     closed = arms.TwoLinkNominalModel(params)
     rng = np.random.default_rng(1)
     for _ in range(20):
@@ -155,7 +155,7 @@ def test_mass_bounds_closed_form_and_search_agree():
     M0 = arms.TwoLinkNominalModel(params).mass_matrix(np.array([0.0, 0.0]))
     np.testing.assert_allclose(lo, np.linalg.eigvalsh(M0)[0], rtol=1e-9)
     np.testing.assert_allclose(lo, 0.0663, atol=1e-4)
-    slo, shi = arms.mass_matrix_bounds(arms.PlantNominalModel(arms.make_two_link_arm(params)), 2)
+    slo, shi = arms.mass_matrix_bounds(arms.PlantNominalModel(arms.make_planar_arm(params)), 2)
     np.testing.assert_allclose([slo, shi], [lo, hi], rtol=1e-6)
 
 
@@ -214,3 +214,89 @@ def test_blackout_end_table(t_last, min_interval, period, end):
 def test_decay_term_is_a_exp_minus_ct():
     p = laws.TriggerParameters(gain=1.0, kappa=0.1, k1=0.9, k2=1.2, sigma=0.3, a=2.0, c=0.5)
     np.testing.assert_allclose(laws.decay_term(3.0, p), 2.0 * np.exp(-1.5), rtol=1e-15)
+
+
+# ------------------------------------------- planar arms of any link count
+
+
+def _planar_rods(masses, lengths, gravity, q):
+    """Independent model of a planar chain of uniform rods (no Drake): the
+    centre-of-mass Jacobians give M(q) = sum m_k Jv_k^T Jv_k + I_k Jw_k^T Jw_k
+    and G(q) = sum m_k g dy_k/dq."""
+    n = len(masses)
+    theta = np.cumsum(q)  # absolute angle of each link
+    du = np.stack([-np.sin(theta), np.cos(theta)], -1)  # d/dtheta of its direction
+    M = np.zeros((n, n))
+    G = np.zeros(n)
+    for k in range(n):
+        Jv = np.zeros((2, n))
+        for i in range(k + 1):  # joint i moves every link from i on
+            Jv[:, i] = sum(lengths[j] * du[j] for j in range(i, k)) + 0.5 * lengths[k] * du[k]
+        Jw = (np.arange(n) <= k).astype(float)
+        M += masses[k] * Jv.T @ Jv + masses[k] * lengths[k] ** 2 / 12 * np.outer(Jw, Jw)
+        G += masses[k] * gravity * Jv[1]
+    return M, G
+
+
+@pytest.mark.parametrize(
+    "masses, lengths",
+    [
+        ([1.3], [0.7]),
+        ([1.2, 1.1], [1.0, 0.8]),
+        ([1.0, 0.8, 0.5], [1.0, 0.8, 0.5]),
+        ([1] * 4, [0.5] * 4),
+    ],
+)
+def test_planar_arm_plant_equals_an_independent_rod_model(masses, lengths):
+    params = ArmParameters(masses=masses, lengths=lengths, gravity=9.81)
+    model = arms.nominal_model(params)
+    assert model.num_joints == len(masses)
+    rng = np.random.default_rng(len(masses))
+    n = len(masses)
+    for _ in range(10):
+        q, v = rng.uniform(-np.pi, np.pi, n), rng.normal(size=n)
+        M, G = _planar_rods(masses, lengths, 9.81, q)
+        np.testing.assert_allclose(model.mass_matrix(q), M, atol=1e-10)
+        np.testing.assert_allclose(model.gravity(q), G, atol=1e-10)
+        # C(q, v) v = Mdot v - 1/2 d(v^T M v)/dq, by central differences of M.
+        h = 1e-6
+        dM = [
+            (
+                _planar_rods(masses, lengths, 9.81, q + h * e)[0]
+                - _planar_rods(masses, lengths, 9.81, q - h * e)[0]
+            )
+            / (2 * h)
+            for e in np.eye(n)
+        ]
+        Cv = sum(v[i] * dM[i] for i in range(n)) @ v - 0.5 * np.array([v @ d @ v for d in dM])
+        np.testing.assert_allclose(model.coriolis(q, v), Cv, atol=1e-7)
+
+
+def test_mass_bounds_of_three_links_match_a_dense_grid():
+    """k_m of a three-link arm (no closed form) by arms.mass_bounds, against
+    lambda_min / lambda_max of the independent rod model on a dense grid over
+    (q2, q3) (M does not depend on q1): the search is at least as extreme
+    and within 1e-4 of the grid's extremes."""
+    masses, lengths = [1.0, 0.8, 0.5], [1.0, 0.8, 0.5]
+    lo, hi = arms.mass_bounds(ArmParameters(masses=masses, lengths=lengths))
+    grid = np.linspace(-np.pi, np.pi, 121)
+    eig = np.array(
+        [
+            np.linalg.eigvalsh(_planar_rods(masses, lengths, 9.81, np.array([0.0, a, b]))[0])
+            for a in grid
+            for b in grid
+        ]
+    )
+    assert lo <= eig[:, 0].min() * (1 + 1e-9) and hi >= eig[:, -1].max() * (1 - 1e-9)
+    np.testing.assert_allclose([lo, hi], [eig[:, 0].min(), eig[:, -1].max()], rtol=1e-4)
+
+
+def test_mass_bounds_of_one_link_are_exact():
+    lo, hi = arms.mass_bounds(ArmParameters(masses=[2.0], lengths=[0.6]))
+    np.testing.assert_allclose([lo, hi], [2.0 * 0.36 / 3] * 2, rtol=1e-15)
+
+
+def test_two_link_mass_bounds_are_the_closed_form():
+    params = ArmParameters(masses=[1.2, 1.1])
+    assert arms.mass_bounds(params) == arms.two_link_mass_bounds(params)
+    assert isinstance(arms.nominal_model(params), arms.TwoLinkNominalModel)

@@ -16,7 +16,7 @@ def test_letter_yaml_equals_the_defaults():
     assert load_scenario(EXAMPLES / "letter.yaml") == Scenario()
 
 
-@pytest.mark.parametrize("name", ["letter", "saturation", "periodic", "ring8"])
+@pytest.mark.parametrize("name", ["letter", "saturation", "periodic", "ring8", "three_link"])
 def test_shipped_scenarios_load(name):
     load_scenario(EXAMPLES / f"{name}.yaml")
 
@@ -44,8 +44,15 @@ def test_shipped_scenarios_load(name):
         ("observer: {period: -1}", "observer.period"),
         ("simulation: {accuracy: 0}", "simulation.accuracy"),
         ("simulation: {integrator: euler}", "simulation.integrator"),
-        ("leader: {amplitude: [1.0]}", "leader.amplitude: the arms are two-link arms"),
-        ("leader: {amplitude: [1.0, 1.0, 1.0]}", "expected 2 joints, got 3"),
+        ("leader: {amplitude: [1.0]}", "leader.frequency: expected 1 values, got 2"),
+        ("leader: {amplitude: [1, 1, 1, 1, 1, 1, 1]}", "leader.amplitude: expected 1 to 6 joints"),
+        ("leader: {amplitude: []}", "leader.amplitude: expected 1 to 6 joints, got 0"),
+        ("leader: {amplitude: [1.0, 1.0, 1.0]}", "leader.frequency: expected 3 values, got 2"),
+        (
+            "leader: {amplitude: [1, 1, 1], frequency: [1, 1, 1], phase: [0, 0, 0], "
+            "offset: [0, 0, 0]}",
+            "followers[0].nominal.masses: expected 3 values, got 2",
+        ),
         ("leader: {frequency: [1.0]}", "leader.frequency: expected 2 values"),
         ("trigger: {zeno_events: 1000000000000}", "trigger.zeno_events"),
         ("trigger: {period: 1.0e-12}", "trigger.period"),

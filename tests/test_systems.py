@@ -624,7 +624,8 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         ),
         (lambda: HighOrderDisturbanceObserver(MODEL, GAINS, "0.001"), "period"),
         (lambda: HighOrderDisturbanceObserver(MODEL, GAINS, 1e-300), "period"),
-        (lambda: LeaderTrajectory(LeaderConfig(amplitude=[1.0, 1.0, 1.0])), "leader.amplitude"),
+        (lambda: LeaderTrajectory(LeaderConfig(amplitude=[1.0, 1.0, 1.0])), "leader.frequency"),
+        (lambda: LeaderTrajectory(LeaderConfig(amplitude=[])), "leader.amplitude"),
         (
             lambda: LeaderTrajectory(LeaderConfig(amplitude=[float("nan"), 1.0])),
             "leader.amplitude[0]",
@@ -642,7 +643,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), -1), "n: expected"),
         (lambda: GraphMux([[0]], 2), "graph: expected a CommunicationGraph"),
         (
-            lambda: arms.make_two_link_arm(ArmParameters(masses=[-1.0, 1.0])),
+            lambda: arms.make_planar_arm(ArmParameters(masses=[-1.0, 1.0])),
             "params.masses[0]",
         ),
         (lambda: arms.TwoLinkNominalModel(ArmParameters(lengths=[0.0, 1.0])), "params.lengths"),
