@@ -467,6 +467,17 @@ def test_controller_refuses_a_trigger_law_that_is_not_a_function():
         )
 
 
+def test_controller_refuses_a_trigger_law_in_continuous_mode():
+    with pytest.raises(ScenarioError, match="trigger_law: trigger.mode is continuous"):
+        EventTriggeredSlidingModeController(
+            MODEL,
+            ControllerConfig(switching="saturation"),
+            TriggerConfig(mode="continuous"),
+            18.0,
+            trigger_law=lambda *args: 0.0,
+        )
+
+
 def test_lumped_disturbance_monitor():
     mon = LumpedDisturbanceMonitor(MODEL)
     ctx = mon.CreateDefaultContext()

@@ -145,6 +145,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
             )
         if not isinstance(label, str):
             raise ScenarioError(f"label: expected a string, got {label!r}")
+        if trigger_law is not None and trigger.mode == "continuous":
+            raise ScenarioError(
+                "trigger_law: trigger.mode is continuous (nothing is held, no event): "
+                "a trigger law would have no effect"
+            )
         self._trigger_law = _checked_trigger_law(trigger_law, label)
         n = model.num_joints
         self._n = n
