@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_el.scenario import ArmParameters, validate_arm
+from drake_el.scenario import ArmParameters, ScenarioError, validate_arm
 
 
 def make_planar_arm(params: ArmParameters, plant=None):
@@ -280,36 +280,112 @@ def mass_matrix_bounds(model, num_joints: int, samples: int = 4000, seed: int = 
     return float(-neg_lo), float(hi)
 
 
-def nominal_model(params: ArmParameters):
+# A user's robot: a function of an arm's parameters (the scenario's
+# ``followers[i].nominal`` or ``.actual``) returning a new, finalized,
+# continuous-time MultibodyPlant with one actuated joint per entry of
+# ``params.masses`` (actuation matrix B = I). It may read the parameters or
+# ignore them (a model file loaded with pydrake's Parser, say).
+ArmFactory = Callable[[ArmParameters], object]
+
+
+def callable_name(fun) -> str:
+    """``module.qualname`` of a user's function (for logs and summaries)."""
+    name = getattr(fun, "__qualname__", None) or getattr(fun, "__name__", None) or repr(fun)
+    module = getattr(fun, "__module__", None)
+    return f"{module}.{name}" if module else name
+
+
+def check_arm_plant(plant, num_joints: int, what: str = "arm_factory"):
+    """``plant`` is a finalized continuous-time MultibodyPlant with
+    ``num_joints`` joints, each with one actuator (in joint order: the
+    actuation matrix is the identity); returns it or raises ScenarioError."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    n = num_joints
+    if not isinstance(plant, MultibodyPlant):
+        raise ScenarioError(f"{what}: returned {plant!r}; expected a MultibodyPlant")
+    if not plant.is_finalized():
+        raise ScenarioError(f"{what}: returned a plant that is not finalized (call Finalize())")
+    if plant.time_step() != 0:
+        raise ScenarioError(
+            f"{what}: returned a discrete plant (time_step {plant.time_step():g}); "
+            "expected a continuous-time one (time_step 0)"
+        )
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    if nq != n or nv != n:
+        raise ScenarioError(
+            f"{what}: returned a plant with {nq} positions and {nv} velocities; expected "
+            f"{n} joints (one per entry of masses, as many as the leader's)"
+        )
+    B = plant.MakeActuationMatrix()
+    if B.shape != (n, n) or not np.array_equal(B, np.eye(n)):
+        raise ScenarioError(
+            f"{what}: the plant's actuation matrix is not the identity ({plant.num_actuators()} "
+            f"actuators for {n} joints): every joint needs one actuator, in joint order"
+        )
+    return plant
+
+
+def make_arm(params: ArmParameters, arm_factory: ArmFactory | None = None):
+    """The plant of an arm: :func:`make_planar_arm` (None), or a user's
+    ``arm_factory(params)``, checked by :func:`check_arm_plant`."""
+    validate_arm(params, "params")
+    if arm_factory is None:
+        return make_planar_arm(params)
+    if not callable(arm_factory):
+        raise ScenarioError(
+            f"arm_factory: expected a function params -> MultibodyPlant, got {arm_factory!r}"
+        )
+    plant = arm_factory(params)
+    return check_arm_plant(plant, len(params.masses), f"arm_factory {callable_name(arm_factory)}")
+
+
+def nominal_model(params: ArmParameters, arm_factory: ArmFactory | None = None):
     """The nominal model of an arm for the observer and the controller: the
     closed form (:class:`TwoLinkNominalModel`, checked against the plant to
-    1e-10) for two links, :class:`PlantNominalModel` of
-    :func:`make_planar_arm` otherwise."""
+    1e-10) for the two-link planar arm, :class:`PlantNominalModel` of
+    :func:`make_arm` otherwise (other link counts, a user's robot)."""
     validate_arm(params, "params")
-    if len(params.masses) == 2:
+    if arm_factory is None and len(params.masses) == 2:
         return TwoLinkNominalModel(params)
-    return PlantNominalModel(make_planar_arm(params))
+    return PlantNominalModel(make_arm(params, arm_factory))
 
 
-def mass_bounds(params: ArmParameters) -> tuple[float, float]:
-    """k_m-lower and k_m-upper of Property 2 for an arm: closed form for two
-    links (:func:`two_link_mass_bounds`), exact for one (M = m l^2 / 3 is
-    constant), and for more links the search :func:`mass_matrix_bounds`
-    (an estimate: the true bounds are at least as extreme)."""
+def mass_bounds_source(params: ArmParameters, arm_factory: ArmFactory | None = None) -> str:
+    """Where :func:`mass_bounds` takes k_m from, in words."""
+    if arm_factory is None and len(params.masses) == 2:
+        return "closed form"
+    if arm_factory is None and len(params.masses) == 1:
+        return "exact (constant M)"
+    return "plant search (an estimate)"
+
+
+def mass_bounds(
+    params: ArmParameters, arm_factory: ArmFactory | None = None
+) -> tuple[float, float]:
+    """k_m-lower and k_m-upper of Property 2 for an arm: for the planar arm
+    of rods, closed form for two links (:func:`two_link_mass_bounds`) and
+    exact for one (M = m l^2 / 3 is constant); for more links or a user's
+    robot the search :func:`mass_matrix_bounds` (an estimate: the true
+    bounds are at least as extreme)."""
     validate_arm(params, "params")
     return _mass_bounds_cached(
         tuple(float(m) for m in params.masses),
         tuple(float(x) for x in params.lengths),
         float(params.gravity),
+        arm_factory,
     )
 
 
 @functools.lru_cache(maxsize=64)
-def _mass_bounds_cached(masses: tuple, lengths: tuple, gravity: float) -> tuple[float, float]:
+def _mass_bounds_cached(
+    masses: tuple, lengths: tuple, gravity: float, arm_factory
+) -> tuple[float, float]:
     params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
-    if len(masses) == 2:
+    source = mass_bounds_source(params, arm_factory)
+    if source == "closed form":
         return two_link_mass_bounds(params)
-    if len(masses) == 1:
+    if source == "exact (constant M)":
         k = masses[0] * lengths[0] ** 2 / 3.0
         return k, k
-    return mass_matrix_bounds(nominal_model(params), len(masses))
+    return mass_matrix_bounds(nominal_model(params, arm_factory), len(masses))

@@ -18,7 +18,7 @@ from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 
 from drake_el import arms, laws
 from drake_el.graph import CommunicationGraph
-from drake_el.scenario import Scenario, observer_gains, validate
+from drake_el.scenario import Scenario, ScenarioError, observer_gains, validate
 from drake_el.systems.controller import EventTriggeredSlidingModeController
 from drake_el.systems.graph_mux import GraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
@@ -91,16 +91,21 @@ def build_diagram(
     *,
     log_events: bool = True,
     trigger_law: laws.TriggerLaw | None = None,
+    arm_factory: arms.ArmFactory | None = None,
 ) -> BuiltDiagram:
     """Builds the whole closed loop of the letter for ``scenario``.
 
     ``trigger_law`` replaces eq. (10) in every follower's controller (see
-    :class:`EventTriggeredSlidingModeController`); None is the letter's."""
+    :class:`EventTriggeredSlidingModeController`); None is the letter's.
+    ``arm_factory`` replaces the planar arm of rods: each follower's plant
+    is ``arm_factory(followers[i].actual)`` and its nominal model the plant
+    ``arm_factory(followers[i].nominal)`` (see :data:`drake_el.arms.ArmFactory`);
+    k_m of eq. (10) then comes from a search over q."""
     validate(scenario)
     n = scenario.num_joints
     graph = CommunicationGraph(scenario.graph.adjacency, scenario.graph.pinning)
     lemma = graph.lemma1()
-    k_m_lower = min(arms.mass_bounds(f.nominal)[0] for f in scenario.followers)
+    k_m_lower = min(arms.mass_bounds(f.nominal, arm_factory)[0] for f in scenario.followers)
     trigger_gain = lemma.norm_WH / k_m_lower
     gains = observer_gains(scenario)
     log_period = scenario.simulation.log_period
@@ -125,10 +130,15 @@ def build_diagram(
     followers = []
     for i, fc in enumerate(scenario.followers):
         name = f"follower{i + 1}"
-        plant = arms.make_planar_arm(fc.actual)
+        plant = arms.make_arm(fc.actual, arm_factory)
+        if any(plant is part.plant for part in followers):
+            raise ScenarioError(
+                f"arm_factory: returned the same plant for {name} as for an earlier follower; "
+                "it must build a new plant on each call"
+            )
         plant.set_name(f"{name}/plant")
         builder.AddSystem(plant)
-        model = arms.nominal_model(fc.nominal)
+        model = arms.nominal_model(fc.nominal, arm_factory)
         observer = builder.AddNamedSystem(
             f"{name}/observer",
             HighOrderDisturbanceObserver(

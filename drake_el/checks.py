@@ -43,6 +43,7 @@ from drake_el.scenario import (
     Scenario,
     Sinusoid,
     observer_gains,
+    validate_arm,
 )
 
 #: Relative tolerance for "the closed form and the search agree".
@@ -416,14 +417,15 @@ def gravity_bound(model, num_joints: int, samples: int = 1000, seed: int = 0) ->
 
 
 @lru_cache(maxsize=32)
-def _property2_cached(masses: tuple, lengths: tuple, gravity: float) -> dict:
+def _property2_cached(masses: tuple, lengths: tuple, gravity: float, arm_factory) -> dict:
     params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
-    model = arms.PlantNominalModel(arms.make_planar_arm(params))
+    model = arms.PlantNominalModel(arms.make_arm(params, arm_factory))
     n = model.num_joints
     lo_s, hi_s = arms.mass_matrix_bounds(model, n)
     kc = coriolis_bounds(model, n)
     kg = gravity_bound(model, n)
-    lo, hi = arms.mass_bounds(params)  # what eq. (10) uses
+    lo, hi = arms.mass_bounds(params, arm_factory)  # what eq. (10) uses
+    source = arms.mass_bounds_source(params, arm_factory)
     row = {
         "nominal": {"masses": list(masses), "lengths": list(lengths), "gravity": gravity},
         "k_m_lower": lo,
@@ -435,11 +437,11 @@ def _property2_cached(masses: tuple, lengths: tuple, gravity: float) -> dict:
         "k_c_vector": kc["k_c_vector"],
         "k_g": kg["k_g"],
     }
-    if n != 2:
+    if source != "closed form":
         # No closed form to hold the search against: k_m, k_c, k_g are the
-        # plant search's estimates (exact for k_m of one link).
+        # plant search's estimates (exact for k_m of one rod).
         row.update(
-            k_m_source="exact (constant M)" if n == 1 else "plant search (an estimate)",
+            k_m_source=source,
             k_m_lower_endpoints=None,
             k_m_upper_endpoints=None,
             k_m_agree=None,
@@ -467,32 +469,37 @@ def _property2_cached(masses: tuple, lengths: tuple, gravity: float) -> dict:
     return plain(row)
 
 
-def property2_follower(params: ArmParameters) -> dict:
+def property2_follower(params: ArmParameters, arm_factory: arms.ArmFactory | None = None) -> dict:
     """Property 2 for one nominal arm. Two links: k_m-lower/upper in closed
     form (:func:`drake_el.arms.two_link_mass_bounds`, checked against the
     end-point formula :func:`two_link_mass_bounds_exact`) and by search on
     the MultibodyPlant (:func:`drake_el.arms.mass_matrix_bounds`); k_c
     (:func:`coriolis_bounds`) and k_g (:func:`gravity_bound`) by search on
     the plant, each checked against the two-link closed form. Other link
-    counts: the plant searches alone (``*_agree`` and the closed forms are
-    None; ``k_m_source`` says where k_m comes from)."""
+    counts and a user's ``arm_factory``: the plant searches alone
+    (``*_agree`` and the closed forms are None; ``k_m_source`` says where
+    k_m comes from)."""
+    validate_arm(params, "params")
     return copy.deepcopy(
         _property2_cached(
             tuple(float(m) for m in params.masses),
             tuple(float(x) for x in params.lengths),
             float(params.gravity),
+            arm_factory,
         )
     )
 
 
-def property2_report(scenario: Scenario, norm_WH: float | None) -> dict:
+def property2_report(
+    scenario: Scenario, norm_WH: float | None, arm_factory: arms.ArmFactory | None = None
+) -> dict:
     """Property 2 for every follower's nominal model, the overall constants
     (k_m-lower = min over followers, as used by eq. (10)) and the trigger
     gain ||WH|| / k_m-lower of eq. (10)."""
     rows = []
     for i, fol in enumerate(scenario.followers, start=1):
         row = {"follower": i}
-        row.update(property2_follower(fol.nominal))
+        row.update(property2_follower(fol.nominal, arm_factory))
         rows.append(row)
     km = min(r["k_m_lower"] for r in rows)
     return plain(
@@ -976,11 +983,12 @@ def theorem3_report(scenario: Scenario) -> dict:
 # ------------------------------------------------------------ the report
 
 
-def _scenario_section(scenario: Scenario) -> dict:
+def _scenario_section(scenario: Scenario, arm_factory=None) -> dict:
     N = scenario.num_followers
     graph_default = scenario.graph == GraphConfig()
     arms_default = (
-        N == len(LETTER_ACTUAL_MASSES)
+        arm_factory is None
+        and N == len(LETTER_ACTUAL_MASSES)
         and all(f.nominal == ArmParameters() for f in scenario.followers)
         and [list(f.actual.masses) for f in scenario.followers] == LETTER_ACTUAL_MASSES
         and all(f.actual.lengths == ArmParameters().lengths for f in scenario.followers)
@@ -991,14 +999,16 @@ def _scenario_section(scenario: Scenario) -> dict:
         "num_joints": scenario.num_joints,
         "graph_is_our_default": graph_default,
         "arms_are_our_default": arms_default,
+        "arm_factory": None if arm_factory is None else arms.callable_name(arm_factory),
         "disturbances_are_letter": dist_default,
         "choices_note": CHOICES_NOTE,
     }
 
 
-def theory_report(scenario: Scenario) -> dict:
+def theory_report(scenario: Scenario, arm_factory: arms.ArmFactory | None = None) -> dict:
     """The whole theory report of the letter's conditions for ``scenario``
-    (see the module docstring): a JSON-serialisable dict with the sections
+    (see the module docstring; ``arm_factory`` as for
+    :func:`drake_el.builder.build_diagram`): a JSON-serialisable dict with the sections
     ``scenario``, ``assumption1``, ``lemma1``, ``property2``,
     ``assumption2``, ``theorem1``, ``assumption4``, ``theorem2``,
     ``trigger_parameters``, ``theorem3`` (``measured`` None until
@@ -1008,10 +1018,10 @@ def theory_report(scenario: Scenario) -> dict:
     a4 = leader_bounds(scenario.leader)
     ctl = scenario.controller
     report = {
-        "scenario": _scenario_section(scenario),
+        "scenario": _scenario_section(scenario, arm_factory),
         "assumption1": assumption1(adj, pin),
         "lemma1": lem,
-        "property2": property2_report(scenario, lem["norm_WH"]),
+        "property2": property2_report(scenario, lem["norm_WH"], arm_factory),
         "assumption2": assumption2_report(scenario),
         "theorem1": theorem1_report(scenario),
         "assumption4": a4,
@@ -1194,7 +1204,13 @@ def format_report(report: dict) -> str:
                 else "from the scenario"
             )
             + "; arms: "
-            + ("our default choice" if sc["arms_are_our_default"] else "from the scenario")
+            + (
+                "our default choice"
+                if sc["arms_are_our_default"]
+                else "from the scenario"
+                if not sc.get("arm_factory")
+                else f"built by {sc['arm_factory']}"
+            )
             + "."
         )
         L.append("  " + sc["choices_note"])

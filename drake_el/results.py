@@ -165,6 +165,7 @@ def summary(result: Result, checks: dict | None) -> dict:
             if s.trigger.min_interval > 0
             else "no time regularization (the letter as written)",
         },
+        "robot": result.robot,
         "stats": result.stats,
         "checks": checks,
         "choices": CHOICES,

@@ -15,6 +15,7 @@ import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
 from drake_el import laws
+from drake_el.arms import ArmFactory, callable_name
 from drake_el.builder import BuiltDiagram, build_diagram, log_rows, set_initial_conditions
 from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.laws import TriggerLaw
@@ -27,9 +28,10 @@ def trigger_law_name(law: TriggerLaw | None) -> str:
     """``eq. (10)`` for the letter's law, else the law's module.name."""
     if law is None or law is laws.trigger_function:
         return LETTER_TRIGGER_LAW
-    name = getattr(law, "__qualname__", None) or getattr(law, "__name__", None) or repr(law)
-    module = getattr(law, "__module__", None)
-    return f"{module}.{name}" if module else name
+    return callable_name(law)
+
+
+PLANAR_ARM = "planar arm of uniform rods (drake_el.arms.make_planar_arm)"
 
 
 @dataclass
@@ -56,6 +58,7 @@ class Result:
     stats: dict = field(default_factory=dict)
     stop_kind: str = "finished"  # finished | zeno | divergence | interrupted | error
     trigger_law: str = LETTER_TRIGGER_LAW  # or the module.name of a user's law
+    robot: str = PLANAR_ARM  # or the module.name of a user's arm_factory
 
     @property
     def num_followers(self) -> int:
@@ -171,11 +174,12 @@ def run(
     progress: Callable[[float], None] | None = None,
     chunk: float = 0.1,
     trigger_law: TriggerLaw | None = None,
+    arm_factory: ArmFactory | None = None,
 ) -> Result:
     """Builds and simulates ``scenario`` to ``t_final`` (default: the
     scenario's). Never raises on Zeno, divergence or Ctrl-C: the Result says
-    how the run ended. ``trigger_law`` replaces eq. (10) (see
-    :func:`drake_el.builder.build_diagram`)."""
+    how the run ended. ``trigger_law`` replaces eq. (10), ``arm_factory``
+    the planar arm of rods (see :func:`drake_el.builder.build_diagram`)."""
     from drake_el.errors import ScenarioError
 
     validate(scenario)
@@ -193,7 +197,7 @@ def run(
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
     if progress is not None and not callable(progress):
         raise ScenarioError(f"progress: expected a callable, got {progress!r}")
-    built = build_diagram(scenario, trigger_law=trigger_law)
+    built = build_diagram(scenario, trigger_law=trigger_law, arm_factory=arm_factory)
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
     bound = scenario.simulation.divergence_bound
@@ -248,6 +252,7 @@ def run(
         reason=reason,
         stop_kind=kind,
         trigger_law=trigger_law_name(trigger_law),
+        robot=PLANAR_ARM if arm_factory is None else callable_name(arm_factory),
         t_reached=float(context.get_time()),
         wall_time_s=wall,
         stats=stats,

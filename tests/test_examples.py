@@ -56,3 +56,9 @@ def test_custom_trigger_law_is_eq10_with_a_floored_decay():
     np.testing.assert_allclose(law(held, current, s, 1.0, p), eq10 + np.exp(-0.5) - 0.9)
     with pytest.raises(ValueError, match="floor: must be a finite number >= 0"):
         module.floored_trigger_law(-1.0)
+
+
+def test_custom_robot(capsys):
+    assert load("custom_robot").main(["--short"]) == 0
+    out = capsys.readouterr().out
+    assert "robot: point_masses; k_m in [0.1716, 5.828]" in out and "follower4" in out

@@ -1,0 +1,165 @@
+"""A user's robot (``arm_factory``): the plant checks, k_m by search, and a
+closed loop held against an independent closed-form model of that robot."""
+
+import importlib.util
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_el import arms, checks
+from drake_el.builder import build_diagram
+from drake_el.errors import ScenarioError
+from drake_el.results import summary
+from drake_el.scenario import ArmParameters, load_scenario
+from drake_el.simulate import run
+from drake_el.systems.sources import disturbance_value
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+LETTER = load_scenario()
+
+
+def _example():
+    spec = importlib.util.spec_from_file_location("custom_robot", EXAMPLES / "custom_robot.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+ROBOT = _example()
+
+
+def point_mass_model(params: ArmParameters, q, v):
+    """Closed form of the two-link arm with point masses at the link ends
+    (no Drake): M(q), C(q, v) v, G(q)."""
+    (m1, m2), (l1, l2), g = params.masses, params.lengths, params.gravity
+    c2, s2 = math.cos(q[1]), math.sin(q[1])
+    M = np.array(
+        [
+            [m1 * l1**2 + m2 * (l1**2 + l2**2 + 2 * l1 * l2 * c2), m2 * (l2**2 + l1 * l2 * c2)],
+            [m2 * (l2**2 + l1 * l2 * c2), m2 * l2**2],
+        ]
+    )
+    h = m2 * l1 * l2 * s2
+    Cv = np.array([-h * (2 * v[0] * v[1] + v[1] ** 2), h * v[0] ** 2])
+    c1, c12 = math.cos(q[0]), math.cos(q[0] + q[1])
+    G = np.array([(m1 + m2) * g * l1 * c1 + m2 * g * l2 * c12, m2 * g * l2 * c12])
+    return M, Cv, G
+
+
+def test_point_mass_factory_equals_its_closed_form():
+    params = ArmParameters(masses=[1.3, 0.7], lengths=[0.9, 1.1])
+    model = arms.nominal_model(params, ROBOT.point_mass_arm)
+    assert isinstance(model, arms.PlantNominalModel)
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        q, v = rng.uniform(-np.pi, np.pi, 2), rng.normal(size=2)
+        M, Cv, G = point_mass_model(params, q, v)
+        np.testing.assert_allclose(model.mass_matrix(q), M, atol=1e-10)
+        np.testing.assert_allclose(model.coriolis(q, v), Cv, atol=1e-10)
+        np.testing.assert_allclose(model.gravity(q), G, atol=1e-10)
+
+
+def test_k_m_of_a_user_robot_is_searched_and_matches_the_closed_form():
+    # Unit masses and lengths: M(cos q2 = 1) = [[5, 2], [2, 1]], eigenvalues
+    # 3 -+ 2 sqrt(2), the extremes over q.
+    params = ArmParameters()
+    lo, hi = arms.mass_bounds(params, ROBOT.point_mass_arm)
+    np.testing.assert_allclose([lo, hi], [3 - 2 * math.sqrt(2), 3 + 2 * math.sqrt(2)], rtol=1e-6)
+    assert arms.mass_bounds_source(params, ROBOT.point_mass_arm) == "plant search (an estimate)"
+    report = checks.theory_report(LETTER, arm_factory=ROBOT.point_mass_arm)
+    p2 = report["property2"]
+    np.testing.assert_allclose(p2["k_m_lower"], lo, rtol=1e-12)
+    assert all(r["k_m_source"] == "plant search (an estimate)" for r in p2["followers"])
+    assert report["scenario"]["arm_factory"].endswith("point_mass_arm")
+    assert "arms: built by custom_robot.point_mass_arm" in checks.format_report(report)
+    built = build_diagram(LETTER, arm_factory=ROBOT.point_mass_arm)
+    np.testing.assert_allclose(built.k_m_lower, lo, rtol=1e-12)
+
+
+def test_closed_loop_with_a_user_robot_logs_the_true_lumped_disturbance():
+    """tau_i of eq. (3) from the independent closed form of the point-mass
+    arm (actual and nominal masses of the letter's scenario), against the
+    monitor's log of a run whose plants the factory built."""
+    r = run(LETTER, t_final=0.1, arm_factory=ROBOT.point_mass_arm)
+    assert r.complete, r.reason
+    assert r.robot.endswith("custom_robot.point_mass_arm")
+    assert summary(r, None)["robot"] == r.robot
+    for i, fc in enumerate(LETTER.followers):
+        tau_star = disturbance_value(fc.disturbance, r.t)
+        for k in range(0, len(r.t), 3):
+            q, v, u = r.q[k, i], r.v[k, i], r.u[k, i]
+            Ma, Ca, Ga = point_mass_model(fc.actual, q, v)
+            Mn, Cn, Gn = point_mass_model(fc.nominal, q, v)
+            qdd = np.linalg.solve(Ma, u + tau_star[k] - Ca - Ga)
+            expected = qdd - np.linalg.solve(Mn, u - Cn - Gn)
+            np.testing.assert_allclose(r.tau[k, i], expected, atol=1e-8)
+    assert run(LETTER, t_final=0.01).robot.startswith("planar arm of uniform rods")
+
+
+def test_a_model_file_robot_runs():
+    r = run(LETTER, t_final=0.05, arm_factory=ROBOT.acrobot_arm)
+    assert r.complete, r.reason
+    assert all(len(e) > 0 for e in r.events)
+
+
+def _unfinalized(params):
+    from pydrake.multibody.plant import MultibodyPlant
+
+    return MultibodyPlant(0.0)
+
+
+def _discrete(params):
+    plant = arms.make_planar_arm(params, plant=_discrete_plant())
+    return plant
+
+
+def _discrete_plant():
+    from pydrake.multibody.plant import MultibodyPlant
+
+    return MultibodyPlant(0.001)
+
+
+def _three_links(params):
+    return arms.make_planar_arm(ArmParameters(masses=[1, 1, 1], lengths=[1, 1, 1]))
+
+
+def _acrobot_as_shipped(params):
+    from pydrake.common import FindResourceOrThrow
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModels(FindResourceOrThrow("drake/examples/acrobot/Acrobot.urdf"))
+    plant.Finalize()
+    return plant
+
+
+_ONE_PLANT = []
+
+
+def _same_plant(params):
+    if not _ONE_PLANT:
+        _ONE_PLANT.append(arms.make_planar_arm(params))
+    return _ONE_PLANT[0]
+
+
+@pytest.mark.parametrize(
+    "factory, fragment",
+    [
+        (lambda params: None, "returned None; expected a MultibodyPlant"),
+        (_unfinalized, "returned a plant that is not finalized"),
+        (_discrete, "returned a discrete plant (time_step 0.001)"),
+        (_three_links, "3 positions and 3 velocities; expected 2 joints"),
+        (_acrobot_as_shipped, "actuation matrix is not the identity (1 actuators for 2 joints)"),
+        (_same_plant, "returned the same plant for follower2 as for an earlier follower"),
+        ("arm.urdf", "arm_factory: expected a function params -> MultibodyPlant"),
+    ],
+)
+def test_bad_robots_are_refused_in_one_line(factory, fragment):
+    _ONE_PLANT.clear()
+    with pytest.raises(ScenarioError, match=re.escape(fragment)) as info:
+        build_diagram(LETTER, arm_factory=factory)
+    assert "\n" not in str(info.value)
