@@ -381,7 +381,9 @@ def coriolis_bounds(model, num_joints: int, samples: int = 1000, seed: int = 0) 
     are at least as large.
     """
     rng = np.random.default_rng(seed)
-    V0 = _unit_vectors(num_joints, rng)
+    # Fewer directions per dimension beyond three joints: the direction grid
+    # is what each trial q costs, and the directions are refined at the end.
+    V0 = _unit_vectors(num_joints, rng, count=180 if num_joints <= 3 else 40)
 
     def batch_matrix(G):
         return lambda V: np.linalg.norm(np.einsum("ijk,pk->pij", G, V), 2, axis=(-2, -1))
@@ -402,8 +404,13 @@ def coriolis_bounds(model, num_joints: int, samples: int = 1000, seed: int = 0) 
         return fun
 
     cands = _q_candidates(num_joints, samples, rng)
-    kc, q_kc = arms.maximize_over_q(make("matrix", True), cands, make("matrix", False))
-    kv, _ = arms.maximize_over_q(make("vector", True), cands, make("vector", False))
+    # q by the coordinate search on the direction grid V0; the directions
+    # refined once, at the best q (refining them at every trial q costs
+    # minutes for five or six joints and moved no estimate).
+    _, q_kc = arms.maximize_over_q(make("matrix", False), cands)
+    _, q_kv = arms.maximize_over_q(make("vector", False), cands)
+    kc = make("matrix", True)(q_kc)
+    kv = make("vector", True)(q_kv)
     return {"k_c": kc, "k_c_vector": kv, "q_at_max": q_kc.tolist()}
 
 
