@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drake_el.names import callable_name
 from drake_el.scenario import ArmParameters, ScenarioError, validate_arm
 
 
@@ -286,13 +287,6 @@ def mass_matrix_bounds(model, num_joints: int, samples: int = 4000, seed: int = 
 # ``params.masses`` (actuation matrix B = I). It may read the parameters or
 # ignore them (a model file loaded with pydrake's Parser, say).
 ArmFactory = Callable[[ArmParameters], object]
-
-
-def callable_name(fun) -> str:
-    """``module.qualname`` of a user's function (for logs and summaries)."""
-    name = getattr(fun, "__qualname__", None) or getattr(fun, "__name__", None) or repr(fun)
-    module = getattr(fun, "__module__", None)
-    return f"{module}.{name}" if module else name
 
 
 def check_arm_plant(plant, num_joints: int, what: str = "arm_factory"):

@@ -34,6 +34,7 @@ import numpy as np
 
 from drake_el import arms, graph, laws
 from drake_el.files import plain
+from drake_el.names import callable_name
 from drake_el.scenario import (
     LETTER_ACTUAL_MASSES,
     LETTER_DISTURBANCES,
@@ -1006,7 +1007,7 @@ def _scenario_section(scenario: Scenario, arm_factory=None) -> dict:
         "num_joints": scenario.num_joints,
         "graph_is_our_default": graph_default,
         "arms_are_our_default": arms_default,
-        "arm_factory": None if arm_factory is None else arms.callable_name(arm_factory),
+        "arm_factory": None if arm_factory is None else callable_name(arm_factory),
         "disturbances_are_letter": dist_default,
         "choices_note": CHOICES_NOTE,
     }

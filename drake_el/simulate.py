@@ -15,10 +15,11 @@ import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
 from drake_el import laws
-from drake_el.arms import ArmFactory, callable_name
+from drake_el.arms import ArmFactory
 from drake_el.builder import BuiltDiagram, build_diagram, log_rows, set_initial_conditions
 from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.laws import TriggerLaw
+from drake_el.names import callable_name
 from drake_el.scenario import Scenario, validate
 
 LETTER_TRIGGER_LAW = "eq. (10)"

@@ -36,6 +36,8 @@ def floored_trigger_law(floor: float) -> laws.TriggerLaw:
         h = laws.trigger_function(held, current, s, t, params) + laws.decay_term(t, params)
         return h - max(laws.decay_term(t, params), floor)
 
+    # One name per floor in Result.trigger_law and summary.json.
+    floored_eq10.__qualname__ = f"floored_trigger_law(floor={floor:g})"
     return floored_eq10
 
 

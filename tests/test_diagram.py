@@ -227,4 +227,15 @@ def test_a_trigger_law_given_to_run_drives_every_controller():
 
     broken = run(s, t_final=0.05, trigger_law=lambda *args: float("nan"))
     assert not broken.complete and broken.stop_kind == "error"
-    assert "follower1: the trigger law <lambda> returned nan at t = 0.001 s" in broken.reason
+    assert broken.reason.startswith("follower1: the trigger law ")
+    assert "<lambda> returned nan at t = 0.001 s" in broken.reason
+
+    def fails_later(held, current, s_i, t, params):
+        if t > 0.02:
+            raise KeyError("no such term")
+        return laws.trigger_function(held, current, s_i, t, params)
+
+    failed = run(s, t_final=0.05, trigger_law=fails_later)
+    assert not failed.complete and failed.stop_kind == "error"
+    assert "fails_later raised KeyError at t = 0.021 s: 'no such term'" in failed.reason
+    assert failed.t_reached == pytest.approx(0.021) and failed.t[-1] == pytest.approx(0.02)

@@ -39,6 +39,12 @@ def test_custom_trigger(capsys):
     assert module.main(["--short"]) == 0
     out = capsys.readouterr().out
     assert "eq. (10): finished" in out and "floor 0.2: finished" in out
+    # A floor above a e^(-ct) from t = 0 changes the events (0.2 only binds
+    # after t = 3.2 s, beyond --short's 0.2 s).
+    assert module.main(["--short", "--floor", "5"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if "events [" in line]
+    events = [line.split("events ")[1].split("]")[0] for line in rows]
+    assert len(events) == 2 and events[0] != events[1]
 
 
 def test_custom_trigger_law_is_eq10_with_a_floored_decay():
@@ -54,6 +60,7 @@ def test_custom_trigger_law_is_eq10_with_a_floored_decay():
     # floor above it: the threshold's decaying part is the floor
     law = module.floored_trigger_law(0.9)
     np.testing.assert_allclose(law(held, current, s, 1.0, p), eq10 + np.exp(-0.5) - 0.9)
+    assert law.__qualname__ == "floored_trigger_law(floor=0.9)"
     with pytest.raises(ValueError, match="floor: must be a finite number >= 0"):
         module.floored_trigger_law(-1.0)
 

@@ -1,6 +1,8 @@
 """Each LeafSystem (and small Diagram) on its own: fixed inputs, outputs,
 forced updates, witness values, and events in tiny diagrams."""
 
+import functools
+import math
 import re
 
 import numpy as np
@@ -420,7 +422,12 @@ def test_custom_trigger_law_replaces_eq10(mode):
         (lambda *args: float("nan"), "returned nan at t = 0.25 s; expected a finite number"),
         (lambda *args: np.zeros(2), "returned array"),
         (lambda *args: True, "returned True"),
+        (lambda *args: np.bool_(False), "returned np.False_"),
         (lambda *args: "0", "returned '0'"),
+        (lambda *args: 10**400, "returned 1000000"),
+        (lambda *args: None, "returned None"),
+        (lambda *args: 1 / 0, "raised ZeroDivisionError at t = 0.25 s: division by zero"),
+        (lambda held, current, s, t, p: held.sum() + current.fill(0.0), "raised ValueError"),
     ],
 )
 def test_custom_trigger_law_must_return_a_finite_number(law, fragment):
@@ -432,7 +439,72 @@ def test_custom_trigger_law_must_return_a_finite_number(law, fragment):
     ctx.SetTime(0.25)
     with pytest.raises(TriggerLawError, match=re.escape(fragment)) as info:
         ctl.get_trigger_function_output_port().Eval(ctx)
-    assert str(info.value).startswith("f3: the trigger law <lambda> returned")
+    assert str(info.value).startswith("f3: the trigger law ")
+    assert "<lambda> r" in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("value", [np.float32(-0.5), np.array(-0.5), -1, np.int64(-2)])
+def test_custom_trigger_law_may_return_any_real_scalar(value):
+    ctl = EventTriggeredSlidingModeController(
+        MODEL, ControllerConfig(), TriggerConfig(), 18.0, trigger_law=lambda *args: value
+    )
+    ctx = ctl.CreateDefaultContext()
+    fix_controller_inputs(ctl, ctx)
+    assert ctl.get_trigger_function_output_port().Eval(ctx)[0] == float(value)
+
+
+@pytest.mark.parametrize(
+    "law, fragment",
+    [
+        (lambda held, current, s, t: 0.0, "cannot be called as h(held, current, s, t, params)"),
+        (lambda: 0.0, "cannot be called as h(held, current, s, t, params)"),
+    ],
+)
+def test_a_trigger_law_with_the_wrong_signature_is_refused_at_once(law, fragment):
+    with pytest.raises(ScenarioError, match=re.escape(fragment)):
+        EventTriggeredSlidingModeController(
+            MODEL, ControllerConfig(), TriggerConfig(), 18.0, trigger_law=law
+        )
+
+
+def test_a_trigger_law_cannot_change_the_sample():
+    """The arrays a law receives are read-only views: changing them in place
+    is an error, never a silently different sample."""
+
+    def in_place(held, current, s, t, params):
+        current -= held
+        return 1.0
+
+    ctl = EventTriggeredSlidingModeController(
+        MODEL, ControllerConfig(), TriggerConfig(min_interval=0.0), 18.0, trigger_law=in_place
+    )
+    ctx = ctl.CreateDefaultContext()
+    fix_controller_inputs(ctl, ctx)
+    ctx.SetTime(0.001)
+    with pytest.raises(TriggerLawError, match="in_place raised ValueError at t = 0.001 s"):
+        ctl.EvalUniquePeriodicDiscreteUpdate(ctx)
+
+
+def test_no_event_at_the_instant_of_the_last_sample():
+    """A law already >= 0 right after a sample (eq. (10) never is) does not
+    re-sample at that same instant: with min_interval 0 the first check
+    event comes one period after the initial sample, not at t = 0."""
+    ctl = EventTriggeredSlidingModeController(
+        MODEL,
+        ControllerConfig(),
+        TriggerConfig(mode="periodic", min_interval=0.0),
+        18.0,
+        trigger_law=lambda *args: 1.0,
+    )
+    ctx = ctl.CreateDefaultContext()
+    fix_controller_inputs(ctl, ctx)
+    trigger = ctl.discrete_state_index("trigger")
+    ctx.SetDiscreteState(trigger, [0.0, 0.0, 0.0])
+    updated = ctl.EvalUniquePeriodicDiscreteUpdate(ctx)
+    np.testing.assert_allclose(updated.get_vector(trigger).value(), [0.0, 0.0, 0.0])
+    ctx.SetTime(0.001)
+    updated = ctl.EvalUniquePeriodicDiscreteUpdate(ctx)
+    np.testing.assert_allclose(updated.get_vector(trigger).value(), [0.001, 1.0, 0.001])
 
 
 def test_custom_trigger_law_is_given_eq9_terms_and_parameters():
@@ -666,3 +738,26 @@ def test_constructors_refuse_bad_arguments_in_one_line(make, fragment):
     with pytest.raises(ValueError, match=re.escape(fragment)) as info:
         make()
     assert "\n" not in str(info.value)
+
+
+class _Law:
+    def __call__(self, held, current, s, t, params):
+        return -1.0
+
+
+@pytest.mark.parametrize(
+    "fun, name",
+    [
+        (laws.trigger_function, "drake_el.laws.trigger_function"),
+        (
+            functools.partial(laws.decay_term, 1.0),
+            "functools.partial(drake_el.laws.decay_term, 1.0)",
+        ),
+        (_Law(), "_Law instance"),
+        (math.hypot, "math.hypot"),
+    ],
+)
+def test_user_functions_are_named_without_addresses(fun, name):
+    from drake_el.names import callable_name
+
+    assert callable_name(fun).endswith(name) and " at 0x" not in callable_name(fun)

@@ -13,6 +13,7 @@ from pydrake.systems.framework import (
 
 from drake_el import laws
 from drake_el.errors import TriggerLawError, ZenoError
+from drake_el.names import callable_name, check_call_signature
 from drake_el.scenario import (
     ControllerConfig,
     ScenarioError,
@@ -37,32 +38,61 @@ def zeno_detection_possible(trigger: TriggerConfig) -> bool:
     return (int(trigger.zeno_events) - 1) * spacing * (1.0 - 1e-6) < float(trigger.zeno_window)
 
 
+def _read_only(array: np.ndarray) -> np.ndarray:
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
 def _checked_trigger_law(law, label: str) -> laws.TriggerLaw:
-    """Eq. (10) itself when ``law`` is None; otherwise ``law`` wrapped so
-    that a value that is not a finite number stops the run with a message
-    naming the follower, the time and the value."""
+    """Eq. (10) itself when ``law`` is None; otherwise ``law`` called on
+    read-only views of its arrays (it cannot change the sample), and wrapped
+    so that an exception or a value that is not a finite number stops the
+    run with a :class:`TriggerLawError` naming the follower, the law and the
+    time."""
     if law is None or law is laws.trigger_function:
         return laws.trigger_function
     if not callable(law):
         raise ScenarioError(
             f"trigger_law: expected a function h(held, current, s, t, params), got {law!r}"
         )
-    name = getattr(law, "__name__", repr(law))
+    try:
+        check_call_signature(law, 5, "trigger_law", "h(held, current, s, t, params)")
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+    name = callable_name(law)
 
     def checked(held, current, s, t, params):
-        h = law(held, current, s, t, params)
-        if (
-            isinstance(h, bool)
-            or not isinstance(h, (int, float, np.floating, np.integer))
-            or not math.isfinite(h)
-        ):
+        try:
+            h = law(_read_only(held), _read_only(current), _read_only(s), t, params)
+        except Exception as e:
+            msg = " ".join(str(e).split())
+            raise TriggerLawError(
+                f"{label}: the trigger law {name} raised {type(e).__name__} at t = {t:.6g} s: {msg}"
+            ) from e
+        value = _finite_value(h)
+        if value is None:
             raise TriggerLawError(
                 f"{label}: the trigger law {name} returned {h!r} at t = {t:.6g} s; "
                 "expected a finite number"
             )
-        return float(h)
+        return value
 
     return checked
+
+
+def _finite_value(h) -> float | None:
+    """``h`` as a float when it is one finite real number (a Python or
+    numpy scalar, or a 0-d array), else None."""
+    if isinstance(h, np.ndarray) and h.ndim == 0:
+        h = h[()]
+    if isinstance(h, (bool, np.bool_)) or not isinstance(h, (int, float, np.floating, np.integer)):
+        return None
+    try:
+        value = float(h)
+    except OverflowError:
+        return None
+    return value if math.isfinite(value) else None
 
 
 class EventTriggeredSlidingModeController(LeafSystem):
@@ -92,11 +122,13 @@ class EventTriggeredSlidingModeController(LeafSystem):
     :func:`drake_el.laws.trigger_function`, ``h(held, current, s, t,
     params) -> float`` (held and current terms of eq. (9) ordered as
     ``laws.HELD_TERMS``, s_i, the time, and :class:`laws.TriggerParameters`).
-    An event comes where it reaches 0 (from below, for the witness); the
-    blackout, the checks and Zeno detection work as for eq. (10). A value
-    that is not a finite number stops the run with
+    An event comes where it reaches 0 (from below, for the witness; never
+    at t_k itself); the blackout, the checks and Zeno detection work as for
+    eq. (10). Its arrays are read-only. An exception, or a value that is
+    not a finite number, stops the run with
     :class:`drake_el.errors.TriggerLawError`. It must be a pure function of
-    its arguments (no state of its own: see the brief's rule on Contexts).
+    its arguments: one law serves every follower, and witness isolation
+    calls it at times out of order, so a law cannot keep state of its own.
 
     Discrete state (zero-order hold), four groups:
       ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
@@ -394,7 +426,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
         t = context.get_time()
         old = context.get_discrete_state()
         info = old.get_value(self._trigger_index).tolist()
-        if not self._in_blackout(t, info[0]):
+        # Never at t_k itself: a re-sample there would repeat the sample
+        # (eq. (10) is negative there; a user's law need not be).
+        if t > info[0] and not self._in_blackout(t, info[0]):
             h, current = self._h_now(context, t, old)
             if h >= 0:
                 self._sample(context, discrete_state, True, current, old)

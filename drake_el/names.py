@@ -1,0 +1,37 @@
+"""Names of the functions a user hands to drake_el (a trigger law, an arm
+factory), for messages, Results and summary.json."""
+
+import functools
+import inspect
+
+
+def callable_name(fun) -> str:
+    """``module.qualname`` of a function; ``functools.partial(name, args)``
+    for a partial; ``module.Class instance`` for a callable object. Closures
+    made by one factory share a qualname: set ``__qualname__`` to tell them
+    apart (``examples/custom_trigger.py`` does)."""
+    if isinstance(fun, functools.partial):
+        args = [repr(a) for a in fun.args] + [f"{k}={v!r}" for k, v in fun.keywords.items()]
+        return f"functools.partial({', '.join([callable_name(fun.func), *args])})"
+    if not (inspect.isfunction(fun) or inspect.ismethod(fun) or inspect.isbuiltin(fun)):
+        cls = type(fun)
+        return f"{cls.__module__}.{cls.__qualname__} instance"
+    name = getattr(fun, "__qualname__", None) or getattr(fun, "__name__", None) or repr(fun)
+    module = getattr(fun, "__module__", None)
+    return f"{module}.{name}" if module else name
+
+
+def check_call_signature(fun, num_args: int, what: str, signature: str) -> None:
+    """Raises ValueError when ``fun`` cannot be called with ``num_args``
+    positional arguments (functions whose signature Python cannot read are
+    let through)."""
+    try:
+        sig = inspect.signature(fun)
+    except (TypeError, ValueError):
+        return
+    try:
+        sig.bind(*range(num_args))
+    except TypeError as e:
+        raise ValueError(
+            f"{what}: {callable_name(fun)} cannot be called as {signature}: {e}"
+        ) from None
