@@ -44,6 +44,10 @@ def make_planar_arm(params: ArmParameters, plant=None):
     validate_arm(params, "params")
     if plant is None:
         plant = MultibodyPlant(time_step=0.0)
+    elif not isinstance(plant, MultibodyPlant) or plant.is_finalized() or plant.time_step() != 0:
+        raise ScenarioError(
+            f"plant: expected a continuous-time MultibodyPlant not yet finalized, got {plant!r}"
+        )
     z = np.array([0.0, 0.0, 1.0])
     parent = plant.world_frame()
     joints = []
@@ -87,28 +91,36 @@ class PlantNominalModel:
         self._context = plant.CreateDefaultContext()
         self.num_joints = plant.num_velocities()
 
+    def _set(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
+        # Drake asserts the sizes in C++ (an abort of the process): check here.
+        n = self.num_joints
+        if np.shape(q) != (n,) or (v is not None and np.shape(v) != (n,)):
+            shapes = f"q {np.shape(q)}" + ("" if v is None else f", v {np.shape(v)}")
+            raise ValueError(f"nominal model: expected q and v of {n} values, got {shapes}")
+        self.plant.SetPositions(self._context, q)
+        if v is not None:
+            self.plant.SetVelocities(self._context, v)
+
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M-hat(q)."""
-        self.plant.SetPositions(self._context, q)
+        self._set(q)
         return self.plant.CalcMassMatrix(self._context)
 
     def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C-hat(q, v) v + G-hat(q)."""
-        self.plant.SetPositions(self._context, q)
-        self.plant.SetVelocities(self._context, v)
+        self._set(q, v)
         return self.plant.CalcBiasTerm(self._context) - self.plant.CalcGravityGeneralizedForces(
             self._context
         )
 
     def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C-hat(q, v) v."""
-        self.plant.SetPositions(self._context, q)
-        self.plant.SetVelocities(self._context, v)
+        self._set(q, v)
         return self.plant.CalcBiasTerm(self._context)
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """G-hat(q) (the generalized force gravity demands, left side of (1))."""
-        self.plant.SetPositions(self._context, q)
+        self._set(q)
         return -self.plant.CalcGravityGeneralizedForces(self._context)
 
     def mass_and_bias(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

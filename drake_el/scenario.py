@@ -325,7 +325,17 @@ def validate_arm(
     MASS_RANGE, LENGTH_RANGE, GRAVITY_RANGE); returns it or raises
     ScenarioError."""
     _check_structure(ArmParameters, arm, key)
-    n = _num_joints(f"{key}.masses", len(arm.masses)) if num_joints is None else num_joints
+    if num_joints is None:
+        n = _num_joints(f"{key}.masses", len(arm.masses))
+    else:
+        n = num_joints
+        for name in ("masses", "lengths"):
+            got = len(getattr(arm, name))
+            if got != n:
+                raise ScenarioError(
+                    f"{key}.{name}: expected {n} values (one per joint: leader.amplitude has "
+                    f"{n}, the letter's default 2), got {got}"
+                )
     lo, hi = MASS_RANGE
     _vector(f"{key}.masses", arm.masses, n, low=lo, high=hi)
     lo, hi = LENGTH_RANGE
@@ -418,7 +428,8 @@ def validate(scenario: Scenario) -> Scenario:
     adjacency = scenario.graph.adjacency
     if len(adjacency) != N:
         raise ScenarioError(
-            f"graph.adjacency: expected {N} rows (one per follower), got {len(adjacency)}"
+            f"graph.adjacency: expected {N} rows (one per follower: the scenario has {N}; "
+            f"a followers list sets their number), got {len(adjacency)}"
         )
     for i, row in enumerate(adjacency):
         for j, a in enumerate(row):
@@ -434,8 +445,14 @@ def validate(scenario: Scenario) -> Scenario:
         key = f"followers[{i}]"
         validate_arm(fol.nominal, f"{key}.nominal", n)
         validate_arm(fol.actual, f"{key}.actual", n)
-        _vector(f"{key}.q0", fol.q0, n)
-        _vector(f"{key}.v0", fol.v0, n)
+        for name in ("q0", "v0"):
+            values = getattr(fol, name)
+            if isinstance(values, list) and len(values) != n:
+                raise ScenarioError(
+                    f"{key}.{name}: expected {n} values (one per joint: leader.amplitude has "
+                    f"{n}), got {len(values)}"
+                )
+            _vector(f"{key}.{name}", values, n)
         validate_disturbance(fol.disturbance, n, f"{key}.disturbance")
 
     obs = scenario.observer
@@ -518,17 +535,19 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
         where = "<yaml>"
         if not isinstance(data, str):
             raise ScenarioError(f"data: expected YAML text (str), got {type(data).__name__}")
-    if _check_yaml_types(where, data) is None:  # empty, or comments only
+    raw = _check_yaml_types(where, data)
+    if raw is None:  # empty, or comments only
         return validate(Scenario())
     try:
         scenario = yaml_load_typed(schema=Scenario, data=data, defaults=Scenario())
     except Exception as e:  # yaml_load_typed raises RuntimeError / yaml errors
         msg = " ".join(str(e).split())
         raise ScenarioError(f"{where}: {msg}") from None
-    # A followers list given in YAML replaces the letter's; a missing
-    # disturbance then means "none" for each joint.
-    for fol in scenario.followers:
-        if fol.disturbance == [[], []] and scenario.num_joints != 2:
+    # A followers list given in YAML replaces the letter's; a disturbance
+    # left out of an entry means "none" on each joint (the dataclass's
+    # default has two joints). One written out is taken as written.
+    for fol, entry in zip(scenario.followers, raw.get("followers") or []):
+        if "disturbance" not in entry:
             fol.disturbance = [[] for _ in range(scenario.num_joints)]
     return validate(scenario)
 

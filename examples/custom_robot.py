@@ -27,10 +27,11 @@ from drake_el.scenario import ArmParameters, load_scenario
 from drake_el.simulate import run
 
 
-def point_mass_arm(params: ArmParameters):
+def point_mass_arm(params: ArmParameters, time_step: float = 0.0):
     """Planar arm in the vertical plane (gravity along -y, joints about +z),
     link k a point mass ``masses[k]`` at distance ``lengths[k]`` from its
-    joint; every joint actuated."""
+    joint; every joint actuated. (``time_step`` > 0 gives a discrete plant,
+    which drake_el refuses: the tests use it.)"""
     from pydrake.math import RigidTransform
     from pydrake.multibody.plant import MultibodyPlant
     from pydrake.multibody.tree import (
@@ -40,7 +41,7 @@ def point_mass_arm(params: ArmParameters):
         SpatialInertia,
     )
 
-    plant = MultibodyPlant(time_step=0.0)
+    plant = MultibodyPlant(time_step=time_step)
     parent = plant.world_frame()
     for k, (m, length) in enumerate(zip(params.masses, params.lengths), start=1):
         inertia = SpatialInertia.MakeFromCentralInertia(

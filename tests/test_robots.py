@@ -112,14 +112,7 @@ def _unfinalized(params):
 
 
 def _discrete(params):
-    plant = arms.make_planar_arm(params, plant=_discrete_plant())
-    return plant
-
-
-def _discrete_plant():
-    from pydrake.multibody.plant import MultibodyPlant
-
-    return MultibodyPlant(0.001)
+    return ROBOT.point_mass_arm(params, time_step=0.001)
 
 
 def _three_links(params):
@@ -163,3 +156,25 @@ def test_bad_robots_are_refused_in_one_line(factory, fragment):
     with pytest.raises(ScenarioError, match=re.escape(fragment)) as info:
         build_diagram(LETTER, arm_factory=factory)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("plant", ["x", "discrete", "finalized"])
+def test_make_planar_arm_refuses_a_plant_it_cannot_build_into(plant):
+    from pydrake.multibody.plant import MultibodyPlant
+
+    given = {
+        "x": "x",
+        "discrete": MultibodyPlant(0.001),
+        "finalized": arms.make_planar_arm(ArmParameters()),
+    }[plant]
+    with pytest.raises(ScenarioError, match="plant: expected a continuous-time MultibodyPlant"):
+        arms.make_planar_arm(ArmParameters(), plant=given)
+
+
+def test_a_plant_based_model_refuses_wrong_sizes_in_python():
+    """Drake would abort the process on a wrong-size q (a C++ assert)."""
+    model = arms.nominal_model(ArmParameters(masses=[1.0] * 3, lengths=[1.0] * 3))
+    with pytest.raises(ValueError, match=re.escape("expected q and v of 3 values, got q (2,)")):
+        model.f(np.zeros(2), np.zeros(2))
+    with pytest.raises(ValueError, match="expected q and v of 3 values"):
+        arms.mass_matrix_bounds(model, 2)

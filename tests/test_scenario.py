@@ -51,7 +51,26 @@ def test_shipped_scenarios_load(name):
         (
             "leader: {amplitude: [1, 1, 1], frequency: [1, 1, 1], phase: [0, 0, 0], "
             "offset: [0, 0, 0]}",
-            "followers[0].nominal.masses: expected 3 values, got 2",
+            "followers[0].nominal.masses: expected 3 values (one per joint: leader.amplitude has 3",
+        ),
+        (
+            "followers: [{nominal: {masses: [1, 1, 1], lengths: [1, 1, 1]}}]\n"
+            "graph: {adjacency: [[0]], pinning: [1]}",
+            "followers[0].nominal.masses: expected 2 values (one per joint: leader.amplitude has 2",
+        ),
+        (
+            "followers: [{actual: {masses: [1, 1, 1], lengths: [1, 1, 1]}}]\n"
+            "graph: {adjacency: [[0]], pinning: [1]}",
+            "followers[0].actual.masses: expected 2 values",
+        ),
+        (
+            "followers: [{q0: [0, 0, 0]}]\ngraph: {adjacency: [[0]], pinning: [1]}",
+            "followers[0].q0: expected 2 values (one per joint: leader.amplitude has 2), got 3",
+        ),
+        (
+            "graph: {adjacency: [[0, 0, 1], [1, 0, 0], [0, 1, 0]], pinning: [1, 0, 0]}",
+            "graph.adjacency: expected 4 rows (one per follower: the scenario has 4; a followers "
+            "list sets their number), got 3",
         ),
         ("leader: {frequency: [1.0]}", "leader.frequency: expected 2 values"),
         ("trigger: {zeno_events: 1000000000000}", "trigger.zeno_events"),
@@ -219,3 +238,27 @@ def test_replace_takes_numpy_values_and_tuples():
     assert s.leader.offset == [0.5, 0.5]
     assert s.t_final == 0.5 and type(s.t_final) is float
     assert s.observer.order == 2 and type(s.observer.order) is int
+
+
+THREE_LINK_FOLLOWER = (
+    "leader: {amplitude: [1, 1, 1], frequency: [1, 1, 1], phase: [0, 0, 0], offset: [0, 0, 0]}\n"
+    "graph: {adjacency: [[0]], pinning: [1]}\n"
+    "followers:\n"
+    "  - nominal: {masses: [1, 1, 1], lengths: [1, 1, 1]}\n"
+    "    actual: {masses: [1, 1, 1], lengths: [1, 1, 1]}\n"
+    "    q0: [0, 0, 0]\n"
+    "    v0: [0, 0, 0]\n"
+)
+
+
+def test_a_disturbance_left_out_is_none_on_every_joint():
+    scenario = load_scenario(data=THREE_LINK_FOLLOWER)
+    assert scenario.followers[0].disturbance == [[], [], []]
+
+
+@pytest.mark.parametrize("written", ["[[], []]", "[[]]", "[[], [], [], []]"])
+def test_a_disturbance_written_out_must_have_one_list_per_joint(written):
+    with pytest.raises(
+        ScenarioError, match=re.escape("followers[0].disturbance: expected one list")
+    ):
+        load_scenario(data=THREE_LINK_FOLLOWER + f"    disturbance: {written}\n")
