@@ -50,12 +50,68 @@ from drake_el.scenario import (
 #: Relative tolerance for "the closed form and the search agree".
 AGREEMENT_RTOL = 1e-6
 
-CHOICES_NOTE = (
-    "Choices not in the letter (ours, see README): Fig. 2's graph is lost, the default is "
-    "a ring 1->2->3->4->1 with unit weights and the leader pinning followers 1 and 3; "
-    "the arms' parameters are not given, the default is a planar two-link arm of uniform "
-    "rods (1 kg, 1 m nominal) in the vertical plane, with our actual masses per follower."
-)
+
+def choices_text(scenario: Scenario, robot: str | None = None) -> str:
+    """The choices that are ours, not the letter's, in ``scenario`` (for
+    summaries and reports): what it takes of our defaults where the letter
+    is silent, and its departures from the letter. ``robot`` names a
+    user's arm_factory."""
+    out = []
+    if scenario.graph == GraphConfig():
+        out.append(
+            "Fig. 2's graph is lost: ours is a ring 1->2->3->4->1 with unit weights, the "
+            "leader pinning followers 1 and 3"
+        )
+    else:
+        out.append("the graph is the scenario's (Fig. 2 is lost)")
+    if robot is not None:
+        out.append(f"the arms are built by {robot}")
+    elif _arms_are_our_default(scenario):
+        out.append(
+            "the letter gives no arm parameters: ours are planar two-link arms of uniform rods "
+            "(nominal 1 kg, 1 m), actual masses (1.2, 1.1), (0.9, 1.2), (1.1, 0.9), (1.3, 1.25)"
+        )
+    else:
+        out.append(
+            f"the arms are planar {scenario.num_joints}-link arms of uniform rods with the "
+            "scenario's masses and lengths"
+        )
+    if scenario.leader != LeaderConfig():
+        out.append("the leader is the scenario's, not the letter's (sin t, cos t)")
+    if [f.disturbance for f in scenario.followers] == LETTER_DISTURBANCES:
+        out.append("the letter's cos terms are sin terms with phase pi/2")
+    else:
+        out.append("the disturbances are the scenario's, not the letter's")
+    if scenario.observer.period > 0:
+        out.append(
+            f"the HODO is a {_g(scenario.observer.period)} s zero-order hold (forward Euler); "
+            "the letter's is continuous"
+        )
+    out.append("tau-hat(0) = 0 (z(0) = -K_i1 v(0))")
+    if scenario.controller.switching == "sign":
+        out.append("sign(0) = 0")
+    else:
+        out.append(
+            f"sat(s / {_g(scenario.controller.boundary_layer)}) replaces the letter's sign(s)"
+        )
+    if scenario.trigger.min_interval > 0:
+        out.append(
+            f"min_interval = {_g(scenario.trigger.min_interval)} s (time regularization), "
+            "which the letter does not have"
+        )
+    if scenario.trigger.mode != "witness":
+        out.append(f"trigger.mode = {scenario.trigger.mode}, not the letter's continuous trigger")
+    return "Choices that are ours, not the letter's (see README): " + "; ".join(out) + "."
+
+
+def _arms_are_our_default(scenario: Scenario) -> bool:
+    return (
+        scenario.num_followers == len(LETTER_ACTUAL_MASSES)
+        and all(f.nominal == ArmParameters() for f in scenario.followers)
+        and [list(f.actual.masses) for f in scenario.followers] == LETTER_ACTUAL_MASSES
+        and all(f.actual.lengths == ArmParameters().lengths for f in scenario.followers)
+        and all(f.actual.gravity == ArmParameters().gravity for f in scenario.followers)
+    )
 
 
 # ------------------------------------------------------------------ helpers
@@ -992,24 +1048,16 @@ def theorem3_report(scenario: Scenario) -> dict:
 
 
 def _scenario_section(scenario: Scenario, arm_factory=None) -> dict:
-    N = scenario.num_followers
-    graph_default = scenario.graph == GraphConfig()
-    arms_default = (
-        arm_factory is None
-        and N == len(LETTER_ACTUAL_MASSES)
-        and all(f.nominal == ArmParameters() for f in scenario.followers)
-        and [list(f.actual.masses) for f in scenario.followers] == LETTER_ACTUAL_MASSES
-        and all(f.actual.lengths == ArmParameters().lengths for f in scenario.followers)
-    )
-    dist_default = [f.disturbance for f in scenario.followers] == LETTER_DISTURBANCES
+    robot = None if arm_factory is None else callable_name(arm_factory)
     return {
-        "num_followers": N,
+        "num_followers": scenario.num_followers,
         "num_joints": scenario.num_joints,
-        "graph_is_our_default": graph_default,
-        "arms_are_our_default": arms_default,
-        "arm_factory": None if arm_factory is None else callable_name(arm_factory),
-        "disturbances_are_letter": dist_default,
-        "choices_note": CHOICES_NOTE,
+        "graph_is_our_default": scenario.graph == GraphConfig(),
+        "arms_are_our_default": arm_factory is None and _arms_are_our_default(scenario),
+        "arm_factory": robot,
+        "disturbances_are_letter": [f.disturbance for f in scenario.followers]
+        == LETTER_DISTURBANCES,
+        "choices_note": choices_text(scenario, robot),
     }
 
 

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_el.checks import choices_text
 from drake_el.files import atomic_write_text, write_json
-from drake_el.results import CHOICES, machine_description, mark_started, metrics
+from drake_el.results import machine_description, mark_started, metrics
 from drake_el.scenario import Scenario, validate
 
 
@@ -178,7 +179,7 @@ def compare(
             f"{saved} | {_fmt(r['rms_tracking_error'])} / {_fmt(r['final_position_error'])} | "
             f"{_fmt(r['rms_observer_error'])} | {_fmt(r['wall_time_s'], 3)} |"
         )
-    lines += ["", CHOICES, ""]
+    lines += ["", choices_text(base), ""]
     atomic_write_text(outdir / "compare.md", "\n".join(lines))
     if figure:
         from drake_el import plots
@@ -187,6 +188,6 @@ def compare(
             plots.compare_figure([(v.label, results[v.key]) for v in variants]),
             outdir / "compare.png",
         )
-    data = {"complete": True, "reason": "finished", "variants": rows, "choices": CHOICES}
+    data = {"complete": True, "reason": "finished", "variants": rows, "choices": choices_text(base)}
     write_json(outdir / "summary.json", data)
     return data

@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_el.checks import choices_text
 from drake_el.files import write_json
-from drake_el.results import CHOICES, machine_description, mark_started, metrics, write_run
+from drake_el.results import machine_description, mark_started, metrics, write_run
 from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, validate
 from drake_el.simulate import Result, run
 
@@ -368,7 +369,7 @@ def claims_report(
         failed = failed_conditions(checks)
         lines += ["", "## Sufficient conditions of the letter (drake-el check)", ""]
         lines += [f"- {f}" for f in failed] or ["- all hold"]
-    lines += ["", "## Choices", "", CHOICES, ""]
+    lines += ["", "## Choices", "", choices_text(main.scenario), ""]
     return "\n".join(lines), rows
 
 
@@ -449,7 +450,7 @@ def reproduce(
         "claims": rows,
         "zeno_probe": {"complete": zeno_probe.complete, "reason": zeno_probe.reason},
         "checks": checks,
-        "choices": CHOICES,
+        "choices": choices_text(by_order[max(by_order)].scenario),
         "stop_kinds": {k: r.stop_kind for k, r in by_order.items()},
     }
     write_json(outdir / "summary.json", data)

@@ -19,17 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_el.checks import choices_text
 from drake_el.files import atomic_write_bytes, atomic_write_text, write_json
-from drake_el.simulate import Result
-
-CHOICES = (
-    "Choices where the letter is silent (see README): Fig. 2's graph is taken as a ring "
-    "1->2->3->4->1 with unit weights and the leader pinning followers 1 and 3; arms are "
-    "uniform rods (nominal 1 kg, 1 m), actual masses (1.2, 1.1), (0.9, 1.2), (1.1, 0.9), "
-    "(1.3, 1.25); the HODO is a 1 ms zero-order hold; min_interval (time regularization) "
-    "defaults to 1 ms, which the letter does not have."
-)
-
+from drake_el.simulate import PLANAR_ARM, Result
 
 # Every file name this program writes into a results folder (write_run,
 # write_diagram, reproduce.reproduce, compare.compare), and the subfolders
@@ -168,7 +160,7 @@ def summary(result: Result, checks: dict | None) -> dict:
         "robot": result.robot,
         "stats": result.stats,
         "checks": checks,
-        "choices": CHOICES,
+        "choices": choices_text(s, None if result.robot == PLANAR_ARM else result.robot),
         "machine": machine_description(),
         "scenario": to_dict(s),
     }

@@ -528,3 +528,33 @@ def test_property2_of_a_three_link_arm_is_the_plant_search():
     text = checks.format_report(rep)
     assert "(plant search (an estimate))" in text and "DISAGREE" not in text
     assert "4 followers, 3 joints" in text
+
+
+def test_choices_text_says_what_this_scenario_takes_of_ours(letter):
+    from pathlib import Path
+
+    from drake_el.scenario import load_scenario
+
+    text = checks.choices_text(letter)
+    assert "ours is a ring 1->2->3->4->1" in text and "(1.3, 1.25)" in text
+    assert "the HODO is a 0.001 s zero-order hold" in text
+    assert "min_interval = 0.001 s" in text and "sign(0) = 0" in text
+    three = load_scenario(Path(__file__).resolve().parent.parent / "examples" / "three_link.yaml")
+    text = checks.choices_text(three)
+    assert "planar 3-link arms of uniform rods with the scenario's masses" in text
+    assert "ring 1->2->3->4->1" in text  # its graph is the default one
+    assert "the leader is the scenario's" in text and "disturbances are the scenario's" in text
+    other = replace(
+        letter,
+        **{
+            "graph.adjacency": [[0, 2.5], [1, 0]],
+            "graph.pinning": [1, 0],
+            "followers": letter.followers[:2],
+            "controller.switching": "saturation",
+            "trigger.min_interval": 0.0,
+        },
+    )
+    text = checks.choices_text(other, robot="my.arm")
+    assert "the graph is the scenario's" in text and "ring" not in text
+    assert "the arms are built by my.arm" in text and "(1.3, 1.25)" not in text
+    assert "sat(s / 0.05) replaces the letter's sign(s)" in text and "min_interval" not in text
