@@ -13,8 +13,9 @@ statement it checks:
 - Assumption 4 (phi02 >= ||x02||, varphi02 >= ||xdot02|| for the leader),
 - Theorem 2 (k1 > (2 sigma + ||WH||^2) / lambda_min(R), k2 > varphi02 + kappa phi02),
 - the trigger's parameter ranges of eq. (10),
-- Theorem 3's premises (Assumption 3 and a continuous e_i), plus what a run
-  measured (:func:`add_run_measurements`).
+- Theorem 3's hypothesis (Assumption 3) and whether the usual argument for
+  it (a continuous e_i) applies, plus what a run measured
+  (:func:`add_run_measurements`).
 
 The report is a JSON-serialisable dict (:func:`theory_report`);
 :func:`failed_conditions` lists the sufficient conditions that fail and
@@ -985,36 +986,43 @@ def departures_from_letter(scenario: Scenario) -> list[str]:
 
 
 def theorem3_report(scenario: Scenario) -> dict:
-    """Theorem 3's premises that can be judged before a run.
+    """Theorem 3 before a run: its hypothesis, and whether the usual argument
+    for it applies.
 
-    Assumption 3: M-hat, C-hat, G-hat differentiable and locally Lipschitz;
-    for planar arms of rods (any link count) they are trigonometric
-    polynomials in q (C-hat linear in qdot): smooth, so it holds.
+    The letter states Theorem 3 under Assumption 3 alone (M-hat, C-hat,
+    G-hat differentiable and locally Lipschitz) and prints no proof. For
+    rigid-body arms (the planar arms of rods, any MultibodyPlant of revolute
+    joints) M-hat, C-hat, G-hat are smooth in q (C-hat linear in qdot), so
+    the hypothesis holds and the letter claims no Zeno behaviour.
 
-    The proof also needs every e_i of eq. (9) to start from 0 at t_k and
-    grow continuously, so that h_i needs a positive time to climb from
-    -a e^{-c t_k} (or below) to 0. With ``sign`` switching e_i3 =
-    M(t_k) sign(s_i(t_k)) - M(t) sign(s_i(t)) jumps by about twice a column
-    of M-hat when a component of s_i changes sign, h_i can jump above 0 at
-    once, and the argument fails (NOTES.md: clusters of events about 6
-    microseconds apart at t = 0.044 s in a one-arm trial). With
-    ``saturation`` the switching term is Lipschitz in s and the premise
-    holds (but the control is no longer the letter's eq. (11)).
+    The usual argument for such a claim needs every e_i of eq. (9) to start
+    from 0 at t_k and grow continuously, so that h_i needs a positive time
+    to climb from -a e^{-c t_k} (or below) to 0. With ``sign`` switching
+    e_i3 = M(t_k) sign(s_i(t_k)) - M(t) sign(s_i(t)) jumps by about twice a
+    column of M-hat when a component of s_i changes sign, h_i can jump above
+    0 at once, and that argument does not apply: a run tests the claim (the
+    letter's scenario as written stops by Zeno detection). With
+    ``saturation`` the switching term is Lipschitz in s and the argument
+    applies (but the control is no longer the letter's eq. (11)).
     """
     ctl, trg = scenario.controller, scenario.trigger
     sign = ctl.switching == "sign"
-    notes = []
+    notes = [
+        "Its hypothesis, Assumption 3, holds, so the letter claims no Zeno behaviour here; "
+        "the letter prints no proof."
+    ]
     if sign:
         notes.append(
             "switching = sign: e_i3 jumps whenever a component of s_i changes sign, so the "
-            "premise that e_i grows continuously from 0 after each event fails; Theorem 3 "
-            "does not exclude Zeno behaviour here."
+            "usual argument (e_i starts from 0 after each event and grows continuously, so "
+            "h_i needs a positive time to reach 0) does not apply; a run tests the claim."
         )
     else:
         notes.append(
             f"switching = saturation (boundary layer {_g(ctl.boundary_layer)}): sat(s/eps) is "
-            "Lipschitz, e_i is continuous and starts from 0 after each event, so the premise "
-            "holds. The law is no longer the letter's (11); Theorem 2 then gives at best "
+            "Lipschitz, e_i is continuous and starts from 0 after each event, so the usual "
+            "argument applies (it bounds inter-event times away from 0, not by a useful "
+            "amount). The law is no longer the letter's (11); Theorem 2 then gives at best "
             "practical consensus (s_i ultimately in an O(eps) layer)."
         )
     if trg.min_interval > 0:
@@ -1032,13 +1040,16 @@ def theorem3_report(scenario: Scenario) -> dict:
     return {
         "assumption3": {
             "holds": True,
-            "note": "M-hat, C-hat, G-hat of a planar arm of rods are trigonometric polynomials in q "
-            "(C-hat linear in qdot): smooth, hence differentiable and locally Lipschitz.",
+            "note": "M-hat, C-hat, G-hat of a rigid-body arm are smooth in q (trigonometric "
+            "polynomials for the planar arms of rods; C-hat linear in qdot), hence "
+            "differentiable and locally Lipschitz.",
         },
+        "hypothesis_holds": True,
+        "proof_in_letter": False,
+        "usual_argument_applies": not sign,
         "switching": ctl.switching,
         "trigger_mode": trg.mode,
         "min_interval": float(trg.min_interval),
-        "premises_hold": not sign,
         "note": " ".join(notes),
         "measured": None,
     }
@@ -1237,12 +1248,8 @@ def failed_conditions(report: dict) -> list[str]:
         row = tp.get(name)
         if row and not row["holds"]:
             out.append(f"Trigger parameters: {name} = {_g(row['value'])} is outside {row['range']}")
-    t3 = report.get("theorem3", {})
-    if t3 and not t3.get("premises_hold", True):
-        out.append(
-            f"Theorem 3: switching = {t3.get('switching')}: e_i3 jumps when a component "
-            "of s_i changes sign, so the premise that e_i grows continuously from 0 fails"
-        )
+    # Theorem 3 is not listed: its one hypothesis (Assumption 3) holds; what
+    # a run shows about its claim is in theorem3["measured"].
     return out
 
 
@@ -1426,8 +1433,8 @@ def format_report(report: dict) -> str:
         "",
         "Theorem 3 (no Zeno behaviour): Assumption 3 "
         + ("holds" if t3["assumption3"]["holds"] else "fails")
-        + "; premises "
-        + ("hold" if t3["premises_hold"] else "FAIL")
+        + "; the usual argument "
+        + ("applies" if t3["usual_argument_applies"] else "does NOT apply (sign switching)")
         + ".",
     ]
     L.append("  " + t3["note"])

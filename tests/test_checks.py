@@ -424,16 +424,19 @@ def test_theorem2_without_lemma1(letter):
 def test_trigger_parameters_and_theorem3_variants(letter, letter_report):
     assert letter_report["trigger_parameters"]["holds"] is True
     t3 = letter_report["theorem3"]
-    assert t3["premises_hold"] is False and t3["switching"] == "sign"
+    assert t3["usual_argument_applies"] is False and t3["switching"] == "sign"
+    assert t3["hypothesis_holds"] is True and t3["proof_in_letter"] is False
     assert t3["assumption3"]["holds"] is True and t3["measured"] is None
-    assert any(x.startswith("Theorem 3") for x in checks.failed_conditions(letter_report))
+    # Its hypothesis holds: not a failed sufficient condition (a run tests it).
+    assert not any(x.startswith("Theorem 3") for x in checks.failed_conditions(letter_report))
+    assert "does NOT apply (sign switching)" in checks.format_report(letter_report)
 
     s = replace(letter, **{"trigger.c": 0.0, "controller.switching": "saturation"})
     rep = checks.theory_report(s)
     assert rep["trigger_parameters"]["c"]["holds"] is False
     assert "outside" in rep["trigger_parameters"]["c"]["note"]
     assert rep["trigger_parameters"]["holds"] is False
-    assert rep["theorem3"]["premises_hold"] is True
+    assert rep["theorem3"]["usual_argument_applies"] is True
     failed = checks.failed_conditions(rep)
     assert any(x.startswith("Trigger parameters: c = 0") for x in failed)
     assert not any(x.startswith("Theorem 3") for x in failed)
