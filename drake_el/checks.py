@@ -80,7 +80,7 @@ def choices_text(scenario: Scenario, robot: str | None = None) -> str:
     if scenario.leader != LeaderConfig():
         out.append("the leader is the scenario's, not the letter's (sin t, cos t)")
     if [f.disturbance for f in scenario.followers] == LETTER_DISTURBANCES:
-        out.append("the letter's cos terms are sin terms with phase pi/2")
+        out.append("the letter's cos terms are written as sin terms with phase pi/2")
     else:
         out.append("the disturbances are the scenario's, not the letter's")
     if scenario.observer.period > 0:

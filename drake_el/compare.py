@@ -25,9 +25,9 @@ class Variant:
 VARIANTS = (
     Variant(
         "letter",
-        "1. letter as written (witness, sign, min_interval 0)",
+        "1. the letter's trigger as written (witness, sign, min_interval 0)",
         {"trigger.mode": "witness", "controller.switching": "sign", "trigger.min_interval": 0.0},
-        "Zeno detection on",
+        "Zeno detection on; the observer is the scenario's (default: 1 ms zero-order hold)",
     ),
     Variant(
         "regularized",
@@ -168,16 +168,21 @@ def compare(
             f"{_fmt(a, 3)} / {_fmt(b, 3)}"
             for a, b in zip(r["min_inter_event_time"], r["median_inter_event_time"])
         )
-        saved = (
-            "n/a (stopped before 1 ms)"
-            if r["t_reached"] < 1e-3
-            else ", ".join(_fmt(x, 3) for x in r["fraction_saved"])
-        )
+        if all(x is None for x in r["fraction_saved"]) and r["t_reached"] >= 1e-3:
+            saved = "n/a (no sampling: continuous control)"
+        elif r["t_reached"] < 1e-3:
+            saved = "n/a (stopped before 1 ms)"
+        else:
+            saved = ", ".join(_fmt(x, 3) for x in r["fraction_saved"])
+        errors = f"{_fmt(r['rms_tracking_error'])} / {_fmt(r['final_position_error'])}"
+        observer = _fmt(r["rms_observer_error"])
+        if not r["complete"]:
+            span = f" (over [0, {_fmt(r['t_reached'], 3)}] s)"
+            errors, observer = errors + span, observer + span
         note = f" ({r['note']})" if r["note"] else ""
         lines.append(
             f"| {r['label']}{note} | {r['ended']} | {r['events_per_follower']} | {mins} | "
-            f"{saved} | {_fmt(r['rms_tracking_error'])} / {_fmt(r['final_position_error'])} | "
-            f"{_fmt(r['rms_observer_error'])} | {_fmt(r['wall_time_s'], 3)} |"
+            f"{saved} | {errors} | {observer} | {_fmt(r['wall_time_s'], 3)} |"
         )
     lines += ["", choices_text(base), ""]
     atomic_write_text(outdir / "compare.md", "\n".join(lines))

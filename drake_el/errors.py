@@ -18,8 +18,9 @@ class ZenoError(RunStopped):
         self.span = span
         rate = num_events / span if span > 0 else float("inf")
         super().__init__(
-            f"Zeno detection: {follower} had {num_events} events within {span:.3g} s "
-            f"at t = {time:.6g} s (event rate {rate:.3g} /s)"
+            f"Zeno detection: {follower} asked for {num_events} events within {span:.3g} s "
+            f"at t = {time:.6g} s (event rate {rate:.3g} /s); the run stops before the last, "
+            f"{num_events - 1} recorded"
         )
 
 

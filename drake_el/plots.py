@@ -10,7 +10,7 @@ takes data and returns a :class:`matplotlib.figure.Figure`;
 * :func:`tracking_figure` -- Fig. 4: position and velocity tracking errors.
 * :func:`triggers_figure` -- Fig. 5: triggering instants of each follower and
   the inter-event times.
-* :func:`compare_figure` -- inter-event times of one follower for several
+* :func:`compare_figure` -- inter-event times of every follower for several
   variants (trigger modes, switching kinds, ...).
 
 The lumped disturbance tau_i of eq. (3) is an acceleration
@@ -561,48 +561,58 @@ def triggers_figure(result) -> Figure:
 # ------------------------------------------------------------ comparison
 
 
-def compare_figure(rows: list, follower: int = 0) -> Figure:
-    """Inter-event times of one follower (0-based) for each variant
-    ``(label, Result)``, one subplot per variant, shared axes; log y when the
-    values span a decade or more. A red line marks where a run stopped."""
+def compare_figure(rows: list, follower: int | None = None) -> Figure:
+    """Inter-event times of every follower (or of one, 0-based ``follower``)
+    for each variant ``(label, Result)``, one subplot per variant, shared
+    axes, one colour per follower; log y when the values span a decade or
+    more. A red line marks where a run stopped."""
     rows = list(rows)
     k = max(len(rows), 1)
     fig = Figure(figsize=(9.0, 1.85 * k + 1.3))
     axes = np.atleast_1d(fig.subplots(k, 1, sharex=True, sharey=True, squeeze=False)[:, 0])
     data = []
     for _label, r in rows:
-        _check_index("follower", follower, len(r.events))
-        data.append(_inter_event(r, follower))
-    all_dt = np.concatenate([d[1] for d in data]) if data else np.zeros(0)
+        if follower is None:
+            which = list(range(len(r.events)))
+        else:
+            _check_index("follower", follower, len(r.events))
+            which = [follower]
+        data.append([(i, *_inter_event(r, i)) for i in which])
+    all_dt = np.concatenate([dt for d in data for _, _, dt in d] or [np.zeros(0)])
     log = _use_log(all_dt)
     t_end = max([_t_end(r) for _, r in rows] or [0.0])
 
-    for ax, (label, r), (ev, dt) in zip(axes, rows, data):
+    for ax, (label, r), per in zip(axes, rows, data):
         continuous = r.scenario.trigger.mode == "continuous"
-        title = f"{label}: {_plural(ev.size, 'event')}"
-        if dt.size:
-            title += f", min {dt.min():.3g} s, median {np.median(dt):.3g} s"
+        counts = [ev.size for _, ev, _ in per]
+        dts = np.concatenate([dt for _, _, dt in per] or [np.zeros(0)])
+        if follower is None:
+            title = f"{label}: events {', '.join(str(c) for c in counts)}"
+        else:
+            title = f"{label}: {_plural(counts[0] if counts else 0, 'event')}"
+        if dts.size:
+            title += f", min {dts.min():.3g} s, median {np.median(dts):.3g} s"
         if not r.complete:
             title += f"  (stopped at t = {_t_end(r):.4g} s: {_short_reason(r)})"
-        title = "\n".join(textwrap.wrap(title, 130))
+        title = "\n".join(textwrap.wrap(title, 105))
         ax.set_title(title, fontsize=9, loc="left", color="k" if r.complete else "C3")
-        if dt.size:
-            ax.plot(
-                ev,
-                dt,
-                ls="none",
-                marker=".",
-                ms=_marker_size(dt.size),
-                color="C0",
-                alpha=0.7,
-                rasterized=True,
-            )
-        elif continuous:
-            _no_data(ax, "no events (continuous control)")
-        else:
-            _no_data(ax, "no events")
+        for i, ev, dt in per:
+            if dt.size:
+                ax.plot(
+                    ev,
+                    dt,
+                    ls="none",
+                    marker=".",
+                    ms=_marker_size(dt.size),
+                    color=f"C{i % 10}",
+                    alpha=0.6,
+                    rasterized=True,
+                    label=f"follower {i + 1}",
+                )
+        if not dts.size:
+            _no_data(ax, "no events (continuous control)" if continuous else "no events")
         trg = r.scenario.trigger
-        if not continuous and trg.min_interval > 0 and dt.size:
+        if not continuous and trg.min_interval > 0 and dts.size:
             ax.axhline(trg.min_interval, color="k", ls="--", lw=0.8)
         ax.text(
             0.995,
@@ -626,9 +636,25 @@ def compare_figure(rows: list, follower: int = 0) -> Figure:
         _no_data(axes[0], "no variants")
     axes[-1].set_xlabel("time [s]")
     _set_time_axis(axes[-1], t_end)
-    fig.suptitle(f"Inter-event times of follower {follower + 1}")
+    who = "every follower" if follower is None else f"follower {follower + 1}"
+    fig.suptitle(f"Inter-event times of {who}")
+    handles = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    if len(handles) > 1:
+        labels = sorted(handles, key=lambda lab: int(lab.split()[-1]))
+        axes[-1].legend(
+            [handles[lab] for lab in labels],
+            labels,
+            loc="lower left",
+            ncol=min(len(labels), 8),
+            fontsize=7,
+            markerscale=4,
+            framealpha=0.8,
+        )
     note = (
-        f"Each panel: the inter-event times t_k - t_(k-1) of follower {follower + 1} at t_k; "
+        f"Each panel: the inter-event times t_k - t_(k-1) of {who} at t_k; "
         "dashed line: the variant's min_interval (time regularization); red title and "
         "vertical line: the run stopped early there."
     )

@@ -121,7 +121,10 @@ def metrics(result: Result) -> dict:
         ep = ev = rms_obs = rms_track = np.full(N, np.nan)
     t_span = result.t_reached
     samples = t_span / 1e-3 if t_span > 0 else float("nan")
-    saved = [1.0 - e / samples if samples == samples and samples > 0 else None for e in events]
+    if result.scenario.trigger.mode == "continuous":
+        saved = [None] * N  # no sampling at all: nothing to compare with 1 kHz
+    else:
+        saved = [1.0 - e / samples if samples == samples and samples > 0 else None for e in events]
     return {
         "events_per_follower": events,
         "min_inter_event_time": mins,

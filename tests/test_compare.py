@@ -49,8 +49,20 @@ def test_letter_as_written_stops_on_zeno_and_the_study_goes_on(study):
 
 def test_continuous_control_has_no_events(study):
     out, data = study
-    assert rows_by_key(data)["continuous"]["events_per_follower"] == [0, 0, 0, 0]
+    row = rows_by_key(data)["continuous"]
+    assert row["events_per_follower"] == [0, 0, 0, 0]
     assert events_csv(out, "continuous") == []
+    # No sampling at all: nothing is "saved" against 1 kHz sampling.
+    assert row["fraction_saved"] == [None] * 4
+    assert "n/a (no sampling: continuous control)" in (out / "compare.md").read_text()
+
+
+def test_a_stopped_variant_says_over_which_span_its_errors_are(study):
+    out, data = study
+    t = rows_by_key(data)["letter"]["t_reached"]
+    assert t < 1e-4
+    line = next(x for x in (out / "compare.md").read_text().splitlines() if x.startswith("| 1."))
+    assert line.count(f"(over [0, {t:.3g}] s)") == 2
 
 
 def test_periodic_checks_never_come_faster_than_their_period(study):

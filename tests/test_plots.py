@@ -296,3 +296,16 @@ def test_real_short_run(scenario, tmp_path):
         assert path.stat().st_size > 5000
     assert sorted(os.listdir(tmp_path)) == sorted(figs)
     assert len(figs["fig5.png"].axes) == 3
+
+
+def test_compare_figure_shows_every_follower_by_default(scenario):
+    base = make_result(scenario)
+    fig = plots.compare_figure([("letter", base)])
+    counts = ", ".join(str(len(e)) for e in base.events)
+    assert fig.axes[0].get_title(loc="left").startswith(f"letter: events {counts}")
+    assert "every follower" in fig.get_suptitle()
+    legend = fig.axes[0].get_legend()
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert labels == [f"follower {i + 1}" for i in range(len(base.events))]
+    colours = {line.get_color() for line in fig.axes[0].get_lines() if line.get_label() != "_"}
+    assert len(colours) >= len(base.events)

@@ -280,7 +280,7 @@ def test_controller_zeno_detection_raises():
         if k < 2:
             forced_sample(ctl, ctx)
         else:
-            with pytest.raises(ZenoError, match="f1 had 3 events"):
+            with pytest.raises(ZenoError, match="f1 asked for 3 events .* 2 recorded"):
                 forced_sample(ctl, ctx)
 
 
