@@ -314,7 +314,8 @@ def claims_report(
     )
     rows.append(
         dict(
-            claim="Fig. 5 / Theorem 3: finitely many triggers in [0, 100 s], no Zeno behaviour",
+            claim=f"Fig. 5 / Theorem 3: finitely many triggers in [0, {_fmt(main.t_reached)} s], "
+            "no Zeno behaviour",
             measured=f"with min_interval {mi:g} s: events per follower {events}, min "
             f"inter-event times {[_fmt(x) for x in mins]} s; {probe}",
             verdict=(
@@ -343,6 +344,17 @@ def claims_report(
         f"Horizon {_fmt(main.t_reached)} s; trigger `{main.scenario.trigger.mode}`, "
         f"switching `{main.scenario.controller.switching}`, min_interval {mi:g} s "
         "(time regularization, not in the letter).",
+        *(
+            [
+                "",
+                f"**Short horizon:** {_fmt(main.t_reached)} s, where the letter simulates "
+                f"{_fmt(Scenario().t_final)} s. The verdicts judge this horizon only (Fig. 3: "
+                "its second half; Fig. 4: its last 10 %); run `drake-el reproduce` without "
+                "`--t-final` for the letter's.",
+            ]
+            if main.t_reached < Scenario().t_final
+            else []
+        ),
         "",
         "| claim of the letter | measured here | verdict |",
         "|---|---|---|",

@@ -196,6 +196,8 @@ def test_reproduce_short(tmp_path, capsys):
     for line in rows:
         assert line.replace("\\|", "").count("|") == 4
     assert "Zeno detection" in report
+    assert "**Short horizon:** 0.3 s, where the letter simulates 100 s" in report
+    assert "finitely many triggers in [0, 0.3 s]" in report
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is True
     assert set(summary["stop_kinds"]) == {"1", "2", "3"}
