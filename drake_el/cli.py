@@ -229,6 +229,10 @@ def _guarded(fn):
         out = getattr(args, "output", None)
         summary = Path(out) / "summary.json" if out is not None else None
         before = _file_identity(summary) if summary is not None else None
+        if out is not None:
+            from drake_el.results import check_output_folder
+
+            check_output_folder(Path(out))  # before anything is written
         try:
             return fn(args)
         except BaseException as e:
@@ -325,10 +329,11 @@ def cmd_reproduce(args) -> int:
 
 def cmd_diagram(args) -> int:
     from drake_el.builder import build_diagram
-    from drake_el.results import write_diagram
+    from drake_el.results import DIAGRAM_FILES, check_output_folder, write_diagram
     from drake_el.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    check_output_folder(args.output, DIAGRAM_FILES)
     args.output.mkdir(parents=True, exist_ok=True)
     files = write_diagram(args.output, build_diagram(scenario).diagram, args.max_depth)
     print(f"wrote {', '.join(files)} in {args.output}")

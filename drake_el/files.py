@@ -28,6 +28,11 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
             os.fsync(f.fileno())
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
+    except OSError as e:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        # Name the file asked for, not the temporary one.
+        raise OSError(e.errno, e.strerror, str(path)) from e
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)

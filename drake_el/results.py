@@ -79,6 +79,23 @@ def remove_stale_files(outdir: Path) -> None:
     _remove_if_empty(outdir / "variants")
 
 
+def check_output_folder(outdir: Path, names: tuple[str, ...] = PROGRAM_FILES) -> None:
+    """Refuses (ScenarioError) a results folder this program cannot fill:
+    a path that exists but is not a folder, or a folder where one of the
+    files the command writes (``names``) is a folder. Called before anything
+    is written, so that a refused folder is left as it was."""
+    from drake_el.scenario import ScenarioError
+
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise ScenarioError(f"--output: {outdir} exists and is not a folder")
+    for name in names:
+        if (outdir / name).is_dir():
+            raise ScenarioError(
+                f"--output: {outdir / name} is a folder; drake-el writes a file of that name"
+            )
+
+
 def mark_started(outdir: Path, what: str) -> None:
     """A placeholder summary: the folder is incomplete until replaced. Then
     the files an earlier run left in the folder are removed, so that a

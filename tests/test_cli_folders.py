@@ -127,3 +127,48 @@ def test_compare_writes_only_listed_names(tmp_path):
         tmp_path
     )
     assert_only_program_files(tmp_path)
+
+
+@pytest.mark.parametrize("command", ["simulate", "compare", "reproduce", "diagram"])
+@pytest.mark.parametrize("blocked", ["tracking.png", "diagram.dot", "summary.json", "compare.md"])
+def test_a_folder_where_a_file_of_ours_is_a_folder_is_refused_before_writing(
+    command, blocked, complete_folder, capsys
+):
+    out, summary = complete_folder
+    (out / blocked).unlink(missing_ok=True)
+    (out / blocked).mkdir()
+    files = sorted(p.name for p in out.iterdir())
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    args = [command, "--output", str(out)] + ([] if command == "diagram" else ["--t-final", "0.05"])
+    if command == "diagram" and blocked != "diagram.dot":
+        assert cli.main(args) == 0  # diagram writes diagram.dot and .svg only
+        return
+    assert cli.main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert (
+        err
+        == f"drake-el: --output: {out / blocked} is a folder; drake-el writes a file of that name"
+    )
+    assert sorted(p.name for p in out.iterdir()) == files
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+
+
+def test_an_output_that_is_a_file_is_refused(tmp_path, capsys):
+    target = tmp_path / "taken"
+    target.write_text("mine")
+    assert cli.main(["diagram", "--output", str(target)]) == 2
+    assert (
+        capsys.readouterr().err.strip()
+        == f"drake-el: --output: {target} exists and is not a folder"
+    )
+    assert target.read_text() == "mine"
+
+
+def test_a_write_error_names_the_file_asked_for(tmp_path):
+    from drake_el.files import atomic_write_text
+
+    (tmp_path / "x.txt").mkdir()
+    with pytest.raises(OSError) as info:
+        atomic_write_text(tmp_path / "x.txt", "data")
+    assert info.value.filename == str(tmp_path / "x.txt")
+    assert [p.name for p in tmp_path.iterdir()] == ["x.txt"]  # no temporary file left
