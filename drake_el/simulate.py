@@ -143,9 +143,37 @@ def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
             )
 
 
-def _stall_monitor(max_steps_per_second: float, window: int = 1000):
+def stall_causes(scenario: Scenario) -> str:
+    """The likely causes of a stalled run of ``scenario``, in words: the ones
+    its settings make possible, else the general one."""
+    rate = scenario.simulation.max_steps_per_second
+    causes = []
+    if scenario.trigger.mode == "continuous" and scenario.controller.switching == "sign":
+        causes.append(
+            "sign(s) evaluated continuously chatters at the integrator's resolution (use "
+            "controller.switching: saturation)"
+        )
+    periods = {
+        "trigger.period": scenario.trigger.period,
+        "observer.period": scenario.observer.period,
+        "simulation.log_period": scenario.simulation.log_period,
+    }
+    short = [k for k, p in periods.items() if 0 < p < 1.0 / rate]
+    if short:
+        causes.append(f"{', '.join(short)} asks for more steps per second than that")
+    if not causes:
+        causes.append(
+            "the closed loop is stiff or chatters, so the integrator's error control shrinks "
+            f"its steps (large gains, e.g. controller.k1 = {scenario.controller.k1:g}, "
+            f"k2 = {scenario.controller.k2:g}, or observer gains; or events piling up)"
+        )
+    return "; ".join(causes)
+
+
+def _stall_monitor(max_steps_per_second: float, causes: str = "", window: int = 1000):
     """A Simulator monitor: raises StallError when ``window`` steps advance
-    simulated time by less than window / max_steps_per_second."""
+    simulated time by less than window / max_steps_per_second; ``causes``
+    (see :func:`stall_causes`) ends the message."""
     last = {"steps": 0, "t": None}
 
     def monitor(context):
@@ -157,10 +185,7 @@ def _stall_monitor(max_steps_per_second: float, window: int = 1000):
             raise StallError(
                 f"stalled: {window} integrator steps advanced time by only {t - last['t']:.3g} s "
                 f"at t = {t:.6g} s (more than simulation.max_steps_per_second = "
-                f"{max_steps_per_second:g}): a discontinuous law evaluated continuously "
-                "(sign in continuous mode) chatters at the integrator's resolution (use "
-                "controller.switching: saturation), or the periods (trigger.period, "
-                "observer.period, simulation.log_period) ask for more steps than that"
+                f"{max_steps_per_second:g})" + (f": {causes}" if causes else "")
             )
         last["steps"], last["t"] = 0, t
         return None
@@ -203,7 +228,9 @@ def run(
     context = simulator.get_mutable_context()
     bound = scenario.simulation.divergence_bound
 
-    simulator.set_monitor(_stall_monitor(scenario.simulation.max_steps_per_second))
+    simulator.set_monitor(
+        _stall_monitor(scenario.simulation.max_steps_per_second, stall_causes(scenario))
+    )
     complete, reason, kind = True, "finished", "finished"
     wall0 = time.perf_counter()
     try:

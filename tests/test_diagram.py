@@ -239,3 +239,22 @@ def test_a_trigger_law_given_to_run_drives_every_controller():
     assert not failed.complete and failed.stop_kind == "error"
     assert "fails_later raised KeyError at t = 0.021 s: 'no such term'" in failed.reason
     assert failed.t_reached == pytest.approx(0.021) and failed.t[-1] == pytest.approx(0.02)
+
+
+@pytest.mark.parametrize(
+    "changes, fragment, absent",
+    [
+        (
+            {"trigger.mode": "continuous", "controller.switching": "sign"},
+            "sign(s) evaluated continuously chatters",
+            "controller.k1",
+        ),
+        ({"simulation.max_steps_per_second": 500.0}, "trigger.period, observer.period", "sign(s)"),
+        ({"controller.k1": 2000.0}, "large gains, e.g. controller.k1 = 2000", "sign(s)"),
+    ],
+)
+def test_stall_causes_name_what_this_scenario_makes_possible(changes, fragment, absent):
+    from drake_el.simulate import stall_causes
+
+    text = stall_causes(replace(LETTER, **changes))
+    assert fragment in text and absent not in text
