@@ -362,8 +362,8 @@ def mass_bounds_source(params: ArmParameters, arm_factory: ArmFactory | None = N
     if arm_factory is None and len(params.masses) == 2:
         return "closed form"
     if arm_factory is None and len(params.masses) == 1:
-        return "exact (constant M)"
-    return "plant search (an estimate)"
+        return "exact, constant M"
+    return "plant search, an estimate"
 
 
 def mass_bounds(
@@ -391,7 +391,7 @@ def _mass_bounds_cached(
     source = mass_bounds_source(params, arm_factory)
     if source == "closed form":
         return two_link_mass_bounds(params)
-    if source == "exact (constant M)":
+    if source == "exact, constant M":
         k = masses[0] * lengths[0] ** 2 / 3.0
         return k, k
     return mass_matrix_bounds(nominal_model(params, arm_factory), len(masses))

@@ -118,6 +118,10 @@ def _arms_are_our_default(scenario: Scenario) -> bool:
 # ------------------------------------------------------------------ helpers
 
 
+def _plural(count: int, word: str) -> str:
+    return f"{count} {word}" if count == 1 else f"{count} {word}s"
+
+
 def _g(x, digits: int = 4) -> str:
     """A number with ``digits`` significant digits (``n/a`` for None)."""
     if x is None:
@@ -574,7 +578,10 @@ def property2_report(
             "k_m_upper": max(r["k_m_upper"] for r in rows),
             "k_c": max(r["k_c"] for r in rows),
             "k_g": max(r["k_g"] for r in rows),
-            "all_agree": all(
+            # None: no closed form to compare with (a search alone).
+            "all_agree": None
+            if all(r["k_m_agree"] is None for r in rows)
+            else all(
                 r[key] is not False for r in rows for key in ("k_m_agree", "k_c_agree", "k_g_agree")
             ),
             "trigger_gain": None if norm_WH is None else norm_WH / km,
@@ -1260,7 +1267,8 @@ def format_report(report: dict) -> str:
     sc = report.get("scenario", {})
     if sc:
         L.append(
-            f"  {sc['num_followers']} followers, {sc['num_joints']} joints; graph: "
+            f"  {_plural(sc['num_followers'], 'follower')}, {_plural(sc['num_joints'], 'joint')}; "
+            "graph: "
             + (
                 "our default reading of Fig. 2"
                 if sc["graph_is_our_default"]

@@ -245,6 +245,20 @@ def _guarded(fn):
     return wrapper
 
 
+def _note_slow_checks(scenario) -> None:
+    """One line on stderr before a theory report that searches Property 2's
+    constants for long arms (about 15 s per distinct nominal arm of six
+    links), so that the wait is explained."""
+    n = scenario.num_joints
+    if n >= 4:
+        arms = {(tuple(f.nominal.masses), tuple(f.nominal.lengths)) for f in scenario.followers}
+        print(
+            f"drake-el: Property 2 by search for {len(arms)} distinct {n}-link nominal arm(s) "
+            "(no closed form): a few seconds each",
+            file=sys.stderr,
+        )
+
+
 @_guarded
 def cmd_simulate(args) -> int:
     from drake_el.builder import build_diagram
@@ -255,6 +269,7 @@ def cmd_simulate(args) -> int:
 
     scenario = load_scenario(args.scenario)
     t_final = args.t_final or scenario.t_final
+    _note_slow_checks(scenario)
     checks = theory_report(scenario)
     _warn_checks(checks)
     mark_started(args.output, "simulate")
@@ -344,7 +359,9 @@ def cmd_check(args) -> int:
     from drake_el.checks import failed_conditions, format_report, theory_report
     from drake_el.scenario import load_scenario
 
-    report = theory_report(load_scenario(args.scenario))
+    scenario = load_scenario(args.scenario)
+    _note_slow_checks(scenario)
+    report = theory_report(scenario)
     if args.json:
         print(json.dumps(report, indent=2))
     else:

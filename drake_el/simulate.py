@@ -160,7 +160,8 @@ def stall_causes(scenario: Scenario) -> str:
     }
     short = [k for k, p in periods.items() if 0 < p < 1.0 / rate]
     if short:
-        causes.append(f"{', '.join(short)} asks for more steps per second than that")
+        verb = "asks" if len(short) == 1 else "ask"
+        causes.append(f"{', '.join(short)} {verb} for more steps per second than that")
     if not causes:
         causes.append(
             "the closed loop is stiff or chatters, so the integrator's error control shrinks "

@@ -522,14 +522,14 @@ def test_property2_of_a_three_link_arm_is_the_plant_search():
     rep = checks.theory_report(load_scenario(path))
     p2 = rep["property2"]
     for row in p2["followers"]:
-        assert row["k_m_source"] == "plant search (an estimate)"
+        assert row["k_m_source"] == "plant search, an estimate"
         assert row["k_m_agree"] is None and row["k_c_closed_form"] is None
         assert row["k_m_lower"] == row["k_m_lower_search"] > 0
         assert row["k_c"] > 0 and row["k_g"] > 0
-    assert p2["all_agree"]
+    assert p2["all_agree"] is None  # nothing to compare with
     np.testing.assert_allclose(p2["trigger_gain"], rep["lemma1"]["norm_WH"] / p2["k_m_lower"])
     text = checks.format_report(rep)
-    assert "(plant search (an estimate))" in text and "DISAGREE" not in text
+    assert "(plant search, an estimate)" in text and "DISAGREE" not in text
     assert "4 followers, 3 joints" in text
 
 

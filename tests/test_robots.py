@@ -68,11 +68,11 @@ def test_k_m_of_a_user_robot_is_searched_and_matches_the_closed_form():
     params = ArmParameters()
     lo, hi = arms.mass_bounds(params, ROBOT.point_mass_arm)
     np.testing.assert_allclose([lo, hi], [3 - 2 * math.sqrt(2), 3 + 2 * math.sqrt(2)], rtol=1e-6)
-    assert arms.mass_bounds_source(params, ROBOT.point_mass_arm) == "plant search (an estimate)"
+    assert arms.mass_bounds_source(params, ROBOT.point_mass_arm) == "plant search, an estimate"
     report = checks.theory_report(LETTER, arm_factory=ROBOT.point_mass_arm)
     p2 = report["property2"]
     np.testing.assert_allclose(p2["k_m_lower"], lo, rtol=1e-12)
-    assert all(r["k_m_source"] == "plant search (an estimate)" for r in p2["followers"])
+    assert all(r["k_m_source"] == "plant search, an estimate" for r in p2["followers"])
     assert report["scenario"]["arm_factory"].endswith("point_mass_arm")
     assert "arms: built by custom_robot.point_mass_arm" in checks.format_report(report)
     built = build_diagram(LETTER, arm_factory=ROBOT.point_mass_arm)
