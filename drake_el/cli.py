@@ -74,7 +74,11 @@ def _jobs(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="drake-el", description=__doc__.split("\n")[0])
+    p = _Parser(
+        prog="drake-el",
+        description="drake_el: the letter's event-triggered consensus of Euler-Lagrange arms "
+        "as a Drake diagram (see README).",
+    )
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def scenario_arg(sp):
@@ -84,13 +88,27 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("simulate", help="simulate one scenario into a results folder")
     scenario_arg(sp)
-    sp.add_argument("--output", required=True, type=_output_dir)
-    sp.add_argument("--t-final", type=_positive_time, default=None)
-    sp.add_argument("--no-figures", action="store_true")
+    sp.add_argument(
+        "--output", required=True, type=_output_dir, help="results folder (created if missing)"
+    )
+    sp.add_argument(
+        "--t-final",
+        type=_positive_time,
+        default=None,
+        help="simulated time [s] (default: the scenario's t_final)",
+    )
+    sp.add_argument("--no-figures", action="store_true", help="write no PNG figures")
 
     sp = sub.add_parser("reproduce", help="the letter's simulation, HODO orders 1-3, report.md")
-    sp.add_argument("--output", required=True, type=_output_dir)
-    sp.add_argument("--t-final", type=_positive_time, default=None)
+    sp.add_argument(
+        "--output", required=True, type=_output_dir, help="results folder (created if missing)"
+    )
+    sp.add_argument(
+        "--t-final",
+        type=_positive_time,
+        default=None,
+        help="simulated time [s] (default: the scenario's t_final)",
+    )
     sp.add_argument("--scenario", default=None, help="base scenario YAML (default: the letter's)")
     sp.add_argument(
         "--jobs",
@@ -101,7 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("diagram", help="export the diagram as Graphviz")
     scenario_arg(sp)
-    sp.add_argument("--output", required=True, type=_output_dir)
+    sp.add_argument(
+        "--output", required=True, type=_output_dir, help="results folder (created if missing)"
+    )
     sp.add_argument(
         "--max-depth",
         type=_max_depth,
@@ -115,9 +135,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("compare", help="the trigger variants on one scenario")
     scenario_arg(sp)
-    sp.add_argument("--output", required=True, type=_output_dir)
-    sp.add_argument("--t-final", type=_positive_time, default=None)
-    sp.add_argument("--jobs", type=_jobs, default=None)
+    sp.add_argument(
+        "--output", required=True, type=_output_dir, help="results folder (created if missing)"
+    )
+    sp.add_argument(
+        "--t-final",
+        type=_positive_time,
+        default=None,
+        help="simulated time [s] (default: the scenario's t_final)",
+    )
+    sp.add_argument(
+        "--jobs", type=_jobs, default=None, help="parallel processes (default: up to 2 x cores)"
+    )
     return p
 
 
