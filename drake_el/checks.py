@@ -653,19 +653,30 @@ def assumption2_report(scenario: Scenario) -> dict:
         )
         if amp > 0.0:
             failing.append(i)
+    lead = scenario.leader
+    leader_moves = any(a != 0 and w != 0 for a, w in zip(lead.amplitude, lead.frequency))
+    model_error = [r["follower"] for r in rows if r["model_error"]]
+    # Along a leader that never stops, a follower that tracks it moves
+    # periodically for ever; its model-error torque (Delta M qddot + Delta C
+    # qdot + Delta G) is then a persistent periodic signal whose m-th
+    # derivative is not in L2 unless it vanishes along the motion.
+    model_failing = model_error if leader_moves else []
     return plain(
         {
             "order_m": m,
             "followers": rows,
             "external_holds": not failing,
             "failing_followers": failing,
-            "model_error_followers": [r["follower"] for r in rows if r["model_error"]],
+            "model_error_followers": model_error,
+            "model_error_failing_followers": model_failing,
+            "holds": not failing and not model_failing,
             "note": (
                 "Bounded and smooth: yes (sums of sinusoids). d^m tau*/dt^m in L2: only if it "
                 "vanishes; a persistent sinusoid is not square-integrable. The lumped tau_i also "
-                "contains the model error (actual != nominal arm), persistent along the moving "
-                "leader; it is not judged here. Where Assumption 2 fails, Theorem 1's "
-                "'observer error -> 0' is not guaranteed (only an ultimately small error)."
+                "contains the model error (actual != nominal arm); along a leader that never "
+                "stops it is a persistent periodic signal, so its m-th derivative is not in L2 "
+                "either. Where Assumption 2 fails, Theorem 1's 'observer error -> 0' is not "
+                "guaranteed (only an ultimately small error)."
             ),
         }
     )
@@ -1223,6 +1234,15 @@ def failed_conditions(report: dict) -> list[str]:
             f"Assumption 2: d^m tau*_i/dt^m (m = {a2['order_m']}) is a persistent "
             f"sinusoid, not in L2, for follower(s) {_names(a2['failing_followers'])}"
         )
+    only_model = [
+        i for i in a2.get("model_error_failing_followers", []) if i not in a2["failing_followers"]
+    ]
+    if only_model:
+        out.append(
+            f"Assumption 2: the model error (actual != nominal) of follower(s) "
+            f"{_names(only_model)} is persistent along the moving leader: its m-th derivative "
+            "is not in L2"
+        )
     t1 = report.get("theorem1", {})
     for s in t1.get("gain_sets", []):
         if not s["hurwitz"]:
@@ -1354,12 +1374,18 @@ def format_report(report: dict) -> str:
                 f"{_names(a2['failing_followers'])} (persistent sinusoids)."
             ),
         ]
-        if a2["model_error_followers"]:
+        if a2["model_error_failing_followers"]:
             L.append(
-                f"  Follower(s) {_names(a2['model_error_followers'])} also carry a model "
-                "error (actual != nominal), persistent along the moving leader."
+                f"  Follower(s) {_names(a2['model_error_failing_followers'])} carry a model "
+                "error (actual != nominal), persistent along the moving leader: FAILS for the "
+                "lumped tau_i too."
             )
-        if not a2["external_holds"]:
+        elif a2["model_error_followers"]:
+            L.append(
+                f"  Follower(s) {_names(a2['model_error_followers'])} carry a model error "
+                "(actual != nominal); the leader does not move, so it need not persist."
+            )
+        if not a2["holds"]:
             L.append(
                 "  So Theorem 1's 'observer error -> 0' is not guaranteed; expect a small, "
                 "not vanishing, error."

@@ -561,3 +561,40 @@ def test_choices_text_says_what_this_scenario_takes_of_ours(letter):
     assert "the graph is the scenario's" in text and "ring" not in text
     assert "the arms are built by my.arm" in text and "(1.3, 1.25)" not in text
     assert "sat(s / 0.05) replaces the letter's sign(s)" in text and "min_interval" not in text
+
+
+def _followers(letter, *, disturbance: bool, model_error: bool):
+    import copy
+
+    out = copy.deepcopy(letter.followers)
+    for f in out:
+        if not disturbance:
+            f.disturbance = [[], []]
+        if not model_error:
+            f.actual = copy.deepcopy(f.nominal)
+    return out
+
+
+@pytest.mark.parametrize(
+    "disturbance, model_error, leader_moves, holds, external, model_failing",
+    [
+        (True, True, True, False, False, [1, 2, 3, 4]),  # the letter
+        (False, True, True, False, True, [1, 2, 3, 4]),  # model error alone
+        (False, False, True, True, True, []),
+        (False, True, False, True, True, []),  # a still leader: nothing persists
+        (True, False, True, False, False, []),
+    ],
+)
+def test_assumption2_judges_the_lumped_disturbance(
+    letter, disturbance, model_error, leader_moves, holds, external, model_failing
+):
+    changes = {"followers": _followers(letter, disturbance=disturbance, model_error=model_error)}
+    if not leader_moves:
+        changes["leader.amplitude"] = [0.0, 0.0]
+    rep = checks.theory_report(replace(letter, **changes))
+    a2 = rep["assumption2"]
+    assert a2["holds"] is holds and a2["external_holds"] is external
+    assert a2["model_error_failing_followers"] == model_failing
+    failed = "\n".join(checks.failed_conditions(rep))
+    assert ("Assumption 2: the model error" in failed) is (bool(model_failing) and external)
+    assert ("Assumption 2" in failed) is (not holds)
