@@ -593,6 +593,18 @@ def _yaml12_float_loader():
     return Loader
 
 
+def _yaml_problem(e) -> str:
+    """A PyYAML error as 'line L, column C: problem' (its own text quotes
+    the source with a caret on further lines)."""
+    mark = getattr(e, "problem_mark", None)
+    problem = getattr(e, "problem", None)
+    if mark is None or not problem:
+        return " ".join(str(e).split())
+    context = getattr(e, "context", None)
+    where = f"line {mark.line + 1}, column {mark.column + 1}"
+    return f"{where}: {problem}" + (f" ({context})" if context else "")
+
+
 def _check_yaml_types(where: str, text: str):
     """Walks the raw YAML against the dataclass schema so that a wrong type
     is reported with its dotted key (yaml_load_typed's messages lack it).
@@ -602,7 +614,7 @@ def _check_yaml_types(where: str, text: str):
     try:
         raw = yaml.load(text, Loader=_yaml12_float_loader())
     except yaml.YAMLError as e:
-        raise ScenarioError(f"{where}: not valid YAML: {' '.join(str(e).split())}") from None
+        raise ScenarioError(f"{where}: not valid YAML: {_yaml_problem(e)}") from None
     if raw is None:
         return None
     _check_structure(Scenario, raw, "", from_yaml=True)

@@ -262,3 +262,23 @@ def test_a_disturbance_written_out_must_have_one_list_per_joint(written):
         ScenarioError, match=re.escape("followers[0].disturbance: expected one list")
     ):
         load_scenario(data=THREE_LINK_FOLLOWER + f"    disturbance: {written}\n")
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (
+            "trigger: {sigma: [0.3}",
+            "<yaml>: not valid YAML: line 1, column 22: expected ',' or ']', but got '}' "
+            "(while parsing a flow sequence)",
+        ),
+        (
+            "a: 1\n  b: 2",
+            "<yaml>: not valid YAML: line 2, column 4: mapping values are not allowed here",
+        ),
+    ],
+)
+def test_a_yaml_syntax_error_is_one_line_with_its_position(text, message):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(data=text)
+    assert str(info.value) == message
