@@ -287,6 +287,8 @@ def tracking_figure(result) -> Figure:
             ax = axes[row, j]
             for i in range(N):
                 style = dict(color=colors[i], ls=_LINESTYLES[i % len(_LINESTYLES)], lw=1.0)
+                if r.t.shape[0] < 3:  # a run stopped at once: lines would not show
+                    style.update(marker="o", ms=4)
                 if x.shape[0] and x0.shape[0]:
                     ax.plot(r.t, x[:, i, j] - x0[:, j], **style)
                 else:

@@ -309,3 +309,10 @@ def test_compare_figure_shows_every_follower_by_default(scenario):
     assert labels == [f"follower {i + 1}" for i in range(len(base.events))]
     colours = {line.get_color() for line in fig.axes[0].get_lines() if line.get_label() != "_"}
     assert len(colours) >= len(base.events)
+
+
+def test_a_run_stopped_at_once_still_shows_its_one_sample(scenario):
+    r = make_result(scenario, K=1, complete=False, reason="Zeno detection: x")
+    fig = plots.tracking_figure(r)
+    lines = [ln for ln in fig.axes[0].get_lines() if len(ln.get_xdata()) == 1]
+    assert lines and all(ln.get_marker() == "o" for ln in lines)
