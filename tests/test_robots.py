@@ -178,3 +178,34 @@ def test_a_plant_based_model_refuses_wrong_sizes_in_python():
         model.f(np.zeros(2), np.zeros(2))
     with pytest.raises(ValueError, match="expected q and v of 3 values"):
         arms.mass_matrix_bounds(model, 2)
+
+
+def _n_link_yaml(n: int) -> str:
+    ones = "[" + ", ".join(["1"] * n) + "]"
+    zeros = "[" + ", ".join(["0"] * n) + "]"
+    lengths = "[" + ", ".join(["0.5"] * n) + "]"
+    follower = (
+        f"  - {{nominal: {{masses: {ones}, lengths: {lengths}}}, "
+        f"actual: {{masses: {ones}, lengths: {lengths}}}, q0: {zeros}, v0: {zeros}}}\n"
+    )
+    return (
+        f"leader: {{amplitude: {ones}, frequency: {ones}, phase: {zeros}, offset: {zeros}}}\n"
+        "graph: {adjacency: [[0, 1], [1, 0]], pinning: [1, 0]}\n"
+        "followers:\n" + follower * 2
+    )
+
+
+@pytest.mark.parametrize("n", [1, 4])
+def test_arms_of_other_link_counts_run_end_to_end(n, tmp_path, capsys):
+    from drake_el import cli
+
+    path = tmp_path / f"n{n}.yaml"
+    path.write_text(_n_link_yaml(n))
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(path), "--output", str(out), "--t-final", "0.05"]) == 0
+    data = np.load(out / "trajectories.npz")
+    assert data["q"].shape[1:] == (2, n) and data["q_leader"].shape[1] == n
+    for name in ("tracking.png", "observer.png", "triggers.png", "summary.json"):
+        assert (out / name).stat().st_size > 0
+    err = capsys.readouterr().err
+    assert ("Property 2 by search for 1 distinct 4-link nominal arm" in err) is (n == 4)
