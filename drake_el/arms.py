@@ -87,8 +87,11 @@ class PlantNominalModel:
     """
 
     def __init__(self, plant):
+        from pydrake.multibody.tree import MultibodyForces
+
         self.plant = plant
         self._context = plant.CreateDefaultContext()
+        self._forces = MultibodyForces(plant)  # scratch pad, as the Context
         self.num_joints = plant.num_velocities()
 
     def _set(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
@@ -107,10 +110,14 @@ class PlantNominalModel:
         return self.plant.CalcMassMatrix(self._context)
 
     def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """C-hat(q, v) v + G-hat(q)."""
+        """C-hat(q, v) v + G-hat(q), and every other force the plant's own
+        elements apply (joint damping, springs of a model file): the
+        generalized force that gives zero acceleration with u = 0. For the
+        planar arms of rods (no such elements) it is C-hat v + G-hat."""
         self._set(q, v)
-        return self.plant.CalcBiasTerm(self._context) - self.plant.CalcGravityGeneralizedForces(
-            self._context
+        self.plant.CalcForceElementsContribution(self._context, self._forces)
+        return self.plant.CalcInverseDynamics(
+            self._context, np.zeros(self.num_joints), self._forces
         )
 
     def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -323,6 +330,11 @@ def check_arm_plant(plant, num_joints: int, what: str = "arm_factory"):
             f"{what}: returned a plant with {nq} positions and {nv} velocities; expected "
             f"{n} joints (one per entry of masses, as many as the leader's)"
         )
+    if plant.geometry_source_is_registered():
+        raise ScenarioError(
+            f"{what}: returned a plant registered with a SceneGraph; drake_el adds each plant "
+            "to its own diagram: build it with MultibodyPlant(time_step=0.0) alone"
+        )
     B = plant.MakeActuationMatrix()
     if B.shape != (n, n) or not np.array_equal(B, np.eye(n)):
         raise ScenarioError(
@@ -332,16 +344,20 @@ def check_arm_plant(plant, num_joints: int, what: str = "arm_factory"):
     return plant
 
 
+def _check_factory(arm_factory) -> None:
+    if not callable(arm_factory):
+        raise ScenarioError(
+            f"arm_factory: expected a function params -> MultibodyPlant, got {arm_factory!r}"
+        )
+
+
 def make_arm(params: ArmParameters, arm_factory: ArmFactory | None = None):
     """The plant of an arm: :func:`make_planar_arm` (None), or a user's
     ``arm_factory(params)``, checked by :func:`check_arm_plant`."""
     validate_arm(params, "params")
     if arm_factory is None:
         return make_planar_arm(params)
-    if not callable(arm_factory):
-        raise ScenarioError(
-            f"arm_factory: expected a function params -> MultibodyPlant, got {arm_factory!r}"
-        )
+    _check_factory(arm_factory)
     plant = arm_factory(params)
     return check_arm_plant(plant, len(params.masses), f"arm_factory {callable_name(arm_factory)}")
 
@@ -352,7 +368,7 @@ def nominal_model(params: ArmParameters, arm_factory: ArmFactory | None = None):
     1e-10) for the two-link planar arm, :class:`PlantNominalModel` of
     :func:`make_arm` otherwise (other link counts, a user's robot)."""
     validate_arm(params, "params")
-    if arm_factory is None and len(params.masses) == 2:
+    if mass_bounds_source(params, arm_factory) == "closed form":
         return TwoLinkNominalModel(params)
     return PlantNominalModel(make_arm(params, arm_factory))
 
@@ -375,16 +391,28 @@ def mass_bounds(
     robot the search :func:`mass_matrix_bounds` (an estimate: the true
     bounds are at least as extreme)."""
     validate_arm(params, "params")
-    return _mass_bounds_cached(
+    if arm_factory is not None:
+        _check_factory(arm_factory)
+    key = (
         tuple(float(m) for m in params.masses),
         tuple(float(x) for x in params.lengths),
         float(params.gravity),
         arm_factory,
     )
+    if not _hashable(arm_factory):  # a callable object without __hash__: no cache
+        return _mass_bounds_uncached(*key)
+    return _mass_bounds_cached(*key)
 
 
-@functools.lru_cache(maxsize=64)
-def _mass_bounds_cached(
+def _hashable(value) -> bool:
+    try:
+        hash(value)
+    except TypeError:
+        return False
+    return True
+
+
+def _mass_bounds_uncached(
     masses: tuple, lengths: tuple, gravity: float, arm_factory
 ) -> tuple[float, float]:
     params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
@@ -395,3 +423,6 @@ def _mass_bounds_cached(
         k = masses[0] * lengths[0] ** 2 / 3.0
         return k, k
     return mass_matrix_bounds(nominal_model(params, arm_factory), len(masses))
+
+
+_mass_bounds_cached = functools.lru_cache(maxsize=64)(_mass_bounds_uncached)

@@ -485,16 +485,17 @@ def gravity_bound(model, num_joints: int, samples: int = 1000, seed: int = 0) ->
     return {"k_g": kg, "q_at_max": q.tolist()}
 
 
-@lru_cache(maxsize=32)
-def _property2_cached(masses: tuple, lengths: tuple, gravity: float, arm_factory) -> dict:
+def _property2_uncached(masses: tuple, lengths: tuple, gravity: float, arm_factory) -> dict:
     params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
     model = arms.PlantNominalModel(arms.make_arm(params, arm_factory))
     n = model.num_joints
-    lo_s, hi_s = arms.mass_matrix_bounds(model, n)
+    source = arms.mass_bounds_source(params, arm_factory)
+    lo, hi = arms.mass_bounds(params, arm_factory)  # what eq. (10) uses
+    # The plant search: held against the closed form where there is one;
+    # otherwise it is what mass_bounds gave (not searched twice).
+    lo_s, hi_s = arms.mass_matrix_bounds(model, n) if source == "closed form" else (lo, hi)
     kc = coriolis_bounds(model, n)
     kg = gravity_bound(model, n)
-    lo, hi = arms.mass_bounds(params, arm_factory)  # what eq. (10) uses
-    source = arms.mass_bounds_source(params, arm_factory)
     row = {
         "nominal": {"masses": list(masses), "lengths": list(lengths), "gravity": gravity},
         "k_m_lower": lo,
@@ -538,6 +539,9 @@ def _property2_cached(masses: tuple, lengths: tuple, gravity: float, arm_factory
     return plain(row)
 
 
+_property2_cached = lru_cache(maxsize=32)(_property2_uncached)
+
+
 def property2_follower(params: ArmParameters, arm_factory: arms.ArmFactory | None = None) -> dict:
     """Property 2 for one nominal arm. Two links: k_m-lower/upper in closed
     form (:func:`drake_el.arms.two_link_mass_bounds`, checked against the
@@ -549,14 +553,17 @@ def property2_follower(params: ArmParameters, arm_factory: arms.ArmFactory | Non
     (``*_agree`` and the closed forms are None; ``k_m_source`` says where
     k_m comes from)."""
     validate_arm(params, "params")
-    return copy.deepcopy(
-        _property2_cached(
-            tuple(float(m) for m in params.masses),
-            tuple(float(x) for x in params.lengths),
-            float(params.gravity),
-            arm_factory,
-        )
+    key = (
+        tuple(float(m) for m in params.masses),
+        tuple(float(x) for x in params.lengths),
+        float(params.gravity),
+        arm_factory,
     )
+    try:
+        hash(arm_factory)
+    except TypeError:  # a callable object without __hash__: no cache
+        return _property2_uncached(*key)
+    return copy.deepcopy(_property2_cached(*key))
 
 
 def property2_report(
@@ -623,7 +630,32 @@ def _joint_amplitudes(terms: Sequence[Sinusoid], m: int) -> float:
     return max(amps, default=0.0)
 
 
-def assumption2_report(scenario: Scenario) -> dict:
+def _model_error(fol, arm_factory) -> bool:
+    """Whether follower ``fol``'s actual arm differs from its nominal one:
+    by their parameters for the planar arms of rods; for a user's robot by
+    the two plants it builds (M-hat and the bias at 20 sampled states), since
+    a factory may ignore the parameters."""
+    if arm_factory is None:
+        return fol.actual != fol.nominal
+    nominal = arms.nominal_model(fol.nominal, arm_factory)
+    actual = arms.nominal_model(fol.actual, arm_factory)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q, v = (
+            rng.uniform(-math.pi, math.pi, nominal.num_joints),
+            rng.normal(size=nominal.num_joints),
+        )
+        Mn, bn = nominal.mass_and_bias(q, v)
+        Ma, ba = actual.mass_and_bias(q, v)
+        if not (
+            np.allclose(Mn, Ma, rtol=1e-12, atol=1e-12)
+            and np.allclose(bn, ba, rtol=1e-12, atol=1e-12)
+        ):
+            return True
+    return False
+
+
+def assumption2_report(scenario: Scenario, arm_factory=None) -> dict:
     """Assumption 2 of the letter: tau_i and its derivative are bounded,
     tau_i is m times differentiable and d^m tau_i / dt^m is in L2
     (m = observer order). Theorems 1 and 2 rest on it (Theorem 1's error
@@ -642,7 +674,7 @@ def assumption2_report(scenario: Scenario) -> dict:
     rows, failing = [], []
     for i, fol in enumerate(scenario.followers, start=1):
         amp = max((_joint_amplitudes(terms, m) for terms in fol.disturbance), default=0.0)
-        model_error = fol.actual != fol.nominal
+        model_error = _model_error(fol, arm_factory)
         rows.append(
             {
                 "follower": i,
@@ -1107,7 +1139,7 @@ def theory_report(scenario: Scenario, arm_factory: arms.ArmFactory | None = None
         "assumption1": assumption1(adj, pin),
         "lemma1": lem,
         "property2": property2_report(scenario, lem["norm_WH"], arm_factory),
-        "assumption2": assumption2_report(scenario),
+        "assumption2": assumption2_report(scenario, arm_factory),
         "theorem1": theorem1_report(scenario),
         "assumption4": a4,
         "theorem2": theorem2_bounds(

@@ -10,7 +10,8 @@ model from ``f(followers[i].nominal)``. Two robots here:
 - ``acrobot``: Drake's Acrobot model file (drake/examples/acrobot/Acrobot.urdf,
   loaded with pydrake's Parser) with both joints actuated. The file fixes
   masses and lengths, so this factory reads only ``gravity``: the nominal and
-  the actual arm are the same, and tau_i is the external disturbance alone.
+  the actual arm are the same (the file's joint damping is part of both), and
+  tau_i is the external disturbance alone.
 
 python examples/custom_robot.py                    # 10 s, point masses
 python examples/custom_robot.py --robot acrobot    # 10 s, Drake's Acrobot

@@ -524,7 +524,8 @@ def test_property2_of_a_three_link_arm_is_the_plant_search():
     for row in p2["followers"]:
         assert row["k_m_source"] == "plant search, an estimate"
         assert row["k_m_agree"] is None and row["k_c_closed_form"] is None
-        assert row["k_m_lower"] == row["k_m_lower_search"] > 0
+        # what eq. (10) uses: arms.mass_bounds, and so the built diagram
+        assert row["k_m_lower"] == arms.mass_bounds(load_scenario(path).followers[0].nominal)[0]
         assert row["k_c"] > 0 and row["k_g"] > 0
     assert p2["all_agree"] is None  # nothing to compare with
     np.testing.assert_allclose(p2["trigger_gain"], rep["lemma1"]["norm_WH"] / p2["k_m_lower"])

@@ -307,8 +307,8 @@ def test_compare_figure_shows_every_follower_by_default(scenario):
     legend = fig.axes[0].get_legend()
     labels = [t.get_text() for t in legend.get_texts()]
     assert labels == [f"follower {i + 1}" for i in range(len(base.events))]
-    colours = {line.get_color() for line in fig.axes[0].get_lines() if line.get_label() != "_"}
-    assert len(colours) >= len(base.events)
+    colours = {ln.get_color() for ln in fig.axes[0].get_lines() if ln.get_label().startswith("f")}
+    assert len(colours) == len(base.events)
 
 
 def test_a_run_stopped_at_once_still_shows_its_one_sample(scenario):

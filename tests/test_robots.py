@@ -99,10 +99,28 @@ def test_closed_loop_with_a_user_robot_logs_the_true_lumped_disturbance():
     assert run(LETTER, t_final=0.01).robot.startswith("planar arm of uniform rods")
 
 
-def test_a_model_file_robot_runs():
-    r = run(LETTER, t_final=0.05, arm_factory=ROBOT.acrobot_arm)
+def test_a_model_file_robot_runs_with_its_damping_in_the_nominal_model():
+    """Drake's Acrobot URDF has joint damping 0.1: the nominal model must
+    carry it (its bias is every force the plant's elements apply), so that
+    with the same plant as nominal and actual and no disturbance the true
+    lumped disturbance of eq. (3) is zero, and Assumption 2 sees no model
+    error (the factory ignores masses and lengths: judged on the plants)."""
+    import copy
+
+    still = copy.deepcopy(LETTER)
+    for f in still.followers:
+        f.disturbance = [[], []]
+    r = run(still, t_final=0.05, arm_factory=ROBOT.acrobot_arm)
     assert r.complete, r.reason
     assert all(len(e) > 0 for e in r.events)
+    assert np.abs(r.v).max() > 0.5  # the arms move, so damping acts
+    np.testing.assert_allclose(r.tau, 0.0, atol=1e-9)
+    a2 = checks.theory_report(still, arm_factory=ROBOT.acrobot_arm)["assumption2"]
+    assert a2["model_error_followers"] == [] and a2["holds"] is True
+    # The planar rods of the letter's scenario differ (actual masses), and
+    # the point-mass factory reads them: a model error, judged on the plants.
+    a2 = checks.theory_report(LETTER, arm_factory=ROBOT.point_mass_arm)["assumption2"]
+    assert a2["model_error_followers"] == [1, 2, 3, 4]
 
 
 def _unfinalized(params):
@@ -130,6 +148,14 @@ def _acrobot_as_shipped(params):
     return plant
 
 
+def _with_scene_graph(params):
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    plant, _ = AddMultibodyPlantSceneGraph(DiagramBuilder(), 0.0)
+    return arms.make_planar_arm(params, plant=plant)
+
+
 _ONE_PLANT = []
 
 
@@ -149,6 +175,8 @@ def _same_plant(params):
         (_acrobot_as_shipped, "actuation matrix is not the identity (1 actuators for 2 joints)"),
         (_same_plant, "returned the same plant for follower2 as for an earlier follower"),
         ("arm.urdf", "arm_factory: expected a function params -> MultibodyPlant"),
+        ([1], "arm_factory: expected a function params -> MultibodyPlant"),
+        (_with_scene_graph, "returned a plant registered with a SceneGraph"),
     ],
 )
 def test_bad_robots_are_refused_in_one_line(factory, fragment):
@@ -209,3 +237,21 @@ def test_arms_of_other_link_counts_run_end_to_end(n, tmp_path, capsys):
         assert (out / name).stat().st_size > 0
     err = capsys.readouterr().err
     assert ("Property 2 by search for 1 distinct 4-link nominal arm" in err) is (n == 4)
+
+
+def test_an_unhashable_callable_object_is_a_factory_too():
+    from dataclasses import dataclass
+
+    @dataclass
+    class Factory:  # a dataclass with eq=True has no __hash__
+        scale: float = 1.0
+
+        def __call__(self, params):
+            return ROBOT.point_mass_arm(params)
+
+    built = build_diagram(LETTER, arm_factory=Factory())
+    np.testing.assert_allclose(
+        built.k_m_lower, arms.mass_bounds(ArmParameters(), ROBOT.point_mass_arm)[0], rtol=1e-12
+    )
+    report = checks.theory_report(LETTER, arm_factory=Factory())
+    assert report["scenario"]["arm_factory"].endswith("Factory instance")
