@@ -261,7 +261,7 @@ def _guarded(fn):
         if out is not None:
             from drake_el.results import check_output_folder
 
-            check_output_folder(Path(out))  # before anything is written
+            check_output_folder(Path(out), args.command)  # before anything is written
         try:
             return fn(args)
         except BaseException as e:
@@ -373,11 +373,11 @@ def cmd_reproduce(args) -> int:
 
 def cmd_diagram(args) -> int:
     from drake_el.builder import build_diagram
-    from drake_el.results import DIAGRAM_FILES, check_output_folder, write_diagram
+    from drake_el.results import check_output_folder, write_diagram
     from drake_el.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    check_output_folder(args.output, DIAGRAM_FILES)
+    check_output_folder(args.output, "diagram")
     args.output.mkdir(parents=True, exist_ok=True)
     files = write_diagram(args.output, build_diagram(scenario).diagram, args.max_depth)
     print(f"wrote {', '.join(files)} in {args.output}")

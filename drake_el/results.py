@@ -79,21 +79,49 @@ def remove_stale_files(outdir: Path) -> None:
     _remove_if_empty(outdir / "variants")
 
 
-def check_output_folder(outdir: Path, names: tuple[str, ...] = PROGRAM_FILES) -> None:
-    """Refuses (ScenarioError) a results folder this program cannot fill:
-    a path that exists but is not a folder, or a folder where one of the
-    files the command writes (``names``) is a folder. Called before anything
-    is written, so that a refused folder is left as it was."""
+def command_outputs(command: str) -> tuple[tuple[str, ...], dict[str, tuple[str, ...]]]:
+    """What ``command`` writes: (files at the top of its folder, {run
+    subfolder: files in it})."""
+    one_run = RUN_FILES + FIGURE_FILES + DIAGRAM_FILES
+    if command == "diagram":
+        return DIAGRAM_FILES, {}
+    if command == "reproduce":
+        return ("summary.json", "report.md") + FIGURE_FILES + DIAGRAM_FILES, {
+            f"order{m}": one_run for m in (1, 2, 3)
+        }
+    if command == "compare":
+        from drake_el.compare import VARIANTS
+
+        subs = {f"variants/{v.key}": one_run for v in VARIANTS}
+        return ("summary.json", "compare.md", "compare.png"), subs
+    return one_run, {}
+
+
+def check_output_folder(outdir: Path, command: str) -> None:
+    """Refuses (ScenarioError) a results folder ``command`` cannot fill: a
+    path on its way that exists but is not a folder, or a file it writes
+    (:func:`command_outputs`) whose name a folder holds. Called before
+    anything is written, so that a refused folder is left as it was."""
     from drake_el.scenario import ScenarioError
 
     outdir = Path(outdir)
-    if outdir.exists() and not outdir.is_dir():
-        raise ScenarioError(f"--output: {outdir} exists and is not a folder")
-    for name in names:
-        if (outdir / name).is_dir():
-            raise ScenarioError(
-                f"--output: {outdir / name} is a folder; drake-el writes a file of that name"
-            )
+    top, subs = command_outputs(command)
+    folders = [outdir] + [outdir / p for sub in subs for p in _parents(sub)]
+    for folder in dict.fromkeys(folders):
+        if folder.exists() and not folder.is_dir():
+            raise ScenarioError(f"--output: {folder} exists and is not a folder")
+    for folder, names in [(outdir, top)] + [(outdir / sub, n) for sub, n in subs.items()]:
+        for name in names:
+            if (folder / name).is_dir():
+                raise ScenarioError(
+                    f"--output: {folder / name} is a folder; drake-el writes a file of that name"
+                )
+
+
+def _parents(sub: str) -> list[str]:
+    """'variants/letter' -> ['variants', 'variants/letter']."""
+    parts = sub.split("/")
+    return ["/".join(parts[: k + 1]) for k in range(len(parts))]
 
 
 def mark_started(outdir: Path, what: str) -> None:

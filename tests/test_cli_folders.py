@@ -140,8 +140,16 @@ def test_a_folder_where_a_file_of_ours_is_a_folder_is_refused_before_writing(
     files = sorted(p.name for p in out.iterdir())
     before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
     args = [command, "--output", str(out)] + ([] if command == "diagram" else ["--t-final", "0.05"])
-    if command == "diagram" and blocked != "diagram.dot":
-        assert cli.main(args) == 0  # diagram writes diagram.dot and .svg only
+    if command == "reproduce":
+        args += ["--jobs", "1"]
+    writes = {  # what each command writes at the top of its folder
+        "simulate": {"tracking.png", "diagram.dot", "summary.json"},
+        "compare": {"summary.json", "compare.md"},
+        "reproduce": {"tracking.png", "diagram.dot", "summary.json"},
+        "diagram": {"diagram.dot"},
+    }[command]
+    if blocked not in writes:
+        assert cli.main(args) == 0  # a folder it never writes does not stop it
         return
     assert cli.main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
@@ -172,3 +180,31 @@ def test_a_write_error_names_the_file_asked_for(tmp_path):
         atomic_write_text(tmp_path / "x.txt", "data")
     assert info.value.filename == str(tmp_path / "x.txt")
     assert [p.name for p in tmp_path.iterdir()] == ["x.txt"]  # no temporary file left
+
+
+@pytest.mark.parametrize(
+    "command, make, bad",
+    [
+        ("compare", "file", "variants"),
+        ("compare", "dir", "variants/periodic/events.csv"),
+        ("reproduce", "dir", "order2/summary.json"),
+        ("reproduce", "file", "order3"),
+    ],
+)
+def test_run_subfolders_are_checked_before_writing(command, make, bad, tmp_path, capsys):
+    out = tmp_path / "out"
+    target = out / bad
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if make == "file":
+        target.write_text("mine")
+    else:
+        target.mkdir()
+    before = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    args = [command, "--output", str(out), "--t-final", "0.05", "--jobs", "1"]
+    assert cli.main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    what = "exists and is not a folder" if make == "file" else "is a folder; drake-el writes a file"
+    assert err == f"drake-el: --output: {target} {what}" + (
+        "" if make == "file" else " of that name"
+    )
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == before
