@@ -157,7 +157,7 @@ class TwoLinkConstants:
 
     @staticmethod
     def from_parameters(params: ArmParameters) -> "TwoLinkConstants":
-        validate_arm(params, "params", 2)
+        validate_arm(params, "params", 2, " (a two-link model)")
         m1, m2 = (float(m) for m in params.masses)
         l1, l2 = (float(x) for x in params.lengths)
         lc1, lc2 = l1 / 2, l2 / 2
@@ -179,7 +179,9 @@ class TwoLinkNominalModel:
     num_joints = 2
 
     def __init__(self, params: ArmParameters):
-        self.k = TwoLinkConstants.from_parameters(validate_arm(params, "params", 2))
+        self.k = TwoLinkConstants.from_parameters(
+            validate_arm(params, "params", 2, " (a two-link model)")
+        )
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         k = self.k

@@ -52,11 +52,13 @@ from drake_el.scenario import (
 AGREEMENT_RTOL = 1e-6
 
 
-def choices_text(scenario: Scenario, robot: str | None = None) -> str:
+def choices_text(
+    scenario: Scenario, robot: str | None = None, trigger_law: str | None = None
+) -> str:
     """The choices that are ours, not the letter's, in ``scenario`` (for
     summaries and reports): what it takes of our defaults where the letter
-    is silent, and its departures from the letter. ``robot`` names a
-    user's arm_factory."""
+    is silent, and its departures from the letter. ``robot`` and
+    ``trigger_law`` name a user's arm_factory and trigger law."""
     out = []
     if scenario.graph == GraphConfig():
         out.append(
@@ -95,13 +97,25 @@ def choices_text(scenario: Scenario, robot: str | None = None) -> str:
         out.append(
             f"sat(s / {_g(scenario.controller.boundary_layer)}) replaces the letter's sign(s)"
         )
-    if scenario.trigger.min_interval > 0:
+    mode = scenario.trigger.mode
+    if mode == "continuous":
         out.append(
-            f"min_interval = {_g(scenario.trigger.min_interval)} s (time regularization), "
-            "which the letter does not have"
+            "trigger.mode = continuous: no event trigger at all (u_i of eq. (11) on the "
+            "current values), a baseline outside the letter"
         )
-    if scenario.trigger.mode != "witness":
-        out.append(f"trigger.mode = {scenario.trigger.mode}, not the letter's continuous trigger")
+    else:
+        if mode == "periodic":
+            out.append(
+                f"trigger.mode = periodic: h_i is checked every {_g(scenario.trigger.period)} s, "
+                "where the letter monitors it continuously"
+            )
+        if trigger_law is not None:
+            out.append(f"the trigger law is {trigger_law}, not eq. (10)")
+        if scenario.trigger.min_interval > 0:
+            out.append(
+                f"min_interval = {_g(scenario.trigger.min_interval)} s (time regularization), "
+                "which the letter does not have"
+            )
     return "Choices that are ours, not the letter's (see README): " + "; ".join(out) + "."
 
 

@@ -280,10 +280,14 @@ def _note_slow_checks(scenario) -> None:
     links), so that the wait is explained."""
     n = scenario.num_joints
     if n >= 4:
-        arms = {(tuple(f.nominal.masses), tuple(f.nominal.lengths)) for f in scenario.followers}
+        distinct = {
+            (tuple(f.nominal.masses), tuple(f.nominal.lengths), f.nominal.gravity)
+            for f in scenario.followers
+        }
+        seconds = {4: 4, 5: 8, 6: 15}[n]  # measured on 2 cores, 2026-12-14
         print(
-            f"drake-el: Property 2 by search for {len(arms)} distinct {n}-link nominal arm(s) "
-            "(no closed form): a few seconds each",
+            f"drake-el: Property 2 by search for {len(distinct)} distinct {n}-link nominal "
+            f"arm(s) (no closed form): about {seconds} s each",
             file=sys.stderr,
         )
 

@@ -184,7 +184,11 @@ def compare(
             f"| {r['label']}{note} | {r['ended']} | {r['events_per_follower']} | {mins} | "
             f"{saved} | {errors} | {observer} | {_fmt(r['wall_time_s'], 3)} |"
         )
-    lines += ["", choices_text(base), ""]
+    lines += [
+        "",
+        "The base scenario (each variant changes what its row says): " + choices_text(base),
+        "",
+    ]
     atomic_write_text(outdir / "compare.md", "\n".join(lines))
     if figure:
         from drake_el import plots

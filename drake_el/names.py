@@ -13,12 +13,21 @@ def callable_name(fun) -> str:
     if isinstance(fun, functools.partial):
         args = [repr(a) for a in fun.args] + [f"{k}={v!r}" for k, v in fun.keywords.items()]
         return f"functools.partial({', '.join([callable_name(fun.func), *args])})"
-    if not (inspect.isfunction(fun) or inspect.ismethod(fun) or inspect.isbuiltin(fun)):
+    function_like = (
+        inspect.isfunction(fun)
+        or inspect.ismethod(fun)
+        or inspect.isbuiltin(fun)
+        or inspect.isclass(fun)
+        or isinstance(getattr(fun, "__name__", None), str)  # numpy ufuncs, say
+    )
+    if not function_like:
         cls = type(fun)
         return f"{cls.__module__}.{cls.__qualname__} instance"
     name = getattr(fun, "__qualname__", None) or getattr(fun, "__name__", None) or repr(fun)
     module = getattr(fun, "__module__", None)
-    return f"{module}.{name}" if module else name
+    if module is None and not inspect.isfunction(fun):
+        module = type(fun).__module__  # numpy for a ufunc
+    return f"{module}.{name}" if module and module != "builtins" else name
 
 
 def check_call_signature(fun, num_args: int, what: str, signature: str) -> None:

@@ -245,6 +245,27 @@ def observer_error_tau11(result: Result) -> float:
     return float(np.sqrt(np.mean(e**2)))
 
 
+def _short_horizon_note(main: Result) -> list[str]:
+    """report.md's warning when the main run covers less than the letter's
+    100 s, with the reason: it stopped early, a --t-final, or the scenario's
+    own t_final."""
+    letter = Scenario().t_final
+    if main.t_reached >= letter:
+        return []
+    if not main.complete:
+        why = f"the run stopped early ({main.reason})"
+    elif main.t_reached < main.scenario.t_final:
+        why = "`--t-final` asked for it; run `drake-el reproduce` without it for the letter's"
+    else:
+        why = f"the scenario's t_final is {_fmt(main.scenario.t_final)} s"
+    return [
+        "",
+        f"**Short horizon:** {_fmt(main.t_reached)} s, where the letter simulates "
+        f"{_fmt(letter)} s: {why}. The verdicts judge this horizon only (Fig. 3: its second "
+        "half; Fig. 4: its last 10 %).",
+    ]
+
+
 def claims_report(
     by_order: dict[int, Result], zeno_probe: Result, checks: dict | None, date: str
 ) -> tuple[str, list[dict]]:
@@ -344,17 +365,7 @@ def claims_report(
         f"Horizon {_fmt(main.t_reached)} s; trigger `{main.scenario.trigger.mode}`, "
         f"switching `{main.scenario.controller.switching}`, min_interval {mi:g} s "
         "(time regularization, not in the letter).",
-        *(
-            [
-                "",
-                f"**Short horizon:** {_fmt(main.t_reached)} s, where the letter simulates "
-                f"{_fmt(Scenario().t_final)} s. The verdicts judge this horizon only (Fig. 3: "
-                "its second half; Fig. 4: its last 10 %); run `drake-el reproduce` without "
-                "`--t-final` for the letter's.",
-            ]
-            if main.t_reached < Scenario().t_final
-            else []
-        ),
+        *_short_horizon_note(main),
         "",
         "| claim of the letter | measured here | verdict |",
         "|---|---|---|",

@@ -21,7 +21,7 @@ import numpy as np
 
 from drake_el.checks import choices_text
 from drake_el.files import atomic_write_bytes, atomic_write_text, write_json
-from drake_el.simulate import PLANAR_ARM, Result
+from drake_el.simulate import LETTER_TRIGGER_LAW, PLANAR_ARM, Result
 
 # Every file name this program writes into a results folder (write_run,
 # write_diagram, reproduce.reproduce, compare.compare), and the subfolders
@@ -208,7 +208,11 @@ def summary(result: Result, checks: dict | None) -> dict:
         "robot": result.robot,
         "stats": result.stats,
         "checks": checks,
-        "choices": choices_text(s, None if result.robot == PLANAR_ARM else result.robot),
+        "choices": choices_text(
+            s,
+            None if result.robot == PLANAR_ARM else result.robot,
+            None if result.trigger_law == LETTER_TRIGGER_LAW else result.trigger_law,
+        ),
         "machine": machine_description(),
         "scenario": to_dict(s),
     }

@@ -318,7 +318,7 @@ def _num_joints(key: str, count: int) -> int:
 
 
 def validate_arm(
-    arm: ArmParameters, key: str = "arm", num_joints: int | None = None
+    arm: ArmParameters, key: str = "arm", num_joints: int | None = None, why: str = ""
 ) -> ArmParameters:
     """Checks one arm's parameters (one mass and one length per link, as many
     links as ``num_joints`` when given, within JOINTS_RANGE; values in
@@ -332,10 +332,7 @@ def validate_arm(
         for name in ("masses", "lengths"):
             got = len(getattr(arm, name))
             if got != n:
-                raise ScenarioError(
-                    f"{key}.{name}: expected {n} values (one per joint: leader.amplitude has "
-                    f"{n}, the letter's default 2), got {got}"
-                )
+                raise ScenarioError(f"{key}.{name}: expected {n} values{why}, got {got}")
     lo, hi = MASS_RANGE
     _vector(f"{key}.masses", arm.masses, n, low=lo, high=hi)
     lo, hi = LENGTH_RANGE
@@ -443,8 +440,9 @@ def validate(scenario: Scenario) -> Scenario:
 
     for i, fol in enumerate(scenario.followers):
         key = f"followers[{i}]"
-        validate_arm(fol.nominal, f"{key}.nominal", n)
-        validate_arm(fol.actual, f"{key}.actual", n)
+        why = f" (one per joint: leader.amplitude has {n}, the letter's default 2)"
+        validate_arm(fol.nominal, f"{key}.nominal", n, why)
+        validate_arm(fol.actual, f"{key}.actual", n, why)
         for name in ("q0", "v0"):
             values = getattr(fol, name)
             if isinstance(values, list) and len(values) != n:

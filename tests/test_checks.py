@@ -599,3 +599,28 @@ def test_assumption2_judges_the_lumped_disturbance(
     failed = "\n".join(checks.failed_conditions(rep))
     assert ("Assumption 2: the model error" in failed) is (bool(model_failing) and external)
     assert ("Assumption 2" in failed) is (not holds)
+
+
+@pytest.mark.parametrize(
+    "changes, law, present, absent",
+    [
+        (
+            {"trigger.mode": "continuous", "controller.switching": "saturation"},
+            None,
+            ["no event trigger at all"],
+            ["min_interval", "not the letter's continuous trigger"],
+        ),
+        (
+            {"trigger.mode": "periodic"},
+            "my.law",
+            ["h_i is checked every 0.001 s", "the trigger law is my.law, not eq. (10)"],
+            [],
+        ),
+    ],
+)
+def test_choices_text_follows_the_trigger(letter, changes, law, present, absent):
+    text = checks.choices_text(replace(letter, **changes), trigger_law=law)
+    for fragment in present:
+        assert fragment in text
+    for fragment in absent:
+        assert fragment not in text

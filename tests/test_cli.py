@@ -196,7 +196,7 @@ def test_reproduce_short(tmp_path, capsys):
     for line in rows:
         assert line.replace("\\|", "").count("|") == 4
     assert "Zeno detection" in report
-    assert "**Short horizon:** 0.3 s, where the letter simulates 100 s" in report
+    assert "**Short horizon:** 0.3 s, where the letter simulates 100 s: `--t-final`" in report
     assert "finitely many triggers in [0, 0.3 s]" in report
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is True
@@ -254,3 +254,21 @@ def test_reproduce_with_too_few_gains_is_bad_input(tmp_path, capsys, gains):
     assert err.startswith("drake-el: observer.gains:") and len(err.splitlines()) == 1
     assert f"needs at least 3, got {order}" in err  # the highest order's need
     assert not (tmp_path / "o").exists()  # refused before any file is written
+
+
+def test_short_horizon_note_names_its_reason():
+    import copy
+
+    from drake_el.reproduce import _short_horizon_note
+
+    class R:  # the fields the note reads
+        def __init__(self, t_reached, complete, t_final, reason="finished"):
+            self.t_reached, self.complete, self.reason = t_reached, complete, reason
+            self.scenario = copy.deepcopy(load_scenario())
+            self.scenario.t_final = t_final
+
+    assert _short_horizon_note(R(100.0, True, 100.0)) == []
+    assert "`--t-final` asked for it" in _short_horizon_note(R(0.3, True, 100.0))[1]
+    assert "the scenario's t_final is 60 s" in _short_horizon_note(R(60.0, True, 60.0))[1]
+    stopped = _short_horizon_note(R(2.0, False, 100.0, "Zeno detection: x"))[1]
+    assert "the run stopped early (Zeno detection: x)" in stopped and "--t-final" not in stopped

@@ -755,6 +755,8 @@ class _Law:
         ),
         (_Law(), "_Law instance"),
         (math.hypot, "math.hypot"),
+        (np.sin, "numpy.sin"),
+        (_Law, "test_systems._Law"),
     ],
 )
 def test_user_functions_are_named_without_addresses(fun, name):
