@@ -763,3 +763,18 @@ def test_user_functions_are_named_without_addresses(fun, name):
     from drake_el.names import callable_name
 
     assert callable_name(fun).endswith(name) and " at 0x" not in callable_name(fun)
+
+
+def test_the_witness_is_declared_active_even_while_silent():
+    """Drake's Simulator re-reads the active witnesses only after an
+    unrestricted update, and the periodic check that ends the blackout is a
+    discrete update: a witness left out while silent would stay out after
+    the blackout (a witness event missed; tried, and caught by comparing
+    runs). So the list never depends on the blackout; the guard is silent."""
+    ctl, ctx = make_controller(min_interval=0.01)
+    fix_controller_inputs(ctl, ctx)
+    trigger = ctl.discrete_state_index("trigger")
+    ctx.SetDiscreteState(trigger, [0.0, 0.0, 0.0])
+    ctx.SetTime(0.005)  # inside the blackout
+    assert ctl._guard(ctx) < 0
+    assert len(ctl.GetWitnessFunctions(ctx)) == 1
