@@ -16,14 +16,13 @@ otherwise.
 checks it against the plant to 1e-10.
 """
 
-import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from drake_el.names import callable_name
+from drake_el.names import cache_unless_unhashable, callable_name
 from drake_el.scenario import ArmParameters, ScenarioError, validate_arm
 
 
@@ -370,18 +369,25 @@ def nominal_model(params: ArmParameters, arm_factory: ArmFactory | None = None):
     1e-10) for the two-link planar arm, :class:`PlantNominalModel` of
     :func:`make_arm` otherwise (other link counts, a user's robot)."""
     validate_arm(params, "params")
-    if mass_bounds_source(params, arm_factory) == "closed form":
+    if mass_bounds_source(params, arm_factory) == CLOSED_FORM:
         return TwoLinkNominalModel(params)
     return PlantNominalModel(make_arm(params, arm_factory))
 
 
+# Where mass_bounds takes k_m from.
+CLOSED_FORM = "closed form"
+CONSTANT_M = "exact, constant M"
+PLANT_SEARCH = "plant search, an estimate"
+
+
 def mass_bounds_source(params: ArmParameters, arm_factory: ArmFactory | None = None) -> str:
-    """Where :func:`mass_bounds` takes k_m from, in words."""
+    """Where :func:`mass_bounds` takes k_m from: CLOSED_FORM, CONSTANT_M or
+    PLANT_SEARCH (their values are words, for reports)."""
     if arm_factory is None and len(params.masses) == 2:
-        return "closed form"
+        return CLOSED_FORM
     if arm_factory is None and len(params.masses) == 1:
-        return "exact, constant M"
-    return "plant search, an estimate"
+        return CONSTANT_M
+    return PLANT_SEARCH
 
 
 def mass_bounds(
@@ -395,36 +401,21 @@ def mass_bounds(
     validate_arm(params, "params")
     if arm_factory is not None:
         _check_factory(arm_factory)
-    key = (
+    return _mass_bounds(
         tuple(float(m) for m in params.masses),
         tuple(float(x) for x in params.lengths),
         float(params.gravity),
         arm_factory,
     )
-    if not _hashable(arm_factory):  # a callable object without __hash__: no cache
-        return _mass_bounds_uncached(*key)
-    return _mass_bounds_cached(*key)
 
 
-def _hashable(value) -> bool:
-    try:
-        hash(value)
-    except TypeError:
-        return False
-    return True
-
-
-def _mass_bounds_uncached(
-    masses: tuple, lengths: tuple, gravity: float, arm_factory
-) -> tuple[float, float]:
+@cache_unless_unhashable(maxsize=64)
+def _mass_bounds(masses: tuple, lengths: tuple, gravity: float, arm_factory) -> tuple[float, float]:
     params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
     source = mass_bounds_source(params, arm_factory)
-    if source == "closed form":
+    if source == CLOSED_FORM:
         return two_link_mass_bounds(params)
-    if source == "exact, constant M":
+    if source == CONSTANT_M:
         k = masses[0] * lengths[0] ** 2 / 3.0
         return k, k
     return mass_matrix_bounds(nominal_model(params, arm_factory), len(masses))
-
-
-_mass_bounds_cached = functools.lru_cache(maxsize=64)(_mass_bounds_uncached)

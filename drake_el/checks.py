@@ -29,13 +29,12 @@ import copy
 import math
 from collections.abc import Callable, Sequence
 from fractions import Fraction
-from functools import lru_cache
 
 import numpy as np
 
 from drake_el import arms, graph, laws
 from drake_el.files import plain
-from drake_el.names import callable_name
+from drake_el.names import cache_unless_unhashable, callable_name
 from drake_el.scenario import (
     LETTER_ACTUAL_MASSES,
     LETTER_DISTURBANCES,
@@ -499,7 +498,8 @@ def gravity_bound(model, num_joints: int, samples: int = 1000, seed: int = 0) ->
     return {"k_g": kg, "q_at_max": q.tolist()}
 
 
-def _property2_uncached(masses: tuple, lengths: tuple, gravity: float, arm_factory) -> dict:
+@cache_unless_unhashable(maxsize=32)
+def _property2(masses: tuple, lengths: tuple, gravity: float, arm_factory) -> dict:
     params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
     model = arms.PlantNominalModel(arms.make_arm(params, arm_factory))
     n = model.num_joints
@@ -507,7 +507,7 @@ def _property2_uncached(masses: tuple, lengths: tuple, gravity: float, arm_facto
     lo, hi = arms.mass_bounds(params, arm_factory)  # what eq. (10) uses
     # The plant search: held against the closed form where there is one;
     # otherwise it is what mass_bounds gave (not searched twice).
-    lo_s, hi_s = arms.mass_matrix_bounds(model, n) if source == "closed form" else (lo, hi)
+    lo_s, hi_s = arms.mass_matrix_bounds(model, n) if source == arms.CLOSED_FORM else (lo, hi)
     kc = coriolis_bounds(model, n)
     kg = gravity_bound(model, n)
     row = {
@@ -521,7 +521,7 @@ def _property2_uncached(masses: tuple, lengths: tuple, gravity: float, arm_facto
         "k_c_vector": kc["k_c_vector"],
         "k_g": kg["k_g"],
     }
-    if source != "closed form":
+    if source != arms.CLOSED_FORM:
         # No closed form to hold the search against: k_m, k_c, k_g are the
         # plant search's estimates (exact for k_m of one rod).
         row.update(
@@ -540,7 +540,7 @@ def _property2_uncached(masses: tuple, lengths: tuple, gravity: float, arm_facto
     kc_m, kc_v = two_link_coriolis_bounds(params)
     kg_x = two_link_gravity_bound(params)
     row.update(
-        k_m_source="closed form",
+        k_m_source=arms.CLOSED_FORM,
         k_m_lower_endpoints=lo_x,
         k_m_upper_endpoints=hi_x,
         k_m_agree=_agree(lo, lo_s) and _agree(hi, hi_s) and _agree(lo, lo_x) and _agree(hi, hi_x),
@@ -551,9 +551,6 @@ def _property2_uncached(masses: tuple, lengths: tuple, gravity: float, arm_facto
         k_g_agree=_agree(kg["k_g"], kg_x),
     )
     return plain(row)
-
-
-_property2_cached = lru_cache(maxsize=32)(_property2_uncached)
 
 
 def property2_follower(params: ArmParameters, arm_factory: arms.ArmFactory | None = None) -> dict:
@@ -567,17 +564,14 @@ def property2_follower(params: ArmParameters, arm_factory: arms.ArmFactory | Non
     (``*_agree`` and the closed forms are None; ``k_m_source`` says where
     k_m comes from)."""
     validate_arm(params, "params")
-    key = (
-        tuple(float(m) for m in params.masses),
-        tuple(float(x) for x in params.lengths),
-        float(params.gravity),
-        arm_factory,
+    return copy.deepcopy(
+        _property2(
+            tuple(float(m) for m in params.masses),
+            tuple(float(x) for x in params.lengths),
+            float(params.gravity),
+            arm_factory,
+        )
     )
-    try:
-        hash(arm_factory)
-    except TypeError:  # a callable object without __hash__: no cache
-        return _property2_uncached(*key)
-    return copy.deepcopy(_property2_cached(*key))
 
 
 def property2_report(

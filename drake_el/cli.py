@@ -33,7 +33,8 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
-def _positive_time(text: str) -> float:
+def positive_time(text: str) -> float:
+    """An argparse type: a finite number > 0 (also for the examples' flags)."""
     try:
         value = float(text)
     except ValueError:
@@ -86,29 +87,28 @@ def build_parser() -> argparse.ArgumentParser:
             "scenario", nargs="?", default=None, help="scenario YAML (default: the letter's)"
         )
 
+    def output_arg(sp):
+        sp.add_argument(
+            "--output", required=True, type=_output_dir, help="results folder (created if missing)"
+        )
+
+    def t_final_arg(sp):
+        sp.add_argument(
+            "--t-final",
+            type=positive_time,
+            default=None,
+            help="simulated time [s] (default: the scenario's t_final)",
+        )
+
     sp = sub.add_parser("simulate", help="simulate one scenario into a results folder")
     scenario_arg(sp)
-    sp.add_argument(
-        "--output", required=True, type=_output_dir, help="results folder (created if missing)"
-    )
-    sp.add_argument(
-        "--t-final",
-        type=_positive_time,
-        default=None,
-        help="simulated time [s] (default: the scenario's t_final)",
-    )
+    output_arg(sp)
+    t_final_arg(sp)
     sp.add_argument("--no-figures", action="store_true", help="write no PNG figures")
 
     sp = sub.add_parser("reproduce", help="the letter's simulation, HODO orders 1-3, report.md")
-    sp.add_argument(
-        "--output", required=True, type=_output_dir, help="results folder (created if missing)"
-    )
-    sp.add_argument(
-        "--t-final",
-        type=_positive_time,
-        default=None,
-        help="simulated time [s] (default: the scenario's t_final)",
-    )
+    output_arg(sp)
+    t_final_arg(sp)
     sp.add_argument("--scenario", default=None, help="base scenario YAML (default: the letter's)")
     sp.add_argument(
         "--jobs",
@@ -119,9 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("diagram", help="export the diagram as Graphviz")
     scenario_arg(sp)
-    sp.add_argument(
-        "--output", required=True, type=_output_dir, help="results folder (created if missing)"
-    )
+    output_arg(sp)
     sp.add_argument(
         "--max-depth",
         type=_max_depth,
@@ -135,15 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("compare", help="the trigger variants on one scenario")
     scenario_arg(sp)
-    sp.add_argument(
-        "--output", required=True, type=_output_dir, help="results folder (created if missing)"
-    )
-    sp.add_argument(
-        "--t-final",
-        type=_positive_time,
-        default=None,
-        help="simulated time [s] (default: the scenario's t_final)",
-    )
+    output_arg(sp)
+    t_final_arg(sp)
     sp.add_argument(
         "--jobs", type=_jobs, default=None, help="parallel processes (default: up to 2 x cores)"
     )

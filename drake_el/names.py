@@ -1,5 +1,6 @@
-"""Names of the functions a user hands to drake_el (a trigger law, an arm
-factory), for messages, Results and summary.json."""
+"""The functions a user hands to drake_el (a trigger law, an arm factory):
+their names, for messages, Results and summary.json, and a cache that
+takes them as keys where it can."""
 
 import functools
 import inspect
@@ -44,3 +45,23 @@ def check_call_signature(fun, num_args: int, what: str, signature: str) -> None:
         raise ValueError(
             f"{what}: {callable_name(fun)} cannot be called as {signature}: {e}"
         ) from None
+
+
+def cache_unless_unhashable(maxsize: int):
+    """An lru_cache for ``fun`` whose arguments may hold a user's callable
+    object without ``__hash__``: those calls are not cached."""
+
+    def wrap(fun):
+        cached = functools.lru_cache(maxsize=maxsize)(fun)
+
+        @functools.wraps(fun)
+        def call(*args):
+            try:
+                hash(args)
+            except TypeError:
+                return fun(*args)
+            return cached(*args)
+
+        return call
+
+    return wrap

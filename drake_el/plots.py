@@ -344,6 +344,21 @@ def _inter_event(result, i: int) -> tuple[np.ndarray, np.ndarray]:
     return ev, dt
 
 
+def _scatter_inter_event(ax, ev: np.ndarray, dt: np.ndarray, color, **style) -> None:
+    """Inter-event times dt at the event times ev, as dots sized for their
+    number (rasterized: there may be 10^5 of them)."""
+    ax.plot(
+        ev,
+        dt,
+        ls="none",
+        marker=".",
+        ms=_marker_size(dt.size),
+        color=color,
+        rasterized=True,
+        **style,
+    )
+
+
 def _use_log(values: np.ndarray) -> bool:
     pos = values[values > 0]
     return pos.size > 0 and pos.max() / pos.min() >= 10.0
@@ -505,16 +520,7 @@ def triggers_figure(result) -> Figure:
                 f"follower {i + 1}: {_plural(ev.size, 'event')}, min {dt.min():.3g} s, "
                 f"median {np.median(dt):.3g} s"
             )
-            ax_dt.plot(
-                ev,
-                dt,
-                ls="none",
-                marker=".",
-                ms=_marker_size(dt.size),
-                color=colors[i],
-                alpha=0.7,
-                rasterized=True,
-            )
+            _scatter_inter_event(ax_dt, ev, dt, colors[i], alpha=0.7)
         else:
             lbl = f"follower {i + 1}: {_plural(counts[i], 'event')}"
         labels.append(lbl)
@@ -600,17 +606,7 @@ def compare_figure(rows: list, follower: int | None = None) -> Figure:
         ax.set_title(title, fontsize=9, loc="left", color="k" if r.complete else "C3")
         for i, ev, dt in per:
             if dt.size:
-                ax.plot(
-                    ev,
-                    dt,
-                    ls="none",
-                    marker=".",
-                    ms=_marker_size(dt.size),
-                    color=f"C{i % 10}",
-                    alpha=0.6,
-                    rasterized=True,
-                    label=f"follower {i + 1}",
-                )
+                _scatter_inter_event(ax, ev, dt, f"C{i % 10}", alpha=0.6, label=f"follower {i + 1}")
         if not dts.size:
             _no_data(ax, "no events (continuous control)" if continuous else "no events")
         trg = r.scenario.trigger

@@ -19,11 +19,11 @@ python examples/custom_robot.py --short            # 0.2 s (what the tests run)
 """
 
 import argparse
-import math
 
 import numpy as np
 
 from drake_el import checks
+from drake_el.cli import positive_time
 from drake_el.scenario import ArmParameters, load_scenario
 from drake_el.simulate import run
 
@@ -81,17 +81,10 @@ def acrobot_arm(params: ArmParameters):
 ROBOTS = {"point_masses": point_mass_arm, "acrobot": acrobot_arm}
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--short", action="store_true", help="a 0.2 s run")
-    parser.add_argument("--t-final", type=_positive, default=10.0)
+    parser.add_argument("--t-final", type=positive_time, default=10.0)
     parser.add_argument("--robot", choices=sorted(ROBOTS), default="point_masses")
     args = parser.parse_args(argv)
     t_final = 0.2 if args.short else args.t_final

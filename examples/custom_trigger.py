@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from drake_el import laws
+from drake_el.cli import positive_time
 from drake_el.scenario import load_scenario
 from drake_el.simulate import run
 
@@ -41,13 +42,6 @@ def floored_trigger_law(floor: float) -> laws.TriggerLaw:
     return floored_eq10
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
-
-
 def _non_negative(text: str) -> float:
     value = float(text)
     if not (math.isfinite(value) and value >= 0):
@@ -58,7 +52,7 @@ def _non_negative(text: str) -> float:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--short", action="store_true", help="a 0.2 s run")
-    parser.add_argument("--t-final", type=_positive, default=10.0)
+    parser.add_argument("--t-final", type=positive_time, default=10.0)
     parser.add_argument("--floor", type=_non_negative, default=0.2)
     args = parser.parse_args(argv)
     t_final = 0.2 if args.short else args.t_final
