@@ -275,7 +275,7 @@ def _note_slow_checks(scenario) -> None:
             (tuple(f.nominal.masses), tuple(f.nominal.lengths), f.nominal.gravity)
             for f in scenario.followers
         }
-        seconds = {4: 3, 5: 7, 6: 15}[n]  # measured on 2 cores, 2026-12-14
+        seconds = {4: 3, 5: 7, 6: 15, 7: 25}[n]  # measured on 2 cores, 2026-12-14
         print(
             f"drake-el: Property 2 by search for {len(distinct)} distinct {n}-link nominal "
             f"arm(s) (no closed form): about {seconds} s each",

@@ -274,7 +274,8 @@ def tracking_figure(result) -> Figure:
     n = r.q.shape[2] if r.q.ndim == 3 else len(r.scenario.leader.amplitude)
     n = max(n, 1)
     N = r.q.shape[1] if r.q.ndim == 3 else 0
-    fig = Figure(figsize=(min(5.0 * n, 16.0) + 0.5, 6.8))  # 6 joints: 2.7 in each
+    # 5 in per joint up to 16 in, and never under 2.7 in (a panel's title)
+    fig = Figure(figsize=(max(min(5.0 * n, 16.0), 2.7 * n) + 0.5, 6.8))
     axes = np.asarray(fig.subplots(2, n, sharex=True, squeeze=False))
     t_end = _t_end(r)
     colors = _colors(N)

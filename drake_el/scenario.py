@@ -256,7 +256,10 @@ WEIGHT_RANGE = (1.0e-6, 1.0e6)  # a non-zero a_ij or b_i
 MIN_PERIOD = 1.0e-5  # s: trigger.period, observer.period (if > 0)
 MIN_LOG_PERIOD = 1.0e-4  # s
 MAX_ZENO_EVENTS = 10_000
-JOINTS_RANGE = (1, 6)  # links per arm (the letter's arms have 2)
+# Joints per arm (the letter's arms have 2; 7 admits a 7-joint robot arm
+# through arm_factory). Property 2's search grows about 1.6-2x per joint:
+# 15 s per distinct nominal arm of 6 joints, 18-25 s of 7, 40 s of 8.
+JOINTS_RANGE = (1, 7)
 
 
 def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:

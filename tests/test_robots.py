@@ -255,3 +255,52 @@ def test_an_unhashable_callable_object_is_a_factory_too():
     )
     report = checks.theory_report(LETTER, arm_factory=Factory())
     assert report["scenario"]["arm_factory"].endswith("Factory instance")
+
+
+def seven_joint_arm(params: ArmParameters):
+    """A spatial 7-joint chain, axes alternating z, y as on a 7-joint
+    industrial arm, one uniform rod per link along z (ignores the
+    parameters' lengths: 0.3 m links, masses from ``params``)."""
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
+
+    plant = MultibodyPlant(time_step=0.0)
+    parent = plant.world_frame()
+    for k, m in enumerate(params.masses, start=1):
+        body = plant.AddRigidBody(
+            f"link{k}",
+            SpatialInertia.SolidCylinderWithMass(float(m), 0.04, 0.3, [0, 0, 1]).Shift(
+                [0, 0, -0.15]
+            ),
+        )
+        axis = [0, 0, 1] if k % 2 else [0, 1, 0]
+        joint = plant.AddJoint(RevoluteJoint(f"joint{k}", parent, body.body_frame(), axis))
+        plant.AddJointActuator(f"motor{k}", joint)
+        parent = plant.AddFrame(
+            FixedOffsetFrame(f"link{k}_end", body.body_frame(), RigidTransform([0, 0, 0.3]))
+        )
+    plant.Finalize()
+    return plant
+
+
+def test_a_seven_joint_robot_runs_and_eight_joints_are_refused(tmp_path):
+    """7 joints is the scenario's upper end (a 7-joint robot arm through
+    arm_factory). Same plant as nominal and actual, no disturbance: the
+    true lumped disturbance of eq. (3) is zero, with gravity acting about
+    the y joints; k_m is the plant search's."""
+    path = tmp_path / "seven.yaml"
+    path.write_text(_n_link_yaml(7))
+    scenario = load_scenario(path)
+    assert scenario.num_joints == 7
+    r = run(scenario, t_final=0.02, arm_factory=seven_joint_arm)
+    assert r.complete, r.reason
+    assert r.q.shape[1:] == (2, 7) and np.isfinite(r.q).all()
+    assert np.abs(r.v).max() > 1e-3  # the arms move
+    np.testing.assert_allclose(r.tau, 0.0, atol=1e-8)
+    built = build_diagram(scenario, arm_factory=seven_joint_arm)
+    model = arms.PlantNominalModel(seven_joint_arm(scenario.followers[0].nominal))
+    np.testing.assert_allclose(built.k_m_lower, arms.mass_matrix_bounds(model, 7)[0], rtol=1e-12)
+    path.write_text(_n_link_yaml(8))
+    with pytest.raises(ScenarioError, match="leader.amplitude: expected 1 to 7 joints, got 8"):
+        load_scenario(path)

@@ -45,8 +45,11 @@ def test_shipped_scenarios_load(name):
         ("simulation: {accuracy: 0}", "simulation.accuracy"),
         ("simulation: {integrator: euler}", "simulation.integrator"),
         ("leader: {amplitude: [1.0]}", "leader.frequency: expected 1 values, got 2"),
-        ("leader: {amplitude: [1, 1, 1, 1, 1, 1, 1]}", "leader.amplitude: expected 1 to 6 joints"),
-        ("leader: {amplitude: []}", "leader.amplitude: expected 1 to 6 joints, got 0"),
+        (
+            "leader: {amplitude: [1, 1, 1, 1, 1, 1, 1, 1]}",
+            "leader.amplitude: expected 1 to 7 joints",
+        ),
+        ("leader: {amplitude: []}", "leader.amplitude: expected 1 to 7 joints, got 0"),
         ("leader: {amplitude: [1.0, 1.0, 1.0]}", "leader.frequency: expected 3 values, got 2"),
         (
             "leader: {amplitude: [1, 1, 1], frequency: [1, 1, 1], phase: [0, 0, 0], "
