@@ -149,6 +149,30 @@ def test_checks_and_observer_updates_share_their_instants():
     assert r.stats["discrete_updates"] == 200
 
 
+def _no_lumped_disturbance(period: float):
+    """The letter's scenario with tau_i = 0 (no tau*, nominal = actual)."""
+    s = replace(LETTER, **{"observer.period": period, "trigger.period": period or 1e-3})
+    for f in s.followers:
+        f.disturbance = [[], []]
+        f.actual = f.nominal
+    return s
+
+
+def test_the_discrete_observers_bias_is_first_order_in_its_period():
+    """With tau_i = 0 the continuous HODO estimates 0; the zero-order-hold
+    HODO (forward Euler of eq. (5)) estimates a bias that halves with its
+    period: the Euler step's error, not a drift."""
+    peaks = []
+    for period in (1e-3, 5e-4, 2.5e-4, 0.0):
+        r = run(_no_lumped_disturbance(period), t_final=0.1)
+        assert r.complete, r.reason
+        np.testing.assert_allclose(r.tau, 0.0, atol=1e-12)
+        peaks.append(np.abs(r.tau_hat).max())
+    assert peaks[-1] < 1e-12
+    assert 0.015 < peaks[0] < 0.03  # README: up to about 0.02 rad/s^2 at 1 ms
+    np.testing.assert_allclose(np.array(peaks[:2]) / np.array(peaks[1:3]), 2.0, rtol=0.03)
+
+
 def test_cpp_tau_hat_equals_the_observer_output():
     """The builder forms tau-hat = z_1 + K_1 v with C++ primitives; it must
     equal the observer's own output."""
