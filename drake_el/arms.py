@@ -99,6 +99,12 @@ class PlantNominalModel:
         if np.shape(q) != (n,) or (v is not None and np.shape(v) != (n,)):
             shapes = f"q {np.shape(q)}" + ("" if v is None else f", v {np.shape(v)}")
             raise ValueError(f"nominal model: expected q and v of {n} values, got {shapes}")
+        # ... and that they are finite (a diverging run): Drake's SetPositions
+        # would end the process with SystemExit. A RuntimeError is what the
+        # simulator's other numerical failures raise, and run() reports it.
+        if not (np.isfinite(q).all() and (v is None or np.isfinite(v).all())):
+            state = f"q {np.asarray(q)}" + ("" if v is None else f", v {np.asarray(v)}")
+            raise RuntimeError(f"nominal model: non-finite state ({state}): the run diverged")
         self.plant.SetPositions(self._context, q)
         if v is not None:
             self.plant.SetVelocities(self._context, v)

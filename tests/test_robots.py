@@ -13,7 +13,7 @@ from drake_el import arms, checks
 from drake_el.builder import build_diagram
 from drake_el.errors import ScenarioError
 from drake_el.results import summary
-from drake_el.scenario import ArmParameters, load_scenario
+from drake_el.scenario import ArmParameters, load_scenario, replace
 from drake_el.simulate import run
 from drake_el.systems.sources import disturbance_value
 
@@ -206,6 +206,21 @@ def test_a_plant_based_model_refuses_wrong_sizes_in_python():
         model.f(np.zeros(2), np.zeros(2))
     with pytest.raises(ValueError, match="expected q and v of 3 values"):
         arms.mass_matrix_bounds(model, 2)
+
+
+def test_a_diverging_run_with_a_plant_based_model_stops_as_divergence():
+    """Non-finite q reaching Drake's SetPositions ended the process with
+    SystemExit; the model refuses it as a RuntimeError, which run() reports
+    as divergence, with the results so far."""
+    model = arms.nominal_model(ArmParameters(masses=[1.0] * 3, lengths=[1.0] * 3))
+    with pytest.raises(RuntimeError, match=re.escape("non-finite state (q [nan  0.  0.])")):
+        model.f(np.array([np.nan, 0.0, 0.0]), np.zeros(3))
+    s = load_scenario(EXAMPLES / "three_link.yaml")
+    s = replace(s, **{"simulation.integrator": "runge_kutta2", "controller.k1": 5000.0})
+    r = run(s, t_final=0.1)
+    assert r.stop_kind == "divergence" and not r.complete
+    assert "non-finite state" in r.reason and "follower1 state [nan" in r.reason
+    assert r.t_reached < 0.1 and len(r.t) >= 1
 
 
 def _n_link_yaml(n: int) -> str:
