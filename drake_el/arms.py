@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_el.names import cache_unless_unhashable, callable_name
+from drake_el.names import cache_for_planar_arms, callable_name
 from drake_el.scenario import ArmParameters, ScenarioError, validate_arm
 
 
@@ -250,7 +250,14 @@ def two_link_mass_bounds(params: ArmParameters) -> tuple[float, float]:
     d = k.t2
     mean = 0.5 * (a + d)
     rad = np.sqrt(0.25 * (a - d) ** 2 + b**2)
-    return float((mean - rad).min()), float((mean + rad).max())
+    lam_max = mean + rad
+    # lambda_min = det M / lambda_max: mean - rad cancels for extreme masses
+    # and lengths. det M = t1 t2 - t3^2 c^2 = D + t3^2 (1 - c^2), with
+    # D = t1 t2 - t3^2 written without cancellation (uniform rods).
+    (m1, m2), (l1, l2) = (float(m) for m in params.masses), (float(x) for x in params.lengths)
+    D = (m1 * m2 / 9.0 + m2 * m2 / 12.0) * (l1 * l2) ** 2
+    lam_min = (D + k.t3**2 * (1.0 - c * c)) / lam_max
+    return float(lam_min.min()), float(lam_max.max())
 
 
 def maximize_over_q(
@@ -396,26 +403,51 @@ def mass_bounds_source(params: ArmParameters, arm_factory: ArmFactory | None = N
     return PLANT_SEARCH
 
 
+# M-hat with k_m-lower below this fraction of k_m-upper is singular to
+# working precision: eq. (10)'s ||WH|| / k_m and the solves with M-hat
+# would be meaningless.
+MIN_MASS_RATIO = 1e-12
+
+
+def params_key(params: ArmParameters) -> tuple:
+    """(masses, lengths, gravity) as a hashable tuple of floats: the
+    arms with equal keys are the same arm."""
+    return (
+        tuple(float(m) for m in params.masses),
+        tuple(float(x) for x in params.lengths),
+        float(params.gravity),
+    )
+
+
 def mass_bounds(
-    params: ArmParameters, arm_factory: ArmFactory | None = None
+    params: ArmParameters, arm_factory: ArmFactory | None = None, key: str = "params"
 ) -> tuple[float, float]:
     """k_m-lower and k_m-upper of Property 2 for an arm: for the planar arm
     of rods, closed form for two links (:func:`two_link_mass_bounds`) and
     exact for one (M = m l^2 / 3 is constant); for more links or a user's
     robot the search :func:`mass_matrix_bounds` (an estimate: the true
-    bounds are at least as extreme)."""
-    validate_arm(params, "params")
+    bounds are at least as extreme). Raises ScenarioError, naming ``key``,
+    when M-hat is singular (k_m-lower <= MIN_MASS_RATIO k_m-upper)."""
+    validate_arm(params, key)
     if arm_factory is not None:
         _check_factory(arm_factory)
-    return _mass_bounds(
-        tuple(float(m) for m in params.masses),
-        tuple(float(x) for x in params.lengths),
-        float(params.gravity),
-        arm_factory,
-    )
+    lo, hi = _mass_bounds(*params_key(params), arm_factory)
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo > MIN_MASS_RATIO * hi):
+        robot = "" if arm_factory is None else f" (arm_factory {callable_name(arm_factory)})"
+        hint = (
+            "a body without mass or inertia?"
+            if arm_factory is not None
+            else ("masses and lengths too far apart")
+        )
+        raise ScenarioError(
+            f"{key}: the nominal mass matrix M-hat{robot} is singular to working precision "
+            f"(k_m-lower {lo:.3g}, k_m-upper {hi:.3g}; Property 2 needs k_m-lower > "
+            f"{MIN_MASS_RATIO:g} k_m-upper): {hint}"
+        )
+    return lo, hi
 
 
-@cache_unless_unhashable(maxsize=64)
+@cache_for_planar_arms(maxsize=64)
 def _mass_bounds(masses: tuple, lengths: tuple, gravity: float, arm_factory) -> tuple[float, float]:
     params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
     source = mass_bounds_source(params, arm_factory)

@@ -34,7 +34,7 @@ import numpy as np
 
 from drake_el import arms, graph, laws
 from drake_el.files import plain
-from drake_el.names import cache_unless_unhashable, callable_name
+from drake_el.names import cache_for_planar_arms, callable_name
 from drake_el.scenario import (
     LETTER_ACTUAL_MASSES,
     LETTER_DISTURBANCES,
@@ -498,13 +498,20 @@ def gravity_bound(model, num_joints: int, samples: int = 1000, seed: int = 0) ->
     return {"k_g": kg, "q_at_max": q.tolist()}
 
 
-@cache_unless_unhashable(maxsize=32)
-def _property2(masses: tuple, lengths: tuple, gravity: float, arm_factory) -> dict:
+def _property2(masses: tuple, lengths: tuple, gravity: float, arm_factory, key: str) -> dict:
+    params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
+    lo, hi = arms.mass_bounds(params, arm_factory, key)  # what eq. (10) uses
+    return _property2_searches(masses, lengths, gravity, lo, hi, arm_factory)
+
+
+@cache_for_planar_arms(maxsize=32)
+def _property2_searches(
+    masses: tuple, lengths: tuple, gravity: float, lo: float, hi: float, arm_factory
+) -> dict:
     params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
     model = arms.PlantNominalModel(arms.make_arm(params, arm_factory))
     n = model.num_joints
     source = arms.mass_bounds_source(params, arm_factory)
-    lo, hi = arms.mass_bounds(params, arm_factory)  # what eq. (10) uses
     # The plant search: held against the closed form where there is one;
     # otherwise it is what mass_bounds gave (not searched twice).
     lo_s, hi_s = arms.mass_matrix_bounds(model, n) if source == arms.CLOSED_FORM else (lo, hi)
@@ -553,7 +560,9 @@ def _property2(masses: tuple, lengths: tuple, gravity: float, arm_factory) -> di
     return plain(row)
 
 
-def property2_follower(params: ArmParameters, arm_factory: arms.ArmFactory | None = None) -> dict:
+def property2_follower(
+    params: ArmParameters, arm_factory: arms.ArmFactory | None = None, key: str = "params"
+) -> dict:
     """Property 2 for one nominal arm. Two links: k_m-lower/upper in closed
     form (:func:`drake_el.arms.two_link_mass_bounds`, checked against the
     end-point formula :func:`two_link_mass_bounds_exact`) and by search on
@@ -563,15 +572,8 @@ def property2_follower(params: ArmParameters, arm_factory: arms.ArmFactory | Non
     counts and a user's ``arm_factory``: the plant searches alone
     (``*_agree`` and the closed forms are None; ``k_m_source`` says where
     k_m comes from)."""
-    validate_arm(params, "params")
-    return copy.deepcopy(
-        _property2(
-            tuple(float(m) for m in params.masses),
-            tuple(float(x) for x in params.lengths),
-            float(params.gravity),
-            arm_factory,
-        )
-    )
+    validate_arm(params, key)
+    return copy.deepcopy(_property2(*arms.params_key(params), arm_factory, key))
 
 
 def property2_report(
@@ -580,11 +582,12 @@ def property2_report(
     """Property 2 for every follower's nominal model, the overall constants
     (k_m-lower = min over followers, as used by eq. (10)) and the trigger
     gain ||WH|| / k_m-lower of eq. (10)."""
-    rows = []
-    for i, fol in enumerate(scenario.followers, start=1):
-        row = {"follower": i}
-        row.update(property2_follower(fol.nominal, arm_factory))
-        rows.append(row)
+    rows, distinct = [], {}  # the same arm once (a user's factory is not cached across calls)
+    for i, fol in enumerate(scenario.followers):
+        k = arms.params_key(fol.nominal)
+        if k not in distinct:
+            distinct[k] = property2_follower(fol.nominal, arm_factory, f"followers[{i}].nominal")
+        rows.append({"follower": i + 1, **copy.deepcopy(distinct[k])})
     km = min(r["k_m_lower"] for r in rows)
     return plain(
         {

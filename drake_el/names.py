@@ -47,21 +47,21 @@ def check_call_signature(fun, num_args: int, what: str, signature: str) -> None:
         ) from None
 
 
-def cache_unless_unhashable(maxsize: int):
-    """An lru_cache for ``fun`` whose arguments may hold a user's callable
-    object without ``__hash__``: those calls are not cached."""
+def cache_for_planar_arms(maxsize: int):
+    """An lru_cache for ``fun(*params, arm_factory)`` that caches only the
+    calls with ``arm_factory`` None: drake_el's planar arms are functions
+    of their parameters, a user's factory need not be (it may load a model
+    file the user has since edited), so its results are never reused
+    across calls."""
 
     def wrap(fun):
         cached = functools.lru_cache(maxsize=maxsize)(fun)
 
         @functools.wraps(fun)
         def call(*args):
-            try:
-                hash(args)
-            except TypeError:
-                return fun(*args)
-            return cached(*args)
+            return cached(*args) if args[-1] is None else fun(*args)
 
+        call.cache_clear = cached.cache_clear
         return call
 
     return wrap

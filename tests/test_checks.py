@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -624,3 +625,57 @@ def test_choices_text_follows_the_trigger(letter, changes, law, present, absent)
         assert fragment in text
     for fragment in absent:
         assert fragment not in text
+
+
+def test_two_link_k_m_has_no_cancellation_for_extreme_arms():
+    """k_m-lower = det M / lambda_max (mean - rad cancelled to 0 for arms
+    inside the scenario's ranges); det M at cos q2 = +-1 is
+    (m1 m2 / 9 + m2^2 / 12) (l1 l2)^2 for uniform rods."""
+    p = ArmParameters(masses=[100.0, 0.01], lengths=[10.0, 0.1])
+    lo, hi = arms.two_link_mass_bounds(p)
+    det = (100.0 * 0.01 / 9 + 0.01**2 / 12) * (10.0 * 0.1) ** 2
+    np.testing.assert_allclose(lo * hi, det, rtol=1e-12)
+    default = ArmParameters()
+    np.testing.assert_allclose(
+        arms.two_link_mass_bounds(default), checks.two_link_mass_bounds_exact(default), rtol=1e-12
+    )
+
+
+def test_a_singular_nominal_mass_matrix_is_refused_in_one_line(letter, tmp_path):
+    """Masses and lengths each inside their ranges, but M-hat singular to
+    working precision (k_m-lower / k_m-upper = 1e-20): eq. (10) would divide
+    by zero (it did, with a ZeroDivisionError)."""
+    from drake_el import cli
+    from drake_el.builder import build_diagram
+
+    one = {"followers": letter.followers[:1], "graph.adjacency": [[0.0]], "graph.pinning": [1.0]}
+    s = replace(letter, **one)
+    s.followers[0].nominal = ArmParameters(masses=[1.0e4, 1.0e-4], lengths=[1.0e3, 1.0e-3])
+    message = "followers[0].nominal: the nominal mass matrix M-hat is singular to working precision"
+    for call in (build_diagram, checks.theory_report):
+        with pytest.raises(ScenarioError, match=re.escape(message)):
+            call(s)
+    path = tmp_path / "extreme.yaml"
+    path.write_text(
+        "graph: {adjacency: [[0]], pinning: [1]}\nfollowers:\n"
+        "  - {nominal: {masses: [1.0e4, 1.0e-4], lengths: [1.0e3, 1.0e-3]}}\n"
+    )
+    assert cli.main(["check", str(path)]) == 2
+
+
+def test_a_factory_whose_plant_changes_is_not_served_from_a_cache(letter):
+    """A factory may load a model file the user edits between calls: k_m of
+    eq. (10) and Property 2 follow the plant it builds now."""
+    from drake_el.builder import build_diagram
+
+    masses = [1.0]
+
+    def factory(params):
+        return arms.make_planar_arm(ArmParameters(masses=[masses[0]] * 2, lengths=[1.0, 1.0]))
+
+    before = build_diagram(letter, arm_factory=factory).k_m_lower
+    kc_before = checks.theory_report(letter, arm_factory=factory)["property2"]["k_c"]
+    masses[0] = 10.0
+    np.testing.assert_allclose(build_diagram(letter, arm_factory=factory).k_m_lower, 10 * before)
+    kc_after = checks.theory_report(letter, arm_factory=factory)["property2"]["k_c"]
+    np.testing.assert_allclose(kc_after, 10 * kc_before, rtol=1e-6)

@@ -156,6 +156,32 @@ def _with_scene_graph(params):
     return arms.make_planar_arm(params, plant=plant)
 
 
+_MASSLESS_TIP = """<?xml version="1.0"?>
+<robot name="massless_tip">
+  <link name="l1"><inertial><mass value="1"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"/>
+  <joint name="j1" type="revolute"><parent link="world"/><child link="l1"/>
+    <axis xyz="0 0 1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="1 0 0"/><axis xyz="0 0 1"/></joint>
+  <transmission type="SimpleTransmission"><joint name="j1"/><actuator name="a1"/></transmission>
+  <transmission type="SimpleTransmission"><joint name="j2"/><actuator name="a2"/></transmission>
+</robot>"""
+
+
+def _massless_tip(params):
+    """A URDF whose last link has no <inertial> (a common tool link):
+    M-hat is singular."""
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModelsFromString(_MASSLESS_TIP, "urdf")
+    plant.Finalize()
+    return plant
+
+
 _ONE_PLANT = []
 
 
@@ -177,6 +203,7 @@ def _same_plant(params):
         ("arm.urdf", "arm_factory: expected a function params -> MultibodyPlant"),
         ([1], "arm_factory: expected a function params -> MultibodyPlant"),
         (_with_scene_graph, "returned a plant registered with a SceneGraph"),
+        (_massless_tip, "followers[0].nominal: the nominal mass matrix M-hat (arm_factory"),
     ],
 )
 def test_bad_robots_are_refused_in_one_line(factory, fragment):
@@ -184,6 +211,9 @@ def test_bad_robots_are_refused_in_one_line(factory, fragment):
     with pytest.raises(ScenarioError, match=re.escape(fragment)) as info:
         build_diagram(LETTER, arm_factory=factory)
     assert "\n" not in str(info.value)
+    if factory is _massless_tip:  # and the theory report says the same
+        with pytest.raises(ScenarioError, match=re.escape(fragment)):
+            checks.theory_report(LETTER, arm_factory=factory)
 
 
 @pytest.mark.parametrize("plant", ["x", "discrete", "finalized"])
