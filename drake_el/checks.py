@@ -44,6 +44,7 @@ from drake_el.scenario import (
     Scenario,
     Sinusoid,
     observer_gains,
+    validate,
     validate_arm,
 )
 
@@ -1140,7 +1141,10 @@ def theory_report(scenario: Scenario, arm_factory: arms.ArmFactory | None = None
     ``scenario``, ``assumption1``, ``lemma1``, ``property2``,
     ``assumption2``, ``theorem1``, ``assumption4``, ``theorem2``,
     ``trigger_parameters``, ``theorem3`` (``measured`` None until
-    :func:`add_run_measurements`) and ``departures``."""
+    :func:`add_run_measurements`) and ``departures``. Raises ScenarioError
+    for a scenario :func:`drake_el.scenario.validate` refuses (the report
+    would describe a system drake_el does not build)."""
+    validate(scenario)
     adj, pin = scenario.graph.adjacency, scenario.graph.pinning
     lem = lemma1_report(adj, pin)
     a4 = leader_bounds(scenario.leader)

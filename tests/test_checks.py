@@ -679,3 +679,23 @@ def test_a_factory_whose_plant_changes_is_not_served_from_a_cache(letter):
     np.testing.assert_allclose(build_diagram(letter, arm_factory=factory).k_m_lower, 10 * before)
     kc_after = checks.theory_report(letter, arm_factory=factory)["property2"]["k_c"]
     np.testing.assert_allclose(kc_after, 10 * kc_before, rtol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "change, fragment",
+    [
+        (lambda s: setattr(s, "followers", s.followers[:3]), "graph.adjacency: expected 3 rows"),
+        (lambda s: setattr(s.controller, "k1", float("nan")), "controller.k1: must be finite"),
+        (lambda s: setattr(s.leader, "amplitude", [1.0, 1.0, 1.0]), "leader.frequency"),
+    ],
+)
+def test_the_theory_report_refuses_what_validate_refuses(letter, change, fragment):
+    """It reported on a 4 x 4 graph for 3 followers, and k1 = NaN as n/a."""
+    import copy
+
+    s = copy.deepcopy(letter)
+    change(s)
+    with pytest.raises(ScenarioError, match=re.escape(fragment)):
+        checks.theory_report(s)
+    with pytest.raises(ScenarioError, match="scenario: expected a Scenario, got NoneType"):
+        checks.theory_report(None)
