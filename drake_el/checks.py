@@ -815,6 +815,18 @@ def theorem1_report(scenario: Scenario) -> dict:
             followers=list(range(1, scenario.num_followers + 1)),
         )
     ]
+    period = scenario.observer.period
+    for s in sets:
+        # Ours: the zero-order-hold HODO steps eq. (5) by forward Euler; its
+        # error map I + T A_i must be stable too (validate refuses >= 1).
+        s["zoh_period"] = period if period > 0 else None
+        s["zoh_spectral_radius"] = (
+            laws.observer_step_spectral_radius(
+                [np.atleast_2d(np.asarray(K, float)) for K in s["gains"]], period
+            )
+            if period > 0 and s["hurwitz"]
+            else None
+        )
     return {
         "gain_sets": sets,
         "hurwitz": all(s["hurwitz"] for s in sets),
@@ -1468,6 +1480,11 @@ def format_report(report: dict) -> str:
                 "scale-dependent and can always be met by scaling Q down, so it adds "
                 "nothing beyond A_i Hurwitz."
             )
+            if s.get("zoh_spectral_radius") is not None:
+                L.append(
+                    f"  Ours, the {_g(s['zoh_period'])} s zero-order hold (forward Euler): "
+                    f"spectral radius of I + T A_i = {s['zoh_spectral_radius']:.6g} (< 1: stable)."
+                )
         else:
             L.append("  " + s["note"])
 

@@ -6,6 +6,7 @@ g_i^-1 f_i = -bias (eq. (3)).
 """
 
 import math
+import reprlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -197,25 +198,58 @@ def observer_initial_state(v0: np.ndarray, gains: Sequence[np.ndarray]) -> np.nd
     return -np.concatenate([K @ v0 for K in gains])
 
 
-def checked_observer_gains(gains: Sequence, n: int) -> list[np.ndarray]:
+def checked_observer_gains(gains: Sequence, n: int, period: float = 0.0) -> list[np.ndarray]:
     """Gains K_i1..K_im as n x n matrices (a scalar k means k I); raises
-    ValueError when one is malformed or when A_i of eq. (6) is not Hurwitz."""
+    ValueError when one is malformed, when A_i of eq. (6) is not Hurwitz,
+    or, for a zero-order-hold observer (``period`` > 0), when its forward
+    Euler step is unstable: spectral radius of I + period A_i >= 1."""
+    try:
+        if isinstance(gains, (str, bytes)):
+            raise TypeError
+        len(gains)
+    except TypeError:
+        raise ValueError(f"gains: expected a list of gains (one per order), got {gains!r}") from None
     if len(gains) < 1:
         raise ValueError("gains: the HODO needs at least one gain (order m >= 1)")
     out = []
     for j, K in enumerate(gains):
-        K = np.asarray(K, dtype=float)
+        bad = ValueError(
+            f"gains[{j}]: expected a finite scalar or {n} x {n} matrix, got {reprlib.repr(K)}"
+        )
+        try:
+            raw = np.asarray(K)
+        except (TypeError, ValueError, OverflowError):
+            raise bad from None
+        if raw.dtype.kind not in "iuf":  # bool, complex, str, object (huge ints)
+            raise bad
+        K = raw.astype(float)
         K = K * np.eye(n) if K.ndim == 0 else K
         if K.shape != (n, n) or not np.all(np.isfinite(K)):
-            raise ValueError(f"gains[{j}]: expected a finite scalar or {n} x {n} matrix")
+            raise bad
         out.append(K)
-    eig = np.linalg.eigvals(observer_error_matrix(out))
+    A = observer_error_matrix(out)
+    eig = np.linalg.eigvals(A)
     if np.max(eig.real) >= 0:
         raise ValueError(
             "gains: A_i of eq. (6) is not Hurwitz (Theorem 1 needs it); eigenvalues "
             + ", ".join(f"{z.real:.4g}{z.imag:+.4g}j" for z in eig)
         )
+    if period > 0:
+        rho = observer_step_spectral_radius(out, period)
+        if rho >= 1.0:
+            raise ValueError(
+                f"gains: the zero-order-hold HODO (forward Euler of eq. (5) every {period:g} s) "
+                f"is unstable with these gains: spectral radius of I + T A_i = {rho:.4g} >= 1 "
+                "(lower the gains or observer.period)"
+            )
     return out
+
+
+def observer_step_spectral_radius(gains: Sequence[np.ndarray], period: float) -> float:
+    """Spectral radius of I + period A_i: the estimate error's map over one
+    forward-Euler step of the zero-order-hold HODO (< 1: stable)."""
+    A = observer_error_matrix(gains)
+    return float(np.max(np.abs(np.linalg.eigvals(np.eye(A.shape[0]) + period * A))))
 
 
 def observer_error_matrix(gains: Sequence[np.ndarray]) -> np.ndarray:

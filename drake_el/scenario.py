@@ -476,7 +476,7 @@ def validate(scenario: Scenario) -> Scenario:
     from drake_el import laws
 
     try:
-        laws.checked_observer_gains(observer_gains(scenario), n)
+        laws.checked_observer_gains(observer_gains(scenario), n, obs.period)
     except ValueError as e:
         raise ScenarioError(f"observer.{e}") from None
 
@@ -638,7 +638,8 @@ def _plain_value(value):
 
 def replace(scenario: Scenario, **changes) -> Scenario:
     """A deep copy of ``scenario`` with dotted-key changes, e.g.
-    ``replace(s, **{"trigger.mode": "periodic"})``; the result is validated.
+    ``replace(s, **{"trigger.mode": "periodic"})`` (the values copied too);
+    the result is validated.
     numpy values and tuples are taken as the lists and numbers they hold."""
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
@@ -653,7 +654,8 @@ def replace(scenario: Scenario, **changes) -> Scenario:
                 raise ScenarioError(f"{dotted}: no such scenario key")
             if depth < len(parts) - 1:
                 obj = getattr(obj, p)
-        setattr(obj, parts[-1], _plain_value(value))
+        # A copy: the result shares nothing with the caller's values either.
+        setattr(obj, parts[-1], copy.deepcopy(_plain_value(value)))
     return validate(out)
 
 

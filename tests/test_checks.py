@@ -699,3 +699,18 @@ def test_the_theory_report_refuses_what_validate_refuses(letter, change, fragmen
         checks.theory_report(s)
     with pytest.raises(ScenarioError, match="scenario: expected a Scenario, got NoneType"):
         checks.theory_report(None)
+
+
+def test_theorem1_reports_the_zero_order_hold_step(letter, letter_report):
+    """Ours: the 1 ms HODO's forward-Euler error map; the continuous
+    observer has none."""
+    (s,) = letter_report["theorem1"]["gain_sets"]
+    A = laws.observer_error_matrix([20.0 * np.eye(2), 100.0 * np.eye(2), 50.0 * np.eye(2)])
+    rho = np.abs(np.linalg.eigvals(np.eye(6) + 1e-3 * A)).max()
+    assert s["zoh_period"] == 0.001
+    np.testing.assert_allclose(s["zoh_spectral_radius"], rho, rtol=1e-12)
+    assert rho < 1
+    assert "spectral radius of I + T A_i = 0.999439" in checks.format_report(letter_report)
+    continuous = checks.theory_report(replace(letter, **{"observer.period": 0.0}))
+    (s,) = continuous["theorem1"]["gain_sets"]
+    assert s["zoh_period"] is None and s["zoh_spectral_radius"] is None

@@ -50,6 +50,11 @@ def test_shipped_scenarios_load(name):
             "leader.amplitude: expected 1 to 7 joints",
         ),
         ("leader: {amplitude: []}", "leader.amplitude: expected 1 to 7 joints, got 0"),
+        (
+            "observer: {order: 1, gains: [2500]}",
+            "observer.gains: the zero-order-hold HODO (forward Euler of eq. (5) every 0.001 s) "
+            "is unstable with these gains: spectral radius of I + T A_i = 1.5 >= 1",
+        ),
         ("leader: {amplitude: [1.0, 1.0, 1.0]}", "leader.frequency: expected 3 values, got 2"),
         (
             "leader: {amplitude: [1, 1, 1], frequency: [1, 1, 1], phase: [0, 0, 0], "
@@ -285,3 +290,16 @@ def test_a_yaml_syntax_error_is_one_line_with_its_position(text, message):
     with pytest.raises(ScenarioError) as info:
         load_scenario(data=text)
     assert str(info.value) == message
+
+
+def test_replace_shares_nothing_with_the_values_it_is_given():
+    """A followers list passed to replace was shared: changing the result's
+    follower changed the caller's scenario."""
+    letter = load_scenario()
+    s = replace(
+        letter,
+        **{"followers": letter.followers[:1], "graph.adjacency": [[0.0]], "graph.pinning": [1.0]},
+    )
+    s.followers[0].nominal.masses[0] = 2.0
+    s.followers[0].q0 = [0.0, 0.0]
+    assert letter == load_scenario()

@@ -570,11 +570,32 @@ def test_lumped_disturbance_monitor():
         ([20 * np.eye(2), 100 * np.eye(2), -50 * np.eye(2)], "not Hurwitz"),
         ([np.ones((3, 3))], "2 x 2"),
         ([np.nan], "finite"),
+        (20.0, "gains: expected a list of gains (one per order), got 20.0"),
+        ("20", "gains: expected a list of gains"),
+        (["a"], "gains[0]: expected a finite scalar or 2 x 2 matrix, got 'a'"),
+        ([1j], "gains[0]: expected a finite scalar"),
+        ([True], "gains[0]: expected a finite scalar or 2 x 2 matrix, got True"),
+        ([10**400], "gains[0]: expected a finite scalar or 2 x 2 matrix, got 1000"),
+        # Hurwitz, but the 1 ms forward-Euler step is not stable:
+        ([2500.0], "spectral radius of I + T A_i = 1.5 >= 1"),
+        ([[[1.0, 100.0], [-100.0, 1.0]]], "spectral radius of I + T A_i = 1.004 >= 1"),
     ],
 )
 def test_observer_refuses_bad_gains(gains, fragment):
-    with pytest.raises(ValueError, match=fragment):
+    with pytest.raises(ValueError, match=re.escape(fragment)) as info:
         HighOrderDisturbanceObserver(MODEL, gains, 0.001)
+    assert "\n" not in str(info.value) and len(str(info.value)) < 300
+
+
+def test_observer_stability_of_the_euler_step_depends_on_the_period():
+    """K = 2500: |1 - T K| is 1.5 at 1 ms, 0.75 at 0.1 ms; the continuous
+    observer only needs A_i Hurwitz."""
+    np.testing.assert_allclose(laws.observer_step_spectral_radius([2500.0 * np.eye(2)], 1e-3), 1.5)
+    np.testing.assert_allclose(laws.observer_step_spectral_radius([2500.0 * np.eye(2)], 1e-4), 0.75)
+    HighOrderDisturbanceObserver(MODEL, [2500.0], 1e-4)
+    HighOrderDisturbanceObserver(MODEL, [2500.0], 0.0)
+    with pytest.raises(ValueError, match="model: expected a nominal model"):
+        HighOrderDisturbanceObserver(None, [20.0], 1e-3)
 
 
 def test_observer_accepts_scalar_gains():

@@ -55,11 +55,15 @@ class HighOrderDisturbanceObserver(LeafSystem):
         initial_velocity: np.ndarray | None = None,
     ):
         super().__init__()
+        if not all(hasattr(model, a) for a in ("num_joints", "nominal_acceleration")):
+            raise ValueError(
+                f"model: expected a nominal model (drake_el.arms.nominal_model), got {model!r}"
+            )
         n = model.num_joints
-        m = len(gains)
         self._model = model
-        self._gains = laws.checked_observer_gains(gains, n)
         period = validate_observer_period(period, "period")  # the scenario's rule
+        self._gains = laws.checked_observer_gains(gains, n, period)
+        m = len(self._gains)
         self._n, self._m = n, m
         self._period = float(period)
         # [Phi Gv Ga] applied to [z; v; f + g u] in one product (eq. (5)).
