@@ -208,7 +208,9 @@ def checked_observer_gains(gains: Sequence, n: int, period: float = 0.0) -> list
             raise TypeError
         len(gains)
     except TypeError:
-        raise ValueError(f"gains: expected a list of gains (one per order), got {gains!r}") from None
+        raise ValueError(
+            f"gains: expected a list of gains (one per order), got {gains!r}"
+        ) from None
     if len(gains) < 1:
         raise ValueError("gains: the HODO needs at least one gain (order m >= 1)")
     out = []
