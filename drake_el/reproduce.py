@@ -307,7 +307,7 @@ def claims_report(
     fv = max(m0["final_velocity_error"])
     if ep < 1e-3 and ev < 1e-3:
         verdict = "holds"
-    elif ep < 0.05:
+    elif ep < 0.05 and ev < 0.05:
         verdict = (
             f"holds approximately: errors stay within {_fmt(ep, 2)} rad and "
             f"{_fmt(ev, 2)} rad/s, not zero (the held sign term chatters)"
