@@ -47,6 +47,12 @@ def make_planar_arm(params: ArmParameters, plant=None):
         raise ScenarioError(
             f"plant: expected a continuous-time MultibodyPlant not yet finalized, got {plant!r}"
         )
+    for k in range(1, len(params.masses) + 1):
+        if plant.HasBodyNamed(f"link{k}") or plant.HasJointNamed(f"joint{k}"):
+            raise ScenarioError(
+                f"plant: already has a body link{k} or joint joint{k}; make_planar_arm adds "
+                f"link1..link{len(params.masses)} and joint1..joint{len(params.masses)}"
+            )
     z = np.array([0.0, 0.0, 1.0])
     parent = plant.world_frame()
     joints = []

@@ -216,16 +216,34 @@ def test_bad_robots_are_refused_in_one_line(factory, fragment):
             checks.theory_report(LETTER, arm_factory=factory)
 
 
-@pytest.mark.parametrize("plant", ["x", "discrete", "finalized"])
-def test_make_planar_arm_refuses_a_plant_it_cannot_build_into(plant):
+def _plant_with_a_link1():
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import SpatialInertia
+
+    plant = MultibodyPlant(0.0)
+    plant.AddRigidBody("link1", SpatialInertia.SolidSphereWithMass(1.0, 0.1))
+    return plant
+
+
+@pytest.mark.parametrize(
+    "plant, fragment",
+    [
+        ("x", "plant: expected a continuous-time MultibodyPlant"),
+        ("discrete", "plant: expected a continuous-time MultibodyPlant"),
+        ("finalized", "plant: expected a continuous-time MultibodyPlant"),
+        ("has link1", "plant: already has a body link1 or joint joint1"),
+    ],
+)
+def test_make_planar_arm_refuses_a_plant_it_cannot_build_into(plant, fragment):
     from pydrake.multibody.plant import MultibodyPlant
 
     given = {
-        "x": "x",
-        "discrete": MultibodyPlant(0.001),
-        "finalized": arms.make_planar_arm(ArmParameters()),
-    }[plant]
-    with pytest.raises(ScenarioError, match="plant: expected a continuous-time MultibodyPlant"):
+        "x": lambda: "x",
+        "discrete": lambda: MultibodyPlant(0.001),
+        "finalized": lambda: arms.make_planar_arm(ArmParameters()),
+        "has link1": _plant_with_a_link1,
+    }[plant]()
+    with pytest.raises(ScenarioError, match=re.escape(fragment)):
         arms.make_planar_arm(ArmParameters(), plant=given)
 
 

@@ -619,6 +619,8 @@ def test_observer_accepts_scalar_gains():
 def test_controller_refuses_bad_arguments():
     with pytest.raises(ValueError, match="trigger_gain"):
         EventTriggeredSlidingModeController(MODEL, ControllerConfig(), TriggerConfig(), -1.0)
+    for gain in (np.int64(18), np.float32(18.0), 18):  # numpy numbers are numbers
+        EventTriggeredSlidingModeController(MODEL, ControllerConfig(), TriggerConfig(), gain)
     with pytest.raises(ValueError, match="trigger.mode"):
         EventTriggeredSlidingModeController(
             MODEL, ControllerConfig(), TriggerConfig(mode="often"), 18.0
@@ -751,6 +753,29 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "params.masses[0]",
         ),
         (lambda: arms.TwoLinkNominalModel(ArmParameters(lengths=[0.0, 1.0])), "params.lengths"),
+        (lambda: LeaderTrajectory(LeaderConfig(), name=3), "name: expected a non-empty string"),
+        (lambda: GraphMux(CommunicationGraph([[0]], [1]), 2, name=None), "name: expected a"),
+        (lambda: ExternalDisturbance([[], []], name=""), "name: expected a non-empty string"),
+        (lambda: LumpedDisturbanceMonitor(None), "model: expected a nominal model"),
+        (lambda: HighOrderDisturbanceObserver("arm", GAINS, 0.001), "model: expected a nominal"),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                None, ControllerConfig(), TriggerConfig(), 18.0
+            ),
+            "model: expected a nominal model",
+        ),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(), TriggerConfig(), 10**400
+            ),
+            "trigger_gain: ||WH|| / k_m must be finite and > 0, got 1000",
+        ),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(), TriggerConfig(), np.True_
+            ),
+            "trigger_gain: ||WH|| / k_m must be finite and > 0, got np.True_",
+        ),
     ],
 )
 def test_constructors_refuse_bad_arguments_in_one_line(make, fragment):

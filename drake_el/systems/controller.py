@@ -1,6 +1,8 @@
 """The event-triggered distributed sliding-mode controller, eqs. (8)-(11)."""
 
 import math
+import numbers
+import reprlib
 
 import numpy as np
 from pydrake.systems.framework import (
@@ -21,6 +23,7 @@ from drake_el.scenario import (
     validate_controller,
     validate_trigger,
 )
+from drake_el.systems.arguments import checked_model
 
 
 def zeno_detection_possible(trigger: TriggerConfig) -> bool:
@@ -167,13 +170,19 @@ class EventTriggeredSlidingModeController(LeafSystem):
         # The scenario's own checks (one place), for a controller built by hand.
         validate_controller(controller)
         validate_trigger(trigger)
-        if (
-            isinstance(trigger_gain, bool)
-            or not isinstance(trigger_gain, (int, float, np.floating))
-            or not (np.isfinite(trigger_gain) and trigger_gain > 0)
-        ):
+        try:
+            gain_ok = (
+                not isinstance(trigger_gain, (bool, np.bool_))
+                and isinstance(trigger_gain, numbers.Real)
+                and math.isfinite(float(trigger_gain))
+                and trigger_gain > 0
+            )
+        except OverflowError:  # an int beyond floats
+            gain_ok = False
+        if not gain_ok:
             raise ValueError(
-                f"trigger_gain: ||WH|| / k_m must be finite and > 0, got {trigger_gain!r}"
+                f"trigger_gain: ||WH|| / k_m must be finite and > 0, "
+                f"got {reprlib.repr(trigger_gain)}"
             )
         if not isinstance(label, str):
             raise ScenarioError(f"label: expected a string, got {label!r}")
@@ -183,7 +192,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 "a trigger law would have no effect"
             )
         self._trigger_law = _checked_trigger_law(trigger_law, label)
-        n = model.num_joints
+        n = checked_model(model).num_joints
         self._n = n
         self._model = model
         self._mode = trigger.mode

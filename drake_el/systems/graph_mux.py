@@ -5,6 +5,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from drake_el.graph import CommunicationGraph, mux_matrix
+from drake_el.systems.arguments import checked_name
 
 
 class GraphMux(Diagram):
@@ -45,7 +46,7 @@ class GraphMux(Diagram):
         builder.ExportInput(mux.get_input_port(N), "leader_position")
         builder.ExportInput(mux.get_input_port(N + 1), "leader_velocity")
         builder.BuildInto(self)
-        self.set_name(name)
+        self.set_name(checked_name(name))
         self.graph = graph
         self._state_inputs = [self.GetInputPort(f"follower{i + 1}/state") for i in range(N)]
         self._local_outputs = [

@@ -2,6 +2,8 @@
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_el.systems.arguments import checked_model
+
 
 class LumpedDisturbanceMonitor(LeafSystem):
     """The true lumped disturbance tau_i of eq. (3), from the plant:
@@ -23,7 +25,7 @@ class LumpedDisturbanceMonitor(LeafSystem):
 
     def __init__(self, model):
         super().__init__()
-        n = model.num_joints
+        n = checked_model(model).num_joints
         self._n = n
         self._model = model
         self._state_input = self.DeclareVectorInputPort("state", 2 * n)

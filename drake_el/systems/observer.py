@@ -7,6 +7,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_el import laws
 from drake_el.scenario import validate_observer_period
+from drake_el.systems.arguments import checked_model
 
 
 class HighOrderDisturbanceObserver(LeafSystem):
@@ -55,11 +56,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
         initial_velocity: np.ndarray | None = None,
     ):
         super().__init__()
-        if not all(hasattr(model, a) for a in ("num_joints", "nominal_acceleration")):
-            raise ValueError(
-                f"model: expected a nominal model (drake_el.arms.nominal_model), got {model!r}"
-            )
-        n = model.num_joints
+        n = checked_model(model).num_joints
         self._model = model
         period = validate_observer_period(period, "period")  # the scenario's rule
         self._gains = laws.checked_observer_gains(gains, n, period)

@@ -6,6 +6,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Sine
 
 from drake_el.scenario import LeaderConfig, Sinusoid, validate_disturbance, validate_leader
+from drake_el.systems.arguments import checked_name
 
 
 class LeaderTrajectory(Diagram):
@@ -44,7 +45,7 @@ class LeaderTrajectory(Diagram):
         builder.ExportOutput(sine.get_output_port(1), "velocity")
         builder.ExportOutput(sine.get_output_port(2), "acceleration")
         builder.BuildInto(self)
-        self.set_name(name)
+        self.set_name(checked_name(name))
         self._position_output = self.GetOutputPort("position")
         self._velocity_output = self.GetOutputPort("velocity")
         self._acceleration_output = self.GetOutputPort("acceleration")
@@ -96,7 +97,7 @@ class ExternalDisturbance(Diagram):
             zero = builder.AddNamedSystem("zero", ConstantVectorSource(np.zeros(n)))
             builder.ExportOutput(zero.get_output_port(), "tau_star")
         builder.BuildInto(self)
-        self.set_name(name)
+        self.set_name(checked_name(name))
         self._tau_star_output = self.GetOutputPort("tau_star")
 
     def get_tau_star_output_port(self):
