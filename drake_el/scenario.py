@@ -214,9 +214,46 @@ class Scenario:
 # ---------------------------------------------------------------- validation
 
 
+class _HugeYamlInt:
+    """A YAML integer beyond Python's int/str conversion limit (4300 digits),
+    which PyYAML cannot build: refused by :func:`_check_structure`."""
+
+    def __init__(self, digits: int):
+        self.digits = digits
+
+    def __repr__(self) -> str:
+        return f"an integer of {self.digits} digits"
+
+
+def _show(value) -> str:
+    """repr(value), but an integer of more than 20 digits as its length (its
+    repr is unreadable, and raises ValueError beyond 4300 digits)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
+        try:
+            return f"an integer of {len(str(abs(value)))} digits"
+        except ValueError:
+            return "an integer of more than 4300 digits"
+    return repr(value)
+
+
+def _refuse_huge(key: str, value) -> None:
+    """An int too large for a float (math.isfinite and float() raise
+    OverflowError on it) is refused as not finite."""
+    if isinstance(value, _HugeYamlInt):
+        raise ScenarioError(f"{key}: too large, got {value!r}")
+    if isinstance(value, int) and not isinstance(value, bool):
+        try:
+            float(value)
+        except OverflowError:
+            raise ScenarioError(
+                f"{key}: must be finite, got {_show(value)} (too large for a float)"
+            ) from None
+
+
 def _finite(key: str, value, *, low=None, high=None, low_open=False, high_open=False):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{key}: expected a number, got {value!r}")
+        raise ScenarioError(f"{key}: expected a number, got {_show(value)}")
+    _refuse_huge(key, value)
     if not math.isfinite(value):
         raise ScenarioError(f"{key}: must be finite, got {value!r}")
     bad = False
@@ -229,7 +266,9 @@ def _finite(key: str, value, *, low=None, high=None, low_open=False, high_open=F
         hi = "inf" if high is None else f"{high:g}"
         lb = "(" if low_open or low is None else "["
         hb = ")" if high_open or high is None else "]"
-        raise ScenarioError(f"{key}: {value!r} is outside the allowed range {lb}{lo}, {hi}{hb}")
+        raise ScenarioError(
+            f"{key}: {_show(value)} is outside the allowed range {lb}{lo}, {hi}{hb}"
+        )
     return float(value)
 
 
@@ -275,12 +314,12 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
         fields = {f.name: f.type for f in dataclasses.fields(tp)}
         if from_yaml:
             if not isinstance(value, dict):
-                raise ScenarioError(f"{name}: expected a mapping, got {value!r}")
+                raise ScenarioError(f"{name}: expected a mapping, got {_show(value)}")
             items = value.items()
         elif isinstance(value, tp):
             items = ((k, getattr(value, k)) for k in fields)
         else:
-            raise ScenarioError(f"{name}: expected a {tp.__name__}, got {value!r}")
+            raise ScenarioError(f"{name}: expected a {tp.__name__}, got {_show(value)}")
         for k, v in items:
             sub = f"{key}.{k}" if key else str(k)
             if k not in fields:
@@ -288,19 +327,22 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
             _check_structure(fields[k], v, sub, from_yaml=from_yaml)
     elif typing.get_origin(tp) is list:
         if not isinstance(value, list):
-            raise ScenarioError(f"{name}: expected a list, got {value!r}")
+            raise ScenarioError(f"{name}: expected a list, got {_show(value)}")
         (item,) = typing.get_args(tp)
         for i, v in enumerate(value):
             _check_structure(item, v, f"{key}[{i}]", from_yaml=from_yaml)
     elif tp is float:
+        _refuse_huge(name, value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(f"{name}: expected a number, got {value!r}")
+            raise ScenarioError(f"{name}: expected a number, got {_show(value)}")
     elif tp is int:
+        if isinstance(value, _HugeYamlInt):
+            _refuse_huge(name, value)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(f"{name}: expected an integer, got {value!r}")
+            raise ScenarioError(f"{name}: expected an integer, got {_show(value)}")
     elif tp is str:
         if not isinstance(value, str):
-            raise ScenarioError(f"{name}: expected a string, got {value!r}")
+            raise ScenarioError(f"{name}: expected a string, got {_show(value)}")
 
 
 def _weight(key: str, value) -> float:
@@ -394,7 +436,7 @@ def validate_trigger(trg: TriggerConfig, key: str = "trigger") -> TriggerConfig:
     _finite(f"{key}.period", trg.period, low=MIN_PERIOD)
     if not 2 <= trg.zeno_events <= MAX_ZENO_EVENTS:
         raise ScenarioError(
-            f"{key}.zeno_events: {trg.zeno_events!r} is outside the allowed range "
+            f"{key}.zeno_events: {_show(trg.zeno_events)} is outside the allowed range "
             f"[2, {MAX_ZENO_EVENTS}]"
         )
     _finite(f"{key}.zeno_window", trg.zeno_window, low=0.0, low_open=True)
@@ -575,6 +617,13 @@ def _yaml12_float_loader():
                 seen.add(key)
             return super().construct_mapping(node, deep=deep)
 
+        def construct_yaml_int(self, node):
+            try:
+                return super().construct_yaml_int(node)
+            except ValueError:  # beyond Python's int/str conversion limit
+                return _HugeYamlInt(sum(c.isdigit() for c in node.value))
+
+    Loader.add_constructor("tag:yaml.org,2002:int", Loader.construct_yaml_int)
     Loader.yaml_implicit_resolvers = {
         k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
         for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()

@@ -231,6 +231,60 @@ def test_replace_refuses_bad_values_with_their_key(changes, fragment):
         replace(Scenario(), **changes)
 
 
+HUGE = 10**400  # beyond a float: math.isfinite raises OverflowError on it
+HUGE_MESSAGE = "must be finite, got an integer of 401 digits (too large for a float)"
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"t_final": HUGE}, f"t_final: {HUGE_MESSAGE}"),
+        ({"t_final": -HUGE}, f"t_final: {HUGE_MESSAGE}"),
+        ({"controller.k1": HUGE}, f"controller.k1: {HUGE_MESSAGE}"),
+        ({"graph.pinning": [HUGE, 0, 1, 0]}, f"graph.pinning[0]: {HUGE_MESSAGE}"),
+        ({"leader.offset": [0, HUGE]}, f"leader.offset[1]: {HUGE_MESSAGE}"),
+        (
+            {"trigger.zeno_events": HUGE},
+            "trigger.zeno_events: an integer of 401 digits is outside the allowed range [2, 10000]",
+        ),
+        ({"followers": HUGE}, "followers: expected a list, got an integer of 401 digits"),
+    ],
+)
+def test_replace_refuses_huge_integers_with_their_key(changes, message):
+    with pytest.raises(ScenarioError, match=f"^{re.escape(message)}$"):
+        replace(Scenario(), **changes)
+
+
+@pytest.mark.parametrize(
+    "template, message",
+    [
+        ("t_final: {n}", f"t_final: {HUGE_MESSAGE}"),
+        ("t_final: -{n}", f"t_final: {HUGE_MESSAGE}"),
+        ("controller: {{k1: {n}}}", f"controller.k1: {HUGE_MESSAGE}"),
+        ("graph: {{pinning: [{n}, 0, 1, 0]}}", f"graph.pinning[0]: {HUGE_MESSAGE}"),
+        (
+            "trigger: {{zeno_events: {n}}}",
+            "trigger.zeno_events: an integer of 401 digits is outside the allowed range [2, 10000]",
+        ),
+        # Beyond Python's int/str conversion limit (4300 digits) PyYAML cannot
+        # build the integer at all.
+        ("t_final: {n}" + "0" * 5000, "t_final: too large, got an integer of 5401 digits"),
+        (
+            "trigger: {{zeno_events: {n}" + "0" * 5000 + "}}",
+            "trigger.zeno_events: too large, got an integer of 5401 digits",
+        ),
+    ],
+)
+def test_yaml_refuses_huge_integers_with_their_key(template, message, tmp_path):
+    text = template.format(n=HUGE)
+    with pytest.raises(ScenarioError, match=f"^{re.escape(message)}$"):
+        load_scenario(data=text)
+    path = tmp_path / "huge.yaml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=f"^{re.escape(message)}$"):
+        load_scenario(path)
+
+
 def test_replace_takes_numpy_values_and_tuples():
     s = replace(
         Scenario(),
