@@ -211,7 +211,7 @@ def lemma1_report(adjacency, pinning) -> dict:
     try:
         lem = graph.lemma1(H)
     except graph.GraphError as e:
-        out["H_nonsingular"] = "singular" not in str(e)
+        out["H_nonsingular"] = "is singular" not in str(e)
         out["note"] = f"{e}; Lemma 1's quantities are undefined."
         return plain(out)
     out.update(
@@ -1280,6 +1280,8 @@ def failed_conditions(report: dict) -> list[str]:
     if lem:
         if not lem.get("H_nonsingular", True):
             out.append("Lemma 1: H = L + B is singular")
+        elif "ill-conditioned" in lem.get("note", ""):
+            out.append(lem["note"].split("; ")[0])
         elif not lem.get("W_positive_definite", True):
             out.append("Lemma 1: W is not positive definite")
         elif not lem.get("R_positive_definite", True):

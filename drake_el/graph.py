@@ -137,11 +137,24 @@ class CommunicationGraph:
         return D
 
 
+MAX_CONDITION = 1e12  # of H: beyond it Lemma 1's T = H^-1 1 is not trusted
+
+
 def lemma1(H: np.ndarray) -> Lemma1:
-    """Lemma 1 for a given H = L + B (raises GraphError if H is singular)."""
+    """Lemma 1 for a given H = L + B (raises GraphError if H is singular, or
+    so ill-conditioned, condition number > MAX_CONDITION, that T and W
+    computed from it are meaningless)."""
     H = np.asarray(H, dtype=float)
-    if not np.isfinite(np.linalg.cond(H)) or np.linalg.cond(H) > 1e12:
+    cond = np.linalg.cond(H)
+    # An exactly singular H has a finite condition number in floating point
+    # (about 1e16 for the letter's sizes); its numerical rank tells.
+    if not np.isfinite(cond) or np.linalg.matrix_rank(H) < H.shape[0]:
         raise GraphError("Lemma 1: H = L + B is singular")
+    if cond > MAX_CONDITION:
+        raise GraphError(
+            f"Lemma 1: H = L + B is ill-conditioned "
+            f"(condition number {cond:.2g} > {MAX_CONDITION:g})"
+        )
     T = np.linalg.solve(H, np.ones(H.shape[0]))
     if np.any(T <= 0):
         raise GraphError("Lemma 1: T = H^-1 1 has a non-positive entry")

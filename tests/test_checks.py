@@ -162,6 +162,20 @@ def test_no_spanning_tree(letter):
         _three_followers(letter, adjacency, pinning)
 
 
+def test_lemma1_ill_conditioned_H_is_not_called_singular(letter):
+    # det H = 1, cond H = 9.9e12: nonsingular, but refused as ill-conditioned.
+    adjacency = [[0, 0, 0, 1e6], [1e-6, 0, 0, 0], [0, 1e6, 0, 0], [0, 0, 1e-6, 0]]
+    pinning = [1e-6, 0, 1e6, 0]
+    message = "Lemma 1: H = L + B is ill-conditioned (condition number 9.9e+12 > 1e+12)"
+    rep = checks.lemma1_report(adjacency, pinning)
+    assert rep["H_nonsingular"] is True and rep["T"] is None
+    assert rep["note"].startswith(message)
+    report = {"assumption1": checks.assumption1(adjacency, pinning), "lemma1": rep}
+    assert checks.failed_conditions(report) == [message]
+    with pytest.raises(ScenarioError, match=f"^graph: {re.escape(message)}$"):
+        replace(letter, **{"graph.adjacency": adjacency, "graph.pinning": pinning})
+
+
 def test_lemma1_small_but_well_conditioned_H():
     # H = 0.02 I_8: |det H| = 2.6e-14, yet H is perfectly conditioned.
     rep = checks.lemma1_report(np.zeros((8, 8)), 0.02 * np.ones(8))

@@ -1,5 +1,7 @@
 """The graph algebra, the letter's laws and the arm models, on their own."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -25,6 +27,30 @@ RING_B = [1, 0, 1, 0]
 def test_graph_refuses(adjacency, pinning, fragment):
     with pytest.raises(graph.GraphError, match=fragment.replace("(", r"\(").replace(")", r"\)")):
         graph.CommunicationGraph(adjacency, pinning)
+
+
+# det H = 1 but cond H = 9.9e12: nonsingular, yet too ill-conditioned to use.
+ILL_A = [[0, 0, 0, 1e6], [1e-6, 0, 0, 0], [0, 1e6, 0, 0], [0, 0, 1e-6, 0]]
+ILL_B = [1e-6, 0, 1e6, 0]
+
+
+@pytest.mark.parametrize(
+    "H, message",
+    [
+        (
+            graph.CommunicationGraph(ILL_A, ILL_B).H,
+            "Lemma 1: H = L + B is ill-conditioned (condition number 9.9e+12 > 1e+12)",
+        ),
+        # Exactly singular, yet of finite condition number (6e16) in floating point.
+        ([[1, 0, 0], [0, 1, -1], [0, -1, 1]], "Lemma 1: H = L + B is singular"),
+        (np.zeros((3, 3)), "Lemma 1: H = L + B is singular"),
+    ],
+    ids=["ill-conditioned", "singular", "zero"],
+)
+def test_lemma1_refuses_singular_and_ill_conditioned_H(H, message):
+    assert np.linalg.det(graph.CommunicationGraph(ILL_A, ILL_B).H) == pytest.approx(1.0)
+    with pytest.raises(graph.GraphError, match=f"^{re.escape(message)}$"):
+        graph.lemma1(H)
 
 
 def test_laplacian_and_H_of_the_default_ring():
