@@ -566,7 +566,9 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
         path = Path(filename)
         if path.is_dir():
             raise ScenarioError(f"{where}: is a directory, not a scenario file")
-        if not path.is_file():
+        # Not is_file(): /dev/stdin, /dev/null and a FIFO (bash's <(...)) are
+        # read like a file.
+        if not path.exists():
             raise ScenarioError(f"{where}: no such scenario file")
         try:
             data = path.read_text(encoding="utf-8")

@@ -1,7 +1,9 @@
 """Scenario loading and validation: every bad value gets a one-line error
 that names its key."""
 
+import os
 import re
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -158,9 +160,26 @@ def test_number_lookalikes_are_refused(text):
         load_scenario(data=f"simulation: {{accuracy: {text}}}")
 
 
-def test_missing_file():
-    with pytest.raises(ScenarioError, match="no such scenario file"):
+def test_missing_file(tmp_path):
+    with pytest.raises(ScenarioError, match="^/nonexistent/scenario.yaml: no such scenario file$"):
         load_scenario("/nonexistent/scenario.yaml")
+    (tmp_path / "dangling.yaml").symlink_to(tmp_path / "missing.yaml")
+    with pytest.raises(ScenarioError, match="dangling.yaml: no such scenario file$"):
+        load_scenario(tmp_path / "dangling.yaml")
+
+
+def test_a_fifo_is_read_like_a_file(tmp_path):
+    # bash's <(echo "t_final: 1") and /dev/stdin are not regular files.
+    fifo = tmp_path / "scenario.fifo"
+    os.mkfifo(fifo)
+    writer = threading.Thread(target=fifo.write_text, args=("t_final: 1\n",), daemon=True)
+    writer.start()
+    assert load_scenario(fifo).t_final == 1.0
+    writer.join(timeout=5)
+
+
+def test_dev_null_is_the_letter():
+    assert load_scenario("/dev/null") == Scenario()
 
 
 def test_replace_refuses_unknown_keys():
