@@ -99,15 +99,20 @@ def command_outputs(command: str) -> tuple[tuple[str, ...], dict[str, tuple[str,
 
 def check_output_folder(outdir: Path, command: str) -> None:
     """Refuses (ScenarioError) a results folder ``command`` cannot fill: a
-    path on its way that exists but is not a folder, or a file it writes
-    (:func:`command_outputs`) whose name a folder holds. Called before
-    anything is written, so that a refused folder is left as it was."""
+    path on its way that exists but is not a folder or is a symbolic link
+    to a missing target (mkdir would fail late with "File exists"), or a
+    file it writes (:func:`command_outputs`) whose name a folder holds.
+    Called before anything is written, so that a refused folder is left as
+    it was."""
     from drake_el.scenario import ScenarioError
 
     outdir = Path(outdir)
     top, subs = command_outputs(command)
-    folders = [outdir] + [outdir / p for sub in subs for p in _parents(sub)]
+    folders = [*reversed(outdir.parents), outdir]
+    folders += [outdir / p for sub in subs for p in _parents(sub)]
     for folder in dict.fromkeys(folders):
+        if folder.is_symlink() and not folder.exists():
+            raise ScenarioError(f"--output: {folder} is a symbolic link to a missing target")
         if folder.exists() and not folder.is_dir():
             raise ScenarioError(f"--output: {folder} exists and is not a folder")
     for folder, names in [(outdir, top)] + [(outdir / sub, n) for sub, n in subs.items()]:

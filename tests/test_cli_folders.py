@@ -172,6 +172,24 @@ def test_an_output_that_is_a_file_is_refused(tmp_path, capsys):
     assert target.read_text() == "mine"
 
 
+@pytest.mark.parametrize("command", ["simulate", "compare", "reproduce", "diagram"])
+@pytest.mark.parametrize("output", ["dangling", "dangling/sub"])
+def test_an_output_through_a_dangling_symlink_is_refused_before_anything_runs(
+    command, output, tmp_path, capsys
+):
+    link = tmp_path / "dangling"
+    link.symlink_to(tmp_path / "missing")
+    args = [command, "--output", str(tmp_path / output)]
+    args += [] if command == "diagram" else ["--t-final", "0.05"]
+    assert cli.main(args) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""  # refused before the theory report
+    assert (
+        captured.err.strip() == f"drake-el: --output: {link} is a symbolic link to a missing target"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dangling"]
+
+
 def test_a_write_error_names_the_file_asked_for(tmp_path):
     from drake_el.files import atomic_write_text
 
