@@ -12,6 +12,7 @@ from drake_el.checks import choices_text
 from drake_el.files import atomic_write_text, write_json
 from drake_el.results import machine_description, mark_started, metrics
 from drake_el.scenario import Scenario, validate
+from drake_el.simulate import positive_number
 
 
 @dataclass(frozen=True)
@@ -112,10 +113,15 @@ def compare(
 ) -> dict:
     """Runs every variant; writes compare.md, compare.png, summary.json and
     each variant's run folder (variants/<key>/)."""
-    from drake_el.reproduce import run_many
+    from drake_el.reproduce import checked_jobs, run_many
 
+    # Bad input is refused before any file is written.
+    validate(base)
+    if t_final is not None:
+        t_final = positive_number("t_final", t_final)
+    jobs = checked_jobs(jobs)
     outdir = Path(outdir)
-    scenarios = {v.key: variant_scenario(base, v) for v in variants}  # bad input before any file
+    scenarios = {v.key: variant_scenario(base, v) for v in variants}
     mark_started(outdir, "compare")
     # Each variant's folder is written as soon as its run ends (and, after a
     # Ctrl-C, with its partial results): see reproduce.run_many.

@@ -20,7 +20,7 @@ from drake_el.checks import choices_text
 from drake_el.files import write_json
 from drake_el.results import machine_description, mark_started, metrics, write_run
 from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, validate
-from drake_el.simulate import Result, run
+from drake_el.simulate import Result, positive_number, run
 
 
 def order_scenario(base: Scenario, order: int) -> Scenario:
@@ -145,6 +145,17 @@ def _interrupt_workers() -> None:
             os.kill(child.pid, signal.SIGINT)
 
 
+def checked_jobs(jobs) -> int | None:
+    """``jobs`` if it is None (the default) or an integer >= 1 (as the CLI's
+    --jobs), else ScenarioError: run_many, compare and reproduce check it
+    before writing anything."""
+    if jobs is not None and (
+        isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1
+    ):
+        raise ScenarioError(f"jobs: expected None or an integer >= 1, got {jobs!r}")
+    return None if jobs is None else int(jobs)
+
+
 def run_many(
     scenarios: dict,
     *,
@@ -169,7 +180,7 @@ def run_many(
     runs of similar length, time-slicing three runs over two cores ends
     sooner than running two and then the third."""
     cores = os.cpu_count() or 1
-    jobs = min(len(scenarios), jobs or 2 * cores)
+    jobs = min(len(scenarios), checked_jobs(jobs) or 2 * cores)
     if outdirs is not None:
         for key in scenarios:
             mark_started(outdirs[key], "run")
@@ -413,6 +424,9 @@ def reproduce(
     from drake_el.results import mark_started, write_diagram
 
     base = load_scenario() if base is None else validate(base)
+    if t_final is not None:
+        t_final = positive_number("t_final", t_final)  # bad input before any file
+    jobs = checked_jobs(jobs)
     outdir = Path(outdir)
     orders = tuple(orders)
     if not orders:

@@ -194,6 +194,25 @@ def _stall_monitor(max_steps_per_second: float, causes: str = "", window: int = 
     return monitor
 
 
+def positive_number(name: str, value) -> float:
+    """``value`` as a float if it is a finite number > 0, else ScenarioError
+    naming ``name`` (run's t_final and chunk; compare and reproduce check
+    their t_final with it before writing anything)."""
+    from drake_el.errors import ScenarioError
+
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ScenarioError(f"{name}: expected a number, got {value!r}")
+    try:
+        finite = math.isfinite(value)
+    except OverflowError:  # an int too large for a float
+        raise ScenarioError(
+            f"{name}: must be a finite number > 0, got an integer too large for a float"
+        ) from None
+    if not (finite and value > 0):
+        raise ScenarioError(f"{name}: must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
 def run(
     scenario: Scenario,
     *,
@@ -210,16 +229,8 @@ def run(
     from drake_el.errors import ScenarioError
 
     validate(scenario)
-
-    def positive(name, value):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-            raise ScenarioError(f"{name}: expected a number, got {value!r}")
-        if not (math.isfinite(value) and value > 0):
-            raise ScenarioError(f"{name}: must be a finite number > 0, got {value!r}")
-        return float(value)
-
-    t_end = scenario.t_final if t_final is None else positive("t_final", t_final)
-    chunk = positive("chunk", chunk)
+    t_end = scenario.t_final if t_final is None else positive_number("t_final", t_final)
+    chunk = positive_number("chunk", chunk)
     if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
     if progress is not None and not callable(progress):

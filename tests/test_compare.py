@@ -2,12 +2,43 @@
 
 import csv
 import json
+import re
 
 import numpy as np
 import pytest
 
 from drake_el.compare import VARIANTS, compare
-from drake_el.scenario import load_scenario
+from drake_el.scenario import ScenarioError, load_scenario
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"t_final": 0}, "t_final: must be a finite number > 0, got 0"),
+        ({"t_final": -1.0}, "t_final: must be a finite number > 0, got -1.0"),
+        ({"t_final": float("nan")}, "t_final: must be a finite number > 0, got nan"),
+        ({"t_final": "1"}, "t_final: expected a number, got '1'"),
+        ({"t_final": 0.05, "jobs": 0}, "jobs: expected None or an integer >= 1, got 0"),
+        ({"t_final": 0.05, "jobs": "2"}, "jobs: expected None or an integer >= 1, got '2'"),
+    ],
+)
+@pytest.mark.parametrize("entry", ["compare", "reproduce"])
+def test_bad_arguments_are_refused_before_any_file(entry, kwargs, message, tmp_path):
+    from drake_el.reproduce import reproduce
+
+    out = tmp_path / "out"
+    with pytest.raises(ScenarioError, match=f"^{re.escape(message)}$"):
+        if entry == "compare":
+            compare(out, load_scenario(), **kwargs)
+        else:
+            reproduce(out, base=load_scenario(), **kwargs)
+    assert not out.exists()
+
+
+def test_compare_refuses_a_base_that_is_not_a_scenario(tmp_path):
+    with pytest.raises(ScenarioError, match="^scenario: expected a Scenario, got NoneType$"):
+        compare(tmp_path / "out", None, t_final=0.05)
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.fixture(scope="module")
