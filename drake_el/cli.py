@@ -64,7 +64,8 @@ def _output_dir(text: str) -> Path:
     return Path(text)
 
 
-def _jobs(text: str) -> int:
+def job_count(text: str) -> int:
+    """An argparse type: an integer >= 1 (also for the examples' --jobs)."""
     try:
         value = int(text)
     except ValueError:
@@ -112,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--scenario", default=None, help="base scenario YAML (default: the letter's)")
     sp.add_argument(
         "--jobs",
-        type=_jobs,
+        type=job_count,
         default=None,
         help="parallel processes (default: one per run, up to 2 x cores)",
     )
@@ -136,7 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
     output_arg(sp)
     t_final_arg(sp)
     sp.add_argument(
-        "--jobs", type=_jobs, default=None, help="parallel processes (default: up to 2 x cores)"
+        "--jobs", type=job_count, default=None, help="parallel processes (default: up to 2 x cores)"
     )
     return p
 

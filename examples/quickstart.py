@@ -8,6 +8,7 @@ import argparse
 
 import numpy as np
 
+from drake_el.cli import positive_time
 from drake_el.scenario import load_scenario
 from drake_el.simulate import run
 
@@ -15,7 +16,7 @@ from drake_el.simulate import run
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--short", action="store_true", help="a 0.2 s run")
-    parser.add_argument("--t-final", type=float, default=10.0)
+    parser.add_argument("--t-final", type=positive_time, default=10.0)
     args = parser.parse_args(argv)
     t_final = 0.2 if args.short else args.t_final
 

@@ -8,6 +8,7 @@ Zeno-free variants and baselines (drake-el compare), into results/trigger_study.
 import argparse
 from pathlib import Path
 
+from drake_el.cli import job_count, positive_time
 from drake_el.compare import compare
 from drake_el.scenario import load_scenario
 
@@ -15,9 +16,9 @@ from drake_el.scenario import load_scenario
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--short", action="store_true", help="0.3 s per variant")
-    parser.add_argument("--t-final", type=float, default=None)
+    parser.add_argument("--t-final", type=positive_time, default=None)
     parser.add_argument("--output", type=Path, default=Path("results/trigger_study"))
-    parser.add_argument("--jobs", type=int, default=None)
+    parser.add_argument("--jobs", type=job_count, default=None)
     args = parser.parse_args(argv)
     t_final = 0.3 if args.short else args.t_final
     data = compare(args.output, load_scenario(), t_final=t_final, jobs=args.jobs)

@@ -29,6 +29,40 @@ def test_trigger_study(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("script", sorted(p.stem for p in EXAMPLES.glob("*.py")))
+@pytest.mark.parametrize(
+    "flag, value, message",
+    [
+        ("--t-final", "0", "argument --t-final: must be a finite number > 0, got '0'"),
+        ("--t-final", "nan", "argument --t-final: must be a finite number > 0, got 'nan'"),
+        ("--t-final", "soon", "argument --t-final: expected a number, got 'soon'"),
+    ],
+)
+def test_every_example_refuses_a_bad_t_final_before_running(
+    script, flag, value, message, tmp_path, monkeypatch, capsys
+):
+    monkeypatch.chdir(tmp_path)  # trigger_study writes results/trigger_study by default
+    with pytest.raises(SystemExit) as info:
+        load(script).main([flag, value])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert err.splitlines()[-1].endswith(f"error: {message}")  # argparse: usage, then this
+    assert list(tmp_path.iterdir()) == []  # no results folder
+
+
+def test_trigger_study_refuses_jobs_0(tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        load("trigger_study").main(["--short", "--output", str(tmp_path / "out"), "--jobs", "0"])
+    assert info.value.code == 2
+    assert (
+        capsys.readouterr()
+        .err.splitlines()[-1]
+        .endswith("error: argument --jobs: must be >= 1, got 0")
+    )
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("script", sorted(p.stem for p in EXAMPLES.glob("*.py")))
 def test_every_example_has_main_and_short_flag(script):
     text = (EXAMPLES / f"{script}.py").read_text()
     assert "def main(" in text and "--short" in text
