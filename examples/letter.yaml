@@ -7,35 +7,37 @@ graph:
   adjacency: [[0, 0, 0, 1], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]   # row i: whom follower i receives from
   pinning: [1, 0, 1, 0]
 followers:
-  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0]}
-    actual: {masses: [1.2, 1.1], lengths: [1.0, 1.0]}
+  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81}
+    actual: {masses: [1.2, 1.1], lengths: [1.0, 1.0], gravity: 9.81}
     q0: [-1.1, 1.1]
     v0: [-0.8, 0.8]
     disturbance:   # tau*_1: one list per joint, sum of amplitude*sin(frequency*t + phase)
       - [{amplitude: 0.1, frequency: 0.3, phase: 0.0}, {amplitude: 0.04, frequency: 0.6, phase: 1.5707963267948966}]
       - [{amplitude: 0.2, frequency: 0.5, phase: 0.0}, {amplitude: 0.2, frequency: 0.3, phase: 0.5}]
-  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0]}
-    actual: {masses: [0.9, 1.2], lengths: [1.0, 1.0]}
+  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81}
+    actual: {masses: [0.9, 1.2], lengths: [1.0, 1.0], gravity: 9.81}
     q0: [-1.1, 1.1]
     v0: [-0.8, 0.8]
     disturbance:
       - [{amplitude: 0.2, frequency: 0.5, phase: 1.5707963267948966}]
       - [{amplitude: 0.05, frequency: 0.53, phase: 1.5707963267948966}, {amplitude: 0.1, frequency: 0.1, phase: 1.5707963267948966}]
-  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0]}
-    actual: {masses: [1.1, 0.9], lengths: [1.0, 1.0]}
+  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81}
+    actual: {masses: [1.1, 0.9], lengths: [1.0, 1.0], gravity: 9.81}
     q0: [-1.1, 1.1]
     v0: [-0.8, 0.8]
     disturbance:
       - [{amplitude: 0.75, frequency: 0.5, phase: 0.12}]
       - [{amplitude: 0.1, frequency: 0.1, phase: 1.5707963267948966}]
-  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0]}
-    actual: {masses: [1.3, 1.25], lengths: [1.0, 1.0]}
+  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81}
+    actual: {masses: [1.3, 1.25], lengths: [1.0, 1.0], gravity: 9.81}
     q0: [-1.1, 1.1]
     v0: [-0.8, 0.8]
     disturbance:
       - [{amplitude: 0.3, frequency: 0.1, phase: 1.5707963267948966}, {amplitude: 0.4, frequency: 0.45, phase: 0.7}]
       - [{amplitude: 0.2, frequency: 0.5, phase: 0.0}, {amplitude: 0.4, frequency: 0.5, phase: 1.5707963267948966}]
-observer: {order: 3, gains: [20.0, 100.0, 50.0], period: 0.001}
+observer: {order: 3, gains: [20.0, 100.0, 50.0], gain_matrices: [], period: 0.001}
 controller: {kappa: 0.1, k1: 0.9, k2: 1.2, switching: sign, boundary_layer: 0.05}
-trigger: {mode: witness, sigma: 0.3, a: 1.0, c: 0.5, min_interval: 0.001, period: 0.001}
-simulation: {accuracy: 1.0e-6, max_step: 0.001, log_period: 0.01}
+trigger: {mode: witness, sigma: 0.3, a: 1.0, c: 0.5, min_interval: 0.001, period: 0.001,
+          zeno_events: 20, zeno_window: 0.001}
+simulation: {accuracy: 1.0e-6, max_step: 0.001, log_period: 0.01, integrator: runge_kutta3,
+             divergence_bound: 1000.0, max_steps_per_second: 100000.0}

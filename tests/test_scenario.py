@@ -18,6 +18,29 @@ def test_letter_yaml_equals_the_defaults():
     assert load_scenario(EXAMPLES / "letter.yaml") == Scenario()
 
 
+def test_letter_yaml_spells_out_every_key():
+    """README: examples/letter.yaml spells out every default."""
+    import dataclasses
+    import typing
+
+    import yaml
+
+    def missing(tp, raw, key):
+        if dataclasses.is_dataclass(tp):
+            for f in dataclasses.fields(tp):
+                sub = f"{key}.{f.name}" if key else f.name
+                if f.name not in raw:
+                    yield sub
+                else:
+                    yield from missing(f.type, raw[f.name], sub)
+        elif typing.get_origin(tp) is list:
+            for i, v in enumerate(raw):
+                yield from missing(typing.get_args(tp)[0], v, f"{key}[{i}]")
+
+    raw = yaml.safe_load((EXAMPLES / "letter.yaml").read_text())
+    assert list(missing(Scenario, raw, "")) == []
+
+
 @pytest.mark.parametrize("name", ["letter", "saturation", "periodic", "ring8", "three_link"])
 def test_shipped_scenarios_load(name):
     load_scenario(EXAMPLES / f"{name}.yaml")
