@@ -10,7 +10,7 @@ import numpy as np
 
 from drake_el.checks import choices_text
 from drake_el.files import atomic_write_text, write_json
-from drake_el.results import machine_description, mark_started, metrics
+from drake_el.results import check_output_folder, machine_description, mark_started, metrics
 from drake_el.scenario import Scenario, validate
 from drake_el.simulate import positive_number
 
@@ -121,6 +121,7 @@ def compare(
         t_final = positive_number("t_final", t_final)
     jobs = checked_jobs(jobs)
     outdir = Path(outdir)
+    check_output_folder(outdir, "compare", "outdir")
     scenarios = {v.key: variant_scenario(base, v) for v in variants}
     mark_started(outdir, "compare")
     # Each variant's folder is written as soon as its run ends (and, after a

@@ -421,7 +421,7 @@ def reproduce(
     from drake_el import plots
     from drake_el.builder import build_diagram
     from drake_el.checks import add_run_measurements, theory_report
-    from drake_el.results import mark_started, write_diagram
+    from drake_el.results import check_output_folder, mark_started, write_diagram
 
     base = load_scenario() if base is None else validate(base)
     if t_final is not None:
@@ -433,6 +433,7 @@ def reproduce(
         raise ScenarioError("orders: expected at least one HODO order")
     order_scenario(base, max(orders))  # names the gains it needs: all of the highest order
     scenarios = {m: order_scenario(base, m) for m in orders}  # bad input before any file
+    check_output_folder(outdir, "reproduce", "outdir")
     mark_started(outdir, "reproduce")
     main_order = max(orders)
     # What needs no run (Theorem 1-3 checks, the diagram, the short probe of

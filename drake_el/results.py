@@ -97,13 +97,14 @@ def command_outputs(command: str) -> tuple[tuple[str, ...], dict[str, tuple[str,
     return one_run, {}
 
 
-def check_output_folder(outdir: Path, command: str) -> None:
+def check_output_folder(outdir: Path, command: str, key: str = "--output") -> None:
     """Refuses (ScenarioError) a results folder ``command`` cannot fill: a
     path on its way that exists but is not a folder or is a symbolic link
     to a missing target (mkdir would fail late with "File exists"), or a
     file it writes (:func:`command_outputs`) whose name a folder holds.
     Called before anything is written, so that a refused folder is left as
-    it was."""
+    it was. ``key`` names the argument in the message (the CLI's --output,
+    the library's outdir)."""
     from drake_el.scenario import ScenarioError
 
     outdir = Path(outdir)
@@ -112,14 +113,14 @@ def check_output_folder(outdir: Path, command: str) -> None:
     folders += [outdir / p for sub in subs for p in _parents(sub)]
     for folder in dict.fromkeys(folders):
         if folder.is_symlink() and not folder.exists():
-            raise ScenarioError(f"--output: {folder} is a symbolic link to a missing target")
+            raise ScenarioError(f"{key}: {folder} is a symbolic link to a missing target")
         if folder.exists() and not folder.is_dir():
-            raise ScenarioError(f"--output: {folder} exists and is not a folder")
+            raise ScenarioError(f"{key}: {folder} exists and is not a folder")
     for folder, names in [(outdir, top)] + [(outdir / sub, n) for sub, n in subs.items()]:
         for name in names:
             if (folder / name).is_dir():
                 raise ScenarioError(
-                    f"--output: {folder / name} is a folder; drake-el writes a file of that name"
+                    f"{key}: {folder / name} is a folder; drake-el writes a file of that name"
                 )
 
 

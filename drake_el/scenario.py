@@ -295,6 +295,7 @@ WEIGHT_RANGE = (1.0e-6, 1.0e6)  # a non-zero a_ij or b_i
 MIN_PERIOD = 1.0e-5  # s: trigger.period, observer.period (if > 0)
 MIN_LOG_PERIOD = 1.0e-4  # s
 MAX_ZENO_EVENTS = 10_000
+MAX_OBSERVER_ORDER = 10  # the letter's HODO has m = 1..3
 # Joints per arm (the letter's arms have 2; 7 admits a 7-joint robot arm
 # through arm_factory). Property 2's search grows about 1.6-2x per joint:
 # 15 s per distinct nominal arm of 6 joints, 18-25 s of 7, 40 s of 8.
@@ -499,8 +500,11 @@ def validate(scenario: Scenario) -> Scenario:
         validate_disturbance(fol.disturbance, n, f"{key}.disturbance")
 
     obs = scenario.observer
-    if obs.order < 1:
-        raise ScenarioError(f"observer.order: expected an integer >= 1, got {obs.order!r}")
+    if not 1 <= obs.order <= MAX_OBSERVER_ORDER:
+        raise ScenarioError(
+            f"observer.order: expected an integer in [1, {MAX_OBSERVER_ORDER}], "
+            f"got {_show(obs.order)}"
+        )
     if obs.gain_matrices:
         if len(obs.gain_matrices) != obs.order:
             raise ScenarioError(

@@ -35,6 +35,28 @@ def test_bad_arguments_are_refused_before_any_file(entry, kwargs, message, tmp_p
     assert not out.exists()
 
 
+@pytest.mark.parametrize("entry", ["compare", "reproduce"])
+@pytest.mark.parametrize("kind", ["file", "dangling link"])
+def test_an_outdir_that_cannot_be_a_folder_is_refused_before_any_run(entry, kind, tmp_path):
+    """The library checks its folder as the CLI does (examples/trigger_study.py
+    with --output at a file gave a traceback after the runs started)."""
+    from drake_el.reproduce import reproduce
+
+    out = tmp_path / "out"
+    if kind == "file":
+        out.write_text("mine")
+        message = f"outdir: {out} exists and is not a folder"
+    else:
+        out.symlink_to(tmp_path / "missing")
+        message = f"outdir: {out} is a symbolic link to a missing target"
+    with pytest.raises(ScenarioError, match=f"^{re.escape(message)}$"):
+        if entry == "compare":
+            compare(out, load_scenario(), t_final=0.05, jobs=1)
+        else:
+            reproduce(out, base=load_scenario(), t_final=0.05, jobs=1)
+    assert out.is_symlink() or out.read_text() == "mine"
+
+
 def test_compare_refuses_a_base_that_is_not_a_scenario(tmp_path):
     with pytest.raises(ScenarioError, match="^scenario: expected a Scenario, got NoneType$"):
         compare(tmp_path / "out", None, t_final=0.05)

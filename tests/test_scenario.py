@@ -65,6 +65,11 @@ def test_shipped_scenarios_load(name):
         ("controller: {switching: tanh}", "controller.switching"),
         ("observer: {order: 2, gains: [20.0]}", "observer.gains"),
         ("observer: {order: 0}", "observer.order"),
+        ("observer: {order: 11}", "observer.order: expected an integer in [1, 10], got 11"),
+        (
+            "observer: {order: " + "1" * 400 + "}",
+            "observer.order: expected an integer in [1, 10], got an integer of 400 digits",
+        ),
         ("observer: {order: 3, gains: [20.0, 100.0, -50.0]}", "Hurwitz"),
         ("observer: {period: -1}", "observer.period"),
         ("simulation: {accuracy: 0}", "simulation.accuracy"),
