@@ -7,11 +7,12 @@ two-link model of NOTES.md, independently of drake_el's pydrake systems and
 of its ``laws``/``arms`` modules (only the scenario, the observer gains and
 ||WH|| of Lemma 1 are read from drake_el). It reproduces drake_el's
 ``trigger.mode: periodic`` with trigger.period = observer.period = T: at each
-grid instant t_k = k T, from the values at t_k before any update, the HODO
-takes one forward-Euler step of eq. (5), h_i of eq. (10) is checked (an event
-re-samples the terms of eq. (9) and u_i of eq. (11)), then the arms (eq. (1),
-actual parameters) are integrated over [t_k, t_k + T] by one RK4 step with
-u_i held. All N followers are advanced together (arrays of shape (N, n)).
+grid instant t_k = k T, the HODO takes one forward-Euler step of eq. (5) from
+the values at t_k before any update, then h_i of eq. (10) is checked with the
+new estimate (an event re-samples the terms of eq. (9), with that estimate,
+and u_i of eq. (11)), then the arms (eq. (1), actual parameters) are
+integrated over [t_k, t_k + T] by one RK4 step with u_i held. All N followers
+are advanced together (arrays of shape (N, n)).
 """
 
 import argparse
@@ -172,6 +173,11 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
         zdot = -(innov @ KT).reshape(N, m, n)
         zdot[:, :-1] += est[:, 1:]
         z = z + T * zdot
+        # The check sees the estimate this update gives (drake_el's observer
+        # update comes first at an instant): only M tau-hat changes in cur.
+        th = z[:, 0] + v @ K1T
+        cur[:, 4, 0] = m11 * th[:, 0] + m12 * th[:, 1]
+        cur[:, 4, 1] = m12 * th[:, 0] + m22 * th[:, 1]
         # Trigger, eq. (10), with the blackout of trigger.min_interval.
         e = np.sqrt(((held - cur) ** 2).sum(axis=2))
         h = gain * (e @ weights) - 0.5 * sigma * np.sqrt((s * s).sum(axis=1)) - a * math.exp(-c * t)

@@ -81,9 +81,10 @@ CALLBACKS = {
         "_calc_terms",
         "_calc_continuous_control",
         "_initialize",
+        "DoGetWitnessFunctions",
     ],
     "drake_el.systems.observer.HighOrderDisturbanceObserver": [
-        "_discrete_update",
+        "_zoh_update",
         "_calc_estimate",
         "_calc_all",
         "_initialize",

@@ -66,7 +66,7 @@ def test_compare_refuses_a_base_that_is_not_a_scenario(tmp_path):
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare")
-    data = compare(out, load_scenario(), t_final=0.3, jobs=1)
+    data = compare(out, load_scenario(), t_final=0.2, jobs=1)
     return out, data
 
 

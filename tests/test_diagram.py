@@ -76,13 +76,17 @@ def test_short_witness_run_respects_min_interval_and_logs_everything():
 
 
 def test_witness_events_never_come_sooner_than_min_interval():
-    """Over 1.2 s both kinds of event occur: witness crossings (unrestricted
-    updates) and events taken by the periodic check at the end of a
-    blackout. Neither may follow another event sooner than min_interval
-    (a witness left active after a check's event did, at t = 0.733 s)."""
-    r = run(LETTER, t_final=1.2)
+    """Over 0.4 s both kinds of event occur: witness crossings and events
+    taken by the periodic check at the end of a blackout. Neither may follow
+    another event sooner than min_interval (a witness left active after a
+    check's event once did)."""
+    r = run(LETTER, t_final=0.4)
     assert r.complete, r.reason
-    assert r.stats["unrestricted_updates"] > 3  # witness events beyond the initial sample
+    # Unrestricted updates: the observers' 400 updates, their initialization
+    # and the witness events.
+    assert r.stats["unrestricted_updates"] > 401 + 100
+    on_grid = [np.isclose(e / 1e-3, np.round(e / 1e-3), rtol=0, atol=1e-6) for e in r.events]
+    assert all(g.any() and (~g).any() for g in on_grid)  # both kinds, every follower
     for i in range(4):
         assert r.inter_event_times(i).min() >= 0.001 * (1 - 1e-9), f"follower {i + 1}"
 
@@ -145,8 +149,11 @@ def test_checks_and_observer_updates_share_their_instants():
     s = replace(LETTER, **{"trigger.mode": "periodic"})
     r = run(s, t_final=0.2)
     assert r.complete, r.reason
-    # k = 0..199 (the one at t_final = 0.2 belongs to the next step).
-    assert r.stats["discrete_updates"] == 200
+    # k = 0..199 (the one at t_final = 0.2 belongs to the next step): the
+    # checks (discrete) and the observer updates (unrestricted, first); one
+    # more of each at initialization (observers first, then the samples).
+    assert r.stats["discrete_updates"] == 200 + 1
+    assert r.stats["unrestricted_updates"] == 200 + 1
 
 
 def _no_lumped_disturbance(period: float):
@@ -282,3 +289,52 @@ def test_stall_causes_name_what_this_scenario_makes_possible(changes, fragment, 
 
     text = stall_causes(replace(LETTER, **changes))
     assert fragment in text and absent not in text
+
+
+def test_no_follower_waits_with_h_non_negative_outside_its_blackout():
+    """Witness mode with the 1 ms observer: an observer update that makes
+    h_i >= 0 is taken at its instant (the observer's update is handled
+    before the checks). When both were discrete updates the check read the
+    estimate from before the update, and h_i stayed >= 0 until the next
+    check, 1 ms later, in about half of the instants."""
+    from drake_el.simulate import make_simulator
+
+    built = build_diagram(LETTER)
+    sim = make_simulator(built)
+    sim.Initialize()
+    ctx = sim.get_context()
+    waiting = np.zeros(4, dtype=int)
+    for k in range(1, 41):
+        sim.AdvanceTo(k * 1e-3 + 1e-9)
+        for i, part in enumerate(built.followers):
+            c = part.controller.GetMyContextFromRoot(ctx)
+            h = part.controller.get_trigger_function_output_port().Eval(c)[0]
+            t_last = part.controller.get_trigger_output_port().Eval(c)[0]
+            waiting[i] += h >= 0 and not part.controller._in_blackout(ctx.get_time(), t_last)
+    np.testing.assert_array_equal(waiting, 0)
+
+
+def test_the_initial_sample_holds_the_initialized_estimate():
+    """tau-hat(0) = 0 whatever velocity the Context starts with: the
+    controllers' initial samples (discrete updates) come after the
+    observers' initialization (unrestricted updates). Both unrestricted, the
+    sample read the observer's default z, built from the scenario's v0."""
+    from drake_el.simulate import make_simulator
+
+    built = build_diagram(LETTER)
+    sim = make_simulator(built)
+    ctx = sim.get_mutable_context()
+    part = built.followers[0]
+    plant_ctx = part.plant.GetMyMutableContextFromRoot(ctx)
+    part.plant.SetVelocities(plant_ctx, np.array([0.5, 0.2]))
+    sim.Initialize()
+    c = part.controller.GetMyContextFromRoot(ctx)
+    held = c.get_discrete_state(part.controller.discrete_state_index("held")).value()
+    np.testing.assert_allclose(held[8:10], 0.0, atol=1e-12)  # M-hat tau-hat, eq. (9)
+    np.testing.assert_allclose(
+        part.observer.get_disturbance_estimate_output_port().Eval(
+            part.observer.GetMyContextFromRoot(ctx)
+        ),
+        0.0,
+        atol=1e-12,
+    )

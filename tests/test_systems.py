@@ -121,9 +121,15 @@ def test_observer_forced_update_is_forward_euler_of_eq5():
     ctx.SetDiscreteState(0, z)
     accel = MODEL.nominal_acceleration(X[:2], X[2:], U)
     expected = z + 0.002 * laws.observer_rates(z, X[2:], accel, GAINS)
-    updated = obs.AllocateDiscreteVariables()
-    obs.CalcForcedDiscreteVariableUpdate(ctx, updated)
-    np.testing.assert_allclose(updated.get_vector(0).value(), expected, rtol=1e-14)
+    np.testing.assert_allclose(_forced_observer_update(obs, ctx), expected, rtol=1e-14)
+
+
+def _forced_observer_update(obs, ctx) -> np.ndarray:
+    """z after one zero-order-hold update (an unrestricted update of the
+    discrete z, so that checks at the same instant see its estimate)."""
+    state = ctx.Clone().get_mutable_state()
+    obs.CalcForcedUnrestrictedUpdate(ctx, state)
+    return state.get_discrete_state().get_value(0).copy()
 
 
 def test_continuous_observer_derivatives():
@@ -609,9 +615,7 @@ def test_observer_accepts_scalar_gains():
         obs.get_state_input_port().FixValue(ctx, X)
         obs.get_control_input_port().FixValue(ctx, U)
         ctx.SetDiscreteState(0, np.array([0.1, -0.2, 0.3, 0.4]))
-        updated = obs.AllocateDiscreteVariables()
-        obs.CalcForcedDiscreteVariableUpdate(ctx, updated)
-        updates.append(updated.get_vector(0).value().copy())
+        updates.append(_forced_observer_update(obs, ctx))
     np.testing.assert_array_equal(updates[0], updates[1])
     assert np.abs(updates[0] - [0.1, -0.2, 0.3, 0.4]).max() > 1e-3  # it did update
 

@@ -236,7 +236,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
             )
         else:
             self._control_output = self.DeclareStateOutputPort("control", self._u_index)
-            self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+            # A discrete update: Drake runs it after the unrestricted ones,
+            # among them the observer's initialization (tau-hat(0) = 0), so
+            # the initial sample holds the estimate that initialization sets.
+            self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self._trigger_output = self.DeclareStateOutputPort("trigger", self._trigger_index)
         # [terms of eq. (9) now; s_i now]: an output port, so that Drake caches
         # it for the trigger function, the check and the sample.
@@ -394,8 +397,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 raise ZenoError(self._label, t, self._zeno_events, span)
 
     # -- callbacks
-    def _initialize(self, context, state):
-        self._sample(context, state.get_mutable_discrete_state(), count_event=False)
+    def _initialize(self, context, discrete_state):
+        self._sample(context, discrete_state, count_event=False)
+        return EventStatus.Succeeded()
 
     def _guard(self, context) -> float:
         """The witness value: h_i, or its (negative) threshold in the closed

@@ -3,7 +3,7 @@
 from collections.abc import Sequence
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from drake_el import laws
 from drake_el.scenario import validate_observer_period
@@ -77,9 +77,17 @@ class HighOrderDisturbanceObserver(LeafSystem):
         if self._period > 0:
             self._z_index = self.DeclareDiscreteState(z0)
             z_ticket = self.xd_ticket()
-            self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._discrete_update)
+            # An unrestricted update, although z is discrete state: Drake
+            # handles the unrestricted updates due at an instant before the
+            # discrete ones, so the controllers' trigger checks on the same
+            # grid (discrete updates) see the estimate this update gives, and
+            # an event samples it. (Both discrete: the checks read the
+            # estimate from before, h_i jumped to >= 0 just after a check and
+            # waited for the next one, 1 ms late.) The update itself reads
+            # the values from before any update at that instant, as before.
+            self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._zoh_update)
             # Lets a test (or a user) run one update without a simulator.
-            self.DeclareForcedDiscreteUpdateEvent(self._discrete_update)
+            self.DeclareForcedUnrestrictedUpdateEvent(self._zoh_update)
         else:
             self._z_index = None
             self.DeclareContinuousState(BasicVector(z0), 0, 0, m * n)
@@ -148,8 +156,10 @@ class HighOrderDisturbanceObserver(LeafSystem):
         else:
             state.get_mutable_discrete_state(self._z_index).set_value(z0)
 
-    def _discrete_update(self, context, discrete_state):
-        discrete_state.set_value(self._z_index, self._affine_map(context))
+    def _zoh_update(self, context, state):
+        """The zero-order hold's step: z <- forward Euler of eq. (5)."""
+        state.get_mutable_discrete_state().set_value(self._z_index, self._affine_map(context))
+        return EventStatus.Succeeded()
 
     def _calc_all(self, context, output: BasicVector):
         """tau-hat_i and its first m-1 derivatives (eq. (5), first lines)."""
