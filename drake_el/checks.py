@@ -1191,6 +1191,7 @@ def add_run_measurements(
     min_inter_event_times: Sequence[float | None],
     events_per_follower: Sequence[int],
     t_final: float,
+    stop: tuple[str, str] | None = None,
 ) -> dict:
     """A copy of ``report`` whose ``theorem3["measured"]`` holds, per
     follower, the smallest inter-event time (None: fewer than two events)
@@ -1198,7 +1199,9 @@ def add_run_measurements(
     verdict. The run is Zeno-free in its own sense iff every measured
     minimum is > 0. A positive minimum over a finite run cannot prove the
     absence of Zeno behaviour (Theorem 3's claim), and any
-    ``trigger.min_interval`` > 0 enforces a floor by construction."""
+    ``trigger.min_interval`` > 0 enforces a floor by construction.
+    ``stop`` = (stop_kind, reason) of a run that stopped early: a run stopped
+    by Zeno detection is not Zeno-free, whatever its recorded intervals."""
     mins, events = list(min_inter_event_times), list(events_per_follower)
     if len(mins) != len(events):
         raise ValueError(
@@ -1230,7 +1233,14 @@ def add_run_measurements(
     ]
     smallest = min(measured_mins, default=None)
     zeno_free = not zero
-    if zeno_free:
+    stop_kind, stop_reason = stop if stop is not None else ("finished", "")
+    if stop_kind == "zeno":
+        zeno_free = False
+        verdict = f"Not Zeno-free in this run: it stopped by {stop_reason}."
+    elif zeno_free and smallest is None:
+        zeno_free = None
+        verdict = "No follower had two events: no inter-event time to judge."
+    elif zeno_free:
         verdict = (
             "Zeno-free in this run's sense: every follower's smallest inter-event time is "
             f"positive (smallest {_g(smallest)} s over {_g(t_final)} s)."
@@ -1253,9 +1263,12 @@ def add_run_measurements(
             if at_floor
             else "."
         )
+    if stop_kind not in ("finished", "zeno"):
+        verdict += f" The run stopped early ({stop_kind}): the measures cover [0, {_g(t_final)}] s."
     t3["measured"] = plain(
         {
             "t_final": float(t_final),
+            "stop_kind": stop_kind,
             "followers": rows,
             "smallest_inter_event_time": smallest,
             "zeno_free_in_run": zeno_free,

@@ -311,7 +311,11 @@ def cmd_simulate(args) -> int:
             bar.close()
     m = metrics(result)
     checks = add_run_measurements(
-        checks, m["min_inter_event_time"], m["events_per_follower"], result.t_reached
+        checks,
+        m["min_inter_event_time"],
+        m["events_per_follower"],
+        result.t_reached,
+        (result.stop_kind, result.reason),
     )
     write_run(
         args.output,

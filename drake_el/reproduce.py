@@ -466,6 +466,7 @@ def reproduce(
         m["min_inter_event_time"],
         m["events_per_follower"],
         main.t_reached,
+        (main.stop_kind, main.reason),
     )
     plots.save_figure(plots.observer_figure(by_order), outdir / "observer.png")
     plots.save_figure(plots.tracking_figure(main), outdir / "tracking.png")

@@ -138,9 +138,28 @@ def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
         x = p.plant.get_state_output_port().Eval(p.plant.GetMyContextFromRoot(context))
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > bound:
             raise DivergenceError(
-                f"divergence: {p.name} state {np.array2string(x, precision=3)} left the "
+                f"divergence: {p.name} state {np.array2string(x, precision=3)} is past the "
                 f"bound simulation.divergence_bound = {bound:g} at t = {context.get_time():.6g} s"
             )
+
+
+def _first_logged_divergence(data: dict, bound: float, chunk: float) -> str:
+    """Where the log first shows a state past the bound (the run checks it
+    at the end of each chunk, so the stop itself is up to a chunk late)."""
+    x = np.concatenate((data["q"], data["v"]), axis=2)  # (K, N, 2n)
+    if x.shape[0] == 0:
+        return ""
+    beyond = ~np.isfinite(x).all(axis=2) | (
+        np.abs(np.nan_to_num(x, nan=np.inf)).max(axis=2) > bound
+    )
+    if not beyond.any():
+        return f"; the log shows no state past the bound (the bound is checked every {chunk:g} s)"
+    k = int(np.argmax(beyond.any(axis=1)))
+    who = ", ".join(f"follower{i + 1}" for i in np.flatnonzero(beyond[k]))
+    return (
+        f"; first past the bound in the log at t = {data['t'][k]:.6g} s ({who}; "
+        f"the bound is checked every {chunk:g} s)"
+    )
 
 
 def stall_causes(scenario: Scenario) -> str:
@@ -259,7 +278,14 @@ def run(
     except DivergenceError as e:
         complete, reason, kind = False, str(e), "divergence"
     except StallError as e:
-        complete, reason, kind = False, str(e), "stalled"
+        # Steps shrink as a state blows up, too: a state past the bound is
+        # a divergence, whatever the step size says.
+        try:
+            _check_divergence(built, context, bound)
+        except DivergenceError as d:
+            complete, reason, kind = False, f"{d} (the steps had stalled)", "divergence"
+        else:
+            complete, reason, kind = False, str(e), "stalled"
     except KeyboardInterrupt:
         complete, reason, kind = False, "interrupted by the user (Ctrl-C)", "interrupted"
     except RunStopped as e:
@@ -275,6 +301,8 @@ def run(
     wall = time.perf_counter() - wall0
 
     data = _collect(built, context)
+    if kind == "divergence":
+        reason += _first_logged_divergence(data, bound, chunk)
     integrator = simulator.get_integrator()
     stats = dict(
         steps=int(simulator.get_num_steps_taken()),

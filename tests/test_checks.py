@@ -728,3 +728,25 @@ def test_theorem1_reports_the_zero_order_hold_step(letter, letter_report):
     continuous = checks.theory_report(replace(letter, **{"observer.period": 0.0}))
     (s,) = continuous["theorem1"]["gain_sets"]
     assert s["zoh_period"] is None and s["zoh_spectral_radius"] is None
+
+
+def test_a_run_stopped_by_zeno_detection_is_not_called_zeno_free(letter_report):
+    stopped = checks.add_run_measurements(
+        letter_report,
+        [None, 1.0e-6, None, None],
+        [1, 19, 0, 1],
+        2.96e-5,
+        ("zeno", "Zeno detection: follower2 asked for 20 events"),
+    )["theorem3"]["measured"]
+    assert stopped["zeno_free_in_run"] is False and stopped["stop_kind"] == "zeno"
+    assert stopped["verdict"].startswith("Not Zeno-free in this run: it stopped by Zeno detection")
+    none = checks.add_run_measurements(letter_report, [None] * 4, [0] * 4, 1.0)
+    assert none["theorem3"]["measured"]["zeno_free_in_run"] is None
+    assert "No follower had two events" in none["theorem3"]["measured"]["verdict"]
+    diverged = checks.add_run_measurements(
+        letter_report, [0.5] * 4, [3] * 4, 0.2, ("divergence", "divergence: ...")
+    )["theorem3"]["measured"]
+    assert diverged["zeno_free_in_run"] is True
+    assert (
+        "The run stopped early (divergence): the measures cover [0, 0.2] s." in diverged["verdict"]
+    )

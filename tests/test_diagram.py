@@ -338,3 +338,23 @@ def test_the_initial_sample_holds_the_initialized_estimate():
         0.0,
         atol=1e-12,
     )
+
+
+def test_a_divergence_names_where_the_log_first_shows_it():
+    """The bound is checked at each chunk's end (0.1 s): the reason says so,
+    and when the log first shows a state past it, and whose."""
+    r = run(replace(LETTER, **{"simulation.divergence_bound": 1.2}), t_final=0.3)
+    assert r.stop_kind == "divergence"
+    x = np.abs(np.concatenate((r.q, r.v), axis=2)).max(axis=2)  # (K, N)
+    k = int(np.argmax((x > 1.2).any(axis=1)))
+    who = ", ".join(f"follower{i + 1}" for i in np.flatnonzero(x[k] > 1.2))
+    assert f"first past the bound in the log at t = {r.t[k]:.6g} s ({who};" in r.reason
+    assert r.t[k] < r.t_reached and "checked every 0.1 s" in r.reason
+
+
+def test_a_state_past_the_bound_is_a_divergence_even_when_the_steps_stall():
+    """Huge gains: the arms blow up within 1.2 ms and the steps shrink; the
+    stall monitor fired first and the run was reported as stalled."""
+    r = run(replace(LETTER, **{"controller.k1": 1e5, "controller.k2": 1e5}), t_final=0.3)
+    assert r.stop_kind == "divergence", r.reason
+    assert "(the steps had stalled)" in r.reason
