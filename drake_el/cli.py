@@ -374,10 +374,17 @@ def cmd_reproduce(args) -> int:
 def cmd_diagram(args) -> int:
     from drake_el.builder import build_diagram
     from drake_el.results import check_output_folder, write_diagram
-    from drake_el.scenario import load_scenario
+    from drake_el.scenario import ScenarioError, load_scenario
 
     scenario = load_scenario(args.scenario)
     check_output_folder(args.output, "diagram")
+    if (args.output / "summary.json").exists():
+        # Its diagram.dot belongs to that run: replacing it would leave the
+        # folder describing one system and drawing another.
+        raise ScenarioError(
+            f"--output: {args.output} holds a run's results (summary.json); "
+            "write the diagram to another folder"
+        )
     args.output.mkdir(parents=True, exist_ok=True)
     files = write_diagram(args.output, build_diagram(scenario).diagram, args.max_depth)
     print(f"wrote {', '.join(files)} in {args.output}")

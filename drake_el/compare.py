@@ -145,6 +145,8 @@ def compare(
                 note=v.note,
                 ended=ended(r),
                 complete=r.complete,
+                stop_kind=r.stop_kind,
+                reason=r.reason,
                 t_reached=r.t_reached,
                 events_per_follower=m["events_per_follower"],
                 min_inter_event_time=m["min_inter_event_time"],
@@ -166,7 +168,8 @@ def compare(
         "Rows of a stopped run cover [0, t reached].",
         "",
         "| variant | ended | events per follower | min / median inter-event [s] | "
-        "1 kHz samples saved | RMS / final tracking error [rad] | RMS observer error | "
+        "1 kHz samples saved | RMS / final tracking error [rad] | "
+        "RMS observer error, 2nd half | "
         "wall [s] |",
         "|---|---|---|---|---|---|---|---|",
     ]
@@ -184,8 +187,9 @@ def compare(
         errors = f"{_fmt(r['rms_tracking_error'])} / {_fmt(r['final_position_error'])}"
         observer = _fmt(r["rms_observer_error"])
         if not r["complete"]:
-            span = f" (over [0, {_fmt(r['t_reached'], 3)}] s)"
-            errors, observer = errors + span, observer + span
+            t = r["t_reached"]
+            errors += f" (over [0, {_fmt(t, 3)}] s)"
+            observer += f" (over [{_fmt(t / 2, 3)}, {_fmt(t, 3)}] s)"
         note = f" ({r['note']})" if r["note"] else ""
         lines.append(
             f"| {r['label']}{note} | {r['ended']} | {r['events_per_follower']} | {mins} | "
@@ -204,6 +208,19 @@ def compare(
             plots.compare_figure([(v.label, results[v.key]) for v in variants]),
             outdir / "compare.png",
         )
-    data = {"complete": True, "reason": "finished", "variants": rows, "choices": choices_text(base)}
+    # complete: the study ran every variant; a variant may stop early (the
+    # letter's trigger as written does, by Zeno detection): listed here.
+    stopped = [
+        {"key": r["key"], "stop_kind": r["stop_kind"], "reason": r["reason"]}
+        for r in rows
+        if not r["complete"]
+    ]
+    data = {
+        "complete": True,
+        "reason": "finished",
+        "stopped_variants": stopped,
+        "variants": rows,
+        "choices": choices_text(base),
+    }
     write_json(outdir / "summary.json", data)
     return data

@@ -23,6 +23,13 @@ from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, v
 from drake_el.simulate import Result, positive_number, run
 
 
+def zeno_probe_scenario(base: Scenario) -> Scenario:
+    """The letter's trigger as written on ``base``: witness detection of
+    h_i = 0 (a continuous-mode base has no trigger to probe), no
+    min_interval."""
+    return replace(base, **{"trigger.mode": "witness", "trigger.min_interval": 0.0})
+
+
 def order_scenario(base: Scenario, order: int) -> Scenario:
     """The scenario with an order-``order`` HODO whose gains are the first
     ``order`` of the base gains (our choice: the letter gives K_i1..K_i3 only
@@ -92,7 +99,7 @@ def _run_and_write(scenario: Scenario, t_final, progress, outdir: Path | None) -
     in a worker, runs that end early write while the others run."""
     result = run(scenario, t_final=t_final, progress=progress)
     if outdir is not None:
-        write_run(outdir, result, figures=False)
+        write_run(outdir, result, figures=False, extra={"t_requested": t_final})
     return result
 
 
@@ -277,6 +284,18 @@ def _short_horizon_note(main: Result) -> list[str]:
     ]
 
 
+def _saved_verdict(saved: list, main: Result) -> str:
+    """Claim 4's verdict: n/a where nothing was measured (continuous mode,
+    a run shorter than 1 ms), incomplete where the run stopped."""
+    if not main.complete:
+        return f"run incomplete: {main.reason}"
+    if any(x is None for x in saved):
+        return "n/a: no fraction saved to judge (continuous control, or no 1 kHz sample)"
+    if min(saved) > 0.5:
+        return "holds"
+    return "barely: most samples trigger (the threshold shrinks while the held terms drift)"
+
+
 def claims_report(
     by_order: dict[int, Result], zeno_probe: Result, checks: dict | None, date: str
 ) -> tuple[str, list[dict]]:
@@ -300,6 +319,9 @@ def claims_report(
         )
     else:
         verdict1 = "does not hold"
+    stopped = [m for m in orders if not by_order[m].complete]
+    if stopped:
+        verdict1 = "run incomplete: order(s) " + ", ".join(map(str, stopped)) + " stopped early"
     rows.append(
         dict(
             claim="Fig. 3: the higher the HODO order, the smaller the observer error",
@@ -339,23 +361,33 @@ def claims_report(
     mins = m0["min_inter_event_time"]
     saved = m0["fraction_of_1khz_samples_saved"]
     mi = main.scenario.trigger.min_interval
-    probe = (
-        f"as written (min_interval 0): {zeno_probe.reason}"
-        if not zeno_probe.complete
-        else f"as written (min_interval 0): no pile-up within {_fmt(zeno_probe.t_reached)} s"
-    )
+    zeno = zeno_probe.stop_kind == "zeno"
+    if zeno_probe.complete:
+        probe = f"as written (min_interval 0): no pile-up within {_fmt(zeno_probe.t_reached)} s"
+    else:
+        probe = f"as written (min_interval 0): {zeno_probe.reason}"
+    if zeno:
+        verdict3 = (
+            "does not hold for the trigger as written; finite only with time "
+            "regularization, which bounds the count by construction"
+        )
+    elif zeno_probe.complete:
+        verdict3 = "holds in this run"
+    else:
+        verdict3 = (
+            f"not judged: the probe of the trigger as written stopped ({zeno_probe.stop_kind})"
+        )
+    if main.stop_kind == "zeno":
+        verdict3 = f"does not hold: the run stopped by {main.reason}"
+    elif not main.complete:
+        verdict3 = f"run incomplete: {main.reason}"
     rows.append(
         dict(
             claim=f"Fig. 5 / Theorem 3: finitely many triggers in [0, {_fmt(main.t_reached)} s], "
             "no Zeno behaviour",
             measured=f"with min_interval {mi:g} s: events per follower {events}, min "
             f"inter-event times {[_fmt(x) for x in mins]} s; {probe}",
-            verdict=(
-                "does not hold for the trigger as written; finite only with time "
-                "regularization, which bounds the count by construction"
-                if not zeno_probe.complete
-                else "holds in this run"
-            ),
+            verdict=verdict3,
         )
     )
     rows.append(
@@ -363,19 +395,23 @@ def claims_report(
             claim="Event triggering reduces the update frequency",
             measured="fraction of 1 kHz samples saved per follower: "
             + ", ".join(_fmt(x, 3) for x in saved),
-            verdict="holds"
-            if min(x or 0 for x in saved) > 0.5
-            else "barely: most samples trigger (the threshold shrinks while the held terms drift)",
+            verdict=_saved_verdict(saved, main),
         )
     )
 
+    trg = main.scenario.trigger
+    if trg.mode == "continuous":
+        regularization = "no trigger: continuous control, nothing held"
+    elif mi > 0:
+        regularization = f"min_interval {mi:g} s (time regularization, not in the letter)"
+    else:
+        regularization = "min_interval 0 s (the letter as written)"
     lines = [
         "# drake_el reproduction of the letter's simulation",
         "",
         f"Run on {date}, {machine_description()}.",
-        f"Horizon {_fmt(main.t_reached)} s; trigger `{main.scenario.trigger.mode}`, "
-        f"switching `{main.scenario.controller.switching}`, min_interval {mi:g} s "
-        "(time regularization, not in the letter).",
+        f"Horizon {_fmt(main.t_reached)} s; trigger `{trg.mode}`, "
+        f"switching `{main.scenario.controller.switching}`, {regularization}.",
         *_short_horizon_note(main),
         "",
         "| claim of the letter | measured here | verdict |",
@@ -444,7 +480,7 @@ def reproduce(
         diagram_files = side.submit(
             lambda: write_diagram(outdir, build_diagram(scenarios[main_order]).diagram)
         )
-        probe = side.submit(run, replace(base, **{"trigger.min_interval": 0.0}), t_final=1.0)
+        probe = side.submit(run, zeno_probe_scenario(base), t_final=1.0)
         try:
             by_order = run_many(
                 scenarios,

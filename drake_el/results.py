@@ -172,8 +172,9 @@ def metrics(result: Result) -> dict:
         ep = ev = rms_obs = rms_track = np.full(N, np.nan)
     t_span = result.t_reached
     samples = t_span / 1e-3 if t_span > 0 else float("nan")
-    if result.scenario.trigger.mode == "continuous":
-        saved = [None] * N  # no sampling at all: nothing to compare with 1 kHz
+    if result.scenario.trigger.mode == "continuous" or t_span < 1e-3:
+        # No sampling at all, or not one 1 kHz sample to compare with.
+        saved = [None] * N
     else:
         saved = [1.0 - e / samples if samples == samples and samples > 0 else None for e in events]
     return {

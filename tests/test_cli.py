@@ -182,6 +182,13 @@ def test_diagram_command(tmp_path):
     assert cli.main(["diagram", "--output", str(tmp_path)]) == 0
     text = (tmp_path / "diagram.dot").read_text()
     assert "follower1/controller" in text
+    # A run's folder keeps the diagram of its own system.
+    run_folder = tmp_path / "run"
+    run_folder.mkdir()
+    (run_folder / "summary.json").write_text('{"complete": true}')
+    (run_folder / "diagram.dot").write_text("its own")
+    assert cli.main(["diagram", "--output", str(run_folder)]) == 2
+    assert (run_folder / "diagram.dot").read_text() == "its own"
 
 
 def test_reproduce_short(tmp_path, capsys):

@@ -115,7 +115,19 @@ def test_a_stopped_variant_says_over_which_span_its_errors_are(study):
     t = rows_by_key(data)["letter"]["t_reached"]
     assert t < 1e-4
     line = next(x for x in (out / "compare.md").read_text().splitlines() if x.startswith("| 1."))
-    assert line.count(f"(over [0, {t:.3g}] s)") == 2
+    # Tracking errors over the whole run, the observer's over its 2nd half.
+    assert line.count(f"(over [0, {t:.3g}] s)") == 1
+    assert line.count(f"(over [{t / 2:.3g}, {t:.3g}] s)") == 1
+    assert "RMS observer error, 2nd half" in (out / "compare.md").read_text()
+    # The study itself finished; the variants that stopped are listed.
+    assert data["complete"] is True
+    assert [v["key"] for v in data["stopped_variants"]] == ["letter"]
+    assert data["stopped_variants"][0]["stop_kind"] == "zeno"
+    # Each variant's folder records the horizon asked for.
+    sub = json.loads((out / "variants" / "letter" / "summary.json").read_text())
+    assert sub["t_requested"] == 0.2
+    # Not one 1 kHz sample: nothing saved to report.
+    assert rows_by_key(data)["letter"]["fraction_saved"] == [None] * 4
 
 
 def test_periodic_checks_never_come_faster_than_their_period(study):

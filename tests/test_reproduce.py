@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from drake_el.reproduce import claims_report
-from drake_el.scenario import load_scenario
+from drake_el.scenario import load_scenario, replace
 from drake_el.simulate import run
 
 
@@ -35,3 +35,40 @@ def test_the_fig4_verdict_needs_both_errors_small(short_run, velocity_error, ver
     _, rows = claims_report({1: r, 2: r, 3: r}, r, None, "2026-12-14")
     (row,) = [x for x in rows if x["claim"].startswith("Fig. 4")]
     assert row["verdict"].split(":")[0] == verdict
+
+
+def _stopped(r, kind):
+    return dataclasses.replace(r, complete=False, stop_kind=kind, reason=f"{kind}: ...")
+
+
+def test_verdicts_of_stopped_or_unmeasured_runs_say_so(short_run):
+    """A probe that stalled is no Zeno evidence; claims on runs that stopped
+    are incomplete; a continuous run has no samples saved to judge."""
+    r = short_run
+    _, rows = claims_report({1: r, 2: r, 3: r}, _stopped(r, "stalled"), None, "2026-12-14")
+    by = {x["claim"].split(":")[0]: x["verdict"] for x in rows}
+    assert by["Fig. 5 / Theorem 3"].startswith("not judged: the probe of the trigger as written")
+    _, rows = claims_report({1: r, 2: r, 3: _stopped(r, "divergence")}, r, None, "2026-12-14")
+    by = {x["claim"].split(":")[0]: x["verdict"] for x in rows}
+    assert by["Fig. 3"] == "run incomplete: order(s) 3 stopped early"
+    assert by["Event triggering reduces the update frequency"].startswith("run incomplete")
+    cont = run(
+        replace(
+            load_scenario(), **{"trigger.mode": "continuous", "controller.switching": "saturation"}
+        ),
+        t_final=0.02,
+    )
+    report, rows = claims_report({1: cont, 2: cont, 3: cont}, r, None, "2026-12-14")
+    by = {x["claim"].split(":")[0]: x["verdict"] for x in rows}
+    assert by["Event triggering reduces the update frequency"].startswith("n/a")
+    assert "no trigger: continuous control, nothing held" in report
+    report, _ = claims_report({1: r, 2: r, 3: r}, r, None, "2026-12-14")
+    assert "min_interval 0.001 s (time regularization, not in the letter)" in report
+
+
+def test_the_zeno_probe_is_the_letters_trigger_as_written():
+    from drake_el.reproduce import zeno_probe_scenario
+
+    base = replace(load_scenario(), **{"trigger.mode": "continuous"})
+    probe = zeno_probe_scenario(base)
+    assert probe.trigger.mode == "witness" and probe.trigger.min_interval == 0.0
