@@ -378,7 +378,7 @@ def cmd_diagram(args) -> int:
 
     scenario = load_scenario(args.scenario)
     check_output_folder(args.output, "diagram")
-    if (args.output / "summary.json").exists():
+    if (args.output / "summary.json").is_file():
         # Its diagram.dot belongs to that run: replacing it would leave the
         # folder describing one system and drawing another.
         raise ScenarioError(

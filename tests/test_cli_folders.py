@@ -148,6 +148,15 @@ def test_a_folder_where_a_file_of_ours_is_a_folder_is_refused_before_writing(
         "reproduce": {"tracking.png", "diagram.dot", "summary.json"},
         "diagram": {"diagram.dot"},
     }[command]
+    if command == "diagram" and blocked not in writes and (out / "summary.json").is_file():
+        # The folder holds a run's results: its diagram.dot is that run's.
+        assert cli.main(args) == 2
+        err = capsys.readouterr().err.strip().splitlines()[-1]
+        assert err.endswith(
+            "holds a run's results (summary.json); write the diagram to another folder"
+        )
+        assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+        return
     if blocked not in writes:
         assert cli.main(args) == 0  # a folder it never writes does not stop it
         return
