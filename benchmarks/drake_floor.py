@@ -22,7 +22,9 @@ holds to drake_el's periodic mode, and replayed through a C++
 TrajectorySource sampled and held every 1 ms. Then the arms take drake_el's
 trajectories (q within about 1e-8 over 2 s) and the integrator its steps;
 but replay is open loop, so only short horizons (the ring cases: 2 s). The
-stand-in observer is a stable linear filter of [v_i; u_i]. Neither computes anything
+stand-in observer is a stable linear filter of [v_i; u_i], sampled by a
+discrete update (drake_el's observer update is an unrestricted one, handled
+before the checks; the floor does not pay for that). Neither computes anything
 of the letter at run time: the floor's wall time is the part of a run that
 no change to drake_el's Python can remove (the plants' integration, Drake's
 event dispatch, cache invalidation and logging).

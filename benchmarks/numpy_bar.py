@@ -181,7 +181,9 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
         # Trigger, eq. (10), with the blackout of trigger.min_interval.
         e = np.sqrt(((held - cur) ** 2).sum(axis=2))
         h = gain * (e @ weights) - 0.5 * sigma * np.sqrt((s * s).sum(axis=1)) - a * math.exp(-c * t)
-        fire = (h >= 0) & (k >= k_last + blackout)
+        # Never at t_k itself (drake_el's rule): with blackout 0, k = 0 is
+        # the initial sample's instant.
+        fire = (h >= 0) & (k >= k_last + blackout) & (k > k_last)
         if fire.any():
             held[fire] = cur[fire]
             u[fire] = np.einsum("j,fjn->fn", u_gain, cur[fire])  # eq. (11)

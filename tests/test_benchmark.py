@@ -38,7 +38,8 @@ def test_drake_floor_runs_the_diagram_without_python_systems_but_the_monitors():
     assert out["python_systems"] == [f"follower{i}/lumped_disturbance" for i in range(1, 5)]
     assert out["python_calls"] <= 4 * 7
     # The stand-ins are sampled every 1 ms (both per follower: one event
-    # time), as drake_el's observer and controller are.
+    # time), as drake_el's observer and controller are (there the observer's
+    # is an unrestricted update, here both are discrete).
     assert out["discrete_updates"] == 50
     assert out["steps"] >= 50 and np.all(np.isfinite(out["q_final"]))
     # The arms are driven by drake_el's u_i(t), replayed: they take drake_el's

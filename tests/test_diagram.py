@@ -296,7 +296,8 @@ def test_no_follower_waits_with_h_non_negative_outside_its_blackout():
     h_i >= 0 is taken at its instant (the observer's update is handled
     before the checks). When both were discrete updates the check read the
     estimate from before the update, and h_i stayed >= 0 until the next
-    check, 1 ms later, in about half of the instants."""
+    check, 1 ms later, in about half of the instants. (t = 0 is excepted,
+    see README "Where events are detected": the blackout covers it here.)"""
     from drake_el.simulate import make_simulator
 
     built = build_diagram(LETTER)

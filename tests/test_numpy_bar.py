@@ -20,8 +20,17 @@ def bar():
     return module
 
 
-def test_numpy_bar_agrees_with_drake_el_periodic_mode(bar):
-    scenario = replace(load_scenario(), **{"trigger.mode": "periodic"})
+@pytest.mark.parametrize(
+    "min_interval",
+    # 0: examples/periodic.yaml; no event at t = 0 itself, the initial
+    # sample's instant (numpy_bar fired there once the check saw the
+    # observer's first update).
+    [0.001, 0.0],
+)
+def test_numpy_bar_agrees_with_drake_el_periodic_mode(bar, min_interval):
+    scenario = replace(
+        load_scenario(), **{"trigger.mode": "periodic", "trigger.min_interval": min_interval}
+    )
     T = scenario.trigger.period
     ref = simulate.run(scenario, t_final=0.3)
     assert ref.complete, ref.reason

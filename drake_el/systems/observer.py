@@ -34,8 +34,10 @@ class HighOrderDisturbanceObserver(LeafSystem):
     With ``period > 0`` the state z is discrete (zero-order hold), updated
     every ``period`` by forward Euler of eq. (5), as a periodic unrestricted
     update: Drake handles it before the discrete updates due at the same
-    instant (the controllers' trigger checks), which thus see its estimate;
-    with ``period == 0`` z is continuous. z starts at -K v(0) (all estimates zero): the default state
+    instant (the controllers' trigger checks), which thus see its estimate
+    (the diagram's ``CalcForcedUnrestrictedUpdate`` therefore steps every
+    observer too, besides re-sampling every controller); with
+    ``period == 0`` z is continuous. z starts at -K v(0) (all estimates zero): the default state
     uses ``initial_velocity`` and an initialization event sets it from the
     ``state`` input.
 
