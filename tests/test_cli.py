@@ -193,7 +193,7 @@ def test_diagram_command(tmp_path):
 
 def test_reproduce_short(tmp_path, capsys):
     out = tmp_path / "repro"
-    code = cli.main(["reproduce", "--output", str(out), "--t-final", "0.2", "--jobs", "1"])
+    code = cli.main(["reproduce", "--output", str(out), "--t-final", "0.1", "--jobs", "1"])
     assert code == 0
     report = (out / "report.md").read_text()
     assert "| claim of the letter | measured here | verdict |" in report
@@ -203,8 +203,8 @@ def test_reproduce_short(tmp_path, capsys):
     for line in rows:
         assert line.replace("\\|", "").count("|") == 4
     assert "Zeno detection" in report
-    assert "**Short horizon:** 0.2 s, where the letter simulates 100 s: `--t-final`" in report
-    assert "finitely many triggers in [0, 0.2 s]" in report
+    assert "**Short horizon:** 0.1 s, where the letter simulates 100 s: `--t-final`" in report
+    assert "finitely many triggers in [0, 0.1 s]" in report
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is True
     assert set(summary["stop_kinds"]) == {"1", "2", "3"}

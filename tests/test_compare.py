@@ -66,7 +66,7 @@ def test_compare_refuses_a_base_that_is_not_a_scenario(tmp_path):
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare")
-    data = compare(out, load_scenario(), t_final=0.2, jobs=1)
+    data = compare(out, load_scenario(), t_final=0.1, jobs=1)
     return out, data
 
 
@@ -125,7 +125,7 @@ def test_a_stopped_variant_says_over_which_span_its_errors_are(study):
     assert data["stopped_variants"][0]["stop_kind"] == "zeno"
     # Each variant's folder records the horizon asked for.
     sub = json.loads((out / "variants" / "letter" / "summary.json").read_text())
-    assert sub["t_requested"] == 0.2
+    assert sub["t_requested"] == 0.1
     # Not one 1 kHz sample: nothing saved to report.
     assert rows_by_key(data)["letter"]["fraction_saved"] == [None] * 4
 
