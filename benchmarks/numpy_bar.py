@@ -135,6 +135,10 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
         m11, m12, m22, b1, b2 = mass_and_bias(act, q, v)
         return solve2(m11, m12, m22, force[..., 0] - b1, force[..., 1] - b2)
 
+    def estimate(z, v):
+        """tau-hat = z_1 + K_1 v, eq. (5), first line."""
+        return z[:, 0] + v @ K1T
+
     def current_terms(t, q, v, z):
         """Eq. (9)'s terms now, (N, 5, n): [M v, M s, M sw(s), -bias, M tau-hat],
         with s, tau-hat, and the nominal M11, M12, M22, bias components."""
@@ -142,7 +146,7 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
         s = H @ v - b * (l_amp * l_w * np.cos(arg))  # eqs. (7)-(8)
         s += kappa * (H @ q - b * (l_amp * np.sin(arg) + l_off))
         sw = np.clip(s / phi, -1.0, 1.0) if sat else np.sign(s)
-        tau_hat = z[:, 0] + v @ K1T  # eq. (5), first line
+        tau_hat = estimate(z, v)
         m11, m12, m22, b1, b2 = mass_and_bias(nom, q, v)
         X = np.stack((v, s, sw, tau_hat, tau_hat), axis=1)
         out = np.empty((N, 5, n))
@@ -175,7 +179,7 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
         z = z + T * zdot
         # The check sees the estimate this update gives (drake_el's observer
         # update comes first at an instant): only M tau-hat changes in cur.
-        th = z[:, 0] + v @ K1T
+        th = estimate(z, v)
         cur[:, 4, 0] = m11 * th[:, 0] + m12 * th[:, 1]
         cur[:, 4, 1] = m12 * th[:, 0] + m22 * th[:, 1]
         # Trigger, eq. (10), with the blackout of trigger.min_interval.

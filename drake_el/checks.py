@@ -809,24 +809,19 @@ def theorem1_gain_set(gains: Sequence[np.ndarray]) -> dict:
 def theorem1_report(scenario: Scenario) -> dict:
     """Theorem 1 per distinct gain set (all followers share
     ``scenario.observer``'s gains, so there is one set)."""
+    gains, period = observer_gains(scenario), scenario.observer.period
+    gain_set = theorem1_gain_set(gains)
+    # Ours: the zero-order-hold HODO steps eq. (5) by forward Euler; its
+    # error map I + T A_i must be stable too (validate refuses >= 1).
+    zoh = period > 0 and gain_set["hurwitz"]
     sets = [
         dict(
-            theorem1_gain_set(observer_gains(scenario)),
+            gain_set,
             followers=list(range(1, scenario.num_followers + 1)),
+            zoh_period=period if period > 0 else None,
+            zoh_spectral_radius=laws.observer_step_spectral_radius(gains, period) if zoh else None,
         )
     ]
-    period = scenario.observer.period
-    for s in sets:
-        # Ours: the zero-order-hold HODO steps eq. (5) by forward Euler; its
-        # error map I + T A_i must be stable too (validate refuses >= 1).
-        s["zoh_period"] = period if period > 0 else None
-        s["zoh_spectral_radius"] = (
-            laws.observer_step_spectral_radius(
-                [np.atleast_2d(np.asarray(K, float)) for K in s["gains"]], period
-            )
-            if period > 0 and s["hurwitz"]
-            else None
-        )
     return {
         "gain_sets": sets,
         "hurwitz": all(s["hurwitz"] for s in sets),

@@ -272,10 +272,9 @@ def _note_slow_checks(scenario) -> None:
     links), so that the wait is explained."""
     n = scenario.num_joints
     if n >= 4:
-        distinct = {
-            (tuple(f.nominal.masses), tuple(f.nominal.lengths), f.nominal.gravity)
-            for f in scenario.followers
-        }
+        from drake_el.arms import params_key
+
+        distinct = {params_key(f.nominal) for f in scenario.followers}
         seconds = {4: 3, 5: 7, 6: 15, 7: 25}[n]  # measured on 2 cores, 2026-12-14
         print(
             f"drake-el: Property 2 by search for {len(distinct)} distinct {n}-link nominal "

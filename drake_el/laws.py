@@ -237,7 +237,7 @@ def checked_observer_gains(gains: Sequence, n: int, period: float = 0.0) -> list
             + ", ".join(f"{z.real:.4g}{z.imag:+.4g}j" for z in eig)
         )
     if period > 0:
-        rho = observer_step_spectral_radius(out, period)
+        rho = _step_spectral_radius(A, period)
         if rho >= 1.0:
             raise ValueError(
                 f"gains: the zero-order-hold HODO (forward Euler of eq. (5) every {period:g} s) "
@@ -250,7 +250,10 @@ def checked_observer_gains(gains: Sequence, n: int, period: float = 0.0) -> list
 def observer_step_spectral_radius(gains: Sequence[np.ndarray], period: float) -> float:
     """Spectral radius of I + period A_i: the estimate error's map over one
     forward-Euler step of the zero-order-hold HODO (< 1: stable)."""
-    A = observer_error_matrix(gains)
+    return _step_spectral_radius(observer_error_matrix(gains), period)
+
+
+def _step_spectral_radius(A: np.ndarray, period: float) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(np.eye(A.shape[0]) + period * A))))
 
 

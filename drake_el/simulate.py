@@ -143,6 +143,16 @@ def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
             )
 
 
+def _divergence_or(built: BuiltDiagram, context, bound: float, note: str):
+    """(reason, "divergence") if a state is past the bound after another
+    stop (``note`` says which), else (None, None)."""
+    try:
+        _check_divergence(built, context, bound)
+    except DivergenceError as d:
+        return f"{d} ({note})", "divergence"
+    return None, None
+
+
 def _first_logged_divergence(data: dict, bound: float, chunk: float) -> str:
     """Where the log first shows a state past the bound (the run checks it
     at the end of each chunk, so the stop itself is up to a chunk late)."""
@@ -280,24 +290,20 @@ def run(
     except StallError as e:
         # Steps shrink as a state blows up, too: a state past the bound is
         # a divergence, whatever the step size says.
-        try:
-            _check_divergence(built, context, bound)
-        except DivergenceError as d:
-            complete, reason, kind = False, f"{d} (the steps had stalled)", "divergence"
-        else:
-            complete, reason, kind = False, str(e), "stalled"
+        complete = False
+        reason, kind = _divergence_or(built, context, bound, "the steps had stalled")
+        if kind is None:
+            reason, kind = str(e), "stalled"
     except KeyboardInterrupt:
         complete, reason, kind = False, "interrupted by the user (Ctrl-C)", "interrupted"
     except RunStopped as e:
         complete, reason, kind = False, str(e), "error"
     except RuntimeError as e:
         msg = " ".join(str(e).split())
-        try:
-            _check_divergence(built, context, bound)
-        except DivergenceError as d:
-            complete, reason, kind = False, f"{d} (integrator: {msg})", "divergence"
-        else:
-            complete, reason, kind = False, f"simulation error: {msg}", "error"
+        complete = False
+        reason, kind = _divergence_or(built, context, bound, f"integrator: {msg}")
+        if kind is None:
+            reason, kind = f"simulation error: {msg}", "error"
     wall = time.perf_counter() - wall0
 
     data = _collect(built, context)
