@@ -10,7 +10,8 @@ of its ``laws``/``arms`` modules (only the scenario, the observer gains and
 grid instant t_k = k T, the HODO takes one forward-Euler step of eq. (5) from
 the values at t_k before any update, then h_i of eq. (10) is checked with the
 new estimate (an event re-samples the terms of eq. (9), with that estimate,
-and u_i of eq. (11)), then the arms (eq. (1), actual parameters) are
+and u_i of eq. (11); at t = 0 the initial sample is taken again, with it,
+and is not an event), then the arms (eq. (1), actual parameters) are
 integrated over [t_k, t_k + T] by one RK4 step with u_i held. All N followers
 are advanced together (arrays of shape (N, n)).
 """
@@ -188,7 +189,13 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
         # Never at t_k itself (drake_el's rule): with blackout 0, k = 0 is
         # the initial sample's instant.
         fire = (h >= 0) & (k >= k_last + blackout) & (k > k_last)
-        if fire.any():
+        if k == 0:
+            # The initial sample again, with the estimate of the update just
+            # made (drake_el's check at the initial sample's instant): not an
+            # event.
+            held = cur.copy()
+            u = np.einsum("j,fjn->fn", u_gain, held)  # eq. (11)
+        elif fire.any():
             held[fire] = cur[fire]
             u[fire] = np.einsum("j,fjn->fn", u_gain, cur[fire])  # eq. (11)
             k_last[fire] = k

@@ -14,6 +14,7 @@ from drake_el.simulate import run
 from drake_el.systems.sources import disturbance_value
 
 LETTER = load_scenario()
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 def test_subsystems_and_ports_are_named_after_their_agent():
@@ -253,8 +254,11 @@ def test_a_trigger_law_given_to_run_drives_every_controller():
 
     silent = run(s, t_final=0.05, trigger_law=lambda *args: -1.0)
     assert silent.complete and all(len(e) == 0 for e in silent.events)
-    # u_i stays at its sample at t = 0
-    np.testing.assert_array_equal(silent.u[-1], silent.u[0])
+    # u_i stays at its initial sample, taken at t = 0 after the observer's
+    # update due then; the log at t = 0, like every log, shows the values
+    # from before the updates due at its instant.
+    np.testing.assert_array_equal(silent.u[-1], silent.u[1])
+    assert np.abs(silent.u[1] - silent.u[0]).max() > 0
 
     broken = run(s, t_final=0.05, trigger_law=lambda *args: float("nan"))
     assert not broken.complete and broken.stop_kind == "error"
@@ -291,21 +295,25 @@ def test_stall_causes_name_what_this_scenario_makes_possible(changes, fragment, 
     assert fragment in text and absent not in text
 
 
-def test_no_follower_waits_with_h_non_negative_outside_its_blackout():
+@pytest.mark.parametrize("example", ["letter.yaml", "saturation.yaml"])
+def test_no_follower_waits_with_h_non_negative_outside_its_blackout(example):
     """Witness mode with the 1 ms observer: an observer update that makes
     h_i >= 0 is taken at its instant (the observer's update is handled
     before the checks). When both were discrete updates the check read the
     estimate from before the update, and h_i stayed >= 0 until the next
-    check, 1 ms later, in about half of the instants. (t = 0 is excepted,
-    see README "Where events are detected": the blackout covers it here.)"""
+    check, 1 ms later, in about half of the instants. Just after t = 0 too:
+    the observer's first step comes at 1 ms, so h_i starts below 0. (With
+    a step at t = 0, after the initial sample, followers 1 and 3 of
+    saturation.yaml, min_interval 0, sat at h_i >= 0 until 1 ms.)"""
     from drake_el.simulate import make_simulator
 
-    built = build_diagram(LETTER)
+    scenario = load_scenario(EXAMPLES / example)
+    built = build_diagram(scenario)
     sim = make_simulator(built)
     sim.Initialize()
     ctx = sim.get_context()
     waiting = np.zeros(4, dtype=int)
-    for k in range(1, 41):
+    for k in range(0, 41):
         sim.AdvanceTo(k * 1e-3 + 1e-9)
         for i, part in enumerate(built.followers):
             c = part.controller.GetMyContextFromRoot(ctx)

@@ -267,7 +267,9 @@ def test_a_diverging_run_with_a_plant_based_model_stops_as_divergence():
     s = replace(s, **{"simulation.integrator": "runge_kutta2", "controller.k1": 5000.0})
     r = run(s, t_final=0.1)
     assert r.stop_kind == "divergence" and not r.complete
-    assert "non-finite state" in r.reason and "follower1 state [nan" in r.reason
+    # Where the state is when the run stops (nan, or huge numbers just
+    # before) depends on the trajectory; the follower and the cause do not.
+    assert "non-finite state" in r.reason and "divergence: follower1 state [" in r.reason
     assert r.t_reached < 0.1 and len(r.t) >= 1
 
 

@@ -492,9 +492,10 @@ def test_a_trigger_law_cannot_change_the_sample():
 
 
 def test_no_event_at_the_instant_of_the_last_sample():
-    """A law already >= 0 right after a sample (eq. (10) never is) does not
-    re-sample at that same instant: with min_interval 0 the first check
-    event comes one period after the initial sample, not at t = 0."""
+    """A law already >= 0 right after a sample (eq. (10) never is) counts
+    no event at that same instant (the check there takes the initial sample
+    again, see the next test): with min_interval 0 the first check event
+    comes one period after the initial sample, not at t = 0."""
     ctl = EventTriggeredSlidingModeController(
         MODEL,
         ControllerConfig(),
@@ -511,6 +512,35 @@ def test_no_event_at_the_instant_of_the_last_sample():
     ctx.SetTime(0.001)
     updated = ctl.EvalUniquePeriodicDiscreteUpdate(ctx)
     np.testing.assert_allclose(updated.get_vector(trigger).value(), [0.001, 1.0, 0.001])
+
+
+@pytest.mark.parametrize("mode", ["witness", "periodic"])
+@pytest.mark.parametrize("min_interval", [0.0, 0.001])
+def test_the_check_at_the_initial_sample_takes_it_again(mode, min_interval):
+    """At the initial sample's instant (no event yet) the check samples
+    again, with the inputs of now (in a diagram: the estimate of the
+    observer's update due at that instant), and counts no event; once an
+    event has been counted, the check at t_k does nothing (as above)."""
+    ctl, ctx = make_controller(mode=mode, min_interval=min_interval)
+    local, tau_hat = (0.2, -0.1, 0.3, 0.4), (0.05, -0.02)
+    fix_controller_inputs(ctl, ctx, X, local, (0.0, 0.0))
+    ctl.ExecuteInitializationEvents(ctx)
+    held_group, u_group = ctl.discrete_state_index("held"), ctl.discrete_state_index("u")
+    first = ctx.get_discrete_state(held_group).value().copy()
+    np.testing.assert_allclose(first, expected_terms(X, local, (0.0, 0.0))[0])
+    ctl.get_disturbance_estimate_input_port().FixValue(ctx, np.asarray(tau_hat))
+    updated = ctl.EvalUniquePeriodicDiscreteUpdate(ctx)
+    again = expected_terms(X, local, tau_hat)[0]
+    np.testing.assert_allclose(updated.get_vector(held_group).value(), again, rtol=1e-14)
+    np.testing.assert_allclose(
+        updated.get_vector(u_group).value(), ctl._control_gain @ again, rtol=1e-14
+    )
+    trigger = ctl.discrete_state_index("trigger")
+    np.testing.assert_array_equal(updated.get_vector(trigger).value(), [0.0, 0.0, 0.0])
+    # One event already counted at t_k = 0: no re-sample at t_k.
+    ctx.SetDiscreteState(trigger, [0.0, 1.0, 0.0])
+    updated = ctl.EvalUniquePeriodicDiscreteUpdate(ctx)
+    np.testing.assert_array_equal(updated.get_vector(held_group).value(), first)
 
 
 def test_custom_trigger_law_is_given_eq9_terms_and_parameters():

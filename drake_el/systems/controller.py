@@ -150,6 +150,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
                      taken by a periodic check every ``trigger.period``;
       ``periodic``   h_i is checked every ``trigger.period`` only;
       ``continuous`` nothing is held: u_i uses the current values.
+    The initial sample (at initialization, t_0) is taken again by the check
+    at t_0 when t_0 is on the check grid (t = 0 is), after the observers'
+    updates due then, so that it holds the estimate those updates give, as
+    an event would; that is not an event.
     No event comes sooner than ``trigger.min_interval`` after the last one:
     the blackout lasts until the first check time at or after
     t_k + min_interval (see :meth:`blackout_end`).
@@ -238,7 +242,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
             self._control_output = self.DeclareStateOutputPort("control", self._u_index)
             # A discrete update: Drake runs it after the unrestricted ones,
             # among them the observer's initialization (tau-hat(0) = 0), so
-            # the initial sample holds the estimate that initialization sets.
+            # the initial sample holds the estimate that initialization sets
+            # (until the check at t_0 takes it again, see _on_check).
             self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self._trigger_output = self.DeclareStateOutputPort("trigger", self._trigger_index)
         # [terms of eq. (9) now; s_i now]: an output port, so that Drake caches
@@ -439,6 +444,14 @@ class EventTriggeredSlidingModeController(LeafSystem):
         t = context.get_time()
         old = context.get_discrete_state()
         info = old.get_value(self._trigger_index).tolist()
+        if t == info[0] and info[1] == 0:
+            # The instant of the initial sample (t = 0 is on the grid): the
+            # observer's update due now came after that sample, as the
+            # initialization events come before the timed ones. Take the
+            # initial sample again, with the estimate that update gives, as
+            # an event would: not an event (t_0 stays this instant).
+            self._sample(context, discrete_state, False, old=old)
+            return EventStatus.Succeeded()
         # Never at t_k itself: a re-sample there would repeat the sample
         # (eq. (10) is negative there; a user's law need not be).
         if t > info[0] and not self._in_blackout(t, info[0]):
