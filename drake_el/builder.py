@@ -114,6 +114,11 @@ def build_diagram(
     trigger_gain = lemma.norm_WH / k_m_lower
     gains = observer_gains(scenario)
     log_period = scenario.simulation.log_period
+    # The observers' zero-order holds (unrestricted updates, offset 0) fall
+    # on every check time when the periods are equal (bit-identical times,
+    # tests/test_diagram.py): the controllers may then leave a silent
+    # witness out (EventTriggeredSlidingModeController.DoGetWitnessFunctions).
+    zoh_at_every_check = 0 < scenario.observer.period == scenario.trigger.period
 
     builder = DiagramBuilder()
     leader = builder.AddSystem(LeaderTrajectory(scenario.leader, name="leader"))
@@ -159,6 +164,7 @@ def build_diagram(
                 trigger_gain,
                 label=name,
                 trigger_law=trigger_law,
+                unrestricted_update_at_every_check=zoh_at_every_check,
             ),
         )
         disturbance = builder.AddSystem(

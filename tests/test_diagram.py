@@ -323,6 +323,48 @@ def test_no_follower_waits_with_h_non_negative_outside_its_blackout(example):
     np.testing.assert_array_equal(waiting, 0)
 
 
+@pytest.mark.parametrize(
+    "changes, promised",
+    [
+        ({}, True),  # the letter: 1 ms observer and checks
+        ({"trigger.period": 0.002}, False),  # checks on every other update
+        ({"observer.period": 0.0}, False),  # no zero-order hold
+    ],
+)
+def test_leaving_silent_witnesses_out_changes_no_event(monkeypatch, changes, promised):
+    """The builder promises an unrestricted update at every check only
+    where the observers' zero-order holds fall on every check time; with
+    the promise the controllers leave a silent witness out. The same run
+    without the promise (every witness declared, its guard silent) has the
+    same events and trajectories, bit for bit, over a transient full of
+    witness events."""
+    import drake_el.builder as builder_module
+
+    scenario = replace(LETTER, **changes)
+    built = build_diagram(scenario)
+    ctl = built.followers[0].controller
+    ctx = ctl.CreateDefaultContext()
+    ctx.SetTime(0.0005)  # inside the blackout after the initial sample
+    assert len(ctl.GetWitnessFunctions(ctx)) == (0 if promised else 1)
+    if not promised:
+        return
+    with_promise = run(scenario, t_final=0.3)
+
+    class NeverPromised(builder_module.EventTriggeredSlidingModeController):
+        def __init__(self, *args, **kwargs):
+            kwargs["unrestricted_update_at_every_check"] = False
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(builder_module, "EventTriggeredSlidingModeController", NeverPromised)
+    without = run(scenario, t_final=0.3)
+    assert with_promise.complete and without.complete
+    assert sum(len(e) for e in with_promise.events) > 50
+    for a, b in zip(with_promise.events, without.events):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(with_promise.q, without.q)
+    assert with_promise.stats["steps"] == without.stats["steps"]
+
+
 def test_the_initial_sample_holds_the_initialized_estimate():
     """tau-hat(0) = 0 whatever velocity the Context starts with: the
     controllers' initial samples (discrete updates) come after the

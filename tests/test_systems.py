@@ -659,6 +659,10 @@ def test_controller_refuses_bad_arguments():
         EventTriggeredSlidingModeController(
             MODEL, ControllerConfig(), TriggerConfig(mode="often"), 18.0
         )
+    with pytest.raises(ScenarioError, match="unrestricted_update_at_every_check: expected True"):
+        EventTriggeredSlidingModeController(
+            MODEL, ControllerConfig(), TriggerConfig(), 18.0, unrestricted_update_at_every_check=1
+        )
 
 
 def test_period_zero_gives_the_continuous_observer_class():
@@ -845,16 +849,47 @@ def test_user_functions_are_named_without_addresses(fun, name):
     assert callable_name(fun).endswith(name) and " at 0x" not in callable_name(fun)
 
 
-def test_the_witness_is_declared_active_even_while_silent():
+@pytest.mark.parametrize("promised", [False, True])
+def test_a_silent_witness_is_left_out_only_where_promised(promised):
     """Drake's Simulator re-reads the active witnesses only after an
     unrestricted update, and the periodic check that ends the blackout is a
     discrete update: a witness left out while silent would stay out after
-    the blackout (a witness event missed; tried, and caught by comparing
-    runs). So the list never depends on the blackout; the guard is silent."""
-    ctl, ctx = make_controller(min_interval=0.01)
+    the blackout unless an unrestricted update comes at that check (a
+    witness event missed; tried, and caught by comparing runs). By default
+    the list never depends on the blackout and the guard is silent; with
+    the promise of an unrestricted update at every check the silent witness
+    is left out."""
+    ctl = EventTriggeredSlidingModeController(
+        MODEL,
+        ControllerConfig(),
+        TriggerConfig(min_interval=0.01),
+        18.0,
+        unrestricted_update_at_every_check=promised,
+    )
+    ctx = ctl.CreateDefaultContext()
     fix_controller_inputs(ctl, ctx)
     trigger = ctl.discrete_state_index("trigger")
     ctx.SetDiscreteState(trigger, [0.0, 0.0, 0.0])
     ctx.SetTime(0.005)  # inside the blackout
     assert ctl._guard(ctx) < 0
+    assert len(ctl.GetWitnessFunctions(ctx)) == (0 if promised else 1)
+    ctx.SetTime(0.01)  # the blackout's end, before its check has run
+    assert len(ctl.GetWitnessFunctions(ctx)) == (0 if promised else 1)
+    ctx.SetDiscreteState(trigger, [0.0, 0.0, 0.01])  # after that check
+    assert ctl._guard(ctx) != -laws.decay_term(0.01, ctl.params) - 1e-12
     assert len(ctl.GetWitnessFunctions(ctx)) == 1
+
+
+@pytest.mark.parametrize("mode, min_interval", [("periodic", 0.01), ("witness", 0.0)])
+def test_the_promise_changes_nothing_without_a_blackout_witness(mode, min_interval):
+    ctl = EventTriggeredSlidingModeController(
+        MODEL,
+        ControllerConfig(),
+        TriggerConfig(mode=mode, min_interval=min_interval),
+        18.0,
+        unrestricted_update_at_every_check=True,
+    )
+    ctx = ctl.CreateDefaultContext()
+    fix_controller_inputs(ctl, ctx)
+    ctx.SetTime(0.005)
+    assert len(ctl.GetWitnessFunctions(ctx)) == (mode == "witness")

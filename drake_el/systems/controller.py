@@ -120,6 +120,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
     s_i]; ``trigger_function`` is h_i(t) of eq. (10). The last two are for
     logging and tests: the check and the witness compute h_i themselves.
     ``label`` (the follower's name) appears in error messages.
+    ``unrestricted_update_at_every_check``: True promises that the diagram
+    applies an unrestricted update at every check time (see
+    :meth:`DoGetWitnessFunctions`); it only saves work.
 
     ``trigger_law`` replaces eq. (10): any function with the signature of
     :func:`drake_el.laws.trigger_function`, ``h(held, current, s, t,
@@ -169,6 +172,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         trigger_gain: float,
         label: str = "controller",
         trigger_law: laws.TriggerLaw | None = None,
+        unrestricted_update_at_every_check: bool = False,
     ):
         super().__init__()
         # The scenario's own checks (one place), for a controller built by hand.
@@ -190,6 +194,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
             )
         if not isinstance(label, str):
             raise ScenarioError(f"label: expected a string, got {label!r}")
+        if not isinstance(unrestricted_update_at_every_check, bool):
+            raise ScenarioError(
+                "unrestricted_update_at_every_check: expected True or False, "
+                f"got {reprlib.repr(unrestricted_update_at_every_check)}"
+            )
         if trigger_law is not None and trigger.mode == "continuous":
             raise ScenarioError(
                 "trigger_law: trigger.mode is continuous (nothing is held, no event): "
@@ -206,6 +215,12 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._zeno_events = int(trigger.zeno_events)
         self._zeno_window = float(trigger.zeno_window)
         self._label = label
+        # See DoGetWitnessFunctions.
+        self._witness_left_out_while_silent = (
+            unrestricted_update_at_every_check
+            and self._mode == "witness"
+            and self._min_interval > 0
+        )
         self._zeno_possible = zeno_detection_possible(trigger)
         # Eq. (11) as one matrix applied to the held terms.
         self._control_gain = laws.control_gain_matrix(
@@ -464,6 +479,25 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return EventStatus.Succeeded()
 
     def DoGetWitnessFunctions(self, context):  # noqa: N802 (Drake's name)
+        """The witness h_i; none while it is silent (the blackout), if
+        ``unrestricted_update_at_every_check`` was promised.
+
+        Drake's Simulator asks for the active witnesses again only after an
+        unrestricted update is applied. The blackout ends at a periodic
+        check, a discrete update: without an unrestricted update at that
+        instant a witness left out would stay out (events missed), so by
+        default the witness is always declared and its guard is silent in
+        the blackout. In drake_el's diagram with the discrete HODO and
+        trigger.period = observer.period, the observers' zero-order holds
+        are unrestricted updates at every check time (handled before the
+        checks; Drake asks after both), and the builder makes the promise:
+        a silent witness is then not evaluated at all, at the ends of steps
+        and in every other follower's isolation search. Same events, same
+        steps (tests/test_diagram.py)."""
+        if self._witness_left_out_while_silent and self._witness_silent(
+            context.get_time(), context.get_discrete_state(self._trigger_index).value()
+        ):
+            return []
         return self._witnesses
 
     def _calc_continuous_control(self, context, output: BasicVector):
