@@ -112,9 +112,12 @@ class FloorController(Diagram):
         label="controller",
         replay=None,
         trigger_law=None,
+        unrestricted_update_at_every_check=False,
     ):
         super().__init__()
         assert trigger_law is None, "the floor has no trigger function"
+        # (No witness in the floor: the builder's promise has nothing to save.)
+        del unrestricted_update_at_every_check
         n = model.num_joints
         b = DiagramBuilder()
         inputs = b.AddNamedSystem("inputs", Multiplexer([2 * n, 2 * n, n]))
