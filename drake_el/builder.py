@@ -115,9 +115,12 @@ def build_diagram(
     gains = observer_gains(scenario)
     log_period = scenario.simulation.log_period
     # The observers' zero-order holds (unrestricted updates, offset 0) fall
-    # on every check time when the periods are equal (bit-identical times,
-    # tests/test_diagram.py): the controllers may then leave a silent
-    # witness out (EventTriggeredSlidingModeController.DoGetWitnessFunctions).
+    # on every check time when the periods are equal (Drake computes both
+    # grids as k * period: one update of each kind per instant, see
+    # tests/test_diagram.py::test_checks_and_observer_updates_share_their_instants):
+    # the controllers may then leave a silent witness out
+    # (EventTriggeredSlidingModeController.DoGetWitnessFunctions; a run
+    # compared with one without the promise in tests/test_diagram.py).
     zoh_at_every_check = 0 < scenario.observer.period == scenario.trigger.period
 
     builder = DiagramBuilder()

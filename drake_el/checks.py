@@ -86,10 +86,14 @@ def choices_text(
     else:
         out.append("the disturbances are the scenario's, not the letter's")
     if scenario.observer.period > 0:
+        held = (
+            ""
+            if scenario.trigger.mode == "continuous"
+            else "; its first step is at t = 0, and the initial sample holds its estimate"
+        )
         out.append(
-            f"the HODO is a {_g(scenario.observer.period)} s zero-order hold (forward Euler; "
-            "its first step is at t = 0, and the initial sample holds its estimate), "
-            "where the letter's is continuous"
+            f"the HODO is a {_g(scenario.observer.period)} s zero-order hold (forward Euler"
+            f"{held}), where the letter's is continuous"
         )
     out.append("tau-hat(0) = 0 (z(0) = -K_i1 v(0))")
     if scenario.controller.switching == "sign":

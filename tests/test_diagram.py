@@ -302,9 +302,10 @@ def test_no_follower_waits_with_h_non_negative_outside_its_blackout(example):
     before the checks). When both were discrete updates the check read the
     estimate from before the update, and h_i stayed >= 0 until the next
     check, 1 ms later, in about half of the instants. Just after t = 0 too:
-    the observer's first step comes at 1 ms, so h_i starts below 0. (With
-    a step at t = 0, after the initial sample, followers 1 and 3 of
-    saturation.yaml, min_interval 0, sat at h_i >= 0 until 1 ms.)"""
+    the initial sample is taken again after the observer's first step, at
+    t = 0, so h_i starts below 0. (Before, the sample held the estimate
+    from before that step, and followers 1 and 3 of saturation.yaml,
+    min_interval 0, sat at h_i >= 0 until 1 ms.)"""
     from drake_el.simulate import make_simulator
 
     scenario = load_scenario(EXAMPLES / example)

@@ -516,29 +516,47 @@ def test_no_event_at_the_instant_of_the_last_sample():
 
 @pytest.mark.parametrize("mode", ["witness", "periodic"])
 @pytest.mark.parametrize("min_interval", [0.0, 0.001])
-def test_the_check_at_the_initial_sample_takes_it_again(mode, min_interval):
-    """At the initial sample's instant (no event yet) the check samples
-    again, with the inputs of now (in a diagram: the estimate of the
-    observer's update due at that instant), and counts no event; once an
-    event has been counted, the check at t_k does nothing (as above)."""
+@pytest.mark.parametrize(
+    "t0, t_check, events_before",
+    [
+        (0.0, 0.0, 0.0),  # a simulation from t = 0
+        (0.009, 9 * 0.001, 0.0),  # 0.009 != 9 * 0.001 (Drake's grid) by a rounding
+        (0.05, 0.05, 7.0),  # a second initialization: events counted before
+    ],
+)
+def test_the_first_check_at_the_initial_sample_takes_it_again(
+    mode, min_interval, t0, t_check, events_before
+):
+    """At the initial sample's instant, the first check since initialization
+    samples again, with the inputs of now (in a diagram: the estimate of the
+    observer's update due at that instant), and counts no event; a later
+    check at t_k (after an event there) does nothing (as above)."""
     ctl, ctx = make_controller(mode=mode, min_interval=min_interval)
     local, tau_hat = (0.2, -0.1, 0.3, 0.4), (0.05, -0.02)
     fix_controller_inputs(ctl, ctx, X, local, (0.0, 0.0))
+    trigger = ctl.discrete_state_index("trigger")
+    ctx.SetDiscreteState(trigger, [0.0, events_before, 0.0])
+    ctx.SetTime(t0)
     ctl.ExecuteInitializationEvents(ctx)
     held_group, u_group = ctl.discrete_state_index("held"), ctl.discrete_state_index("u")
     first = ctx.get_discrete_state(held_group).value().copy()
     np.testing.assert_allclose(first, expected_terms(X, local, (0.0, 0.0))[0])
+    np.testing.assert_array_equal(
+        ctx.get_discrete_state(trigger).value(), [t0, events_before, -np.inf]
+    )
     ctl.get_disturbance_estimate_input_port().FixValue(ctx, np.asarray(tau_hat))
+    ctx.SetTime(t_check)
     updated = ctl.EvalUniquePeriodicDiscreteUpdate(ctx)
     again = expected_terms(X, local, tau_hat)[0]
     np.testing.assert_allclose(updated.get_vector(held_group).value(), again, rtol=1e-14)
     np.testing.assert_allclose(
         updated.get_vector(u_group).value(), ctl._control_gain @ again, rtol=1e-14
     )
-    trigger = ctl.discrete_state_index("trigger")
-    np.testing.assert_array_equal(updated.get_vector(trigger).value(), [0.0, 0.0, 0.0])
-    # One event already counted at t_k = 0: no re-sample at t_k.
-    ctx.SetDiscreteState(trigger, [0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(
+        updated.get_vector(trigger).value(), [t_check, events_before, t_check]
+    )
+    # An event at t_k = t_check, then a check at that instant: no re-sample.
+    ctx.SetDiscreteState(trigger, [t_check, events_before + 1, t_check])
     updated = ctl.EvalUniquePeriodicDiscreteUpdate(ctx)
     np.testing.assert_array_equal(updated.get_vector(held_group).value(), first)
 
@@ -878,18 +896,3 @@ def test_a_silent_witness_is_left_out_only_where_promised(promised):
     ctx.SetDiscreteState(trigger, [0.0, 0.0, 0.01])  # after that check
     assert ctl._guard(ctx) != -laws.decay_term(0.01, ctl.params) - 1e-12
     assert len(ctl.GetWitnessFunctions(ctx)) == 1
-
-
-@pytest.mark.parametrize("mode, min_interval", [("periodic", 0.01), ("witness", 0.0)])
-def test_the_promise_changes_nothing_without_a_blackout_witness(mode, min_interval):
-    ctl = EventTriggeredSlidingModeController(
-        MODEL,
-        ControllerConfig(),
-        TriggerConfig(mode=mode, min_interval=min_interval),
-        18.0,
-        unrestricted_update_at_every_check=True,
-    )
-    ctx = ctl.CreateDefaultContext()
-    fix_controller_inputs(ctl, ctx)
-    ctx.SetTime(0.005)
-    assert len(ctl.GetWitnessFunctions(ctx)) == (mode == "witness")

@@ -140,7 +140,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
       ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
       ``u``      u_i(t_k) of eq. (11);
       ``trigger`` [t_k, events so far (the sample at t = 0 is not counted),
-                 time of the last periodic check];
+                 time of the last periodic check (-inf before the first
+                 one since initialization)];
       ``recent`` the last ``zeno_events`` event times (Zeno detection;
                  written only where it can fire, see
                  :func:`zeno_detection_possible`).
@@ -153,10 +154,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
                      taken by a periodic check every ``trigger.period``;
       ``periodic``   h_i is checked every ``trigger.period`` only;
       ``continuous`` nothing is held: u_i uses the current values.
-    The initial sample (at initialization, t_0) is taken again by the check
-    at t_0 when t_0 is on the check grid (t = 0 is), after the observers'
-    updates due then, so that it holds the estimate those updates give, as
-    an event would; that is not an event.
+    The initial sample (at initialization, t_0) is taken again by the first
+    check after it when that check comes at t_0 (t_0 on the check grid, as
+    t = 0 is), after the observers' updates due then, so that it holds the
+    estimate those updates give, as an event would; that is not an event.
     No event comes sooner than ``trigger.min_interval`` after the last one:
     the blackout lasts until the first check time at or after
     t_k + min_interval (see :meth:`blackout_end`).
@@ -216,11 +217,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._zeno_window = float(trigger.zeno_window)
         self._label = label
         # See DoGetWitnessFunctions.
-        self._witness_left_out_while_silent = (
-            unrestricted_update_at_every_check
-            and self._mode == "witness"
-            and self._min_interval > 0
-        )
+        # (No effect without a witness, or with min_interval 0: never silent.)
+        self._witness_left_out_while_silent = unrestricted_update_at_every_check
         self._zeno_possible = zeno_detection_possible(trigger)
         # Eq. (11) as one matrix applied to the held terms.
         self._control_gain = laws.control_gain_matrix(
@@ -419,6 +417,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
     # -- callbacks
     def _initialize(self, context, discrete_state):
         self._sample(context, discrete_state, count_event=False)
+        # No check since this sample yet (-inf): the first check, if it comes
+        # at this instant, takes the sample again (see _on_check).
+        info = discrete_state.get_value(self._trigger_index)
+        discrete_state.set_value(self._trigger_index, np.array((info[0], info[1], -np.inf)))
         return EventStatus.Succeeded()
 
     def _guard(self, context) -> float:
@@ -459,12 +461,13 @@ class EventTriggeredSlidingModeController(LeafSystem):
         t = context.get_time()
         old = context.get_discrete_state()
         info = old.get_value(self._trigger_index).tolist()
-        if t == info[0] and info[1] == 0:
-            # The instant of the initial sample (t = 0 is on the grid): the
-            # observer's update due now came after that sample, as the
-            # initialization events come before the timed ones. Take the
-            # initial sample again, with the estimate that update gives, as
-            # an event would: not an event (t_0 stays this instant).
+        if info[2] == -math.inf and t - info[0] <= 1e-9 * self._check_period:
+            # The first check since initialization, at the initial sample's
+            # instant (t = 0 is on the grid; a start time may differ from
+            # Drake's k * period by a rounding): the observer's update due now
+            # came after that sample, as the initialization events come
+            # before the timed ones. Take the initial sample again, with the
+            # estimate that update gives, as an event would: not an event.
             self._sample(context, discrete_state, False, old=old)
             return EventStatus.Succeeded()
         # Never at t_k itself: a re-sample there would repeat the sample
