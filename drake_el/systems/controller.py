@@ -116,7 +116,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
     Inputs: x_i = [q_i; v_i]; [x_i1r; x_i2r] of eq. (7); tau-hat_i.
     ``control`` is u_i; ``trigger`` is [t_k, number of events, time of the
-    last periodic check]; ``current_terms`` is [the terms of eq. (9) now;
+    last periodic check (-inf until the first check after initialization)];
+    ``current_terms`` is [the terms of eq. (9) now;
     s_i]; ``trigger_function`` is h_i(t) of eq. (10). The last two are for
     logging and tests: the check and the witness compute h_i themselves.
     ``label`` (the follower's name) appears in error messages.
