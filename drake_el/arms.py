@@ -425,6 +425,22 @@ def params_key(params: ArmParameters) -> tuple:
     )
 
 
+def per_distinct_nominal_arm(followers, compute: Callable) -> list:
+    """``compute(params, key)`` for each follower's nominal arm, called once
+    per distinct arm (:func:`params_key`; ``key`` names the first follower
+    with it, ``followers[i].nominal``). One result per follower, the same
+    object for equal arms. A user's arm_factory is never cached across
+    calls, so a build or a report computes each arm once this way."""
+    done = {}
+    results = []
+    for i, follower in enumerate(followers):
+        k = params_key(follower.nominal)
+        if k not in done:
+            done[k] = compute(follower.nominal, f"followers[{i}].nominal")
+        results.append(done[k])
+    return results
+
+
 def mass_bounds(
     params: ArmParameters, arm_factory: ArmFactory | None = None, key: str = "params"
 ) -> tuple[float, float]:

@@ -105,12 +105,10 @@ def build_diagram(
     n = scenario.num_joints
     graph = CommunicationGraph(scenario.graph.adjacency, scenario.graph.pinning)
     lemma = graph.lemma1()
-    distinct = {}  # the same arm once (a user's factory is not cached across calls)
-    for i, f in enumerate(scenario.followers):
-        k = arms.params_key(f.nominal)
-        if k not in distinct:
-            distinct[k] = arms.mass_bounds(f.nominal, arm_factory, f"followers[{i}].nominal")
-    k_m_lower = min(lo for lo, _ in distinct.values())
+    bounds = arms.per_distinct_nominal_arm(
+        scenario.followers, lambda params, key: arms.mass_bounds(params, arm_factory, key)
+    )
+    k_m_lower = min(lo for lo, _ in bounds)
     trigger_gain = lemma.norm_WH / k_m_lower
     gains = observer_gains(scenario)
     log_period = scenario.simulation.log_period

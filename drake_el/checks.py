@@ -588,12 +588,10 @@ def property2_report(
     """Property 2 for every follower's nominal model, the overall constants
     (k_m-lower = min over followers, as used by eq. (10)) and the trigger
     gain ||WH|| / k_m-lower of eq. (10)."""
-    rows, distinct = [], {}  # the same arm once (a user's factory is not cached across calls)
-    for i, fol in enumerate(scenario.followers):
-        k = arms.params_key(fol.nominal)
-        if k not in distinct:
-            distinct[k] = property2_follower(fol.nominal, arm_factory, f"followers[{i}].nominal")
-        rows.append({"follower": i + 1, **copy.deepcopy(distinct[k])})
+    per_follower = arms.per_distinct_nominal_arm(
+        scenario.followers, lambda params, key: property2_follower(params, arm_factory, key)
+    )
+    rows = [{"follower": i + 1, **copy.deepcopy(r)} for i, r in enumerate(per_follower)]
     km = min(r["k_m_lower"] for r in rows)
     return plain(
         {

@@ -119,14 +119,18 @@ def decay_term(t: float, p: TriggerParameters) -> float:
     return p.a * math.exp(-p.c * t)
 
 
+# Rounding slack, in periods, for times meant to lie on a grid k * period.
+GRID_SLACK = 1e-9
+
+
 def blackout_end(t_last: float, min_interval: float, period: float) -> float:
     """The first check time (a multiple of ``period``) at or after
     t_k + ``min_interval``: with time regularization no event comes before
-    it. ``t_last`` itself when ``min_interval`` <= 0. The 1e-9 periods of
+    it. ``t_last`` itself when ``min_interval`` <= 0. The GRID_SLACK periods of
     slack keep a sum that rounds just above a grid point on that point."""
     if min_interval <= 0:
         return t_last
-    return period * math.ceil((t_last + min_interval) / period - 1e-9)
+    return period * math.ceil((t_last + min_interval) / period - GRID_SLACK)
 
 
 def observer_estimates(z: np.ndarray, v: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:

@@ -373,9 +373,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return laws.blackout_end(t_last, self._min_interval, self._check_period)
 
     def _blackout_cutoff(self, t_last: float) -> float:
-        """blackout_end(t_last), less a tolerance of 1e-9 periods for the
+        """blackout_end(t_last), less a tolerance of laws.GRID_SLACK periods for the
         rounding of check times."""
-        return self.blackout_end(t_last) - 1e-9 * self._check_period
+        return self.blackout_end(t_last) - laws.GRID_SLACK * self._check_period
 
     def _in_blackout(self, t: float, t_last: float) -> bool:
         """For the periodic check: t < blackout_end(t_last)."""
@@ -395,10 +395,14 @@ class EventTriggeredSlidingModeController(LeafSystem):
         t_end = self._blackout_cutoff(t_last)
         return t < t_end or t_check < t_end
 
-    def _sample(self, context, discrete, count_event: bool, current=None, old=None) -> None:
+    def _sample(
+        self, context, discrete, count_event: bool, current=None, old=None, t_check=None
+    ) -> None:
         """Re-samples eq. (9)'s terms and u_i (eq. (11)) into ``discrete``
         (the DiscreteValues being updated). ``current`` (the terms now) and
-        ``old`` (the context's DiscreteValues) if the caller has them."""
+        ``old`` (the context's DiscreteValues) if the caller has them;
+        ``t_check``, the time of the last periodic check to record (default:
+        now)."""
         t = context.get_time()
         if current is None:
             current, _ = self._current(context)
@@ -407,7 +411,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
         discrete.set_value(self._held_index, current)
         discrete.set_value(self._u_index, self._control_gain @ current)
         count = old.get_value(self._trigger_index)[1] + (1.0 if count_event else 0.0)
-        discrete.set_value(self._trigger_index, np.array((t, count, t)))
+        discrete.set_value(
+            self._trigger_index, np.array((t, count, t if t_check is None else t_check))
+        )
         if count_event and self._zeno_possible:
             recent = old.get_value(self._recent_index)
             discrete.set_value(self._recent_index, np.append(recent[1:], t))
@@ -417,11 +423,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
     # -- callbacks
     def _initialize(self, context, discrete_state):
-        self._sample(context, discrete_state, count_event=False)
         # No check since this sample yet (-inf): the first check, if it comes
         # at this instant, takes the sample again (see _on_check).
-        info = discrete_state.get_value(self._trigger_index)
-        discrete_state.set_value(self._trigger_index, np.array((info[0], info[1], -np.inf)))
+        self._sample(context, discrete_state, count_event=False, t_check=-np.inf)
         return EventStatus.Succeeded()
 
     def _guard(self, context) -> float:
@@ -462,7 +466,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         t = context.get_time()
         old = context.get_discrete_state()
         info = old.get_value(self._trigger_index).tolist()
-        if info[2] == -math.inf and t - info[0] <= 1e-9 * self._check_period:
+        if info[2] == -math.inf and t - info[0] <= laws.GRID_SLACK * self._check_period:
             # The first check since initialization, at the initial sample's
             # instant (t = 0 is on the grid; a start time may differ from
             # Drake's k * period by a rounding): the observer's update due now
