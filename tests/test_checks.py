@@ -476,8 +476,10 @@ def test_add_run_measurements(letter_report):
     assert bad["theorem3"]["measured"]["zeno_free_in_run"] is False
     assert "follower(s) 1" in bad["theorem3"]["measured"]["verdict"]
     assert bad["theorem3"]["measured"]["at_regularization_floor"] == []
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="2 minimum intervals but 3 event counts"):
         checks.add_run_measurements(letter_report, [0.1, 0.1], [1, 2, 3], 1.0)
+    with pytest.raises(ValueError, match="expected 4 followers, got 3"):
+        checks.add_run_measurements(letter_report, [0.1, 0.1, 0.1], [1, 2, 3], 1.0)
     text = checks.format_report(rep)
     assert "Measured over 100 s" in text
     json.dumps(rep, allow_nan=False)

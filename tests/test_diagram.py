@@ -1,5 +1,6 @@
 """The whole diagram: names, wiring, short runs, Zeno detection."""
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -38,7 +39,16 @@ def test_builds_for_any_number_of_followers(n_followers):
     from drake_el.graph import directed_ring
 
     A, b = directed_ring(n_followers, pinned=(1,))
-    fol = [LETTER.followers[k % 4] for k in range(n_followers)]
+    # A different state for each follower: with equal states the graph terms
+    # vanish and a follower wired to another's state would go unseen.
+    fol = [
+        dataclasses.replace(
+            LETTER.followers[k % 4],
+            q0=[-1.1 + 0.1 * k, 1.1 - 0.05 * k],
+            v0=[-0.8 + 0.07 * k, 0.8 + 0.03 * k],
+        )
+        for k in range(n_followers)
+    ]
     s = replace(
         LETTER,
         **{"graph.adjacency": A.tolist(), "graph.pinning": b.tolist(), "followers": fol},
@@ -140,6 +150,7 @@ def test_other_modes_run(mode):
     else:
         for i in range(4):
             ev = r.events[i]
+            assert len(ev) > 0
             np.testing.assert_allclose(ev / 0.001, np.round(ev / 0.001), atol=1e-6)
 
 

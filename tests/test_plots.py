@@ -123,8 +123,10 @@ def test_observer_figure_single_order_and_other_follower(scenario):
     texts = legend_texts(fig)
     assert sum("-order DO" in s and "RMS" in s for s in texts) == 1
     assert r"\tau_{32}" in fig.axes[1].get_title()
-    with pytest.raises(IndexError):
-        plots.observer_figure({3: make_result(scenario)}, follower=7)
+    # -1 would be the last follower to numpy: refused as 7 is, by our message
+    for follower in (7, -1):
+        with pytest.raises(IndexError, match=rf"follower = {follower} is out of range \(0\.\.3\)"):
+            plots.observer_figure({3: make_result(scenario)}, follower=follower)
 
 
 @pytest.mark.parametrize(

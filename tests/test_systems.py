@@ -785,7 +785,10 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "initial_velocity",
         ),
         (lambda: HighOrderDisturbanceObserver(MODEL, GAINS, "0.001"), "period"),
-        (lambda: HighOrderDisturbanceObserver(MODEL, GAINS, 1e-300), "period"),
+        (
+            lambda: HighOrderDisturbanceObserver(MODEL, GAINS, 1e-300),
+            "period: 1e-300 is neither 0 nor >= 1e-05",
+        ),
         (lambda: LeaderTrajectory(LeaderConfig(amplitude=[1.0, 1.0, 1.0])), "leader.frequency"),
         (lambda: LeaderTrajectory(LeaderConfig(amplitude=[])), "leader.amplitude"),
         (
