@@ -165,8 +165,16 @@ def test_trailing_rms_refuses_mismatched_sizes():
 
 
 def test_tracking_figure(scenario):
-    fig = plots.tracking_figure(make_result(scenario))
+    r = make_result(scenario)
+    fig = plots.tracking_figure(r)
     assert len(fig.axes) == 4
+    # the curves are the errors: follower i's joint j less the leader's
+    panels = [(r.q, r.q_leader, j) for j in range(n)] + [(r.v, r.v_leader, j) for j in range(n)]
+    for ax, (x, x0, j) in zip(fig.axes, panels):
+        curves = [ln for ln in ax.get_lines() if len(ln.get_xdata()) > 2]
+        for i, line in enumerate(curves):
+            np.testing.assert_allclose(line.get_xdata(), r.t)
+            np.testing.assert_allclose(line.get_ydata(), x[:, i, j] - x0[:, j])
     labels = all_labels(fig)
     assert "[rad]" in labels and "[rad/s]" in labels and "time [s]" in labels
     texts = legend_texts(fig)

@@ -72,3 +72,43 @@ def test_the_zeno_probe_is_the_letters_trigger_as_written():
     base = replace(load_scenario(), **{"trigger.mode": "continuous"})
     probe = zeno_probe_scenario(base)
     assert probe.trigger.mode == "witness" and probe.trigger.min_interval == 0.0
+
+
+def _estimate_off_by(r, error: float):
+    """``r`` with every estimate off by ``error`` (its own tau otherwise)."""
+    return dataclasses.replace(r, tau_hat=r.tau - error)
+
+
+@pytest.mark.parametrize(
+    "errors, verdict",
+    [
+        ((0.3, 0.2, 0.1), "holds"),
+        # order 2 beats order 1, order 3 does not beat order 2
+        ((0.3, 0.1, 0.2), "partly: a higher order beats order 1"),
+        ((0.1, 0.2, 0.3), "does not hold"),
+        ((0.2, 0.2, 0.1), "partly: a higher order beats order 1"),  # not strictly smaller
+        ((0.1, 0.1, 0.1), "does not hold"),
+    ],
+)
+def test_the_fig3_verdict_follows_the_observer_errors(short_run, errors, verdict):
+    by_order = {m: _estimate_off_by(short_run, e) for m, e in zip((1, 2, 3), errors)}
+    _, rows = claims_report(by_order, short_run, None, "2026-12-15")
+    (row,) = [x for x in rows if x["claim"].startswith("Fig. 3")]
+    assert row["verdict"].startswith(verdict)
+    for m, e in zip((1, 2, 3), errors):
+        assert f"m={m}: {e:.3g}" in row["measured"]
+
+
+@pytest.mark.parametrize(
+    "count, verdict",
+    [(0, "holds"), (20, "holds"), (25, "barely"), (49, "barely")],  # of 50 samples
+)
+def test_the_saved_updates_verdict_needs_most_samples_saved(short_run, count, verdict):
+    """The short run covers 0.05 s, 50 samples at 1 kHz: more than half of
+    them saved is "holds"."""
+    events = [np.linspace(0.001, 0.05, count) for _ in range(4)]
+    r = dataclasses.replace(short_run, events=events)
+    _, rows = claims_report({1: r, 2: r, 3: r}, r, None, "2026-12-15")
+    (row,) = [x for x in rows if x["claim"].startswith("Event triggering")]
+    assert row["verdict"].split(":")[0] == verdict
+    assert row["measured"].endswith(", ".join([f"{1 - count / 50:.3g}"] * 4))
