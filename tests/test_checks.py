@@ -205,6 +205,35 @@ def test_two_link_mass_bounds_closed_form(letter_report):
     np.testing.assert_allclose(letter_report["property2"]["k_m_lower"], lo, rtol=1e-12)
 
 
+def test_followers_with_different_nominal_arms_each_get_their_own_bounds(letter):
+    """M-hat of uniform rods is linear in the masses: follower 2's nominal
+    arm (masses x 2) has twice the letter's bounds, follower 3's (x 0.5)
+    half. Eq. (10)'s gain uses the smallest k_m-lower, follower 3's, in the
+    report, the builder and every controller."""
+    import dataclasses
+
+    from drake_el.builder import build_diagram
+
+    lo, hi = (9 - math.sqrt(74)) / 6, (9 + math.sqrt(74)) / 6
+    scale = [1.0, 2.0, 0.5, 1.0]
+    followers = [
+        dataclasses.replace(f, nominal=ArmParameters(masses=[k, k]))
+        for f, k in zip(letter.followers, scale)
+    ]
+    s = replace(letter, followers=followers)
+    p2 = checks.theory_report(s)["property2"]
+    for row, k in zip(p2["followers"], scale):
+        np.testing.assert_allclose(row["k_m_lower"], k * lo, rtol=1e-12)
+        np.testing.assert_allclose(row["k_m_upper"], k * hi, rtol=1e-12)
+    np.testing.assert_allclose((p2["k_m_lower"], p2["k_m_upper"]), (0.5 * lo, 2 * hi), rtol=1e-12)
+    built = build_diagram(s)
+    np.testing.assert_allclose(built.k_m_lower, 0.5 * lo, rtol=1e-12)
+    gain = built.norm_WH / (0.5 * lo)
+    np.testing.assert_allclose(p2["trigger_gain"], gain, rtol=1e-12)
+    for part in built.followers:
+        np.testing.assert_allclose(part.controller.params.gain, gain, rtol=1e-12)
+
+
 @pytest.mark.parametrize("masses, lengths", [([1.0, 1.0], [1.0, 1.0]), ([2.0, 0.5], [0.7, 1.3])])
 def test_two_link_mass_bounds_endpoints_vs_dense(masses, lengths):
     params = ArmParameters(masses=masses, lengths=lengths)
