@@ -118,8 +118,14 @@ def test_lemma1_by_hand(adjacency, pinning, H, T, W, R, lam_min_R, norm_WH, R_pd
     np.testing.assert_allclose(rep["norm_WH"], norm_WH, rtol=1e-10)
     assert rep["W_positive_definite"] is True
     assert rep["R_positive_definite"] is R_pd
-    if not R_pd:
-        assert rep["repaired_W"]["R_positive_definite"] is True
+    if not R_pd:  # chain-heavy-edge, by hand:
+        # xi = H^-T 1 = (2, 0.1), W' = diag(xi / t) = diag(2, 1/11),
+        # R' = [[4, -10/11], [-10/11, 20/11]].
+        fix = rep["repaired_W"]
+        np.testing.assert_allclose(fix["W_diagonal"], [2.0, 1 / 11], rtol=1e-12)
+        lam = (4 + 20 / 11 - math.sqrt((4 - 20 / 11) ** 2 + 4 * (10 / 11) ** 2)) / 2
+        np.testing.assert_allclose(fix["lambda_min_R"], lam, rtol=1e-12)
+        assert lam > 0 and fix["R_positive_definite"] is True
     json.dumps(rep, allow_nan=False)
 
 

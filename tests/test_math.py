@@ -145,13 +145,14 @@ def test_observer_error_matrix_and_rates():
     np.testing.assert_allclose(A[0:2, 2:4], np.eye(2))
     np.testing.assert_allclose(A[4:6, 4:6], 0)
     assert np.max(np.linalg.eigvals(A).real) < 0
-    # With a constant true disturbance tau and exact model, tau-hat error obeys (6).
+    # Eq. (5) at its initial state (every estimate 0): dz_j/dt = -K_j (f + g u).
     v = np.array([0.3, -0.1])
     z = laws.observer_initial_state(v, gains)
     np.testing.assert_allclose(laws.observer_estimates(z, v, gains), 0, atol=1e-14)
     accel = np.array([1.0, 2.0])
     rates = laws.observer_rates(z, v, accel, gains)
     np.testing.assert_allclose(rates[:2], -20 * accel)
+    np.testing.assert_allclose(rates[2:4], -100 * accel)
     np.testing.assert_allclose(rates[4:], -50 * accel)
 
 
