@@ -15,6 +15,7 @@ import dataclasses
 import functools
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -601,14 +602,27 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     return validate(scenario)
 
 
+# Integers that PyYAML (YAML 1.1) resolves and YAML 1.2 reads otherwise:
+# a leading 0 (octal), base 60 (1:30), binary (0b11), digit separators (1_000).
+_YAML11_ONLY_INT = re.compile(
+    r"^[-+]?(?:0b[0-1_]+|0[0-7_]+|[1-9][0-9_]*(?::[0-5]?[0-9])+"
+    r"|[0-9]+_[0-9_]*|0x[0-9a-fA-F]*_[0-9a-fA-F_]*)$"
+)
+
+
 @functools.cache
 def _yaml12_float_loader():
     """PyYAML's SafeLoader with YAML 1.2's float syntax: PyYAML (YAML 1.1)
     reads ``1e-7`` as a string, Drake's loader as a number; this walk must
-    agree with Drake's. Built once (a class)."""
+    agree with Drake's. It refuses what the two YAML versions read
+    differently (integers such as 010 or 1:30, floats with '_') and aliases.
+    Built once (a class)."""
     import re
 
     import yaml
+
+    class _NotAccepted(yaml.MarkedYAMLError):
+        """Valid YAML that drake_el refuses."""
 
     class Loader(yaml.SafeLoader):
         def construct_mapping(self, node, deep=False):
@@ -623,13 +637,38 @@ def _yaml12_float_loader():
                 seen.add(key)
             return super().construct_mapping(node, deep=deep)
 
+        def compose_node(self, parent, index):
+            # An alias repeats a node; nested aliases make a few hundred bytes
+            # expand to millions of values ("billion laughs"): refused.
+            if self.check_event(yaml.AliasEvent):
+                event = self.peek_event()
+                raise _NotAccepted(
+                    None,
+                    None,
+                    f"an alias (*{event.anchor}) is not accepted; write the values out",
+                    event.start_mark,
+                )
+            return super().compose_node(parent, index)
+
         def construct_yaml_int(self, node):
+            if _YAML11_ONLY_INT.match(node.value):
+                # PyYAML (and so Drake's loader) reads YAML 1.1's integers:
+                # 010 as 8, 1:30 as 90, 0b11 as 3, 1_000 as 1000; YAML 1.2
+                # reads 010 as 10 and the others as strings.
+                raise _NotAccepted(
+                    None,
+                    None,
+                    f"{node.value!r} is an integer that YAML 1.1 and 1.2 read differently "
+                    "(a leading 0, base 60, 0b or '_'); write it in plain decimal",
+                    node.start_mark,
+                )
             try:
                 return super().construct_yaml_int(node)
             except ValueError:  # beyond Python's int/str conversion limit
                 return _HugeYamlInt(sum(c.isdigit() for c in node.value))
 
     Loader.add_constructor("tag:yaml.org,2002:int", Loader.construct_yaml_int)
+    Loader.NotAccepted = _NotAccepted
     Loader.yaml_implicit_resolvers = {
         k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
         for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
@@ -637,9 +676,9 @@ def _yaml12_float_loader():
     Loader.add_implicit_resolver(
         "tag:yaml.org,2002:float",
         re.compile(
-            r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-            |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-            |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+            r"""^(?:[-+]?[0-9]+\.[0-9]*(?:[eE][-+]?[0-9]+)?
+            |[-+]?[0-9]+(?:[eE][-+]?[0-9]+)
+            |[-+]?\.[0-9]+(?:[eE][-+]?[0-9]+)?
             |[-+]?\.(?:inf|Inf|INF)
             |\.(?:nan|NaN|NAN))$""",
             re.X,
@@ -669,11 +708,17 @@ def _check_yaml_types(where: str, text: str):
 
     try:
         raw = yaml.load(text, Loader=_yaml12_float_loader())
+        if raw is None:
+            return None
+        _check_structure(Scenario, raw, "", from_yaml=True)
     except yaml.YAMLError as e:
+        if isinstance(e, _yaml12_float_loader().NotAccepted):
+            raise ScenarioError(f"{where}: {_yaml_problem(e)}") from None
         raise ScenarioError(f"{where}: not valid YAML: {_yaml_problem(e)}") from None
-    if raw is None:
-        return None
-    _check_structure(Scenario, raw, "", from_yaml=True)
+    except RecursionError:
+        raise ScenarioError(
+            f"{where}: not a scenario: its lists or mappings nest too deeply"
+        ) from None
     return raw
 
 

@@ -188,6 +188,53 @@ def test_number_lookalikes_are_refused(text):
         load_scenario(data=f"simulation: {{accuracy: {text}}}")
 
 
+@pytest.mark.parametrize("text", ["1_0.5", "1_000.0", "1:30.5"])
+def test_floats_yaml_1_2_does_not_read_as_numbers_are_refused(text):
+    with pytest.raises(ScenarioError, match="^t_final: expected a number, got "):
+        load_scenario(data=f"t_final: {text}")
+
+
+@pytest.mark.parametrize("text", ["010", "-07", "1:30", "0b11", "1_000", "0x1_0"])
+def test_integers_yaml_1_1_and_1_2_read_differently_are_refused(text):
+    """PyYAML, and so Drake's loader, reads 010 as 8 and 1:30 as 90 (YAML
+    1.1); YAML 1.2 reads 010 as 10 and 1:30 as a string."""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(data=f"t_final: {text}")
+    assert str(info.value) == (
+        f"<yaml>: line 1, column 10: {text!r} is an integer that YAML 1.1 and 1.2 read "
+        "differently (a leading 0, base 60, 0b or '_'); write it in plain decimal"
+    )
+
+
+@pytest.mark.parametrize("text, expected", [("10", 10.0), ("0x1A", 26.0), ("+12", 12.0)])
+def test_integers_both_yaml_versions_read_alike_load(text, expected):
+    assert load_scenario(data=f"t_final: {text}").t_final == expected
+
+
+def test_aliases_are_refused_before_they_expand():
+    """Nested aliases expand a few hundred bytes to millions of values (the
+    loader took 46 s and 373 MB on a 1.2 KB file)."""
+    k = 100
+    s = "[&s {amplitude: 1.0}" + ", *s" * (k - 1) + "]"
+    j = "[&j " + s + ", *j" * (k - 1) + "]"
+    text = "followers: [&f {disturbance: " + j + "}" + ", *f" * (k - 1) + "]\n"
+    with pytest.raises(
+        ScenarioError,
+        match=r"^<yaml>: line 1, column \d+: an alias \(\*s\) is not accepted; write the values out$",
+    ):
+        load_scenario(data=text)
+
+
+@pytest.mark.parametrize(
+    "text", ["t_final: " + "[" * 1000 + "]" * 1000, "a: " + "{a: " * 5000 + "1" + "}" * 5000]
+)
+def test_nesting_too_deep_for_python_is_refused(text):
+    with pytest.raises(
+        ScenarioError, match="^<yaml>: not a scenario: its lists or mappings nest too deeply$"
+    ):
+        load_scenario(data=text)
+
+
 def test_missing_file(tmp_path):
     with pytest.raises(ScenarioError, match="^/nonexistent/scenario.yaml: no such scenario file$"):
         load_scenario("/nonexistent/scenario.yaml")
