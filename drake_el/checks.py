@@ -121,6 +121,12 @@ def choices_text(
                 f"min_interval = {_g(scenario.trigger.min_interval)} s (time regularization), "
                 "which the letter does not have"
             )
+            if scenario.trigger.period > scenario.trigger.min_interval:
+                out.append(
+                    "the blackout after an event ends at the first check at or after "
+                    f"t_k + min_interval, up to trigger.period = {_g(scenario.trigger.period)} s "
+                    "later"
+                )
     return "Choices that are ours, not the letter's (see README): " + "; ".join(out) + "."
 
 

@@ -127,10 +127,14 @@ def blackout_end(t_last: float, min_interval: float, period: float) -> float:
     """The first check time (a multiple of ``period``) at or after
     t_k + ``min_interval``: with time regularization no event comes before
     it. ``t_last`` itself when ``min_interval`` <= 0. The GRID_SLACK periods of
-    slack keep a sum that rounds just above a grid point on that point."""
+    slack keep a sum that rounds just above a grid point on that point; below
+    one period the slack is relative (GRID_SLACK of the sum), so that a
+    period far longer than t_k + min_interval still ends the blackout at
+    the first grid point after 0, not at 0."""
     if min_interval <= 0:
         return t_last
-    return period * math.ceil((t_last + min_interval) / period - GRID_SLACK)
+    x = (t_last + min_interval) / period
+    return period * math.ceil(x - GRID_SLACK * min(1.0, x))
 
 
 def observer_estimates(z: np.ndarray, v: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:

@@ -666,8 +666,18 @@ def test_assumption2_judges_the_lumped_disturbance(
             {"trigger.mode": "periodic"},
             "my.law",
             ["h_i is checked every 0.001 s", "the trigger law is my.law, not eq. (10)"],
+            ["the blackout after an event ends"],  # period = min_interval: at it
+        ),
+        (
+            {"trigger.period": 0.005},
+            None,
+            [
+                "the blackout after an event ends at the first check at or after t_k + "
+                "min_interval, up to trigger.period = 0.005 s later"
+            ],
             [],
         ),
+        ({"trigger.period": 0.005, "trigger.min_interval": 0.0}, None, [], ["blackout"]),
     ],
 )
 def test_choices_text_follows_the_trigger(letter, changes, law, present, absent):

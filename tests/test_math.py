@@ -230,6 +230,11 @@ def test_estimate_matrix_gives_tau_hat(m):
         # 9 * 0.001 is 0.009000000000000001: (t + 0.001) / 0.001 = 10.000000000000002,
         # which a bare ceil would take to 0.011; the slack keeps 0.010
         (9 * 0.001, 0.001, 0.001, 0.010),
+        # a period far longer than t_k + min_interval: the first check after 0
+        # (a bare 1e-9 of slack took ceil(1e-10 - 1e-9) = 0: no blackout at all)
+        (0.0, 0.001, 1.0e7, 1.0e7),
+        (0.0123, 0.001, 1.0e300, 1.0e300),
+        (0.0, 1e-12, 1.0, 1.0),
         (0.7, 0.0, 0.001, 0.7),  # no regularization: no blackout
         (0.7, -1.0, 0.001, 0.7),
     ],

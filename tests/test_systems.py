@@ -220,7 +220,12 @@ def test_controller_witness_value_on_both_sides():
 
 @pytest.mark.parametrize(
     "t_last, min_interval, period, end",
-    [(0.0, 0.01, 0.001, 0.01), (0.0123, 0.001, 0.001, 0.014), (0.5, 0.0025, 0.001, 0.503)],
+    [
+        (0.0, 0.01, 0.001, 0.01),
+        (0.0123, 0.001, 0.001, 0.014),
+        (0.5, 0.0025, 0.001, 0.503),
+        (0.0, 0.001, 1.0e7, 1.0e7),  # checks far apart: the blackout lasts until one
+    ],
 )
 def test_blackout_ends_on_the_check_grid(t_last, min_interval, period, end):
     ctl, _ = make_controller(min_interval=min_interval, period=period)
