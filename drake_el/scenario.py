@@ -301,6 +301,12 @@ MAX_OBSERVER_ORDER = 10  # the letter's HODO has m = 1..3
 # through arm_factory). Property 2's search grows about 1.6-2x per joint:
 # 15 s per distinct nominal arm of 6 joints, 18-25 s of 7, 40 s of 8.
 JOINTS_RANGE = (1, 7)
+# Sinusoids of the leader and of tau*: |amplitude| and |offset| up to 1e6
+# (rad; N m), |frequency| up to 1e4 rad/s (beyond what a 1 ms sample sees).
+# The theory report's bounds raise them to powers up to the observer's
+# order + 2: wider values overflowed.
+SIGNAL_MAX = 1.0e6
+FREQUENCY_MAX = 1.0e4  # rad/s
 
 
 def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
@@ -395,8 +401,14 @@ def validate_leader(lead: LeaderConfig, key: str = "leader") -> LeaderConfig:
     (within JOINTS_RANGE)."""
     _check_structure(LeaderConfig, lead, key)
     n = _num_joints(f"{key}.amplitude", len(lead.amplitude))
-    for name in ("amplitude", "frequency", "phase", "offset"):
-        _vector(f"{key}.{name}", getattr(lead, name), n)
+    for name, bound in (
+        ("amplitude", SIGNAL_MAX),
+        ("frequency", FREQUENCY_MAX),
+        ("phase", None),
+        ("offset", SIGNAL_MAX),
+    ):
+        bounds = {} if bound is None else {"low": -bound, "high": bound}
+        _vector(f"{key}.{name}", getattr(lead, name), n, **bounds)
     return lead
 
 
@@ -408,8 +420,8 @@ def validate_disturbance(terms: list, n: int, key: str = "disturbance") -> list:
     for j, joint in enumerate(terms):
         for k, term in enumerate(joint):
             tk = f"{key}[{j}][{k}]"
-            _finite(f"{tk}.amplitude", term.amplitude)
-            _finite(f"{tk}.frequency", term.frequency)
+            _finite(f"{tk}.amplitude", term.amplitude, low=-SIGNAL_MAX, high=SIGNAL_MAX)
+            _finite(f"{tk}.frequency", term.frequency, low=-FREQUENCY_MAX, high=FREQUENCY_MAX)
             _finite(f"{tk}.phase", term.phase)
     return terms
 

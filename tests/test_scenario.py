@@ -1,6 +1,7 @@
 """Scenario loading and validation: every bad value gets a one-line error
 that names its key."""
 
+import json
 import os
 import re
 import threading
@@ -233,6 +234,53 @@ def test_nesting_too_deep_for_python_is_refused(text):
         ScenarioError, match="^<yaml>: not a scenario: its lists or mappings nest too deeply$"
     ):
         load_scenario(data=text)
+
+
+@pytest.mark.parametrize(
+    "yaml_text, message",
+    [
+        (
+            "leader: {frequency: [1.0e+100, 1.0]}",
+            "leader.frequency[0]: 1e+100 is outside the allowed range [-10000, 10000]",
+        ),
+        (
+            "leader: {amplitude: [1.0, 1.0e+155]}",
+            "leader.amplitude[1]: 1e+155 is outside the allowed range [-1e+06, 1e+06]",
+        ),
+        (
+            "leader: {offset: [-2.0e+6, 0.0]}",
+            "leader.offset[0]: -2000000.0 is outside the allowed range [-1e+06, 1e+06]",
+        ),
+        (
+            "followers: [{disturbance: [[{amplitude: 1, frequency: 1.0e+110}], []]}, {}, {}, {}]",
+            "followers[0].disturbance[0][0].frequency: 1e+110 is outside the allowed range "
+            "[-10000, 10000]",
+        ),
+        (
+            "followers: [{}, {disturbance: [[], [{amplitude: -1.0e+7}]]}, {}, {}]",
+            "followers[1].disturbance[1][0].amplitude: -10000000.0 is outside the allowed range "
+            "[-1e+06, 1e+06]",
+        ),
+    ],
+)
+def test_sinusoids_beyond_what_the_theory_report_can_bound_are_refused(yaml_text, message):
+    """(They overflowed in the theory report: an internal error, exit 4.)"""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(data=yaml_text)
+    assert str(info.value) == message
+
+
+def test_sinusoids_at_their_bounds_load_and_are_reported():
+    from drake_el import checks
+
+    s = load_scenario(
+        data="leader: {amplitude: [1.0e+6, -1.0e+6], frequency: [1.0e+4, -1.0e+4], "
+        "offset: [1.0e+6, 0.0]}\n"
+        "followers: [{disturbance: [[{amplitude: 1.0e+6, frequency: 1.0e+4}], []]}, {}, {}, {}]"
+    )
+    rep = checks.theory_report(s)
+    json.dumps(rep, allow_nan=False)
+    assert "Assumption 4" in checks.format_report(rep)
 
 
 def test_missing_file(tmp_path):
