@@ -133,6 +133,21 @@ def _collect(built: BuiltDiagram, context) -> dict:
     )
 
 
+def _log_final_sample(built: BuiltDiagram, context) -> None:
+    """Adds a sample at the end time to every signal log that ends earlier
+    (t_final not a multiple of simulation.log_period), so that a finished
+    run's last sample, and the final errors of summary.json, are at
+    t_final. (A run that stopped early keeps its log as it is: an exception
+    can leave the context inside a step.)"""
+    t = context.get_time()
+    slack = laws.GRID_SLACK * min(built.scenario.simulation.log_period, t)
+    loggers = [built.leader_loggers["signals"], *(p.loggers["signals"] for p in built.followers)]
+    for logger in loggers:
+        log = logger.FindLog(context)
+        if log.num_samples() == 0 or log.sample_times()[-1] < t - slack:
+            logger.ForcedPublish(logger.GetMyContextFromRoot(context))
+
+
 def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
     for p in built.followers:
         x = p.plant.get_state_output_port().Eval(p.plant.GetMyContextFromRoot(context))
@@ -306,6 +321,8 @@ def run(
             reason, kind = f"simulation error: {msg}", "error"
     wall = time.perf_counter() - wall0
 
+    if kind == "finished":
+        _log_final_sample(built, context)
     data = _collect(built, context)
     if kind == "divergence":
         reason += _first_logged_divergence(data, bound, chunk)

@@ -154,6 +154,23 @@ def test_other_modes_run(mode):
             np.testing.assert_allclose(ev / 0.001, np.round(ev / 0.001), atol=1e-6)
 
 
+@pytest.mark.parametrize("log_period", [0.01, 1.0e300])
+def test_a_finished_run_logs_its_end_time(log_period):
+    """t_final = 0.055 s is off the 0.01 s log grid (and a log period beyond
+    the run has only t = 0 on it): the log still ends at t_final, with the
+    values a run logged every 5 ms has there (same steps, same events)."""
+    s = replace(LETTER, **{"trigger.mode": "periodic", "simulation.log_period": log_period})
+    r = run(s, t_final=0.055)
+    assert r.complete, r.reason
+    grid = [0.0, 0.01, 0.02, 0.03, 0.04, 0.05] if log_period == 0.01 else [0.0]
+    np.testing.assert_allclose(r.t, grid + [0.055], rtol=1e-12)
+    fine = run(replace(s, **{"simulation.log_period": 0.005}), t_final=0.055)
+    np.testing.assert_allclose(fine.t[-1], 0.055, rtol=1e-12)
+    for key in ("q", "v", "u", "tau", "tau_hat", "q_leader", "v_leader"):
+        np.testing.assert_allclose(getattr(r, key)[-1], getattr(fine, key)[-1], atol=1e-12)
+    assert [len(e) for e in r.events] == [len(e) for e in fine.events]
+
+
 def test_checks_and_observer_updates_share_their_instants():
     """Equal periods: the trigger checks and the observer's zero-order-hold
     updates fall on the same instants k * period (one discrete update each,
