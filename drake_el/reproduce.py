@@ -37,8 +37,8 @@ def order_scenario(base: Scenario, order: int) -> Scenario:
     s = copy.deepcopy(base)
     obs = s.observer
     available = len(obs.gain_matrices or obs.gains)
+    key = "observer.gain_matrices" if obs.gain_matrices else "observer.gains"
     if order > available:
-        key = "observer.gain_matrices" if obs.gain_matrices else "observer.gains"
         raise ScenarioError(
             f"{key}: reproduce runs HODO orders 1-3 with the first m gains, so it needs "
             f"at least {order}, got {available}"
@@ -48,7 +48,12 @@ def order_scenario(base: Scenario, order: int) -> Scenario:
         s.observer.gain_matrices = obs.gain_matrices[:order]
     else:
         s.observer.gains = list(obs.gains[:order])
-    return validate(s)
+    try:
+        return validate(s)
+    except ScenarioError as e:  # valid at the scenario's order, not at this one
+        raise ScenarioError(
+            f"reproduce's order-{order} HODO (the first {order} of {key}): {e}"
+        ) from None
 
 
 # After a Ctrl-C, how long run_many waits for the runs to stop (each at its

@@ -16,6 +16,7 @@ import functools
 import math
 import os
 import re
+import reprlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -226,15 +227,22 @@ class _HugeYamlInt:
         return f"an integer of {self.digits} digits"
 
 
+_SHORT_REPR = reprlib.Repr()
+_SHORT_REPR.maxstring = _SHORT_REPR.maxother = 80
+_SHORT_REPR.maxlist = _SHORT_REPR.maxtuple = _SHORT_REPR.maxdict = 8
+
+
 def _show(value) -> str:
     """repr(value), but an integer of more than 20 digits as its length (its
-    repr is unreadable, and raises ValueError beyond 4300 digits)."""
+    repr is unreadable, and raises ValueError beyond 4300 digits), and a
+    long value shortened with '...' (a message stays one short line)."""
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
         try:
             return f"an integer of {len(str(abs(value)))} digits"
         except ValueError:
             return "an integer of more than 4300 digits"
-    return repr(value)
+    text = repr(value)
+    return text if len(text) <= 120 else _SHORT_REPR.repr(value)
 
 
 def _refuse_huge(key: str, value) -> None:
@@ -275,7 +283,7 @@ def _finite(key: str, value, *, low=None, high=None, low_open=False, high_open=F
 
 def _vector(key: str, values, size: int | None = None, **bounds) -> np.ndarray:
     if not isinstance(values, (list, tuple, np.ndarray)):
-        raise ScenarioError(f"{key}: expected a list of numbers, got {values!r}")
+        raise ScenarioError(f"{key}: expected a list of numbers, got {_show(values)}")
     if size is not None and len(values) != size:
         raise ScenarioError(f"{key}: expected {size} values, got {len(values)}")
     return np.array([_finite(f"{key}[{i}]", v, **bounds) for i, v in enumerate(values)])
@@ -283,7 +291,7 @@ def _vector(key: str, values, size: int | None = None, **bounds) -> np.ndarray:
 
 def _choice(key: str, value, allowed) -> str:
     if value not in allowed:
-        raise ScenarioError(f"{key}: {value!r} is not one of {', '.join(allowed)}")
+        raise ScenarioError(f"{key}: {_show(value)} is not one of {', '.join(allowed)}")
     return value
 
 
@@ -329,7 +337,8 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
         else:
             raise ScenarioError(f"{name}: expected a {tp.__name__}, got {_show(value)}")
         for k, v in items:
-            sub = f"{key}.{k}" if key else str(k)
+            k_text = str(k) if len(str(k)) <= 80 else _show(str(k))
+            sub = f"{key}.{k_text}" if key else k_text
             if k not in fields:
                 raise ScenarioError(f"{sub}: unknown key (allowed: {', '.join(fields)})")
             _check_structure(fields[k], v, sub, from_yaml=from_yaml)
@@ -359,7 +368,7 @@ def _weight(key: str, value) -> float:
     lo, hi = WEIGHT_RANGE
     if value != 0.0 and not (lo <= value <= hi):
         what = "negative weight" if value < 0 else "weight"
-        raise ScenarioError(f"{key}: {what} {value!r} (allowed: 0 or [{lo:g}, {hi:g}])")
+        raise ScenarioError(f"{key}: {what} {_show(value)} (allowed: 0 or [{lo:g}, {hi:g}])")
     return value
 
 

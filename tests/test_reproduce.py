@@ -112,3 +112,24 @@ def test_the_saved_updates_verdict_needs_most_samples_saved(short_run, count, ve
     (row,) = [x for x in rows if x["claim"].startswith("Event triggering")]
     assert row["verdict"].split(":")[0] == verdict
     assert row["measured"].endswith(", ".join([f"{1 - count / 50:.3g}"] * 4))
+
+
+def test_an_order_valid_only_at_the_scenarios_order_names_reproduces_truncation():
+    """Hurwitz at m = 3, not with its first two matrices: `check` accepts the
+    file; reproduce refuses, saying that its order 2 is the problem."""
+    from drake_el.reproduce import order_scenario
+    from drake_el.scenario import ScenarioError
+
+    text = (
+        "observer: {order: 3, gain_matrices: [[[20.92, -20.61], [-9.63, 12.54]], "
+        "[[51.15, 123.83], [-32.06, 48.71]], [[-36.26, 47.57], [-40.02, 9.47]]]}"
+    )
+    base = load_scenario(data=text)
+    assert order_scenario(base, 3).observer.order == 3
+    with pytest.raises(ScenarioError) as info:
+        order_scenario(base, 2)
+    message = str(info.value)
+    assert message.startswith(
+        "reproduce's order-2 HODO (the first 2 of observer.gain_matrices): observer."
+    )
+    assert "not Hurwitz" in message and "\n" not in message

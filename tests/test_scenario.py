@@ -283,6 +283,26 @@ def test_sinusoids_at_their_bounds_load_and_are_reported():
     assert "Assumption 4" in checks.format_report(rep)
 
 
+@pytest.mark.parametrize(
+    "yaml_text, start",
+    [
+        (
+            "t_final: [" + ", ".join(["1.0"] * 20_000) + "]",
+            "t_final: expected a number, got [1.0, ",
+        ),
+        ("trigger: {mode: " + "x" * 100_000 + "}", "trigger.mode: 'xxx"),
+        ("leader: {amplitude: " + "z" * 5000 + "}", "leader.amplitude: expected a list, got 'zzz"),
+        ("y" * 500 + ": 1", "'yyy"),
+    ],
+)
+def test_a_long_value_is_shortened_in_its_message(yaml_text, start):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(data=yaml_text)
+    message = str(info.value)
+    assert message.startswith(start) and "..." in message
+    assert len(message) < 250, message
+
+
 def test_missing_file(tmp_path):
     with pytest.raises(ScenarioError, match="^/nonexistent/scenario.yaml: no such scenario file$"):
         load_scenario("/nonexistent/scenario.yaml")
