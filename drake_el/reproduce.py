@@ -18,7 +18,14 @@ import numpy as np
 
 from drake_el.checks import choices_text
 from drake_el.files import write_json
-from drake_el.results import machine_description, mark_started, metrics, write_run
+from drake_el.results import (
+    RUN_QUEUED,
+    RUN_STARTED,
+    machine_description,
+    mark_started,
+    metrics,
+    write_run,
+)
 from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, validate
 from drake_el.simulate import Result, positive_number, run
 
@@ -102,6 +109,8 @@ def _worker(scenario: Scenario, t_final: float | None, key, outdir: Path | None 
 def _run_and_write(scenario: Scenario, t_final, progress, outdir: Path | None) -> Result:
     """One run, and its files (no figures) in ``outdir`` as soon as it ends:
     in a worker, runs that end early write while the others run."""
+    if outdir is not None:  # its placeholder said "queued" until now
+        write_json(Path(outdir) / "summary.json", {"complete": False, "reason": RUN_STARTED})
     result = run(scenario, t_final=t_final, progress=progress)
     if outdir is not None:
         write_run(outdir, result, figures=False, extra={"t_requested": t_final})
@@ -195,7 +204,7 @@ def run_many(
     jobs = min(len(scenarios), checked_jobs(jobs) or 2 * cores)
     if outdirs is not None:
         for key in scenarios:
-            mark_started(outdirs[key], "run")
+            mark_started(outdirs[key], "run", reason=RUN_QUEUED)
     if jobs <= 1:
         out = {}
         for key, s in scenarios.items():

@@ -130,18 +130,23 @@ def _parents(sub: str) -> list[str]:
     return ["/".join(parts[: k + 1]) for k in range(len(parts))]
 
 
-def mark_started(outdir: Path, what: str) -> None:
+def mark_started(outdir: Path, what: str, reason: str | None = None) -> None:
     """A placeholder summary: the folder is incomplete until replaced. Then
     the files an earlier run left in the folder are removed, so that a
     finished run's folder holds only its own files. The placeholder comes
-    first: a folder being cleaned already says it is incomplete."""
+    first: a folder being cleaned already says it is incomplete. Its reason
+    is "``what`` started and has not finished" unless ``reason`` is given."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     write_json(
         outdir / "summary.json",
-        {"complete": False, "reason": f"{what} started and has not finished"},
+        {"complete": False, "reason": reason or f"{what} started and has not finished"},
     )
     remove_stale_files(outdir)
+
+
+RUN_QUEUED = "run queued; not started"
+RUN_STARTED = "run started and has not finished"
 
 
 def machine_description() -> str:

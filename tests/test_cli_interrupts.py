@@ -92,7 +92,8 @@ def test_sequential_runs_stop_at_ctrl_c(tmp_path):
     assert first["complete"] is False and first["stop_kind"] == "interrupted"
     assert 0.09 < first["t_reached"] < 0.2 and (outdirs[1] / "events.csv").is_file()
     second = json.loads((outdirs[2] / "summary.json").read_text())
-    assert second["complete"] is False and not (outdirs[2] / "events.csv").exists()
+    assert second == {"complete": False, "reason": "run queued; not started"}
+    assert not (outdirs[2] / "events.csv").exists()
 
 
 # ------------------------------------------------------------ subprocesses
