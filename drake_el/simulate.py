@@ -7,6 +7,7 @@ and the reason. Bad input raises :class:`drake_el.errors.ScenarioError`.
 """
 
 import math
+import reprlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -78,6 +79,13 @@ WITNESS_ISOLATION_FACTOR = 100.0  # Drake's window is 0.01 x context accuracy
 
 def make_simulator(built: BuiltDiagram) -> Simulator:
     """A Simulator with the scenario's integrator, accuracy and initial state."""
+    if not isinstance(built, BuiltDiagram):
+        from drake_el.errors import ScenarioError
+
+        raise ScenarioError(
+            "built: expected the BuiltDiagram that build_diagram(scenario) returns, "
+            f"got {reprlib.repr(built)}"
+        )
     sim_cfg = built.scenario.simulation
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()

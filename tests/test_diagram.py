@@ -241,6 +241,17 @@ def test_run_checks_its_arguments(kwargs, fragment):
         run(LETTER, **kwargs)
 
 
+@pytest.mark.parametrize("built", [None, LETTER, "x", 3])
+def test_make_simulator_refuses_anything_but_a_built_diagram(built):
+    from drake_el.errors import ScenarioError
+    from drake_el.simulate import make_simulator
+
+    fragment = "built: expected the BuiltDiagram that build_diagram(scenario) returns, got "
+    with pytest.raises(ScenarioError, match=re.escape(fragment)) as info:
+        make_simulator(built)
+    assert "\n" not in str(info.value)
+
+
 def test_a_trigger_law_given_to_run_drives_every_controller():
     """Eq. (10) passed as a user's law (through the checking wrapper) gives
     the letter's run; a law that never fires gives no event at all, and a
