@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_el.names import cache_for_planar_arms, callable_name
+from drake_el.names import cache_for_planar_arms, callable_name, check_call_signature
 from drake_el.scenario import ArmParameters, ScenarioError, validate_arm
 
 
@@ -365,10 +365,16 @@ def check_arm_plant(plant, num_joints: int, what: str = "arm_factory"):
 
 
 def _check_factory(arm_factory) -> None:
+    """A user's arm factory: callable as ``arm_factory(params)`` (checked
+    before it is called, as the trigger law's signature is)."""
     if not callable(arm_factory):
         raise ScenarioError(
             f"arm_factory: expected a function params -> MultibodyPlant, got {arm_factory!r}"
         )
+    try:
+        check_call_signature(arm_factory, 1, "arm_factory", "arm_factory(params)")
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
 
 
 def make_arm(params: ArmParameters, arm_factory: ArmFactory | None = None):

@@ -191,6 +191,14 @@ def _same_plant(params):
     return _ONE_PLANT[0]
 
 
+def _two_argument_factory(params, seed):
+    return arms.make_planar_arm(params)
+
+
+def _no_argument_factory():
+    return arms.make_planar_arm(ArmParameters())
+
+
 @pytest.mark.parametrize(
     "factory, fragment",
     [
@@ -204,6 +212,16 @@ def _same_plant(params):
         ([1], "arm_factory: expected a function params -> MultibodyPlant"),
         (_with_scene_graph, "returned a plant registered with a SceneGraph"),
         (_massless_tip, "followers[0].nominal: the nominal mass matrix M-hat (arm_factory"),
+        (
+            lambda: None,
+            "arm_factory: test_robots.<lambda> cannot be called as arm_factory(params): "
+            "too many positional arguments",
+        ),
+        (
+            _two_argument_factory,
+            "arm_factory: test_robots._two_argument_factory cannot be called as "
+            "arm_factory(params): missing a required argument: 'seed'",
+        ),
     ],
 )
 def test_bad_robots_are_refused_in_one_line(factory, fragment):
@@ -214,6 +232,20 @@ def test_bad_robots_are_refused_in_one_line(factory, fragment):
     if factory is _massless_tip:  # and the theory report says the same
         with pytest.raises(ScenarioError, match=re.escape(fragment)):
             checks.theory_report(LETTER, arm_factory=factory)
+
+
+def test_run_checks_the_arm_factory_signature_before_it_simulates():
+    """run() builds through the same check: one line naming arm_factory, not
+    the TypeError of the call itself."""
+    with pytest.raises(
+        ScenarioError,
+        match=re.escape(
+            "arm_factory: test_robots._no_argument_factory cannot be called as "
+            "arm_factory(params): too many positional arguments"
+        ),
+    ) as info:
+        run(LETTER, t_final=0.01, arm_factory=_no_argument_factory)
+    assert "\n" not in str(info.value)
 
 
 def _plant_with_a_link1():
