@@ -20,7 +20,7 @@ from drake_el.arms import ArmFactory
 from drake_el.builder import BuiltDiagram, build_diagram, log_rows, set_initial_conditions
 from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.laws import TriggerLaw
-from drake_el.names import callable_name
+from drake_el.names import callable_name, check_call_signature
 from drake_el.scenario import Scenario, validate
 
 LETTER_TRIGGER_LAW = "eq. (10)"
@@ -261,7 +261,8 @@ def run(
 ) -> Result:
     """Builds and simulates ``scenario`` to ``t_final`` (default: the
     scenario's). Never raises on Zeno, divergence or Ctrl-C: the Result says
-    how the run ended. ``trigger_law`` replaces eq. (10), ``arm_factory``
+    how the run ended. ``progress(t)``, if given, receives the simulated
+    time after each chunk. ``trigger_law`` replaces eq. (10), ``arm_factory``
     the planar arm of rods (see :func:`drake_el.builder.build_diagram`)."""
     from drake_el.errors import ScenarioError
 
@@ -270,8 +271,13 @@ def run(
     chunk = positive_number("chunk", chunk)
     if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
-    if progress is not None and not callable(progress):
-        raise ScenarioError(f"progress: expected a callable, got {progress!r}")
+    if progress is not None:
+        if not callable(progress):
+            raise ScenarioError(f"progress: expected a callable, got {progress!r}")
+        try:
+            check_call_signature(progress, 1, "progress", "progress(t)")
+        except ValueError as e:
+            raise ScenarioError(str(e)) from None
     built = build_diagram(scenario, trigger_law=trigger_law, arm_factory=arm_factory)
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()

@@ -231,6 +231,16 @@ def test_chattering_continuous_sign_is_stopped_as_stalled():
         ({"chunk": 1e-9}, "chunk: must be >= 0.0001 s"),
         ({"chunk": "x"}, "chunk: expected a number"),
         ({"progress": 3}, "progress: expected a callable"),
+        (
+            {"progress": lambda: 0},
+            "progress: test_diagram.<lambda> cannot be called as progress(t): "
+            "too many positional arguments",
+        ),
+        (
+            {"progress": lambda t, done: 0},
+            "progress: test_diagram.<lambda> cannot be called as progress(t): "
+            "missing a required argument: 'done'",
+        ),
         ({"trigger_law": "eq10"}, "trigger_law: expected a function"),
     ],
 )
