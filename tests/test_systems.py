@@ -784,6 +784,22 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             ),
             "initial_velocity",
         ),
+        *[
+            (
+                lambda v=v: HighOrderDisturbanceObserver(MODEL, GAINS, 0.001, initial_velocity=v),
+                f"initial_velocity: expected 2 finite numbers, got {shown}",
+            )
+            for v, shown in [
+                ([1j, 0], "[1j, 0]"),
+                ([10**400, 0], "[100000000000000000...0000000000000000000, 0]"),
+                ([10**5000, 0], "a list holding an integer of more than 4300 digits"),
+                ("ab", "'ab'"),
+                (["1", "2"], "['1', '2']"),
+                ([True, False], "[True, False]"),
+                ([[0.0], [0.0, 1.0]], "[[0.0], [0.0, 1.0]]"),
+                ({0: 1.0, 1: 2.0}, "{0: 1.0, 1: 2.0}"),
+            ]
+        ],
         (lambda: HighOrderDisturbanceObserver(MODEL, GAINS, "0.001"), "period"),
         (
             lambda: HighOrderDisturbanceObserver(MODEL, GAINS, 1e-300),
@@ -843,6 +859,15 @@ def test_constructors_refuse_bad_arguments_in_one_line(make, fragment):
     with pytest.raises(ValueError, match=re.escape(fragment)) as info:
         make()
     assert "\n" not in str(info.value)
+
+
+def test_initial_velocity_takes_any_sequence_of_real_numbers():
+    """Integers, a tuple, numpy numbers: the same default state as floats."""
+    expected = laws.observer_initial_state(np.array([1.0, -2.0]), GAINS)
+    for v in ([1, -2], (1.0, -2.0), np.array([1, -2], dtype=np.int32), [np.float32(1), -2.0]):
+        obs = HighOrderDisturbanceObserver(MODEL, GAINS, 0.001, initial_velocity=v)
+        z = obs.CreateDefaultContext().get_discrete_state(0).value()
+        np.testing.assert_array_equal(z, expected)
 
 
 class _Law:

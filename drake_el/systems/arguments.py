@@ -2,6 +2,18 @@
 drake_el by hand: a wrong one is refused in one line (pybind11's multi-line
 TypeError or an AttributeError deep inside would say less)."""
 
+import reprlib
+
+
+def shown(value) -> str:
+    """``reprlib.repr(value)`` for a message (long values shortened), or a
+    description where even that fails (an integer of more than 4300 digits:
+    Python refuses to write it)."""
+    try:
+        return reprlib.repr(value)
+    except ValueError:
+        return f"a {type(value).__name__} holding an integer of more than 4300 digits"
+
 
 def checked_name(name, key: str = "name") -> str:
     """A system's name: a non-empty string."""

@@ -7,7 +7,30 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from drake_el import laws
 from drake_el.scenario import validate_observer_period
-from drake_el.systems.arguments import checked_model
+from drake_el.systems.arguments import checked_model, shown
+
+
+def _checked_initial_velocity(initial_velocity, n: int) -> np.ndarray:
+    """v(0) as n floats (zeros for None); ValueError naming it unless it is
+    n finite real numbers (not bools, strings, complex numbers, or ints
+    too large for a float)."""
+    if initial_velocity is None:
+        return np.zeros(n)
+    bad = ValueError(
+        f"initial_velocity: expected {n} finite numbers, got {shown(initial_velocity)}"
+    )
+    if isinstance(initial_velocity, (str, bytes)):
+        raise bad
+    try:
+        raw = np.asarray(initial_velocity)
+    except (TypeError, ValueError, OverflowError):  # ragged, say
+        raise bad from None
+    if raw.dtype.kind not in "iuf" or raw.shape != (n,):  # bool, complex, str, object
+        raise bad
+    v0 = raw.astype(float)
+    if not np.all(np.isfinite(v0)):
+        raise bad
+    return v0
 
 
 class HighOrderDisturbanceObserver(LeafSystem):
@@ -69,11 +92,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
         self._period = float(period)
         # [Phi Gv Ga] applied to [z; v; f + g u] in one product (eq. (5)).
         self._affine_matrix = laws.observer_update_matrix(self._gains, self._period)
-        v0 = np.zeros(n) if initial_velocity is None else np.asarray(initial_velocity, float)
-        if v0.shape != (n,) or not np.all(np.isfinite(v0)):
-            raise ValueError(
-                f"initial_velocity: expected {n} finite numbers, got {initial_velocity!r}"
-            )
+        v0 = _checked_initial_velocity(initial_velocity, n)
         z0 = laws.observer_initial_state(v0, self._gains)
 
         self._state_input = self.DeclareVectorInputPort("state", 2 * n)
