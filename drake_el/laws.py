@@ -6,11 +6,12 @@ g_i^-1 f_i = -bias (eq. (3)).
 """
 
 import math
-import reprlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from drake_el.systems.arguments import shown
 
 # Order of the sampled terms of eq. (9) inside a held-term vector.
 HELD_TERMS = ("M_v", "M_s", "M_switch", "M_f", "M_tau_hat")
@@ -203,24 +204,23 @@ def observer_initial_state(v0: np.ndarray, gains: Sequence[np.ndarray]) -> np.nd
 
 
 def checked_observer_gains(gains: Sequence, n: int, period: float = 0.0) -> list[np.ndarray]:
-    """Gains K_i1..K_im as n x n matrices (a scalar k means k I); raises
+    """Gains K_i1..K_im (a list, tuple or array of them) as n x n matrices
+    (a scalar k means k I); raises
     ValueError when one is malformed, when A_i of eq. (6) is not Hurwitz,
     or, for a zero-order-hold observer (``period`` > 0), when its forward
     Euler step is unstable: spectral radius of I + period A_i >= 1."""
-    try:
-        if isinstance(gains, (str, bytes)):
-            raise TypeError
-        len(gains)
-    except TypeError:
-        raise ValueError(
-            f"gains: expected a list of gains (one per order), got {gains!r}"
-        ) from None
+    # A list, tuple or array only: a dict has a len, and its keys would be
+    # taken as the gains.
+    if not isinstance(gains, (list, tuple, np.ndarray)) or (
+        isinstance(gains, np.ndarray) and gains.ndim == 0
+    ):
+        raise ValueError(f"gains: expected a list of gains (one per order), got {shown(gains)}")
     if len(gains) < 1:
         raise ValueError("gains: the HODO needs at least one gain (order m >= 1)")
     out = []
     for j, K in enumerate(gains):
         bad = ValueError(
-            f"gains[{j}]: expected a finite scalar or {n} x {n} matrix, got {reprlib.repr(K)}"
+            f"gains[{j}]: expected a finite scalar or {n} x {n} matrix, got {shown(K)}"
         )
         try:
             raw = np.asarray(K)

@@ -626,6 +626,12 @@ def test_lumped_disturbance_monitor():
         ([np.nan], "finite"),
         (20.0, "gains: expected a list of gains (one per order), got 20.0"),
         ("20", "gains: expected a list of gains"),
+        # A mapping has a len: its keys were taken as the gains.
+        ({20.0: "x"}, "gains: expected a list of gains (one per order), got {20.0: 'x'}"),
+        ({20.0}, "gains: expected a list of gains (one per order), got {20.0}"),
+        (iter([20.0]), "gains: expected a list of gains (one per order), got <list_itera"),
+        (np.array(20.0), "gains: expected a list of gains (one per order), got array(20.)"),
+        ([10**5000], "gains[0]: expected a finite scalar or 2 x 2 matrix, got an integer of more"),
         (["a"], "gains[0]: expected a finite scalar or 2 x 2 matrix, got 'a'"),
         ([1j], "gains[0]: expected a finite scalar"),
         ([True], "gains[0]: expected a finite scalar or 2 x 2 matrix, got True"),
@@ -650,6 +656,14 @@ def test_observer_stability_of_the_euler_step_depends_on_the_period():
     HighOrderDisturbanceObserver(MODEL, [2500.0], 0.0)
     with pytest.raises(ValueError, match="model: expected a nominal model"):
         HighOrderDisturbanceObserver(None, [20.0], 1e-3)
+
+
+def test_observer_takes_its_gains_as_a_list_a_tuple_or_an_array():
+    """The same observer from each (an (m, n, n) array is m gains)."""
+    expected = HighOrderDisturbanceObserver(MODEL, GAINS, 0.001).estimate_matrix()
+    for gains in (tuple(GAINS), np.array(GAINS)):
+        obs = HighOrderDisturbanceObserver(MODEL, gains, 0.001)
+        np.testing.assert_array_equal(obs.estimate_matrix(), expected)
 
 
 def test_observer_accepts_scalar_gains():

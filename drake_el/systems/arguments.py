@@ -12,6 +12,8 @@ def shown(value) -> str:
     try:
         return reprlib.repr(value)
     except ValueError:
+        if isinstance(value, int):
+            return "an integer of more than 4300 digits"
         return f"a {type(value).__name__} holding an integer of more than 4300 digits"
 
 
