@@ -19,6 +19,7 @@ from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 from drake_el import arms, laws
 from drake_el.graph import CommunicationGraph
 from drake_el.scenario import Scenario, ScenarioError, observer_gains, validate
+from drake_el.systems.arguments import shown
 from drake_el.systems.controller import EventTriggeredSlidingModeController
 from drake_el.systems.graph_mux import GraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
@@ -100,8 +101,11 @@ def build_diagram(
     ``arm_factory`` replaces the planar arm of rods: each follower's plant
     is ``arm_factory(followers[i].actual)`` and its nominal model the plant
     ``arm_factory(followers[i].nominal)`` (see :data:`drake_el.arms.ArmFactory`);
-    k_m of eq. (10) then comes from a search over q."""
+    k_m of eq. (10) then comes from a search over q. ``log_events`` (True
+    or False) adds a logger of each controller's trigger output."""
     validate(scenario)
+    if not isinstance(log_events, bool):  # as the controller's flag: "no" is truthy
+        raise ScenarioError(f"log_events: expected True or False, got {shown(log_events)}")
     n = scenario.num_joints
     graph = CommunicationGraph(scenario.graph.adjacency, scenario.graph.pinning)
     lemma = graph.lemma1()

@@ -251,6 +251,27 @@ def test_run_checks_its_arguments(kwargs, fragment):
         run(LETTER, **kwargs)
 
 
+@pytest.mark.parametrize(
+    "flag, shown", [("no", "'no'"), (0, "0"), (None, "None"), (np.True_, "np.True_")]
+)
+def test_build_diagram_takes_log_events_as_true_or_false_only(flag, shown):
+    """As the controller's unrestricted_update_at_every_check: "no" is
+    truthy, and was taken as True."""
+    from drake_el.errors import ScenarioError
+
+    fragment = f"log_events: expected True or False, got {shown}"
+    with pytest.raises(ScenarioError, match=re.escape(fragment)) as info:
+        build_diagram(LETTER, log_events=flag)
+    assert "\n" not in str(info.value)
+
+
+def test_log_events_false_leaves_the_trigger_loggers_out():
+    assert all("trigger" in p.loggers for p in build_diagram(LETTER).followers)
+    assert not any(
+        "trigger" in p.loggers for p in build_diagram(LETTER, log_events=False).followers
+    )
+
+
 @pytest.mark.parametrize("built", [None, LETTER, "x", 3])
 def test_make_simulator_refuses_anything_but_a_built_diagram(built):
     from drake_el.errors import ScenarioError
