@@ -834,6 +834,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "terms[0][0].frequency",
         ),
         (lambda: ExternalDisturbance([]), "terms"),
+        (lambda: ExternalDisturbance([[]] * 8), "terms: expected 1 to 7 joints, got 8"),
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), 0), "n: expected the number of joints"),
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), -1), "n: expected"),
         (lambda: GraphMux([[0]], 2), "graph: expected a CommunicationGraph"),
