@@ -847,6 +847,18 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), 2, name=None), "name: expected a"),
         (lambda: ExternalDisturbance([[], []], name=""), "name: expected a non-empty string"),
         (lambda: LumpedDisturbanceMonitor(None), "model: expected a nominal model"),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(), TriggerConfig(), 18.0, label=""
+            ),
+            "label: expected a non-empty string, got ''",
+        ),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(), TriggerConfig(), 18.0, label=1
+            ),
+            "label: expected a non-empty string, got 1",
+        ),
         (lambda: HighOrderDisturbanceObserver("arm", GAINS, 0.001), "model: expected a nominal"),
         (
             lambda: EventTriggeredSlidingModeController(

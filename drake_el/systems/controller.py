@@ -23,7 +23,7 @@ from drake_el.scenario import (
     validate_controller,
     validate_trigger,
 )
-from drake_el.systems.arguments import checked_model
+from drake_el.systems.arguments import checked_model, shown
 
 
 def zeno_detection_possible(trigger: TriggerConfig) -> bool:
@@ -194,8 +194,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 f"trigger_gain: ||WH|| / k_m must be finite and > 0, "
                 f"got {reprlib.repr(trigger_gain)}"
             )
-        if not isinstance(label, str):
-            raise ScenarioError(f"label: expected a string, got {label!r}")
+        if not isinstance(label, str) or not label:  # as arguments.checked_name
+            raise ScenarioError(f"label: expected a non-empty string, got {shown(label)}")
         if not isinstance(unrestricted_update_at_every_check, bool):
             raise ScenarioError(
                 "unrestricted_update_at_every_check: expected True or False, "
