@@ -874,6 +874,12 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         ),
         (
             lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(), TriggerConfig(), 10**5000
+            ),
+            "trigger_gain: ||WH|| / k_m must be finite and > 0, got an integer of more than 4300",
+        ),
+        (
+            lambda: EventTriggeredSlidingModeController(
                 MODEL, ControllerConfig(), TriggerConfig(), np.True_
             ),
             "trigger_gain: ||WH|| / k_m must be finite and > 0, got np.True_",

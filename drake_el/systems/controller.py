@@ -2,7 +2,6 @@
 
 import math
 import numbers
-import reprlib
 
 import numpy as np
 from pydrake.systems.framework import (
@@ -191,15 +190,14 @@ class EventTriggeredSlidingModeController(LeafSystem):
             gain_ok = False
         if not gain_ok:
             raise ValueError(
-                f"trigger_gain: ||WH|| / k_m must be finite and > 0, "
-                f"got {reprlib.repr(trigger_gain)}"
+                f"trigger_gain: ||WH|| / k_m must be finite and > 0, got {shown(trigger_gain)}"
             )
         if not isinstance(label, str) or not label:  # as arguments.checked_name
             raise ScenarioError(f"label: expected a non-empty string, got {shown(label)}")
         if not isinstance(unrestricted_update_at_every_check, bool):
             raise ScenarioError(
                 "unrestricted_update_at_every_check: expected True or False, "
-                f"got {reprlib.repr(unrestricted_update_at_every_check)}"
+                f"got {shown(unrestricted_update_at_every_check)}"
             )
         if trigger_law is not None and trigger.mode == "continuous":
             raise ScenarioError(
