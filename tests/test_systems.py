@@ -70,10 +70,11 @@ def test_external_disturbance(terms):
         )
 
 
-def test_graph_mux_gives_eq7():
+@pytest.mark.parametrize("n", [2, np.int64(2), np.uint8(2)])  # numpy ints as replace() takes
+def test_graph_mux_gives_eq7(n):
     A = np.array([[0, 0, 1.0], [2.0, 0, 0], [0, 0.5, 0]])
     b = np.array([1.0, 0, 0])
-    mux = GraphMux(CommunicationGraph(A, b), 2)
+    mux = GraphMux(CommunicationGraph(A, b), n)
     ctx = mux.CreateDefaultContext()
     rng = np.random.default_rng(3)
     x = rng.normal(size=(3, 4))
@@ -838,6 +839,18 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), 0), "n: expected the number of joints"),
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), -1), "n: expected"),
         (lambda: GraphMux([[0]], 2), "graph: expected a CommunicationGraph"),
+        (
+            lambda: GraphMux(CommunicationGraph([[0]], [1]), np.True_),
+            "n: expected the number of joints, an integer >= 1, got np.True_",
+        ),
+        (
+            lambda: GraphMux(CommunicationGraph([[0]], [1]), np.int64(0)),
+            "n: expected the number of joints, an integer >= 1, got np.int64(0)",
+        ),
+        (
+            lambda: GraphMux(CommunicationGraph([[0]], [1]), 2.0),
+            "n: expected the number of joints, an integer >= 1, got 2.0",
+        ),
         (
             lambda: arms.make_planar_arm(ArmParameters(masses=[-1.0, 1.0])),
             "params.masses[0]",

@@ -1,6 +1,7 @@
 """The graph-defined mux: local differences of eq. (7) for every follower,
 as one C++ MatrixGain (no Python at run time)."""
 
+import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
@@ -31,8 +32,10 @@ class GraphMux(Diagram):
         super().__init__()
         if not isinstance(graph, CommunicationGraph):
             raise ValueError(f"graph: expected a CommunicationGraph, got {graph!r}")
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        # numpy integers too, as scenario.replace takes them (not bools).
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise ValueError(f"n: expected the number of joints, an integer >= 1, got {n!r}")
+        n = int(n)
         N = graph.num_followers
         builder = DiagramBuilder()
         mux = builder.AddNamedSystem("mux", Multiplexer([2 * n] * N + [n, n]))
