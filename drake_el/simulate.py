@@ -7,7 +7,6 @@ and the reason. Bad input raises :class:`drake_el.errors.ScenarioError`.
 """
 
 import math
-import reprlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -22,6 +21,7 @@ from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.laws import TriggerLaw
 from drake_el.names import callable_name, check_call_signature
 from drake_el.scenario import Scenario, validate
+from drake_el.systems.arguments import shown
 
 LETTER_TRIGGER_LAW = "eq. (10)"
 
@@ -84,7 +84,7 @@ def make_simulator(built: BuiltDiagram) -> Simulator:
 
         raise ScenarioError(
             "built: expected the BuiltDiagram that build_diagram(scenario) returns, "
-            f"got {reprlib.repr(built)}"
+            f"got {shown(built)}"
         )
     sim_cfg = built.scenario.simulation
     simulator = Simulator(built.diagram)

@@ -272,7 +272,7 @@ def test_log_events_false_leaves_the_trigger_loggers_out():
     )
 
 
-@pytest.mark.parametrize("built", [None, LETTER, "x", 3])
+@pytest.mark.parametrize("built", [None, LETTER, "x", 3, pytest.param(10**5000, id="huge-int")])
 def test_make_simulator_refuses_anything_but_a_built_diagram(built):
     from drake_el.errors import ScenarioError
     from drake_el.simulate import make_simulator
