@@ -248,6 +248,16 @@ def test_chattering_continuous_sign_is_stopped_as_stalled():
         ({"chunk": 1e-9}, "chunk: must be >= 0.0001 s"),
         ({"chunk": "x"}, "chunk: expected a number"),
         ({"progress": 3}, "progress: expected a callable"),
+        (
+            {"progress": lambda: 0},
+            "progress: test_diagram.<lambda> cannot be called as progress(t): "
+            "too many positional arguments",
+        ),
+        (
+            {"progress": lambda t, done: 0},
+            "progress: test_diagram.<lambda> cannot be called as progress(t): "
+            "missing a required argument: 'done'",
+        ),
         ({"trigger_law": "eq10"}, "trigger_law: expected a function"),
     ],
 )
@@ -256,6 +266,38 @@ def test_run_checks_its_arguments(kwargs, fragment):
 
     with pytest.raises(ScenarioError, match=re.escape(fragment)):
         run(LETTER, **kwargs)
+
+
+@pytest.mark.parametrize(
+    "flag, shown", [("no", "'no'"), (0, "0"), (None, "None"), (np.True_, "np.True_")]
+)
+def test_build_diagram_takes_log_events_as_true_or_false_only(flag, shown):
+    """As the controller's unrestricted_update_at_every_check: "no" is
+    truthy, and was taken as True."""
+    from drake_el.errors import ScenarioError
+
+    fragment = f"log_events: expected True or False, got {shown}"
+    with pytest.raises(ScenarioError, match=re.escape(fragment)) as info:
+        build_diagram(LETTER, log_events=flag)
+    assert "\n" not in str(info.value)
+
+
+def test_log_events_false_leaves_the_trigger_loggers_out():
+    assert all("trigger" in p.loggers for p in build_diagram(LETTER).followers)
+    assert not any(
+        "trigger" in p.loggers for p in build_diagram(LETTER, log_events=False).followers
+    )
+
+
+@pytest.mark.parametrize("built", [None, LETTER, "x", 3, pytest.param(10**5000, id="huge-int")])
+def test_make_simulator_refuses_anything_but_a_built_diagram(built):
+    from drake_el.errors import ScenarioError
+    from drake_el.simulate import make_simulator
+
+    fragment = "built: expected the BuiltDiagram that build_diagram(scenario) returns, got "
+    with pytest.raises(ScenarioError, match=re.escape(fragment)) as info:
+        make_simulator(built)
+    assert "\n" not in str(info.value)
 
 
 def test_a_trigger_law_given_to_run_drives_every_controller():

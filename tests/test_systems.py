@@ -70,10 +70,11 @@ def test_external_disturbance(terms):
         )
 
 
-def test_graph_mux_gives_eq7():
+@pytest.mark.parametrize("n", [2, np.int64(2), np.uint8(2)])  # numpy ints as replace() takes
+def test_graph_mux_gives_eq7(n):
     A = np.array([[0, 0, 1.0], [2.0, 0, 0], [0, 0.5, 0]])
     b = np.array([1.0, 0, 0])
-    mux = GraphMux(CommunicationGraph(A, b), 2)
+    mux = GraphMux(CommunicationGraph(A, b), n)
     ctx = mux.CreateDefaultContext()
     rng = np.random.default_rng(3)
     x = rng.normal(size=(3, 4))
@@ -631,6 +632,12 @@ def test_lumped_disturbance_monitor():
         ([np.nan], "finite"),
         (20.0, "gains: expected a list of gains (one per order), got 20.0"),
         ("20", "gains: expected a list of gains"),
+        # A mapping has a len: its keys were taken as the gains.
+        ({20.0: "x"}, "gains: expected a list of gains (one per order), got {20.0: 'x'}"),
+        ({20.0}, "gains: expected a list of gains (one per order), got {20.0}"),
+        (iter([20.0]), "gains: expected a list of gains (one per order), got <list_itera"),
+        (np.array(20.0), "gains: expected a list of gains (one per order), got array(20.)"),
+        ([10**5000], "gains[0]: expected a finite scalar or 2 x 2 matrix, got an integer of more"),
         (["a"], "gains[0]: expected a finite scalar or 2 x 2 matrix, got 'a'"),
         ([1j], "gains[0]: expected a finite scalar"),
         ([True], "gains[0]: expected a finite scalar or 2 x 2 matrix, got True"),
@@ -655,6 +662,14 @@ def test_observer_stability_of_the_euler_step_depends_on_the_period():
     HighOrderDisturbanceObserver(MODEL, [2500.0], 0.0)
     with pytest.raises(ValueError, match="model: expected a nominal model"):
         HighOrderDisturbanceObserver(None, [20.0], 1e-3)
+
+
+def test_observer_takes_its_gains_as_a_list_a_tuple_or_an_array():
+    """The same observer from each (an (m, n, n) array is m gains)."""
+    expected = HighOrderDisturbanceObserver(MODEL, GAINS, 0.001).estimate_matrix()
+    for gains in (tuple(GAINS), np.array(GAINS)):
+        obs = HighOrderDisturbanceObserver(MODEL, gains, 0.001)
+        np.testing.assert_array_equal(obs.estimate_matrix(), expected)
 
 
 def test_observer_accepts_scalar_gains():
@@ -789,6 +804,22 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             ),
             "initial_velocity",
         ),
+        *[
+            (
+                lambda v=v: HighOrderDisturbanceObserver(MODEL, GAINS, 0.001, initial_velocity=v),
+                f"initial_velocity: expected 2 finite numbers, got {shown}",
+            )
+            for v, shown in [
+                ([1j, 0], "[1j, 0]"),
+                ([10**400, 0], "[100000000000000000...0000000000000000000, 0]"),
+                ([10**5000, 0], "a list holding an integer of more than 4300 digits"),
+                ("ab", "'ab'"),
+                (["1", "2"], "['1', '2']"),
+                ([True, False], "[True, False]"),
+                ([[0.0], [0.0, 1.0]], "[[0.0], [0.0, 1.0]]"),
+                ({0: 1.0, 1: 2.0}, "{0: 1.0, 1: 2.0}"),
+            ]
+        ],
         (lambda: HighOrderDisturbanceObserver(MODEL, GAINS, "0.001"), "period"),
         (
             lambda: HighOrderDisturbanceObserver(MODEL, GAINS, 1e-300),
@@ -809,9 +840,22 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "terms[0][0].frequency",
         ),
         (lambda: ExternalDisturbance([]), "terms"),
+        (lambda: ExternalDisturbance([[]] * 8), "terms: expected 1 to 7 joints, got 8"),
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), 0), "n: expected the number of joints"),
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), -1), "n: expected"),
         (lambda: GraphMux([[0]], 2), "graph: expected a CommunicationGraph"),
+        (
+            lambda: GraphMux(CommunicationGraph([[0]], [1]), np.True_),
+            "n: expected the number of joints, an integer >= 1, got np.True_",
+        ),
+        (
+            lambda: GraphMux(CommunicationGraph([[0]], [1]), np.int64(0)),
+            "n: expected the number of joints, an integer >= 1, got np.int64(0)",
+        ),
+        (
+            lambda: GraphMux(CommunicationGraph([[0]], [1]), 2.0),
+            "n: expected the number of joints, an integer >= 1, got 2.0",
+        ),
         (
             lambda: arms.make_planar_arm(ArmParameters(masses=[-1.0, 1.0])),
             "params.masses[0]",
@@ -821,6 +865,18 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), 2, name=None), "name: expected a"),
         (lambda: ExternalDisturbance([[], []], name=""), "name: expected a non-empty string"),
         (lambda: LumpedDisturbanceMonitor(None), "model: expected a nominal model"),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(), TriggerConfig(), 18.0, label=""
+            ),
+            "label: expected a non-empty string, got ''",
+        ),
+        (
+            lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(), TriggerConfig(), 18.0, label=1
+            ),
+            "label: expected a non-empty string, got 1",
+        ),
         (lambda: HighOrderDisturbanceObserver("arm", GAINS, 0.001), "model: expected a nominal"),
         (
             lambda: EventTriggeredSlidingModeController(
@@ -836,6 +892,12 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         ),
         (
             lambda: EventTriggeredSlidingModeController(
+                MODEL, ControllerConfig(), TriggerConfig(), 10**5000
+            ),
+            "trigger_gain: ||WH|| / k_m must be finite and > 0, got an integer of more than 4300",
+        ),
+        (
+            lambda: EventTriggeredSlidingModeController(
                 MODEL, ControllerConfig(), TriggerConfig(), np.True_
             ),
             "trigger_gain: ||WH|| / k_m must be finite and > 0, got np.True_",
@@ -848,6 +910,15 @@ def test_constructors_refuse_bad_arguments_in_one_line(make, fragment):
     with pytest.raises(ValueError, match=re.escape(fragment)) as info:
         make()
     assert "\n" not in str(info.value)
+
+
+def test_initial_velocity_takes_any_sequence_of_real_numbers():
+    """Integers, a tuple, numpy numbers: the same default state as floats."""
+    expected = laws.observer_initial_state(np.array([1.0, -2.0]), GAINS)
+    for v in ([1, -2], (1.0, -2.0), np.array([1, -2], dtype=np.int32), [np.float32(1), -2.0]):
+        obs = HighOrderDisturbanceObserver(MODEL, GAINS, 0.001, initial_velocity=v)
+        z = obs.CreateDefaultContext().get_discrete_state(0).value()
+        np.testing.assert_array_equal(z, expected)
 
 
 class _Law:
