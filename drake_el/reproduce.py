@@ -27,7 +27,7 @@ from drake_el.results import (
     write_run,
 )
 from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, validate
-from drake_el.simulate import Result, positive_number, run
+from drake_el.simulate import Result, checked_progress, positive_number, run
 
 
 def zeno_probe_scenario(base: Scenario) -> Scenario:
@@ -200,6 +200,7 @@ def run_many(
     By default every run gets its own process (up to twice the cores): for
     runs of similar length, time-slicing three runs over two cores ends
     sooner than running two and then the third."""
+    checked_progress(progress, "progress(key, t)")
     cores = os.cpu_count() or 1
     jobs = min(len(scenarios), checked_jobs(jobs) or 2 * cores)
     if outdirs is not None:

@@ -265,6 +265,22 @@ def positive_number(name: str, value) -> float:
     return float(value)
 
 
+def checked_progress(progress, signature: str) -> None:
+    """Refuses, in one line, a ``progress`` that is neither None nor a
+    function callable as ``signature`` ("progress(t)", "progress(key, t)"):
+    a wrong one would raise its own TypeError in the middle of a run."""
+    from drake_el.errors import ScenarioError
+
+    if progress is None:
+        return
+    if not callable(progress):
+        raise ScenarioError(f"progress: expected a callable, got {progress!r}")
+    try:
+        check_call_signature(progress, signature.count(",") + 1, "progress", signature)
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+
+
 def run(
     scenario: Scenario,
     *,
@@ -286,13 +302,7 @@ def run(
     chunk = positive_number("chunk", chunk)
     if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
-    if progress is not None:
-        if not callable(progress):
-            raise ScenarioError(f"progress: expected a callable, got {progress!r}")
-        try:
-            check_call_signature(progress, 1, "progress", "progress(t)")
-        except ValueError as e:
-            raise ScenarioError(str(e)) from None
+    checked_progress(progress, "progress(t)")
     built = build_diagram(scenario, trigger_law=trigger_law, arm_factory=arm_factory)
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()

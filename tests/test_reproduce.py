@@ -2,6 +2,7 @@
 errors are set by hand."""
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -133,3 +134,20 @@ def test_an_order_valid_only_at_the_scenarios_order_names_reproduces_truncation(
         "reproduce's order-2 HODO (the first 2 of observer.gain_matrices): observer."
     )
     assert "not Hurwitz" in message and "\n" not in message
+
+
+@pytest.mark.parametrize(
+    "progress, message",
+    [
+        (3, "progress: expected a callable, got 3"),
+        (lambda t: 0, "cannot be called as progress(key, t)"),
+    ],
+)
+def test_run_many_checks_its_progress_before_any_run(progress, message, tmp_path):
+    from drake_el.reproduce import order_scenario, run_many
+    from drake_el.scenario import ScenarioError
+
+    scenarios = {1: order_scenario(load_scenario(), 1)}
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        run_many(scenarios, t_final=0.01, jobs=1, progress=progress, outdirs={1: tmp_path / "o"})
+    assert not (tmp_path / "o").exists()  # refused before anything was written
