@@ -16,11 +16,12 @@ import functools
 import math
 import os
 import re
-import reprlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from drake_el.systems.arguments import shown
 
 HALF_PI = math.pi / 2
 
@@ -227,11 +228,6 @@ class _HugeYamlInt:
         return f"an integer of {self.digits} digits"
 
 
-_SHORT_REPR = reprlib.Repr()
-_SHORT_REPR.maxstring = _SHORT_REPR.maxother = 80
-_SHORT_REPR.maxlist = _SHORT_REPR.maxtuple = _SHORT_REPR.maxdict = 8
-
-
 def _show(value) -> str:
     """repr(value), but an integer of more than 20 digits as its length (its
     repr is unreadable, and raises ValueError beyond 4300 digits), and a
@@ -242,7 +238,7 @@ def _show(value) -> str:
         except ValueError:
             return "an integer of more than 4300 digits"
     text = repr(value)
-    return text if len(text) <= 120 else _SHORT_REPR.repr(value)
+    return text if len(text) <= 120 else shown(value)
 
 
 def _refuse_huge(key: str, value) -> None:
