@@ -179,8 +179,9 @@ class SimulationConfig:
     """Integrator settings. ``accuracy`` is also the witness isolation
     accuracy; ``log_period`` the sampling period of the logged signals.
     A run stops as diverged when |q| or |v| exceeds ``divergence_bound``,
-    and as stalled when the integrator needs more than
-    ``max_steps_per_second`` steps per simulated second (over 1000 steps):
+    and as stalled when the simulator takes more than
+    ``max_steps_per_second`` steps per simulated second (over 1000 of its
+    steps; the integrator's substeps are not counted):
     a chattering discontinuous law (sign in continuous mode) would otherwise
     run for hours."""
 
@@ -470,11 +471,25 @@ def validate_observer_period(period, key: str = "observer.period") -> float:
     return period
 
 
+def validate_graph(adjacency, pinning, key: str = "graph") -> None:
+    """Each weight 0 or in WEIGHT_RANGE; Assumption 1 and a well-conditioned
+    H = L + B (graph.CommunicationGraph and its Lemma 1)."""
+    from drake_el import graph as graph_math  # local: graph imports nothing of ours
+
+    for i, row in enumerate(adjacency):
+        for j, a in enumerate(row):
+            _weight(f"{key}.adjacency[{i}][{j}]", a)
+    for i, b in enumerate(pinning):
+        _weight(f"{key}.pinning[{i}]", b)
+    try:
+        graph_math.CommunicationGraph(adjacency, pinning).lemma1()
+    except graph_math.GraphError as e:
+        raise ScenarioError(f"{key}: {e}") from None
+
+
 def validate(scenario: Scenario) -> Scenario:
     """Checks every value of ``scenario``; returns it unchanged or raises
     :class:`ScenarioError` with a one-line message naming the key."""
-    from drake_el import graph as graph_math  # local: graph imports nothing of ours
-
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
     _check_structure(Scenario, scenario, "")
@@ -492,15 +507,7 @@ def validate(scenario: Scenario) -> Scenario:
             f"graph.adjacency: expected {N} rows (one per follower: the scenario has {N}; "
             f"a followers list sets their number), got {len(adjacency)}"
         )
-    for i, row in enumerate(adjacency):
-        for j, a in enumerate(row):
-            _weight(f"graph.adjacency[{i}][{j}]", a)
-    for i, b in enumerate(scenario.graph.pinning):
-        _weight(f"graph.pinning[{i}]", b)
-    try:
-        graph_math.CommunicationGraph(adjacency, scenario.graph.pinning).lemma1()
-    except graph_math.GraphError as e:
-        raise ScenarioError(f"graph: {e}") from None
+    validate_graph(adjacency, scenario.graph.pinning)
 
     for i, fol in enumerate(scenario.followers):
         key = f"followers[{i}]"

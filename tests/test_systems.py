@@ -844,6 +844,22 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), 0), "n: expected the number of joints"),
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), -1), "n: expected"),
         (lambda: GraphMux([[0]], 2), "graph: expected a CommunicationGraph"),
+        # the scenario's graph rules, for a graph built by hand
+        (
+            lambda: GraphMux(CommunicationGraph([[0, 1e7], [0, 0]], [1, 1]), 2),
+            "graph.adjacency[0][1]: weight 10000000.0 (allowed: 0 or [1e-06, 1e+06])",
+        ),
+        (
+            lambda: GraphMux(CommunicationGraph([[0, 0], [1e6, 0]], [1e-6, 0]), 2),
+            "graph: Lemma 1: H = L + B is ill-conditioned (condition number 2e+12 > 1e+12)",
+        ),
+        # (s + 2)^11: Hurwitz, one order above the scenario's range
+        (
+            lambda: HighOrderDisturbanceObserver(
+                MODEL, [math.comb(11, j) * 2.0**j for j in range(1, 12)], 0.0
+            ),
+            "gains: 11 gains make an order-11 HODO; the order must be in [1, 10]",
+        ),
         (
             lambda: GraphMux(CommunicationGraph([[0]], [1]), np.True_),
             "n: expected the number of joints, an integer >= 1, got np.True_",

@@ -6,6 +6,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from drake_el.graph import CommunicationGraph, mux_matrix
+from drake_el.scenario import validate_graph
 from drake_el.systems.arguments import checked_name
 
 
@@ -32,6 +33,9 @@ class GraphMux(Diagram):
         super().__init__()
         if not isinstance(graph, CommunicationGraph):
             raise ValueError(f"graph: expected a CommunicationGraph, got {graph!r}")
+        # The scenario's own rules (one place): weights in WEIGHT_RANGE, H
+        # well-conditioned (CommunicationGraph checks Assumption 1 only).
+        validate_graph(graph.adjacency.tolist(), graph.pinning.tolist())
         # numpy integers too, as scenario.replace takes them (not bools).
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise ValueError(f"n: expected the number of joints, an integer >= 1, got {n!r}")

@@ -6,7 +6,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from drake_el import laws
-from drake_el.scenario import validate_observer_period
+from drake_el.scenario import MAX_OBSERVER_ORDER, ScenarioError, validate_observer_period
 from drake_el.systems.arguments import checked_model, shown
 
 
@@ -88,6 +88,11 @@ class HighOrderDisturbanceObserver(LeafSystem):
         period = validate_observer_period(period, "period")  # the scenario's rule
         self._gains = laws.checked_observer_gains(gains, n, period)
         m = len(self._gains)
+        if m > MAX_OBSERVER_ORDER:  # the scenario's observer.order range
+            raise ScenarioError(
+                f"gains: {m} gains make an order-{m} HODO; the order must be in "
+                f"[1, {MAX_OBSERVER_ORDER}]"
+            )
         self._n, self._m = n, m
         self._period = float(period)
         # [Phi Gv Ga] applied to [z; v; f + g u] in one product (eq. (5)).
