@@ -102,7 +102,8 @@ def build_diagram(
     is ``arm_factory(followers[i].actual)`` and its nominal model the plant
     ``arm_factory(followers[i].nominal)`` (see :data:`drake_el.arms.ArmFactory`);
     k_m of eq. (10) then comes from a search over q. ``log_events`` (True
-    or False) adds a logger of each controller's trigger output."""
+    or False) adds a logger of each controller's trigger output (not in
+    continuous mode, which has no event)."""
     validate(scenario)
     if not isinstance(log_events, bool):  # as the controller's flag: "no" is truthy
         raise ScenarioError(f"log_events: expected True or False, got {shown(log_events)}")
@@ -222,7 +223,8 @@ def build_diagram(
             )
         }
         if log_events and scenario.trigger.mode != "continuous":
-            # Per-step log of [t_k, count]: a step ends at every event.
+            # Per-step log of [t_k, count, last check] (a step ends at every
+            # event); none in continuous mode (no event).
             logger = LogVectorOutput(controller.get_trigger_output_port(), builder, 0.0)
             logger.set_name(f"{name}/trigger_logger")
             loggers["trigger"] = logger

@@ -95,7 +95,7 @@ def choices_text(
             f"the HODO is a {_g(scenario.observer.period)} s zero-order hold (forward Euler"
             f"{held}), where the letter's is continuous"
         )
-    out.append("tau-hat(0) = 0 (z(0) = -K_i1 v(0))")
+    out.append("tau-hat(0) = 0 and its derivatives too (z_j(0) = -K_ij v(0))")
     if scenario.controller.switching == "sign":
         out.append("sign(0) = 0")
     else:

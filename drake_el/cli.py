@@ -2,8 +2,9 @@
 chooses exit codes.
 
 Exit codes: 0 success; 1 (check) a sufficient condition fails; 2 bad input;
-3 a run stopped by Zeno detection, divergence or a stalled integrator
-(results kept, marked incomplete); 4 an internal error (a bug: please
+3 a run stopped early: Zeno detection, divergence, a stalled integrator, a
+failing trigger law or an error Drake reports (results kept, marked
+incomplete); 4 an internal error (a bug: please
 report it); 130 interrupted.
 """
 

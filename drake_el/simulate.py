@@ -58,7 +58,7 @@ class Result:
     t_reached: float
     wall_time_s: float
     stats: dict = field(default_factory=dict)
-    stop_kind: str = "finished"  # finished | zeno | divergence | interrupted | error
+    stop_kind: str = "finished"  # finished | zeno | divergence | stalled | interrupted | error
     trigger_law: str = LETTER_TRIGGER_LAW  # or the module.name of a user's law
     robot: str = PLANAR_ARM  # or the module.name of a user's arm_factory
 
@@ -236,7 +236,7 @@ def _stall_monitor(max_steps_per_second: float, causes: str = "", window: int = 
         t = context.get_time()
         if last["t"] is not None and (t - last["t"]) * max_steps_per_second < window:
             raise StallError(
-                f"stalled: {window} integrator steps advanced time by only {t - last['t']:.3g} s "
+                f"stalled: {window} simulator steps advanced time by only {t - last['t']:.3g} s "
                 f"at t = {t:.6g} s (more than simulation.max_steps_per_second = "
                 f"{max_steps_per_second:g})" + (f": {causes}" if causes else "")
             )
