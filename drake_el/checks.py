@@ -121,7 +121,12 @@ def choices_text(
                 f"min_interval = {_g(scenario.trigger.min_interval)} s (time regularization), "
                 "which the letter does not have"
             )
-            if scenario.trigger.period > scenario.trigger.min_interval:
+            # Witness events fall between checks, and a min_interval off the
+            # check grid ends between checks: either way the blackout lasts
+            # until the next check.
+            ratio = scenario.trigger.min_interval / scenario.trigger.period
+            on_grid = abs(ratio - round(ratio)) <= laws.GRID_SLACK * max(1.0, ratio)
+            if mode == "witness" or not on_grid:
                 out.append(
                     "the blackout after an event ends at the first check at or after "
                     f"t_k + min_interval, up to trigger.period = {_g(scenario.trigger.period)} s "

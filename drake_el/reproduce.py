@@ -28,6 +28,7 @@ from drake_el.results import (
 )
 from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, validate
 from drake_el.simulate import Result, checked_progress, positive_number, run
+from drake_el.systems.arguments import shown
 
 
 def zeno_probe_scenario(base: Scenario) -> Scenario:
@@ -91,7 +92,14 @@ def _init_worker(progress_queue) -> None:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
-def _worker(scenario: Scenario, t_final: float | None, key, outdir: Path | None = None) -> Result:
+def _worker(
+    scenario: Scenario, t_final: float | None, key, outdir: Path | None = None
+) -> Result | None:
+    """One run in a worker process; None, and its folder left with its
+    "queued" placeholder, when a Ctrl-C came before the run started (the
+    parent then raises KeyboardInterrupt and uses no result)."""
+    if _worker_state["interrupted"]:
+        return None
     last = [0.0]
     progress_queue = _worker_state["progress_queue"]
 
@@ -173,7 +181,7 @@ def checked_jobs(jobs) -> int | None:
     if jobs is not None and (
         isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1
     ):
-        raise ScenarioError(f"jobs: expected None or an integer >= 1, got {jobs!r}")
+        raise ScenarioError(f"jobs: expected None or an integer >= 1, got {shown(jobs)}")
     return None if jobs is None else int(jobs)
 
 

@@ -15,7 +15,6 @@ import dataclasses
 import functools
 import math
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -626,12 +625,18 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     return validate(scenario)
 
 
-# Integers that PyYAML (YAML 1.1) resolves and YAML 1.2 reads otherwise:
-# a leading 0 (octal), base 60 (1:30), binary (0b11), digit separators (1_000).
-_YAML11_ONLY_INT = re.compile(
-    r"^[-+]?(?:0b[0-1_]+|0[0-7_]+|[1-9][0-9_]*(?::[0-5]?[0-9])+"
-    r"|[0-9]+_[0-9_]*|0x[0-9a-fA-F]*_[0-9a-fA-F_]*)$"
-)
+def _yaml_versions_disagree(text: str) -> bool:
+    """Whether YAML 1.2 reads an integer that PyYAML (YAML 1.1) resolved
+    from ``text`` otherwise: digit separators (1_000), base 60 (1:30),
+    binary (0b11), a signed hexadecimal (-0x1F), or a leading 0 before two
+    or more digits (010 is octal 8; 07 and 00 read alike)."""
+    signed = text[:1] in ("+", "-")
+    digits = text[1:] if signed else text
+    if "_" in digits or ":" in digits or digits.startswith("0b"):
+        return True
+    if digits.startswith("0x"):
+        return signed
+    return digits.startswith("0") and len(digits.lstrip("0")) >= 2
 
 
 @functools.cache
@@ -675,7 +680,7 @@ def _yaml12_float_loader():
             return super().compose_node(parent, index)
 
         def construct_yaml_int(self, node):
-            if _YAML11_ONLY_INT.match(node.value):
+            if _yaml_versions_disagree(node.value):
                 # PyYAML (and so Drake's loader) reads YAML 1.1's integers:
                 # 010 as 8, 1:30 as 90, 0b11 as 3, 1_000 as 1000; YAML 1.2
                 # reads 010 as 10 and the others as strings.
@@ -683,7 +688,7 @@ def _yaml12_float_loader():
                     None,
                     None,
                     f"{node.value!r} is an integer that YAML 1.1 and 1.2 read differently "
-                    "(a leading 0, base 60, 0b or '_'); write it in plain decimal",
+                    "(a leading 0, base 60, 0b, a signed 0x or '_'); write it in plain decimal",
                     node.start_mark,
                 )
             try:

@@ -274,7 +274,7 @@ def checked_progress(progress, signature: str) -> None:
     if progress is None:
         return
     if not callable(progress):
-        raise ScenarioError(f"progress: expected a callable, got {progress!r}")
+        raise ScenarioError(f"progress: expected a callable, got {shown(progress)}")
     try:
         check_call_signature(progress, signature.count(",") + 1, "progress", signature)
     except ValueError as e:

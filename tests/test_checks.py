@@ -678,6 +678,15 @@ def test_assumption2_judges_the_lumped_disturbance(
             [],
         ),
         ({"trigger.period": 0.005, "trigger.min_interval": 0.0}, None, [], ["blackout"]),
+        # the letter's witness events fall between checks: up to 1 ms more
+        ({}, None, ["t_k + min_interval, up to trigger.period = 0.001 s later"], []),
+        # periodic, min_interval off the check grid: up to a period more
+        (
+            {"trigger.mode": "periodic", "trigger.period": 0.0015},
+            None,
+            ["up to trigger.period = 0.0015 s later"],
+            [],
+        ),
     ],
 )
 def test_choices_text_follows_the_trigger(letter, changes, law, present, absent):

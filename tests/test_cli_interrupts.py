@@ -272,3 +272,19 @@ def test_wait_does_not_wait_for_the_runs_of_dead_workers():
     assert _wait(pending, None, None, timeout=5.0, lost=1) is True
     assert time.monotonic() - t0 < 0.1
     assert _wait(pending, None, None, timeout=0.3, lost=0) is False  # the timeout bounds it
+
+
+def test_a_run_queued_when_ctrl_c_came_is_not_started(tmp_path, monkeypatch):
+    """A worker that takes a queued run after its Ctrl-C leaves the run's
+    "queued" placeholder (before: it built the diagram, ran a chunk and
+    wrote "interrupted")."""
+    from drake_el import reproduce
+    from drake_el.results import RUN_QUEUED, mark_started
+    from drake_el.scenario import load_scenario
+
+    monkeypatch.setitem(reproduce._worker_state, "interrupted", True)
+    mark_started(tmp_path, "run", reason=RUN_QUEUED)
+    assert reproduce._worker(load_scenario(), 0.5, 3, tmp_path) is None
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary == {"complete": False, "reason": "run queued; not started"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.json"]

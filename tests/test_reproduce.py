@@ -141,6 +141,7 @@ def test_an_order_valid_only_at_the_scenarios_order_names_reproduces_truncation(
     [
         (3, "progress: expected a callable, got 3"),
         (lambda t: 0, "cannot be called as progress(key, t)"),
+        (list(range(100_000)), "progress: expected a callable, got [0, 1, 2, 3, 4, 5, ...]"),
     ],
 )
 def test_run_many_checks_its_progress_before_any_run(progress, message, tmp_path):

@@ -195,7 +195,9 @@ def test_floats_yaml_1_2_does_not_read_as_numbers_are_refused(text):
         load_scenario(data=f"t_final: {text}")
 
 
-@pytest.mark.parametrize("text", ["010", "-07", "1:30", "0b11", "1_000", "0x1_0"])
+@pytest.mark.parametrize(
+    "text", ["010", "-010", "0017", "1:30", "0b11", "1_000", "0x1_0", "-0x1F", "+0x1F"]
+)
 def test_integers_yaml_1_1_and_1_2_read_differently_are_refused(text):
     """PyYAML, and so Drake's loader, reads 010 as 8 and 1:30 as 90 (YAML
     1.1); YAML 1.2 reads 010 as 10 and 1:30 as a string."""
@@ -203,11 +205,14 @@ def test_integers_yaml_1_1_and_1_2_read_differently_are_refused(text):
         load_scenario(data=f"t_final: {text}")
     assert str(info.value) == (
         f"<yaml>: line 1, column 10: {text!r} is an integer that YAML 1.1 and 1.2 read "
-        "differently (a leading 0, base 60, 0b or '_'); write it in plain decimal"
+        "differently (a leading 0, base 60, 0b, a signed 0x or '_'); write it in plain decimal"
     )
 
 
-@pytest.mark.parametrize("text, expected", [("10", 10.0), ("0x1A", 26.0), ("+12", 12.0)])
+@pytest.mark.parametrize(
+    "text, expected",
+    [("10", 10.0), ("0x1A", 26.0), ("+12", 12.0), ("07", 7.0), ("007", 7.0), ("+05", 5.0)],
+)
 def test_integers_both_yaml_versions_read_alike_load(text, expected):
     assert load_scenario(data=f"t_final: {text}").t_final == expected
 

@@ -843,6 +843,20 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (lambda: ExternalDisturbance([[]] * 8), "terms: expected 1 to 7 joints, got 8"),
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), 0), "n: expected the number of joints"),
         (lambda: GraphMux(CommunicationGraph([[0]], [1]), -1), "n: expected"),
+        (
+            lambda: GraphMux(CommunicationGraph([[0]], [1]), 8),
+            "n: expected the number of joints, an integer in [1, 7], got 8",
+        ),
+        (
+            lambda: GraphMux(CommunicationGraph([[0]], [1]), 10**5000),
+            "n: expected the number of joints, an integer in [1, 7], got an integer of more",
+        ),
+        (
+            lambda: HighOrderDisturbanceObserver(
+                MODEL, GAINS, 0.001, initial_velocity=np.array([[1.0], [2.0]])
+            ),
+            "initial_velocity: expected 2 finite numbers, got array([[1.], [2.]])",
+        ),
         (lambda: GraphMux([[0]], 2), "graph: expected a CommunicationGraph"),
         # the scenario's graph rules, for a graph built by hand
         (
@@ -862,15 +876,15 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         ),
         (
             lambda: GraphMux(CommunicationGraph([[0]], [1]), np.True_),
-            "n: expected the number of joints, an integer >= 1, got np.True_",
+            "n: expected the number of joints, an integer in [1, 7], got np.True_",
         ),
         (
             lambda: GraphMux(CommunicationGraph([[0]], [1]), np.int64(0)),
-            "n: expected the number of joints, an integer >= 1, got np.int64(0)",
+            "n: expected the number of joints, an integer in [1, 7], got np.int64(0)",
         ),
         (
             lambda: GraphMux(CommunicationGraph([[0]], [1]), 2.0),
-            "n: expected the number of joints, an integer >= 1, got 2.0",
+            "n: expected the number of joints, an integer in [1, 7], got 2.0",
         ),
         (
             lambda: arms.make_planar_arm(ArmParameters(masses=[-1.0, 1.0])),

@@ -10,7 +10,7 @@ def shown(value) -> str:
     description where even that fails (an integer of more than 4300 digits:
     Python refuses to write it)."""
     try:
-        return reprlib.repr(value)
+        return " ".join(reprlib.repr(value).split())  # one line (numpy breaks rows)
     except ValueError:
         if isinstance(value, int):
             return "an integer of more than 4300 digits"

@@ -6,8 +6,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from drake_el.graph import CommunicationGraph, mux_matrix
-from drake_el.scenario import validate_graph
-from drake_el.systems.arguments import checked_name
+from drake_el.scenario import JOINTS_RANGE, validate_graph
+from drake_el.systems.arguments import checked_name, shown
 
 
 class GraphMux(Diagram):
@@ -37,8 +37,11 @@ class GraphMux(Diagram):
         # well-conditioned (CommunicationGraph checks Assumption 1 only).
         validate_graph(graph.adjacency.tolist(), graph.pinning.tolist())
         # numpy integers too, as scenario.replace takes them (not bools).
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise ValueError(f"n: expected the number of joints, an integer >= 1, got {n!r}")
+        lo, hi = JOINTS_RANGE
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not lo <= n <= hi:
+            raise ValueError(
+                f"n: expected the number of joints, an integer in [{lo}, {hi}], got {shown(n)}"
+            )
         n = int(n)
         N = graph.num_followers
         builder = DiagramBuilder()
