@@ -657,6 +657,13 @@ def _yaml12_float_loader():
         def construct_mapping(self, node, deep=False):
             seen = set()
             for key_node, _ in node.value:
+                if not isinstance(key_node, yaml.ScalarNode):  # ? [1, 2]: a list as a key
+                    raise _NotAccepted(
+                        None,
+                        None,
+                        "a list or mapping as a key; keys are names",
+                        key_node.start_mark,
+                    )
                 key = self.construct_object(key_node, deep=deep)
                 if key in seen:
                     line = key_node.start_mark.line + 1

@@ -217,6 +217,18 @@ def test_integers_both_yaml_versions_read_alike_load(text, expected):
     assert load_scenario(data=f"t_final: {text}").t_final == expected
 
 
+@pytest.mark.parametrize(
+    "text, column", [("? [1, 2]: 1", 3), ("trigger: {? {a: 1}: 2}", 13), ("[1, 2]: 3", 1)]
+)
+def test_a_list_or_mapping_as_a_key_is_refused(text, column):
+    """(PyYAML builds it; the duplicate-key check raised TypeError: unhashable.)"""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(data=text)
+    assert str(info.value) == (
+        f"<yaml>: line 1, column {column}: a list or mapping as a key; keys are names"
+    )
+
+
 def test_aliases_are_refused_before_they_expand():
     """Nested aliases expand a few hundred bytes to millions of values (the
     loader took 46 s and 373 MB on a 1.2 KB file)."""
