@@ -222,7 +222,7 @@ def _mark_failed(outdir: Path, error: BaseException) -> None:
     from drake_el.files import write_json
 
     reason = (
-        "interrupted by the user (Ctrl-C)"
+        "interrupted (Ctrl-C or SIGTERM)"
         if _interrupted(error)
         else (f"failed: {type(error).__name__}: {' '.join(str(error).split())}")
     )
@@ -435,8 +435,27 @@ def _bad_input_errors() -> tuple:
     return (ScenarioError, GraphError)
 
 
+def _terminate_as_interrupt(signum, frame) -> None:
+    """SIGTERM (``kill``, ``timeout``, a batch scheduler) taken as Ctrl-C:
+    the same SIGINT, so that it is held, passed on and answered as Ctrl-C is
+    (partial results kept, exit code 130)."""
+    signal.raise_signal(signal.SIGINT)
+
+
+def _take_sigterm_as_ctrl_c() -> None:
+    """Only from the main thread, and only where Ctrl-C is Python's own (a
+    background job that ignores SIGINT keeps SIGTERM's default: it ends)."""
+    if (
+        threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    ):
+        signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+
+
 def main(argv=None) -> int:
     try:
+        _take_sigterm_as_ctrl_c()
         args = build_parser().parse_args(argv)
         _load_libraries()
         return COMMANDS[args.command](args)

@@ -71,12 +71,16 @@ INTERRUPT_GRACE_S = 30.0
 # State of a worker process (set by _init_worker, never in the parent).
 _worker_state = {"interrupted": False, "progress_queue": None}
 
+# Blocked while the workers start (they inherit the mask): a Ctrl-C, or a
+# SIGTERM, waits until _init_worker has installed their handlers.
+_HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
 
 def _on_sigint(signum, frame) -> None:
     _worker_state["interrupted"] = True
 
 
-def _init_worker(progress_queue) -> None:
+def _init_worker(progress_queue, sigterm_as_ctrl_c: bool = False) -> None:
     """Pool initializer, in each worker process before its first task.
 
     A worker starts with SIGINT blocked (run_many blocks it while it spawns
@@ -85,11 +89,17 @@ def _init_worker(progress_queue) -> None:
     SIGINT only sets a flag, which the run's progress callback turns into a
     KeyboardInterrupt: the run stops between two chunks with everything it
     has logged (simulate.run), and _worker writes it. A SIGINT that the
-    parent ignores (a background job) stays ignored."""
+    parent ignores (a background job) stays ignored. With
+    ``sigterm_as_ctrl_c`` (the parent is drake-el's command line, which
+    takes SIGTERM as Ctrl-C) SIGTERM sets the same flag."""
     _worker_state["progress_queue"] = progress_queue
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _on_sigint)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        # SIGTERM to the whole process group (a batch scheduler's stop): as
+        # Ctrl-C, where the parent takes it so (drake-el's command line).
+        if sigterm_as_ctrl_c:
+            signal.signal(signal.SIGTERM, _on_sigint)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD_SIGNALS)
 
 
 def _worker(
@@ -224,10 +234,16 @@ def run_many(
         return out
     ctx = mp.get_context("spawn")
     q = ctx.Queue() if progress else None
-    # The workers inherit the blocked SIGINT; _init_worker unblocks it.
-    unblocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    # The workers inherit the blocked SIGINT and SIGTERM; _init_worker
+    # unblocks them. They take SIGTERM as Ctrl-C where this process does.
+    sigterm_as_ctrl_c = signal.getsignal(signal.SIGTERM) not in (
+        signal.SIG_DFL,
+        signal.SIG_IGN,
+        None,
+    )
+    unblocked = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
     try:
-        pool = ctx.Pool(jobs, initializer=_init_worker, initargs=(q,))
+        pool = ctx.Pool(jobs, initializer=_init_worker, initargs=(q, sigterm_as_ctrl_c))
     except BaseException:
         signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)
         raise

@@ -334,7 +334,7 @@ def run(
         if kind is None:
             reason, kind = str(e), "stalled"
     except KeyboardInterrupt:
-        complete, reason, kind = False, "interrupted by the user (Ctrl-C)", "interrupted"
+        complete, reason, kind = False, "interrupted (Ctrl-C or SIGTERM)", "interrupted"
     except RunStopped as e:
         complete, reason, kind = False, str(e), "error"
     except RuntimeError as e:

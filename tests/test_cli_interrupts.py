@@ -15,7 +15,7 @@ import pytest
 
 from drake_el import cli
 
-INTERRUPTED = "interrupted by the user (Ctrl-C)"
+INTERRUPTED = "interrupted (Ctrl-C or SIGTERM)"
 
 
 def import_failure_from_ctrl_c(name):
@@ -177,11 +177,21 @@ def workers_running(pid: int, count: int) -> bool:
 HAS_CHILDREN_FILE = Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exists()
 
 
-@pytest.mark.parametrize("target", ["process group", "main process"])
-def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target):
+@pytest.mark.parametrize(
+    "target, signum",
+    [
+        ("process group", signal.SIGINT),
+        ("main process", signal.SIGINT),
+        # kill, timeout, a batch scheduler: SIGTERM is taken as Ctrl-C
+        ("process group", signal.SIGTERM),
+        ("main process", signal.SIGTERM),
+    ],
+    ids=["SIGINT-group", "SIGINT-main", "SIGTERM-group", "SIGTERM-main"],
+)
+def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target, signum):
     """SIGINT to the process group (Ctrl-C in a terminal), or to the main
-    process only (which passes it on to its workers): every run stops,
-    writes its partial results and is marked incomplete."""
+    process only (which passes it on to its workers), and SIGTERM likewise:
+    every run stops, writes its partial results and is marked incomplete."""
     out = tmp_path / "rep"
     proc = start("reproduce", "--output", out, "--t-final", "30", cwd=tmp_path)
     orders = [out / f"order{m}" for m in (1, 2, 3)]
@@ -192,9 +202,9 @@ def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target):
     time.sleep(3.0)
     assert proc.poll() is None
     if target == "process group":
-        os.killpg(proc.pid, signal.SIGINT)
+        os.killpg(proc.pid, signum)
     else:
-        os.kill(proc.pid, signal.SIGINT)
+        os.kill(proc.pid, signum)
     t0 = time.monotonic()
     errors = finish(proc)
     assert errors == ["drake-el: interrupted"]
@@ -288,3 +298,41 @@ def test_a_run_queued_when_ctrl_c_came_is_not_started(tmp_path, monkeypatch):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary == {"complete": False, "reason": "run queued; not started"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.json"]
+
+
+def test_sigterm_stops_a_simulate_run_as_ctrl_c_does(tmp_path):
+    """(Before: SIGTERM killed the process, and the folder kept only its
+    placeholder summary; the partial results were lost.)"""
+    out = tmp_path / "out"
+    proc = start("simulate", "--output", out, "--t-final", "50", "--no-figures", cwd=tmp_path)
+    wait_until(lambda: (out / "summary.json").exists(), proc)
+    time.sleep(3.0)  # the run is under way
+    assert proc.poll() is None
+    os.kill(proc.pid, signal.SIGTERM)
+    assert finish(proc) == [f"stopped: {INTERRUPTED}; partial results in {out}"]
+    assert proc.returncode == 130
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False and summary["stop_kind"] == "interrupted"
+    assert summary["reason"] == INTERRUPTED and 0 < summary["t_reached"] < 50
+    assert (out / "events.csv").is_file() and (out / "trajectories.npz").is_file()
+    assert not list(out.rglob(".*.tmp"))
+
+
+def test_sigterm_keeps_its_default_where_ctrl_c_is_ignored(tmp_path):
+    """A background job (SIGINT ignored) is not asked to stop by SIGTERM
+    through Ctrl-C's handler, which it ignores: SIGTERM ends it."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "drake_el.cli", "simulate", "--output", str(out), "--t-final", "50"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    )
+    wait_until(lambda: (out / "summary.json").exists(), proc)
+    os.kill(proc.pid, signal.SIGTERM)
+    finish(proc)
+    assert proc.returncode == -signal.SIGTERM
+    assert json.loads((out / "summary.json").read_text())["complete"] is False
