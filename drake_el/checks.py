@@ -716,8 +716,9 @@ def assumption2_report(scenario: Scenario, arm_factory=None) -> dict:
     model_error = [r["follower"] for r in rows if r["model_error"]]
     # Along a leader that never stops, a follower that tracks it moves
     # periodically for ever; its model-error torque (Delta M qddot + Delta C
-    # qdot + Delta G) is then a persistent periodic signal whose m-th
-    # derivative is not in L2 unless it vanishes along the motion.
+    # qdot + Delta G) then persists, and its m-th derivative is not in L2
+    # unless it vanishes along the motion; with a held u_i it also jumps at
+    # every event (the note says so).
     model_failing = model_error if leader_moves else []
     return plain(
         {
@@ -732,8 +733,9 @@ def assumption2_report(scenario: Scenario, arm_factory=None) -> dict:
                 "Bounded and smooth: yes (sums of sinusoids). d^m tau*/dt^m in L2: only if it "
                 "vanishes; a persistent sinusoid is not square-integrable. The lumped tau_i also "
                 "contains the model error (actual != nominal arm); along a leader that never "
-                "stops it is a persistent periodic signal, so its m-th derivative is not in L2 "
-                "either. Where Assumption 2 fails, Theorem 1's 'observer error -> 0' is not "
+                "stops it persists, so its m-th derivative is not in L2 either, and with a "
+                "held u_i (event-triggered or periodic control) it jumps at every event, so it "
+                "is not even continuous (M^-1 - M-hat^-1 multiplies u_i). Where Assumption 2 fails, Theorem 1's 'observer error -> 0' is not "
                 "guaranteed (only an ultimately small error)."
             ),
         }
