@@ -442,20 +442,33 @@ def _terminate_as_interrupt(signum, frame) -> None:
     signal.raise_signal(signal.SIGINT)
 
 
-def _take_sigterm_as_ctrl_c() -> None:
-    """Only from the main thread, and only where Ctrl-C is Python's own (a
-    background job that ignores SIGINT keeps SIGTERM's default: it ends)."""
-    if (
+@contextlib.contextmanager
+def _sigterm_as_ctrl_c():
+    """SIGTERM taken as Ctrl-C while the block runs, then its handler as it
+    was (main() called from Python leaves no handler behind). Only from the
+    main thread, and only where Ctrl-C is Python's own: a background job
+    that ignores SIGINT keeps SIGTERM's default (it ends)."""
+    if not (
         threading.current_thread() is threading.main_thread()
         and signal.getsignal(signal.SIGINT) is signal.default_int_handler
         and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
     ):
-        signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+        yield
+        return
+    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def main(argv=None) -> int:
+    with _sigterm_as_ctrl_c():
+        return _main(argv)
+
+
+def _main(argv=None) -> int:
     try:
-        _take_sigterm_as_ctrl_c()
         args = build_parser().parse_args(argv)
         _load_libraries()
         return COMMANDS[args.command](args)

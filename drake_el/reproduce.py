@@ -80,7 +80,7 @@ def _on_sigint(signum, frame) -> None:
     _worker_state["interrupted"] = True
 
 
-def _init_worker(progress_queue, sigterm_as_ctrl_c: bool = False) -> None:
+def _init_worker(progress_queue) -> None:
     """Pool initializer, in each worker process before its first task.
 
     A worker starts with SIGINT blocked (run_many blocks it while it spawns
@@ -89,16 +89,13 @@ def _init_worker(progress_queue, sigterm_as_ctrl_c: bool = False) -> None:
     SIGINT only sets a flag, which the run's progress callback turns into a
     KeyboardInterrupt: the run stops between two chunks with everything it
     has logged (simulate.run), and _worker writes it. A SIGINT that the
-    parent ignores (a background job) stays ignored. With
-    ``sigterm_as_ctrl_c`` (the parent is drake-el's command line, which
-    takes SIGTERM as Ctrl-C) SIGTERM sets the same flag."""
+    parent ignores (a background job) stays ignored. SIGTERM, held too
+    while the worker starts, keeps its default: Pool.terminate() ends idle
+    workers with it (drake-el's command line takes a SIGTERM sent to itself
+    as Ctrl-C and passes SIGINT on)."""
     _worker_state["progress_queue"] = progress_queue
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _on_sigint)
-        # SIGTERM to the whole process group (a batch scheduler's stop): as
-        # Ctrl-C, where the parent takes it so (drake-el's command line).
-        if sigterm_as_ctrl_c:
-            signal.signal(signal.SIGTERM, _on_sigint)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD_SIGNALS)
 
 
@@ -235,15 +232,10 @@ def run_many(
     ctx = mp.get_context("spawn")
     q = ctx.Queue() if progress else None
     # The workers inherit the blocked SIGINT and SIGTERM; _init_worker
-    # unblocks them. They take SIGTERM as Ctrl-C where this process does.
-    sigterm_as_ctrl_c = signal.getsignal(signal.SIGTERM) not in (
-        signal.SIG_DFL,
-        signal.SIG_IGN,
-        None,
-    )
+    # unblocks them.
     unblocked = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
     try:
-        pool = ctx.Pool(jobs, initializer=_init_worker, initargs=(q, sigterm_as_ctrl_c))
+        pool = ctx.Pool(jobs, initializer=_init_worker, initargs=(q,))
     except BaseException:
         signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)
         raise

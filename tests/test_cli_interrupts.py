@@ -182,16 +182,17 @@ HAS_CHILDREN_FILE = Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exi
     [
         ("process group", signal.SIGINT),
         ("main process", signal.SIGINT),
-        # kill, timeout, a batch scheduler: SIGTERM is taken as Ctrl-C
-        ("process group", signal.SIGTERM),
+        # kill, timeout: SIGTERM to drake-el is taken as Ctrl-C (its workers
+        # keep SIGTERM's default, which Pool.terminate() relies on)
         ("main process", signal.SIGTERM),
     ],
-    ids=["SIGINT-group", "SIGINT-main", "SIGTERM-group", "SIGTERM-main"],
+    ids=["SIGINT-group", "SIGINT-main", "SIGTERM-main"],
 )
 def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target, signum):
     """SIGINT to the process group (Ctrl-C in a terminal), or to the main
-    process only (which passes it on to its workers), and SIGTERM likewise:
-    every run stops, writes its partial results and is marked incomplete."""
+    process only (which passes it on to its workers), and SIGTERM to the
+    main process: every run stops, writes its partial results and is
+    marked incomplete."""
     out = tmp_path / "rep"
     proc = start("reproduce", "--output", out, "--t-final", "30", cwd=tmp_path)
     orders = [out / f"order{m}" for m in (1, 2, 3)]
@@ -336,3 +337,23 @@ def test_sigterm_keeps_its_default_where_ctrl_c_is_ignored(tmp_path):
     finish(proc)
     assert proc.returncode == -signal.SIGTERM
     assert json.loads((out / "summary.json").read_text())["complete"] is False
+
+
+def test_main_called_from_python_leaves_sigterm_as_it_was(tmp_path):
+    """cli.main() takes SIGTERM as Ctrl-C only while it runs: a Python
+    caller's own SIGTERM (and multiprocessing's Pool.terminate() in the
+    same process) are not changed behind its back."""
+    from drake_el import cli
+
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    seen = []
+
+    def progress_probe(*_):
+        seen.append(signal.getsignal(signal.SIGTERM))
+
+    assert cli.main(["diagram", "--output", str(tmp_path)]) == 0
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    with cli._sigterm_as_ctrl_c():
+        progress_probe()
+    assert seen == [cli._terminate_as_interrupt]
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
