@@ -371,10 +371,7 @@ def _check_factory(arm_factory) -> None:
         raise ScenarioError(
             f"arm_factory: expected a function params -> MultibodyPlant, got {arm_factory!r}"
         )
-    try:
-        check_call_signature(arm_factory, 1, "arm_factory", "arm_factory(params)")
-    except ValueError as e:
-        raise ScenarioError(str(e)) from None
+    check_call_signature(arm_factory, 1, "arm_factory", "arm_factory(params)")
 
 
 def make_arm(params: ArmParameters, arm_factory: ArmFactory | None = None):

@@ -32,9 +32,11 @@ def callable_name(fun) -> str:
 
 
 def check_call_signature(fun, num_args: int, what: str, signature: str) -> None:
-    """Raises ValueError when ``fun`` cannot be called with ``num_args``
-    positional arguments (functions whose signature Python cannot read are
-    let through)."""
+    """Raises ScenarioError (a ValueError), naming ``what``, when ``fun``
+    cannot be called with ``num_args`` positional arguments (functions whose
+    signature Python cannot read are let through)."""
+    from drake_el.scenario import ScenarioError  # local: scenario is the config layer
+
     try:
         sig = inspect.signature(fun)
     except (TypeError, ValueError):
@@ -42,7 +44,7 @@ def check_call_signature(fun, num_args: int, what: str, signature: str) -> None:
     try:
         sig.bind(*range(num_args))
     except TypeError as e:
-        raise ValueError(
+        raise ScenarioError(
             f"{what}: {callable_name(fun)} cannot be called as {signature}: {e}"
         ) from None
 

@@ -368,7 +368,8 @@ def _weight(key: str, value) -> float:
     return value
 
 
-def _num_joints(key: str, count: int) -> int:
+def validate_num_joints(key: str, count: int) -> int:
+    """``count`` joints, within JOINTS_RANGE (the arms, the leader, tau*)."""
     lo, hi = JOINTS_RANGE
     if not lo <= count <= hi:
         raise ScenarioError(f"{key}: expected {lo} to {hi} joints, got {count}")
@@ -384,7 +385,7 @@ def validate_arm(
     ScenarioError."""
     _check_structure(ArmParameters, arm, key)
     if num_joints is None:
-        n = _num_joints(f"{key}.masses", len(arm.masses))
+        n = validate_num_joints(f"{key}.masses", len(arm.masses))
     else:
         n = num_joints
         for name in ("masses", "lengths"):
@@ -405,7 +406,7 @@ def validate_leader(lead: LeaderConfig, key: str = "leader") -> LeaderConfig:
     list; the length of ``amplitude`` is the number of joints of every arm
     (within JOINTS_RANGE)."""
     _check_structure(LeaderConfig, lead, key)
-    n = _num_joints(f"{key}.amplitude", len(lead.amplitude))
+    n = validate_num_joints(f"{key}.amplitude", len(lead.amplitude))
     for name, bound in (
         ("amplitude", SIGNAL_MAX),
         ("frequency", FREQUENCY_MAX),

@@ -275,10 +275,7 @@ def checked_progress(progress, signature: str) -> None:
         return
     if not callable(progress):
         raise ScenarioError(f"progress: expected a callable, got {shown(progress)}")
-    try:
-        check_call_signature(progress, signature.count(",") + 1, "progress", signature)
-    except ValueError as e:
-        raise ScenarioError(str(e)) from None
+    check_call_signature(progress, signature.count(",") + 1, "progress", signature)
 
 
 def run(

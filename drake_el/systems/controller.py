@@ -58,10 +58,7 @@ def _checked_trigger_law(law, label: str) -> laws.TriggerLaw:
         raise ScenarioError(
             f"trigger_law: expected a function h(held, current, s, t, params), got {law!r}"
         )
-    try:
-        check_call_signature(law, 5, "trigger_law", "h(held, current, s, t, params)")
-    except ValueError as e:
-        raise ScenarioError(str(e)) from None
+    check_call_signature(law, 5, "trigger_law", "h(held, current, s, t, params)")
     name = callable_name(law)
 
     def checked(held, current, s, t, params):

@@ -6,11 +6,11 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Sine
 
 from drake_el.scenario import (
-    JOINTS_RANGE,
     LeaderConfig,
     Sinusoid,
     validate_disturbance,
     validate_leader,
+    validate_num_joints,
 )
 from drake_el.systems.arguments import checked_name
 
@@ -80,9 +80,7 @@ class ExternalDisturbance(Diagram):
         super().__init__()
         if not isinstance(terms, list) or not terms:
             raise ValueError(f"terms: expected one list of sinusoids per joint, got {terms!r}")
-        lo, hi = JOINTS_RANGE  # as a scenario's arms and leader
-        if len(terms) > hi:
-            raise ValueError(f"terms: expected {lo} to {hi} joints, got {len(terms)}")
+        validate_num_joints("terms", len(terms))  # as a scenario's arms and leader
         validate_disturbance(terms, len(terms), "terms")
         builder = DiagramBuilder()
         n = len(terms)
