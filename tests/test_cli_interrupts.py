@@ -99,9 +99,10 @@ def test_sequential_runs_stop_at_ctrl_c(tmp_path):
 # ------------------------------------------------------------ subprocesses
 
 
-def start(*args, cwd):
+def start(*args, cwd, sigint=signal.SIG_DFL):
     """drake-el in its own process group, with SIGINT at its default (a
-    test run in the background would otherwise pass on SIG_IGN)."""
+    test run in the background would otherwise pass on SIG_IGN), or at
+    ``sigint``."""
     return subprocess.Popen(
         [sys.executable, "-m", "drake_el.cli", *map(str, args)],
         cwd=cwd,
@@ -109,7 +110,7 @@ def start(*args, cwd):
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        preexec_fn=lambda: signal.signal(signal.SIGINT, sigint),
     )
 
 
@@ -323,14 +324,8 @@ def test_sigterm_keeps_its_default_where_ctrl_c_is_ignored(tmp_path):
     """A background job (SIGINT ignored) is not asked to stop by SIGTERM
     through Ctrl-C's handler, which it ignores: SIGTERM ends it."""
     out = tmp_path / "out"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "drake_el.cli", "simulate", "--output", str(out), "--t-final", "50"],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    proc = start(
+        "simulate", "--output", out, "--t-final", "50", cwd=tmp_path, sigint=signal.SIG_IGN
     )
     wait_until(lambda: (out / "summary.json").exists(), proc)
     os.kill(proc.pid, signal.SIGTERM)
