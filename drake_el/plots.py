@@ -78,6 +78,18 @@ def _stopped(result) -> str:
     return f" (stopped at t = {_t_end(result):.4g} s)"
 
 
+def _log_note(result) -> str:
+    """'logged every <log_period> s', and the final sample's time when a
+    finished run ends off that grid (simulate adds a sample at t_final)."""
+    period = result.scenario.simulation.log_period
+    note = f"logged every {period:g} s"
+    if result.t.size:
+        last = float(result.t[-1])
+        if abs(last - period * round(last / period)) > 1e-9 * max(period, last):
+            note += f" and at t = {last:.6g} s"
+    return note
+
+
 def _short_reason(result, width: int = _REASON_WIDTH) -> str:
     reason = " ".join(str(result.reason).split())
     return textwrap.shorten(reason, width=width, placeholder=" …") if reason else ""
@@ -328,7 +340,7 @@ def tracking_figure(result) -> Figure:
     fig.suptitle(f"Position and velocity tracking errors{_stopped(r)}", y=0.995)
     note = (
         f"{_trigger_note(r.scenario)}; {_controller_note(r.scenario)}; "
-        f"{_observer_note(r.scenario)}; logged every {r.scenario.simulation.log_period:g} s."
+        f"{_observer_note(r.scenario)}; {_log_note(r)}."
     )
     return _finish(fig, _footnote(fig, note), top=top)
 

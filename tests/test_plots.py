@@ -186,6 +186,23 @@ def test_tracking_figure(scenario):
     assert "switching sign" in footnote(fig)
 
 
+@pytest.mark.parametrize(
+    "t, expected, unexpected",
+    [
+        (np.linspace(0.0, 2.0, 201), "logged every 0.01 s.", "and at"),
+        # A finished run off the log grid: simulate adds a sample at t_final.
+        (np.append(np.linspace(0.0, 2.05, 206), 2.055), "every 0.01 s and at t = 2.055 s.", None),
+    ],
+)
+def test_tracking_footnote_names_the_log_times(scenario, t, expected, unexpected):
+    r = make_result(scenario, K=t.size, t_final=float(t[-1]))
+    r.t[:] = t
+    text = " ".join(footnote(plots.tracking_figure(r)).split())
+    assert expected in text
+    if unexpected is not None:
+        assert unexpected not in text
+
+
 def test_triggers_figure(scenario):
     r = make_result(scenario)
     fig = plots.triggers_figure(r)
