@@ -203,7 +203,7 @@ def summary(result: Result, checks: dict | None) -> dict:
         "reason": result.reason,
         "stop_kind": result.stop_kind,
         "t_final": result.t_reached,  # the end of the run (the requested end if complete)
-        "t_requested": None,  # filled by the caller when it differs from the scenario
+        "t_requested": None,  # the end asked for: the CLI and reproduce fill it in
         "t_reached": result.t_reached,
         "num_followers": result.num_followers,
         **metrics(result),
