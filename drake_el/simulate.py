@@ -74,7 +74,34 @@ class Result:
         return np.diff(np.concatenate(([0.0], ev)))
 
 
-WITNESS_ISOLATION_FACTOR = 100.0  # Drake's window is 0.01 x context accuracy
+WITNESS_ISOLATION_FACTOR = 100.0  # Drake's window is 0.01 x context accuracy (x max step)
+
+
+def witness_isolation_accuracy(accuracy: float, fixed_step: bool, max_step: float) -> float:
+    """The context accuracy with which Drake isolates a witness crossing to
+    within ``accuracy`` seconds. Drake's isolation window
+    (``Simulator::GetCurrentWitnessTimeIsolation``, drake 1.51) is 0.01 x the
+    context accuracy when the integrator controls its error, and 0.01 x the
+    context accuracy x the maximum step in fixed-step mode (runge_kutta2);
+    never below the integrator's working minimum step. Each halving of the
+    window costs one more re-integration of the diagram, so it is not made
+    tighter than asked. (The integrator's own accuracy is set apart, with
+    ``set_target_accuracy``.)"""
+    if fixed_step:
+        return WITNESS_ISOLATION_FACTOR * accuracy / max_step
+    return WITNESS_ISOLATION_FACTOR * accuracy
+
+
+def set_witness_isolation(simulator: Simulator, accuracy: float) -> None:
+    """Sets ``simulator``'s context accuracy so that witness crossings are
+    isolated to within ``accuracy`` seconds with its integrator as it is now
+    (see :func:`witness_isolation_accuracy`)."""
+    integrator = simulator.get_integrator()
+    simulator.get_mutable_context().SetAccuracy(
+        witness_isolation_accuracy(
+            accuracy, integrator.get_fixed_step_mode(), integrator.get_maximum_step_size()
+        )
+    )
 
 
 def make_simulator(built: BuiltDiagram) -> Simulator:
@@ -94,11 +121,8 @@ def make_simulator(built: BuiltDiagram) -> Simulator:
     integrator = simulator.get_mutable_integrator()
     if sim_cfg.integrator != "runge_kutta2":  # RK2 has no error estimate
         integrator.set_target_accuracy(sim_cfg.accuracy)
-    # Drake isolates a witness crossing to within 0.01 x the context's
-    # accuracy (seconds); the integrator uses its own target accuracy above.
-    # Events are wanted to within simulation.accuracy seconds, not 100 times
-    # tighter: each factor of 2 costs one more re-integration of the diagram.
-    context.SetAccuracy(WITNESS_ISOLATION_FACTOR * sim_cfg.accuracy)
+    # Events to within simulation.accuracy seconds, whatever the integrator.
+    set_witness_isolation(simulator, sim_cfg.accuracy)
     return simulator
 
 

@@ -289,6 +289,38 @@ def test_log_events_false_leaves_the_trigger_loggers_out():
     )
 
 
+@pytest.mark.parametrize(
+    "integrator, accuracy, max_step, fixed_step",
+    [
+        ("runge_kutta3", 1e-6, 1e-3, False),
+        ("runge_kutta5", 1e-5, 2e-3, False),
+        ("radau3", 1e-4, 1e-3, False),
+        ("runge_kutta2", 1e-6, 1e-3, True),
+        ("runge_kutta2", 1e-5, 5e-4, True),
+    ],
+)
+def test_make_simulator_isolates_witnesses_to_the_accuracy(
+    integrator, accuracy, max_step, fixed_step
+):
+    """README: simulation.accuracy is the witness isolation window in
+    seconds, with every integrator. Drake's window (Simulator::
+    GetCurrentWitnessTimeIsolation) is 0.01 x the context accuracy under
+    error control, 0.01 x it x the maximum step in fixed-step mode."""
+    from drake_el.simulate import make_simulator
+
+    changes = {
+        "simulation.integrator": integrator,
+        "simulation.accuracy": accuracy,
+        "simulation.max_step": max_step,
+    }
+    sim = make_simulator(build_diagram(replace(LETTER, **changes)))
+    integ = sim.get_integrator()
+    assert integ.get_fixed_step_mode() is fixed_step
+    assert integ.get_maximum_step_size() == max_step
+    window = 0.01 * sim.get_context().get_accuracy() * (max_step if fixed_step else 1.0)
+    np.testing.assert_allclose(window, accuracy, rtol=1e-12)
+
+
 @pytest.mark.parametrize("built", [None, LETTER, "x", 3, pytest.param(10**5000, id="huge-int")])
 def test_make_simulator_refuses_anything_but_a_built_diagram(built):
     from drake_el.errors import ScenarioError

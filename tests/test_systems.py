@@ -23,7 +23,7 @@ from drake_el.scenario import (
     Sinusoid,
     TriggerConfig,
 )
-from drake_el.simulate import WITNESS_ISOLATION_FACTOR
+from drake_el.simulate import set_witness_isolation
 from drake_el.systems.controller import (
     EventTriggeredSlidingModeController,
     zeno_detection_possible,
@@ -325,9 +325,10 @@ def test_controller_without_possible_zeno_keeps_no_event_record():
     np.testing.assert_allclose(ctl.get_trigger_output_port().Eval(ctx), [0.1002, 3.0, 0.1002])
 
 
-def _tiny_loop(ctl, local_traj, t_final, accuracy=1e-6):
+def _tiny_loop(ctl, local_traj, t_final, accuracy=1e-6, fixed_step=False):
     """Controller fed by constant state and tau-hat and a given trajectory of
-    local differences; an Integrator gives the simulator continuous state."""
+    local differences; an Integrator gives the simulator continuous state
+    (RK3, error controlled or in fixed steps of 0.01 s)."""
     builder = DiagramBuilder()
     builder.AddSystem(ctl)
     state = builder.AddSystem(ConstantVectorSource(X))
@@ -342,14 +343,18 @@ def _tiny_loop(ctl, local_traj, t_final, accuracy=1e-6):
     diagram = builder.Build()
     sim = Simulator(diagram)
     sim.get_mutable_integrator().set_maximum_step_size(0.01)
-    sim.get_mutable_integrator().set_target_accuracy(accuracy)
+    if fixed_step:
+        sim.get_mutable_integrator().set_fixed_step_mode(True)
+    else:
+        sim.get_mutable_integrator().set_target_accuracy(accuracy)
     # As drake_el.simulate.make_simulator does: isolation to `accuracy` seconds.
-    sim.get_mutable_context().SetAccuracy(WITNESS_ISOLATION_FACTOR * accuracy)
+    set_witness_isolation(sim, accuracy)
     sim.AdvanceTo(t_final)
     return ctl.get_trigger_output_port().Eval(ctl.GetMyContextFromRoot(sim.get_context()))
 
 
-def test_witness_event_fires_when_h_reaches_zero():
+@pytest.mark.parametrize("fixed_step", [False, True])
+def test_witness_event_fires_when_h_reaches_zero(fixed_step):
     # s(t) = s0 + d t with |s| > boundary layer: sat(s) is constant, e_i3 = 0,
     # and h(t) = gain k1 |M d| t - sigma/2 |s0 + d t| - a e^{-c t} (eq. (10)).
     ctl, _ = make_controller(switching="saturation")
@@ -373,7 +378,7 @@ def test_witness_event_fires_when_h_reaches_zero():
         lo, hi = (mid, hi) if h(mid) < 0 else (lo, mid)
     t_star = 0.5 * (lo + hi)
     assert 0.01 < t_star < 1.0
-    t_k, count, _ = _tiny_loop(ctl, traj, t_star + 0.5 * t_star * 0.05)
+    t_k, count, _ = _tiny_loop(ctl, traj, t_star + 0.5 * t_star * 0.05, fixed_step=fixed_step)
     assert count == 1
     # Found to within simulation.accuracy (1e-6 s), after the crossing.
     assert t_star - 1e-12 <= t_k <= t_star + 1e-6
