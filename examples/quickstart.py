@@ -14,7 +14,7 @@ from drake_el.simulate import run
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     parser.add_argument("--short", action="store_true", help="a 0.2 s run")
     parser.add_argument("--t-final", type=positive_time, default=10.0)
     args = parser.parse_args(argv)

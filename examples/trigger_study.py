@@ -14,7 +14,7 @@ from drake_el.scenario import load_scenario
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     parser.add_argument("--short", action="store_true", help="0.1 s per variant")
     parser.add_argument("--t-final", type=positive_time, default=None)
     parser.add_argument("--output", type=Path, default=Path("results/trigger_study"))

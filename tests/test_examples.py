@@ -29,6 +29,17 @@ def test_trigger_study(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("script", sorted(p.stem for p in EXAMPLES.glob("*.py")))
+def test_every_examples_help_states_its_whole_first_paragraph(script, capsys):
+    module = load(script)
+    with pytest.raises(SystemExit) as info:
+        module.main(["--help"])
+    assert info.value.code == 0
+    first_paragraph = " ".join(module.__doc__.split("\n\n")[0].split())
+    assert first_paragraph.endswith(".")  # a whole sentence, not a cut line
+    assert first_paragraph in " ".join(capsys.readouterr().out.split())
+
+
+@pytest.mark.parametrize("script", sorted(p.stem for p in EXAMPLES.glob("*.py")))
 @pytest.mark.parametrize(
     "flag, value, message",
     [
