@@ -197,16 +197,22 @@ def _no_lumped_disturbance(period: float):
 def test_the_discrete_observers_bias_is_first_order_in_its_period():
     """With tau_i = 0 the continuous HODO estimates 0; the zero-order-hold
     HODO (forward Euler of eq. (5)) estimates a bias that halves with its
-    period: the Euler step's error, not a drift."""
-    peaks = []
+    period on followers 2 and 4 (the largest): the Euler step's error, not a
+    drift. On followers 1 and 3 it stays about 0.002 (README)."""
+    peaks, pinned_peaks = [], []
     for period in (1e-3, 5e-4, 2.5e-4, 0.0):
         r = run(_no_lumped_disturbance(period), t_final=0.1)
         assert r.complete, r.reason
         np.testing.assert_allclose(r.tau, 0.0, atol=1e-12)
         peaks.append(np.abs(r.tau_hat).max())
+        pinned_peaks.append(np.abs(r.tau_hat[:, [0, 2]]).max())
+        if period > 0:
+            assert peaks[-1] == np.abs(r.tau_hat[:, [1, 3]]).max()
     assert peaks[-1] < 1e-12
     assert 0.015 < peaks[0] < 0.03  # README: up to about 0.02 rad/s^2 at 1 ms
     np.testing.assert_allclose(np.array(peaks[:2]) / np.array(peaks[1:3]), 2.0, rtol=0.03)
+    # README: about 0.002 on followers 1 and 3 at 1 ms and 0.5 ms, not halved.
+    assert all(0.0015 < p < 0.0025 for p in pinned_peaks[:2]), pinned_peaks
 
 
 def test_cpp_tau_hat_equals_the_observer_output():
