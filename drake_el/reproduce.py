@@ -9,6 +9,7 @@ import multiprocessing as mp
 import os
 import queue as queue_module
 import signal
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -68,8 +69,9 @@ def order_scenario(base: Scenario, order: int) -> Scenario:
 # next chunk, 0.1 s of simulated time) and write their partial results.
 INTERRUPT_GRACE_S = 30.0
 
-# State of a worker process (set by _init_worker, never in the parent).
-_worker_state = {"interrupted": False, "progress_queue": None}
+# State of a worker process (set by _init_worker and _worker, never in the
+# parent). "running": a run is in progress (see _on_sigterm).
+_worker_state = {"interrupted": False, "progress_queue": None, "running": False}
 
 # Blocked while the workers start (they inherit the mask): a Ctrl-C, or a
 # SIGTERM, waits until _init_worker has installed their handlers.
@@ -80,7 +82,38 @@ def _on_sigint(signum, frame) -> None:
     _worker_state["interrupted"] = True
 
 
-def _init_worker(progress_queue) -> None:
+def _on_sigterm(signum, frame) -> None:
+    """SIGTERM in a worker: during a run, as Ctrl-C (the run stops at its
+    next chunk and writes its partial results: a SIGTERM to the whole
+    process group, from ``timeout`` or a batch scheduler, loses nothing
+    logged); otherwise SIGTERM's default, so that Pool.terminate() ends an
+    idle worker."""
+    if _worker_state["running"]:
+        _worker_state["interrupted"] = True
+        return
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+# How often a worker looks whether its parent process is still there.
+PARENT_POLL_S = 1.0
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """In a worker, a daemon thread: when the parent process is gone (killed,
+    or ended by a SIGTERM that its workers took as Ctrl-C), the run in
+    progress stops at its next chunk and writes its partial results, and
+    the worker then exits. multiprocessing.Pool's workers would otherwise
+    wait for tasks for ever (each holds both ends of the task queue)."""
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_S)
+    _worker_state["interrupted"] = True
+    while _worker_state["running"]:
+        time.sleep(0.05)
+    os._exit(1)
+
+
+def _init_worker(progress_queue, parent_pid: int | None = None) -> None:
     """Pool initializer, in each worker process before its first task.
 
     A worker starts with SIGINT blocked (run_many blocks it while it spawns
@@ -90,12 +123,21 @@ def _init_worker(progress_queue) -> None:
     KeyboardInterrupt: the run stops between two chunks with everything it
     has logged (simulate.run), and _worker writes it. A SIGINT that the
     parent ignores (a background job) stays ignored. SIGTERM, held too
-    while the worker starts, keeps its default: Pool.terminate() ends idle
-    workers with it (drake-el's command line takes a SIGTERM sent to itself
-    as Ctrl-C and passes SIGINT on)."""
+    while the worker starts, is then taken as Ctrl-C during a run and keeps
+    its default between runs (see _on_sigterm), where SIGINT is taken as
+    Ctrl-C; elsewhere it keeps its default. (drake-el's command line takes
+    a SIGTERM sent to itself as Ctrl-C and passes SIGINT on.)"""
     _worker_state["progress_queue"] = progress_queue
+    threading.Thread(
+        target=_watch_parent,
+        args=(os.getppid() if parent_pid is None else parent_pid,),
+        name="watch_parent",
+        daemon=True,
+    ).start()
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _on_sigint)
+        if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+            signal.signal(signal.SIGTERM, _on_sigterm)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD_SIGNALS)
 
 
@@ -118,7 +160,11 @@ def _worker(
             last[0] = now
             progress_queue.put((key, t))
 
-    return _run_and_write(scenario, t_final, report, outdir)
+    _worker_state["running"] = True
+    try:
+        return _run_and_write(scenario, t_final, report, outdir)
+    finally:
+        _worker_state["running"] = False
 
 
 def _run_and_write(scenario: Scenario, t_final, progress, outdir: Path | None) -> Result:
@@ -206,11 +252,12 @@ def run_many(
     figures) are written by its own process as soon as it ends; each folder
     says "complete": false from the start.
 
-    Ctrl-C (KeyboardInterrupt in this process, SIGINT in the workers) stops
-    every run at its next chunk; each writes its partial results (marked
-    incomplete) into its folder, within INTERRUPT_GRACE_S, and then
-    run_many raises KeyboardInterrupt. A run not started keeps its
-    placeholder summary.
+    Ctrl-C (KeyboardInterrupt in this process, SIGINT or SIGTERM in the
+    workers) stops every run at its next chunk; each writes its partial
+    results (marked incomplete) into its folder, within INTERRUPT_GRACE_S,
+    and then run_many raises KeyboardInterrupt. A run not started keeps its
+    placeholder summary; a worker whose run outlasts INTERRUPT_GRACE_S is
+    killed (its run keeps its placeholder).
 
     By default every run gets its own process (up to twice the cores): for
     runs of similar length, time-slicing three runs over two cores ends
@@ -235,7 +282,7 @@ def run_many(
     # unblocks them.
     unblocked = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
     try:
-        pool = ctx.Pool(jobs, initializer=_init_worker, initargs=(q,))
+        pool = ctx.Pool(jobs, initializer=_init_worker, initargs=(q, os.getpid()))
     except BaseException:
         signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)
         raise
@@ -258,7 +305,13 @@ def run_many(
             # partial results (marked incomplete), as after Ctrl-C.
             _interrupt_workers()
             lost = sum(w.exitcode is not None for w in workers)
-            _wait(pending, q, progress, timeout=INTERRUPT_GRACE_S, lost=lost)
+            if not _wait(pending, q, progress, timeout=INTERRUPT_GRACE_S, lost=lost):
+                # A run still going after the grace period takes SIGTERM as
+                # Ctrl-C (see _on_sigterm): Pool.terminate() would wait for
+                # it for ever. Its partial results are lost.
+                for w in workers or list(pool._pool):
+                    if w.exitcode is None:
+                        w.kill()
             raise
         return {key: p.get() for key, p in pending.items()}
 

@@ -2,6 +2,7 @@
 writing, and in reproduce's worker processes. Exit code 130, one line, and
 the results folder consistent and marked incomplete."""
 
+import contextlib
 import json
 import os
 import signal
@@ -183,11 +184,14 @@ HAS_CHILDREN_FILE = Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exi
     [
         ("process group", signal.SIGINT),
         ("main process", signal.SIGINT),
-        # kill, timeout: SIGTERM to drake-el is taken as Ctrl-C (its workers
-        # keep SIGTERM's default, which Pool.terminate() relies on)
+        # kill: SIGTERM to drake-el is taken as Ctrl-C
         ("main process", signal.SIGTERM),
+        # timeout, a batch scheduler: SIGTERM to the whole group; the workers
+        # take it as Ctrl-C during a run (and end at once when idle, which
+        # Pool.terminate() relies on)
+        ("process group", signal.SIGTERM),
     ],
-    ids=["SIGINT-group", "SIGINT-main", "SIGTERM-main"],
+    ids=["SIGINT-group", "SIGINT-main", "SIGTERM-main", "SIGTERM-group"],
 )
 def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target, signum):
     """SIGINT to the process group (Ctrl-C in a terminal), or to the main
@@ -284,6 +288,112 @@ def test_wait_does_not_wait_for_the_runs_of_dead_workers():
     assert _wait(pending, None, None, timeout=5.0, lost=1) is True
     assert time.monotonic() - t0 < 0.1
     assert _wait(pending, None, None, timeout=0.3, lost=0) is False  # the timeout bounds it
+
+
+RUN_PAST_THE_GRACE_PERIOD = """
+import sys, time
+from drake_el import reproduce
+from drake_el.scenario import load_scenario
+
+reproduce.INTERRUPT_GRACE_S = 0.0  # every run is still going when it ends
+
+def progress(key, t):
+    raise KeyboardInterrupt  # Ctrl-C in the parent, at the first report
+
+t0 = time.monotonic()
+try:
+    reproduce.run_many({1: load_scenario(), 2: load_scenario()}, t_final=30.0, jobs=2,
+                       progress=progress)
+except KeyboardInterrupt:
+    print("interrupted after", round(time.monotonic() - t0, 1))
+"""
+
+
+def test_runs_still_going_after_the_grace_period_do_not_hang_run_many(tmp_path):
+    """Workers take SIGTERM as Ctrl-C during a run, so Pool.terminate() would
+    wait for ever for a run that outlasts the grace period after Ctrl-C:
+    run_many kills those workers first."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", RUN_PAST_THE_GRACE_PERIOD],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # a hang: the whole group is killed below
+    )
+    try:
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert out.startswith("interrupted after"), (out, err)
+
+
+RUN_MANY_FROM_PYTHON = """
+from pathlib import Path
+from drake_el import reproduce
+from drake_el.scenario import load_scenario
+
+outdirs = {k: Path(f"run{k}") for k in (1, 2)}
+reproduce.run_many({1: load_scenario(), 2: load_scenario()}, t_final=30.0, jobs=2,
+                   outdirs=outdirs)
+"""
+
+
+def pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.skipif(not HAS_CHILDREN_FILE, reason="needs Linux /proc/PID/task/PID/children")
+@pytest.mark.parametrize(
+    "how",
+    [
+        "SIGKILL to the parent",
+        # A script's own default for SIGTERM ends it at once; its workers
+        # take SIGTERM as Ctrl-C.
+        "SIGTERM to the group",
+    ],
+)
+def test_workers_of_a_parent_that_died_write_their_partial_results_and_exit(tmp_path, how):
+    """multiprocessing.Pool's workers would wait for tasks for ever once
+    their parent is gone: each stops its run at the next chunk, writes it
+    and exits."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", RUN_MANY_FROM_PYTHON],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        wait_until(lambda: workers_running(proc.pid, 2), proc)
+        workers = worker_pids(proc.pid)
+        time.sleep(3.0)
+        if how == "SIGKILL to the parent":
+            os.kill(proc.pid, signal.SIGKILL)
+        else:
+            os.killpg(proc.pid, signal.SIGTERM)
+        proc.communicate(timeout=30)
+        deadline = time.monotonic() + 30
+        while any(pid_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not any(pid_alive(w) for w in workers), "orphaned workers are still running"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    for k in (1, 2):
+        summary = json.loads((tmp_path / f"run{k}" / "summary.json").read_text())
+        assert summary["complete"] is False and summary["stop_kind"] == "interrupted", summary
+        assert 0 < summary["t_reached"] < 30
+        assert (tmp_path / f"run{k}" / "trajectories.npz").is_file()
+    assert not list(tmp_path.rglob(".*.tmp"))
 
 
 def test_a_run_queued_when_ctrl_c_came_is_not_started(tmp_path, monkeypatch):
