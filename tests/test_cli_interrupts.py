@@ -290,6 +290,18 @@ def test_wait_does_not_wait_for_the_runs_of_dead_workers():
     assert _wait(pending, None, None, timeout=0.3, lost=0) is False  # the timeout bounds it
 
 
+def start_script(code: str, cwd):
+    """``python -c code`` in its own process group (with its workers)."""
+    return subprocess.Popen(
+        [sys.executable, "-c", code],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+
+
 RUN_PAST_THE_GRACE_PERIOD = """
 import sys, time
 from drake_el import reproduce
@@ -313,14 +325,7 @@ def test_runs_still_going_after_the_grace_period_do_not_hang_run_many(tmp_path):
     """Workers take SIGTERM as Ctrl-C during a run, so Pool.terminate() would
     wait for ever for a run that outlasts the grace period after Ctrl-C:
     run_many kills those workers first."""
-    proc = subprocess.Popen(
-        [sys.executable, "-c", RUN_PAST_THE_GRACE_PERIOD],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,  # a hang: the whole group is killed below
-    )
+    proc = start_script(RUN_PAST_THE_GRACE_PERIOD, tmp_path)  # a hang: the group is killed
     try:
         out, err = proc.communicate(timeout=120)
     finally:
@@ -364,14 +369,7 @@ def test_workers_of_a_parent_that_died_write_their_partial_results_and_exit(tmp_
     """multiprocessing.Pool's workers would wait for tasks for ever once
     their parent is gone: each stops its run at the next chunk, writes it
     and exits."""
-    proc = subprocess.Popen(
-        [sys.executable, "-c", RUN_MANY_FROM_PYTHON],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
+    proc = start_script(RUN_MANY_FROM_PYTHON, tmp_path)
     try:
         wait_until(lambda: workers_running(proc.pid, 2), proc)
         workers = worker_pids(proc.pid)
