@@ -70,8 +70,14 @@ def order_scenario(base: Scenario, order: int) -> Scenario:
 INTERRUPT_GRACE_S = 30.0
 
 # State of a worker process (set by _init_worker and _worker, never in the
-# parent). "running": a run is in progress (see _on_sigterm).
-_worker_state = {"interrupted": False, "progress_queue": None, "running": False}
+# parent). "running": a run is in progress; "sigterm_as_ctrl_c": whether a
+# run takes SIGTERM as Ctrl-C (see _worker).
+_worker_state = {
+    "interrupted": False,
+    "progress_queue": None,
+    "running": False,
+    "sigterm_as_ctrl_c": False,
+}
 
 # Blocked while the workers start (they inherit the mask): a Ctrl-C, or a
 # SIGTERM, waits until _init_worker has installed their handlers.
@@ -80,19 +86,6 @@ _HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 def _on_sigint(signum, frame) -> None:
     _worker_state["interrupted"] = True
-
-
-def _on_sigterm(signum, frame) -> None:
-    """SIGTERM in a worker: during a run, as Ctrl-C (the run stops at its
-    next chunk and writes its partial results: a SIGTERM to the whole
-    process group, from ``timeout`` or a batch scheduler, loses nothing
-    logged); otherwise SIGTERM's default, so that Pool.terminate() ends an
-    idle worker."""
-    if _worker_state["running"]:
-        _worker_state["interrupted"] = True
-        return
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    os.kill(os.getpid(), signal.SIGTERM)
 
 
 # How often a worker looks whether its parent process is still there.
@@ -105,6 +98,7 @@ def _watch_parent(parent_pid: int) -> None:
     progress stops at its next chunk and writes its partial results, and
     the worker then exits. multiprocessing.Pool's workers would otherwise
     wait for tasks for ever (each holds both ends of the task queue)."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)  # this thread only
     while os.getppid() == parent_pid:
         time.sleep(PARENT_POLL_S)
     _worker_state["interrupted"] = True
@@ -123,11 +117,13 @@ def _init_worker(progress_queue, parent_pid: int | None = None) -> None:
     KeyboardInterrupt: the run stops between two chunks with everything it
     has logged (simulate.run), and _worker writes it. A SIGINT that the
     parent ignores (a background job) stays ignored. SIGTERM, held too
-    while the worker starts, is then taken as Ctrl-C during a run and keeps
-    its default between runs (see _on_sigterm), where SIGINT is taken as
-    Ctrl-C; elsewhere it keeps its default. (drake-el's command line takes
-    a SIGTERM sent to itself as Ctrl-C and passes SIGINT on.)"""
+    while the worker starts, is taken as Ctrl-C during a run and keeps its
+    default between runs (see _worker), where SIGINT is taken as Ctrl-C;
+    elsewhere it keeps its default. (drake-el's command line takes a
+    SIGTERM sent to itself as Ctrl-C and passes SIGINT on.)"""
     _worker_state["progress_queue"] = progress_queue
+    # Started while SIGINT and SIGTERM may still be blocked; it blocks them
+    # itself too, so that they go to the main thread.
     threading.Thread(
         target=_watch_parent,
         args=(os.getppid() if parent_pid is None else parent_pid,),
@@ -136,8 +132,7 @@ def _init_worker(progress_queue, parent_pid: int | None = None) -> None:
     ).start()
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _on_sigint)
-        if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
-            signal.signal(signal.SIGTERM, _on_sigterm)
+        _worker_state["sigterm_as_ctrl_c"] = signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD_SIGNALS)
 
 
@@ -160,10 +155,21 @@ def _worker(
             last[0] = now
             progress_queue.put((key, t))
 
+    # During the run, SIGTERM (a SIGTERM to the whole process group, from
+    # timeout or a batch scheduler) is taken as Ctrl-C: the run stops at its
+    # next chunk and writes its partial results. Between runs it keeps its
+    # default, which Pool.terminate() relies on: an idle worker waits in a
+    # lock where a Python handler would never run if the signal went to
+    # another of its threads (numpy's, say).
+    sigterm_as_ctrl_c = _worker_state["sigterm_as_ctrl_c"]
     _worker_state["running"] = True
+    if sigterm_as_ctrl_c:
+        signal.signal(signal.SIGTERM, _on_sigint)
     try:
         return _run_and_write(scenario, t_final, report, outdir)
     finally:
+        if sigterm_as_ctrl_c:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
         _worker_state["running"] = False
 
 
@@ -307,7 +313,7 @@ def run_many(
             lost = sum(w.exitcode is not None for w in workers)
             if not _wait(pending, q, progress, timeout=INTERRUPT_GRACE_S, lost=lost):
                 # A run still going after the grace period takes SIGTERM as
-                # Ctrl-C (see _on_sigterm): Pool.terminate() would wait for
+                # Ctrl-C (see _worker): Pool.terminate() would wait for
                 # it for ever. Its partial results are lost.
                 for w in workers or list(pool._pool):
                     if w.exitcode is None:
