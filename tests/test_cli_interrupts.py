@@ -394,6 +394,79 @@ def test_workers_of_a_parent_that_died_write_their_partial_results_and_exit(tmp_
     assert not list(tmp_path.rglob(".*.tmp"))
 
 
+TWO_RUNS_ONE_SHORT = """
+from pathlib import Path
+from drake_el import reproduce
+from drake_el.scenario import load_scenario, replace
+
+short, long = (replace(load_scenario(), t_final=t) for t in (0.01, 30.0))
+reproduce.run_many({1: short, 2: long}, jobs=2, outdirs={1: Path("run1"), 2: Path("run2")})
+"""
+SYS_TGKILL = {"x86_64": 234, "aarch64": 131}.get(os.uname().machine)
+
+
+def tgkill(pid: int, tid: int, signum: int) -> None:
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.syscall(SYS_TGKILL, pid, tid, signum) != 0:
+        raise OSError(ctypes.get_errno(), f"tgkill({pid}, {tid})")
+
+
+def sigterm_takers(pid: int) -> list[int]:
+    """The threads of ``pid`` other than its main one that do not block SIGTERM."""
+    out = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        tid = int(task.name)
+        status = (task / "status").read_text()
+        blocked = int(
+            next(x for x in status.splitlines() if x.startswith("SigBlk:")).split()[1], 16
+        )
+        if tid != pid and not blocked & (1 << (signal.SIGTERM - 1)):
+            out.append(tid)
+    return out
+
+
+@pytest.mark.skipif(
+    not HAS_CHILDREN_FILE or SYS_TGKILL is None, reason="needs Linux /proc and tgkill"
+)
+def test_an_idle_worker_ends_on_sigterm_whichever_thread_it_reaches(tmp_path):
+    """Pool.terminate() ends idle workers with SIGTERM. A Python handler
+    would never run if the signal reached another thread than the main one,
+    which waits in the task queue's lock: the pool would wait for ever. An
+    idle worker keeps SIGTERM's default; a running one takes it as Ctrl-C."""
+    proc = start_script(TWO_RUNS_ONE_SHORT, tmp_path)
+    try:
+        wait_until(lambda: workers_running(proc.pid, 2), proc)
+        wait_until(
+            lambda: (
+                json.loads((tmp_path / "run1" / "summary.json").read_text()).get("complete") is True
+            ),
+            proc,
+        )
+        time.sleep(1.0)  # the short run's worker is idle again, the other runs
+        workers = worker_pids(proc.pid)
+        takers = {w: sigterm_takers(w) for w in workers}
+        if not all(takers.values()):
+            pytest.skip("a worker has no thread but its main one that takes SIGTERM")
+        for w, tids in takers.items():
+            tgkill(w, tids[0], signal.SIGTERM)
+        deadline = time.monotonic() + 20
+        while (tmp_path / "run2" / "summary.json").read_text().count('"interrupted"') == 0:
+            assert time.monotonic() < deadline, "the running worker did not stop its run"
+            time.sleep(0.1)
+        deadline = time.monotonic() + 10
+        while sum(pid_alive(w) for w in workers) > 1 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert sum(pid_alive(w) for w in workers) == 1, "the idle worker did not end"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+    run2 = json.loads((tmp_path / "run2" / "summary.json").read_text())
+    assert run2["stop_kind"] == "interrupted" and 0 < run2["t_reached"] < 30
+
+
 def test_a_run_queued_when_ctrl_c_came_is_not_started(tmp_path, monkeypatch):
     """A worker that takes a queued run after its Ctrl-C leaves the run's
     "queued" placeholder (before: it built the diagram, ran a chunk and
