@@ -97,7 +97,7 @@ def _watch_parent(parent_pid: int) -> None:
     or ended by a SIGTERM that its workers took as Ctrl-C), the run in
     progress stops at its next chunk and writes its partial results, and
     the worker then exits. multiprocessing.Pool's workers would otherwise
-    wait for tasks for ever (each holds both ends of the task queue)."""
+    wait for tasks for ever (seen: the idle workers of a killed parent)."""
     signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)  # this thread only
     while os.getppid() == parent_pid:
         time.sleep(PARENT_POLL_S)
