@@ -70,14 +70,8 @@ def order_scenario(base: Scenario, order: int) -> Scenario:
 INTERRUPT_GRACE_S = 30.0
 
 # State of a worker process (set by _init_worker and _worker, never in the
-# parent). "running": a run is in progress; "sigterm_as_ctrl_c": whether a
-# run takes SIGTERM as Ctrl-C (see _worker).
-_worker_state = {
-    "interrupted": False,
-    "progress_queue": None,
-    "running": False,
-    "sigterm_as_ctrl_c": False,
-}
+# parent). "running": a run is in progress (see _watch_parent).
+_worker_state = {"interrupted": False, "progress_queue": None, "running": False}
 
 # Blocked while the workers start (they inherit the mask): a Ctrl-C, or a
 # SIGTERM, waits until _init_worker has installed their handlers.
@@ -94,10 +88,10 @@ PARENT_POLL_S = 1.0
 
 def _watch_parent(parent_pid: int) -> None:
     """In a worker, a daemon thread: when the parent process is gone (killed,
-    or ended by a SIGTERM that its workers took as Ctrl-C), the run in
-    progress stops at its next chunk and writes its partial results, and
-    the worker then exits. multiprocessing.Pool's workers would otherwise
-    wait for tasks for ever (seen: the idle workers of a killed parent)."""
+    say), the run in progress stops at its next chunk and writes its
+    partial results, and the worker then exits. multiprocessing.Pool's
+    workers would otherwise wait for tasks for ever (seen: the idle workers
+    of a killed parent)."""
     signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)  # this thread only
     while os.getppid() == parent_pid:
         time.sleep(PARENT_POLL_S)
@@ -117,10 +111,9 @@ def _init_worker(progress_queue, parent_pid: int | None = None) -> None:
     KeyboardInterrupt: the run stops between two chunks with everything it
     has logged (simulate.run), and _worker writes it. A SIGINT that the
     parent ignores (a background job) stays ignored. SIGTERM, held too
-    while the worker starts, is taken as Ctrl-C during a run and keeps its
-    default between runs (see _worker), where SIGINT is taken as Ctrl-C;
-    elsewhere it keeps its default. (drake-el's command line takes a
-    SIGTERM sent to itself as Ctrl-C and passes SIGINT on.)"""
+    while the worker starts, keeps its default: Pool.terminate() ends idle
+    workers with it (drake-el's command line takes a SIGTERM sent to itself
+    as Ctrl-C and passes SIGINT on)."""
     _worker_state["progress_queue"] = progress_queue
     # Started while SIGINT and SIGTERM may still be blocked; it blocks them
     # itself too, so that they go to the main thread.
@@ -132,7 +125,6 @@ def _init_worker(progress_queue, parent_pid: int | None = None) -> None:
     ).start()
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _on_sigint)
-        _worker_state["sigterm_as_ctrl_c"] = signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD_SIGNALS)
 
 
@@ -155,21 +147,10 @@ def _worker(
             last[0] = now
             progress_queue.put((key, t))
 
-    # During the run, SIGTERM (a SIGTERM to the whole process group, from
-    # timeout or a batch scheduler) is taken as Ctrl-C: the run stops at its
-    # next chunk and writes its partial results. Between runs it keeps its
-    # default, which Pool.terminate() relies on: an idle worker waits in a
-    # lock where a Python handler would never run if the signal went to
-    # another of its threads (numpy's, say).
-    sigterm_as_ctrl_c = _worker_state["sigterm_as_ctrl_c"]
     _worker_state["running"] = True
-    if sigterm_as_ctrl_c:
-        signal.signal(signal.SIGTERM, _on_sigint)
     try:
         return _run_and_write(scenario, t_final, report, outdir)
     finally:
-        if sigterm_as_ctrl_c:
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
         _worker_state["running"] = False
 
 
@@ -258,12 +239,11 @@ def run_many(
     figures) are written by its own process as soon as it ends; each folder
     says "complete": false from the start.
 
-    Ctrl-C (KeyboardInterrupt in this process, SIGINT or SIGTERM in the
-    workers) stops every run at its next chunk; each writes its partial
-    results (marked incomplete) into its folder, within INTERRUPT_GRACE_S,
-    and then run_many raises KeyboardInterrupt. A run not started keeps its
-    placeholder summary; a worker whose run outlasts INTERRUPT_GRACE_S is
-    killed (its run keeps its placeholder).
+    Ctrl-C (KeyboardInterrupt in this process, SIGINT in the workers) stops
+    every run at its next chunk; each writes its partial results (marked
+    incomplete) into its folder, within INTERRUPT_GRACE_S, and then
+    run_many raises KeyboardInterrupt. A run not started keeps its
+    placeholder summary.
 
     By default every run gets its own process (up to twice the cores): for
     runs of similar length, time-slicing three runs over two cores ends
@@ -311,13 +291,7 @@ def run_many(
             # partial results (marked incomplete), as after Ctrl-C.
             _interrupt_workers()
             lost = sum(w.exitcode is not None for w in workers)
-            if not _wait(pending, q, progress, timeout=INTERRUPT_GRACE_S, lost=lost):
-                # A run still going after the grace period takes SIGTERM as
-                # Ctrl-C (see _worker): Pool.terminate() would wait for
-                # it for ever. Its partial results are lost.
-                for w in workers or list(pool._pool):
-                    if w.exitcode is None:
-                        w.kill()
+            _wait(pending, q, progress, timeout=INTERRUPT_GRACE_S, lost=lost)
             raise
         return {key: p.get() for key, p in pending.items()}
 

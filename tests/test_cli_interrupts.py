@@ -184,14 +184,11 @@ HAS_CHILDREN_FILE = Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exi
     [
         ("process group", signal.SIGINT),
         ("main process", signal.SIGINT),
-        # kill: SIGTERM to drake-el is taken as Ctrl-C
+        # kill: SIGTERM to drake-el is taken as Ctrl-C (its workers keep
+        # SIGTERM's default, which Pool.terminate() relies on)
         ("main process", signal.SIGTERM),
-        # timeout, a batch scheduler: SIGTERM to the whole group; the workers
-        # take it as Ctrl-C during a run (and end at once when idle, which
-        # Pool.terminate() relies on)
-        ("process group", signal.SIGTERM),
     ],
-    ids=["SIGINT-group", "SIGINT-main", "SIGTERM-main", "SIGTERM-group"],
+    ids=["SIGINT-group", "SIGINT-main", "SIGTERM-main"],
 )
 def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target, signum):
     """SIGINT to the process group (Ctrl-C in a terminal), or to the main
@@ -302,40 +299,6 @@ def start_script(code: str, cwd):
     )
 
 
-RUN_PAST_THE_GRACE_PERIOD = """
-import sys, time
-from drake_el import reproduce
-from drake_el.scenario import load_scenario
-
-reproduce.INTERRUPT_GRACE_S = 0.0  # every run is still going when it ends
-
-def progress(key, t):
-    raise KeyboardInterrupt  # Ctrl-C in the parent, at the first report
-
-t0 = time.monotonic()
-try:
-    reproduce.run_many({1: load_scenario(), 2: load_scenario()}, t_final=30.0, jobs=2,
-                       progress=progress)
-except KeyboardInterrupt:
-    print("interrupted after", round(time.monotonic() - t0, 1))
-"""
-
-
-def test_runs_still_going_after_the_grace_period_do_not_hang_run_many(tmp_path):
-    """Workers take SIGTERM as Ctrl-C during a run, so Pool.terminate() would
-    wait for ever for a run that outlasts the grace period after Ctrl-C:
-    run_many kills those workers first."""
-    proc = start_script(RUN_PAST_THE_GRACE_PERIOD, tmp_path)  # a hang: the group is killed
-    try:
-        out, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
-    assert proc.returncode == 0, err
-    assert out.startswith("interrupted after"), (out, err)
-
-
 RUN_MANY_FROM_PYTHON = """
 from pathlib import Path
 from drake_el import reproduce
@@ -356,16 +319,7 @@ def pid_alive(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not HAS_CHILDREN_FILE, reason="needs Linux /proc/PID/task/PID/children")
-@pytest.mark.parametrize(
-    "how",
-    [
-        "SIGKILL to the parent",
-        # A script's own default for SIGTERM ends it at once; its workers
-        # take SIGTERM as Ctrl-C.
-        "SIGTERM to the group",
-    ],
-)
-def test_workers_of_a_parent_that_died_write_their_partial_results_and_exit(tmp_path, how):
+def test_workers_of_a_parent_that_died_write_their_partial_results_and_exit(tmp_path):
     """multiprocessing.Pool's workers would wait for tasks for ever once
     their parent is gone: each stops its run at the next chunk, writes it
     and exits."""
@@ -374,10 +328,7 @@ def test_workers_of_a_parent_that_died_write_their_partial_results_and_exit(tmp_
         wait_until(lambda: workers_running(proc.pid, 2), proc)
         workers = worker_pids(proc.pid)
         time.sleep(3.0)
-        if how == "SIGKILL to the parent":
-            os.kill(proc.pid, signal.SIGKILL)
-        else:
-            os.killpg(proc.pid, signal.SIGTERM)
+        os.kill(proc.pid, signal.SIGKILL)
         proc.communicate(timeout=30)
         deadline = time.monotonic() + 30
         while any(pid_alive(w) for w in workers) and time.monotonic() < deadline:
@@ -392,79 +343,6 @@ def test_workers_of_a_parent_that_died_write_their_partial_results_and_exit(tmp_
         assert 0 < summary["t_reached"] < 30
         assert (tmp_path / f"run{k}" / "trajectories.npz").is_file()
     assert not list(tmp_path.rglob(".*.tmp"))
-
-
-TWO_RUNS_ONE_SHORT = """
-from pathlib import Path
-from drake_el import reproduce
-from drake_el.scenario import load_scenario, replace
-
-short, long = (replace(load_scenario(), t_final=t) for t in (0.01, 30.0))
-reproduce.run_many({1: short, 2: long}, jobs=2, outdirs={1: Path("run1"), 2: Path("run2")})
-"""
-SYS_TGKILL = {"x86_64": 234, "aarch64": 131}.get(os.uname().machine)
-
-
-def tgkill(pid: int, tid: int, signum: int) -> None:
-    import ctypes
-
-    libc = ctypes.CDLL(None, use_errno=True)
-    if libc.syscall(SYS_TGKILL, pid, tid, signum) != 0:
-        raise OSError(ctypes.get_errno(), f"tgkill({pid}, {tid})")
-
-
-def sigterm_takers(pid: int) -> list[int]:
-    """The threads of ``pid`` other than its main one that do not block SIGTERM."""
-    out = []
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        tid = int(task.name)
-        status = (task / "status").read_text()
-        blocked = int(
-            next(x for x in status.splitlines() if x.startswith("SigBlk:")).split()[1], 16
-        )
-        if tid != pid and not blocked & (1 << (signal.SIGTERM - 1)):
-            out.append(tid)
-    return out
-
-
-@pytest.mark.skipif(
-    not HAS_CHILDREN_FILE or SYS_TGKILL is None, reason="needs Linux /proc and tgkill"
-)
-def test_an_idle_worker_ends_on_sigterm_whichever_thread_it_reaches(tmp_path):
-    """Pool.terminate() ends idle workers with SIGTERM. A Python handler
-    would never run if the signal reached another thread than the main one,
-    which waits in the task queue's lock: the pool would wait for ever. An
-    idle worker keeps SIGTERM's default; a running one takes it as Ctrl-C."""
-    proc = start_script(TWO_RUNS_ONE_SHORT, tmp_path)
-    try:
-        wait_until(lambda: workers_running(proc.pid, 2), proc)
-        wait_until(
-            lambda: (
-                json.loads((tmp_path / "run1" / "summary.json").read_text()).get("complete") is True
-            ),
-            proc,
-        )
-        time.sleep(1.0)  # the short run's worker is idle again, the other runs
-        workers = worker_pids(proc.pid)
-        takers = {w: sigterm_takers(w) for w in workers}
-        if not all(takers.values()):
-            pytest.skip("a worker has no thread but its main one that takes SIGTERM")
-        for w, tids in takers.items():
-            tgkill(w, tids[0], signal.SIGTERM)
-        deadline = time.monotonic() + 20
-        while (tmp_path / "run2" / "summary.json").read_text().count('"interrupted"') == 0:
-            assert time.monotonic() < deadline, "the running worker did not stop its run"
-            time.sleep(0.1)
-        deadline = time.monotonic() + 10
-        while sum(pid_alive(w) for w in workers) > 1 and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert sum(pid_alive(w) for w in workers) == 1, "the idle worker did not end"
-    finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
-    run2 = json.loads((tmp_path / "run2" / "summary.json").read_text())
-    assert run2["stop_kind"] == "interrupted" and 0 < run2["t_reached"] < 30
 
 
 def test_a_run_queued_when_ctrl_c_came_is_not_started(tmp_path, monkeypatch):
