@@ -6,6 +6,7 @@ Library code: no printing, no exit codes (cli.py does that).
 import contextlib
 import copy
 import multiprocessing as mp
+import multiprocessing.resource_tracker
 import os
 import queue as queue_module
 import signal
@@ -72,6 +73,7 @@ INTERRUPT_GRACE_S = 30.0
 # State of a worker process (set by _init_worker and _worker, never in the
 # parent). "running": a run is in progress (see _watch_parent).
 _worker_state = {"interrupted": False, "progress_queue": None, "running": False}
+
 
 # Blocked while the workers start (they inherit the mask): a Ctrl-C, or a
 # SIGTERM, waits until _init_worker has installed their handlers.
@@ -264,6 +266,10 @@ def run_many(
         return out
     ctx = mp.get_context("spawn")
     q = ctx.Queue() if progress else None
+    # Started now, not inside ctx.Pool(): starting it unblocks SIGINT and
+    # SIGTERM in this process (resource_tracker.ensure_running), which would
+    # undo the block below and let a Ctrl-C kill workers in their start-up.
+    multiprocessing.resource_tracker.ensure_running()
     # The workers inherit the blocked SIGINT and SIGTERM; _init_worker
     # unblocks them.
     unblocked = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
