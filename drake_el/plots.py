@@ -30,6 +30,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from drake_el.files import atomic_write_bytes
+from drake_el.laws import GRID_SLACK
 
 DPI = 150
 ORDER_NAMES = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth"}
@@ -85,7 +86,7 @@ def _log_note(result) -> str:
     note = f"logged every {period:g} s"
     if result.t.size:
         last = float(result.t[-1])
-        if abs(last - period * round(last / period)) > 1e-9 * max(period, last):
+        if abs(last - period * round(last / period)) > GRID_SLACK * max(period, last):
             note += f" and at t = {last:.6g} s"
     return note
 

@@ -103,7 +103,7 @@ def _watch_parent(parent_pid: int) -> None:
     os._exit(1)
 
 
-def _init_worker(progress_queue, parent_pid: int | None = None) -> None:
+def _init_worker(progress_queue, parent_pid: int) -> None:
     """Pool initializer, in each worker process before its first task.
 
     A worker starts with SIGINT blocked (run_many blocks it while it spawns
@@ -121,7 +121,7 @@ def _init_worker(progress_queue, parent_pid: int | None = None) -> None:
     # itself too, so that they go to the main thread.
     threading.Thread(
         target=_watch_parent,
-        args=(os.getppid() if parent_pid is None else parent_pid,),
+        args=(parent_pid,),
         name="watch_parent",
         daemon=True,
     ).start()

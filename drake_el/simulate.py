@@ -119,7 +119,7 @@ def make_simulator(built: BuiltDiagram) -> Simulator:
     set_initial_conditions(built, context)
     ResetIntegratorFromFlags(simulator, sim_cfg.integrator, sim_cfg.max_step)
     integrator = simulator.get_mutable_integrator()
-    if sim_cfg.integrator != "runge_kutta2":  # RK2 has no error estimate
+    if not integrator.get_fixed_step_mode():  # runge_kutta2: no error estimate
         integrator.set_target_accuracy(sim_cfg.accuracy)
     # Events to within simulation.accuracy seconds, whatever the integrator.
     set_witness_isolation(simulator, sim_cfg.accuracy)

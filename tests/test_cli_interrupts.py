@@ -287,18 +287,6 @@ def test_wait_does_not_wait_for_the_runs_of_dead_workers():
     assert _wait(pending, None, None, timeout=0.3, lost=0) is False  # the timeout bounds it
 
 
-def start_script(code: str, cwd):
-    """``python -c code`` in its own process group (with its workers)."""
-    return subprocess.Popen(
-        [sys.executable, "-c", code],
-        cwd=cwd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-
-
 RUN_MANY_FROM_PYTHON = """
 from pathlib import Path
 from drake_el import reproduce
@@ -323,7 +311,14 @@ def test_workers_of_a_parent_that_died_write_their_partial_results_and_exit(tmp_
     """multiprocessing.Pool's workers would wait for tasks for ever once
     their parent is gone: each stops its run at the next chunk, writes it
     and exits."""
-    proc = start_script(RUN_MANY_FROM_PYTHON, tmp_path)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", RUN_MANY_FROM_PYTHON],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its workers too: the cleanup below kills the group
+    )
     try:
         wait_until(lambda: workers_running(proc.pid, 2), proc)
         workers = worker_pids(proc.pid)
