@@ -266,7 +266,7 @@ def test_reproduce_with_too_few_gains_is_bad_input(tmp_path, capsys, gains):
 def test_short_horizon_note_names_its_reason():
     import copy
 
-    from drake_el.reproduce import _short_horizon_note
+    from drake_el.claims import _short_horizon_note
 
     class R:  # the fields the note reads
         def __init__(self, t_reached, complete, t_final, reason="finished"):

@@ -1,4 +1,4 @@
-"""report.md's verdicts (drake_el.reproduce.claims_report) on runs whose
+"""report.md's verdicts (drake_el.claims.claims_report) on runs whose
 errors are set by hand."""
 
 import dataclasses
@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from drake_el.reproduce import claims_report
+from drake_el.claims import claims_report
 from drake_el.scenario import load_scenario, replace
 from drake_el.simulate import run
 
