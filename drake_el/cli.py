@@ -102,6 +102,15 @@ def build_parser() -> argparse.ArgumentParser:
             help="simulated time [s] (default: the scenario's t_final)",
         )
 
+    def scheduler_arg(sp):
+        sp.add_argument(
+            "--scheduler",
+            default=None,
+            metavar="ADDRESS",
+            help="run on the Dask cluster of this scheduler (e.g. tcp://host:8786); "
+            "default: a local cluster of worker processes",
+        )
+
     sp = sub.add_parser("simulate", help="simulate one scenario into a results folder")
     scenario_arg(sp)
     output_arg(sp)
@@ -132,6 +141,19 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("check", help="the letter's conditions for a scenario")
     scenario_arg(sp)
     sp.add_argument("--json", action="store_true", help="print the report as JSON")
+
+    sp = sub.add_parser("study", help="a parameter grid or Monte Carlo study on Dask (resumable)")
+    sp.add_argument("study", help="study YAML (see README, Studies)")
+    output_arg(sp)
+    t_final_arg(sp)
+    scheduler_arg(sp)
+    sp.add_argument(
+        "--jobs",
+        type=job_count,
+        default=None,
+        help="worker processes of the local cluster (default: one per core); with "
+        "--scheduler, the most cases in flight",
+    )
 
     sp = sub.add_parser("compare", help="the trigger variants on one scenario")
     scenario_arg(sp)
@@ -418,7 +440,48 @@ def cmd_compare(args) -> int:
     return EXIT_OK
 
 
+def cmd_study(args) -> int:
+    from drake_el.study import load_study
+    from drake_el.study_runs import run_study
+
+    study = load_study(args.study)
+    bar = {}
+
+    def on_start(todo: int, done: int) -> None:
+        print(f"study: {todo} case(s) to run, {done} done earlier", file=sys.stderr)
+        if sys.stderr.isatty() and todo:
+            from tqdm import tqdm
+
+            bar["bar"] = tqdm(total=todo, desc="cases", unit="case")
+
+    def on_case(ended: int, total: int, failed: int) -> None:
+        if "bar" in bar:
+            bar["bar"].update(ended - bar["bar"].n)
+            bar["bar"].set_postfix(failed=failed)
+
+    try:
+        data = run_study(
+            study,
+            args.output,
+            t_final=args.t_final,
+            scheduler=args.scheduler,
+            jobs=args.jobs,
+            on_start=on_start,
+            on_case=on_case,
+        )
+    finally:
+        if "bar" in bar:
+            bar["bar"].close()
+    print(
+        f"study: {data['num_cases']} cases ({data['ran_now']} run now, {data['resumed']} "
+        f"done earlier, {data['stopped_early']} stopped early, {data['failed']} failed); "
+        f"tables in {args.output / 'runs.csv'}, {args.output / 'study.md'}"
+    )
+    return EXIT_STOPPED if data["failed"] else EXIT_OK
+
+
 COMMANDS = {
+    "study": cmd_study,
     "simulate": cmd_simulate,
     "reproduce": cmd_reproduce,
     "diagram": cmd_diagram,

@@ -307,13 +307,21 @@ def write_run(
     figures: bool = True,
     diagram=None,
     extra: dict | None = None,
+    trajectories: bool = True,
+    events: bool = True,
 ) -> dict:
-    """Writes every file of a single run; summary.json last. Returns the summary."""
+    """Writes every file of a single run; summary.json last. Returns the
+    summary. ``trajectories``, ``events`` and ``figures`` say whether
+    trajectories.npz, events.csv and the PNG figures are written."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    write_trajectories(outdir / "trajectories.npz", result)
-    write_events(outdir / "events.csv", result)
-    files = ["trajectories.npz", "events.csv"]
+    files = []
+    if trajectories:
+        write_trajectories(outdir / "trajectories.npz", result)
+        files.append("trajectories.npz")
+    if events:
+        write_events(outdir / "events.csv", result)
+        files.append("events.csv")
     if figures:
         from drake_el import plots
 

@@ -319,6 +319,7 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
     (a section set to None, a list of floats for sinusoids...). With
     ``from_yaml`` a dataclass is a mapping of its fields (the raw YAML), and
     unknown keys are refused."""
+    import types
     import typing
 
     name = key or "scenario"
@@ -338,6 +339,21 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
             if k not in fields:
                 raise ScenarioError(f"{sub}: unknown key (allowed: {', '.join(fields)})")
             _check_structure(fields[k], v, sub, from_yaml=from_yaml)
+    elif typing.get_origin(tp) in (typing.Union, types.UnionType):  # Optional[X]
+        if value is not None:
+            (inner,) = [a for a in typing.get_args(tp) if a is not type(None)]
+            _check_structure(inner, value, key, from_yaml=from_yaml)
+    elif typing.get_origin(tp) is dict:
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{name}: expected a mapping, got {_show(value)}")
+        _, item = typing.get_args(tp)
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise ScenarioError(f"{name}: expected names as keys, got {_show(k)}")
+            _check_structure(item, v, f"{key}.{k}" if key else k, from_yaml=from_yaml)
+    elif tp is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{name}: expected true or false, got {_show(value)}")
     elif typing.get_origin(tp) is list:
         if not isinstance(value, list):
             raise ScenarioError(f"{name}: expected a list, got {_show(value)}")
@@ -609,7 +625,7 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
         where = "<yaml>"
         if not isinstance(data, str):
             raise ScenarioError(f"data: expected YAML text (str), got {type(data).__name__}")
-    raw = _check_yaml_types(where, data)
+    raw = read_yaml(where, data, Scenario)
     if raw is None:  # empty, or comments only
         return validate(Scenario())
     try:
@@ -737,17 +753,21 @@ def _yaml_problem(e) -> str:
     return f"{where}: {problem}" + (f" ({context})" if context else "")
 
 
-def _check_yaml_types(where: str, text: str):
-    """Walks the raw YAML against the dataclass schema so that a wrong type
-    is reported with its dotted key (yaml_load_typed's messages lack it).
-    Returns the raw document (None when it is empty)."""
+def read_yaml(where: str, text: str, schema=None):
+    """The raw YAML document of ``text`` (None when it is empty), read with
+    the scenario files' rules: YAML 1.2 numbers, no aliases, no key twice,
+    no integer that YAML 1.1 and 1.2 read differently. With ``schema`` (a
+    dataclass), a wrong type or an unknown key is refused with its dotted
+    key (yaml_load_typed's messages lack it). ``where`` names the file in
+    the ScenarioError."""
     import yaml
 
     try:
         raw = yaml.load(text, Loader=_yaml12_float_loader())
         if raw is None:
             return None
-        _check_structure(Scenario, raw, "", from_yaml=True)
+        if schema is not None:
+            _check_structure(schema, raw, "", from_yaml=True)
     except yaml.YAMLError as e:
         if isinstance(e, _yaml12_float_loader().NotAccepted):
             raise ScenarioError(f"{where}: {_yaml_problem(e)}") from None

@@ -1,0 +1,412 @@
+"""The one engine for every batch of runs: cases on Dask distributed.
+
+:func:`run_cases` runs a list of :class:`Case` on a Dask cluster, a
+``LocalCluster`` of worker processes on this machine by default or the
+scheduler at a given address, and hands each :class:`Outcome` to the
+caller as it arrives. The workers return results; the caller writes every
+file, so workers need no shared filesystem. This is the only module that
+starts processes or knows about workers.
+
+What it guarantees:
+
+- **Cooperative stop.** A Ctrl-C (KeyboardInterrupt in the calling thread)
+  asks every worker to stop the runs in progress at their next chunk; each
+  returns what it has logged, marked incomplete (``stop_kind``
+  ``"interrupted"``), and is handed to the caller; cases not yet started are
+  not started. Then :func:`run_cases` raises KeyboardInterrupt.
+- **No bystanders.** A worker that dies (killed, out of memory, a C++
+  abort) fails its own case only: its outcome carries the reason and no
+  result. The engine submits at most one case per worker thread, so no
+  case waits in a dead worker's queue, and the local cluster's scheduler
+  retries nothing (``allowed-failures`` 0; a remote scheduler needs
+  ``DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=0`` in its environment,
+  else it re-runs a dead worker's case on another worker).
+- **Quiet.** The local workers start with SIGINT and SIGTERM blocked, so a
+  Ctrl-C or a SIGTERM to the whole process group reaches this process only
+  (which stops the runs as above), and Dask's log lines stay off the
+  terminal.
+"""
+
+import contextlib
+import logging
+import math
+import multiprocessing.resource_tracker
+import os
+import queue
+import signal
+import time
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+
+from drake_el.errors import ScenarioError
+
+# After a Ctrl-C, how long the engine waits for the runs in progress to stop
+# (each at its next chunk, 0.1 s of simulated time) and come back.
+INTERRUPT_GRACE_S = 30.0
+# How often a run in a worker reports its simulated time and looks whether
+# it was asked to stop (wall-clock seconds).
+REPORT_PERIOD_S = 0.5
+# How often the client looks at its futures and the progress messages.
+POLL_S = 0.05
+PROGRESS_TOPIC = "drake-el-progress"
+_HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+@dataclass
+class Case:
+    """One run to do: ``scenario`` simulated to ``t_final`` (None: the
+    scenario's own), known by ``key`` (unique within a batch)."""
+
+    key: str
+    scenario: object  # drake_el.scenario.Scenario
+    t_final: float | None = None
+
+
+@dataclass
+class Outcome:
+    """What came back for one case.
+
+    Attributes:
+        key: the case's key.
+        result: the run's :class:`drake_el.simulate.Result` (complete or
+            not), or None when the case failed without one.
+        failure: None, or why the case has no result (its worker died, or
+            the run raised).
+        worker: the address of the worker that ran it ("" if unknown).
+    """
+
+    key: str
+    result: object | None
+    failure: str | None = None
+    worker: str = ""
+
+
+# --------------------------------------------------------------- in workers
+
+# Stop requests received by this worker process: the tokens of the batches
+# whose runs must stop (see request_stop).
+_stop_tokens: set[str] = set()
+
+
+def request_stop(token: str) -> int:
+    """Run in every worker by the client (``Client.run``): the runs of the
+    batch ``token`` stop at their next report. Returns the worker's pid."""
+    _stop_tokens.add(token)
+    return os.getpid()
+
+
+def run_case(case: Case, token: str) -> tuple:
+    """The task a worker runs: ``simulate.run`` of one case, reporting its
+    simulated time to the client every REPORT_PERIOD_S and stopping
+    cooperatively when the batch ``token`` is asked to stop. Returns
+    (Result, worker address)."""
+    from distributed import get_worker
+
+    from drake_el.simulate import run
+
+    worker = get_worker()
+    last = [-math.inf]
+
+    def progress(t: float) -> None:
+        now = time.monotonic()
+        if now - last[0] < REPORT_PERIOD_S:
+            return
+        last[0] = now
+        if token in _stop_tokens:
+            raise KeyboardInterrupt  # run() ends the run here, with its log
+        worker.log_event(PROGRESS_TOPIC, {"token": token, "key": case.key, "t": t})
+
+    worker.log_event(PROGRESS_TOPIC, {"token": token, "key": case.key, "t": 0.0})
+    result = run(case.scenario, t_final=case.t_final, progress=progress)
+    return result, worker.address
+
+
+# ---------------------------------------------------------------- the client
+
+
+def checked_jobs(jobs) -> int | None:
+    """``jobs`` if it is None (the default) or an integer >= 1, else
+    ScenarioError naming it."""
+    import numpy as np
+
+    from drake_el.systems.arguments import shown
+
+    if jobs is not None and (
+        isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1
+    ):
+        raise ScenarioError(f"jobs: expected None or an integer >= 1, got {shown(jobs)}")
+    return None if jobs is None else int(jobs)
+
+
+def checked_scheduler(address) -> str | None:
+    """``address`` if it is None or a Dask scheduler address such as
+    ``tcp://host:8786`` (a ``host:port`` gets ``tcp://``), else
+    ScenarioError naming ``--scheduler``."""
+    if address is None:
+        return None
+    if not isinstance(address, str) or not address.strip():
+        raise ScenarioError(
+            f"scheduler: expected an address such as tcp://host:8786, got {address!r}"
+        )
+    address = address.strip()
+    if "://" not in address:
+        address = f"tcp://{address}"
+    protocol, _, rest = address.partition("://")
+    host, _, port = rest.rpartition(":")
+    if (
+        protocol not in ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+        or not host
+        or not port.isdigit()
+    ):
+        raise ScenarioError(
+            f"scheduler: {address!r} is not a scheduler address (expected tcp://host:port)"
+        )
+    return address
+
+
+def default_workers(num_cases: int) -> int:
+    """Worker processes of the local cluster when ``jobs`` is not given:
+    one per case up to twice the cores (time-slicing three runs of similar
+    length over two cores ends sooner than running two and then the third),
+    and one per core for larger batches."""
+    cores = os.cpu_count() or 1
+    return max(1, num_cases if num_cases <= 2 * cores else cores)
+
+
+@contextlib.contextmanager
+def _quiet_dask_logs() -> Iterator[None]:
+    """Dask's loggers in this process (the local scheduler's, the client's)
+    say nothing below CRITICAL while the batch runs: a dead worker is
+    reported in its case's outcome, not as log lines."""
+    names = ("distributed", "tornado", "asyncio", "bokeh")
+    before = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for n, level in before.items():
+            logging.getLogger(n).setLevel(level)
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM blocked in this thread while processes start, so
+    that the workers inherit the block (a Ctrl-C or a group SIGTERM then
+    reaches this process only); a signal that came meanwhile is delivered
+    when the block ends."""
+    # Started first: starting the resource tracker later unblocks the
+    # signals again in this process.
+    multiprocessing.resource_tracker.ensure_running()
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
+
+
+@contextlib.contextmanager
+def dask_client(*, scheduler: str | None = None, workers: int = 1) -> Iterator[object]:
+    """A ``distributed.Client``: of the cluster at ``scheduler``, or of a
+    new ``LocalCluster`` of ``workers`` processes (one thread each, bound
+    to 127.0.0.1, no dashboard), closed on exit."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as e:
+            raise ScenarioError(
+                f"scheduler: cannot reach {scheduler}: {' '.join(str(e).split())[:200]}"
+            ) from None
+        with client:
+            yield client
+        return
+    with _signals_held(), dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            worker_dashboard_address=None,
+            silence_logs=logging.CRITICAL,
+        )
+    try:
+        with Client(cluster) as client:
+            yield client
+    finally:
+        cluster.close()
+
+
+def _slots(client, jobs: int | None) -> int:
+    """How many cases may be in flight: the cluster's worker threads (at
+    least one worker is waited for), at most ``jobs``."""
+    client.wait_for_workers(1, timeout=120)
+    threads = sum(client.nthreads().values()) or 1
+    return threads if jobs is None else max(1, min(threads, jobs))
+
+
+def _failure(error: BaseException) -> str:
+    from distributed import KilledWorker
+
+    text = " ".join(str(error).split())
+    if isinstance(error, KilledWorker):
+        return "its worker process died while running it (killed, out of memory or aborted)"
+    return f"{type(error).__name__}: {text[:300]}"
+
+
+def run_cases(
+    cases: Sequence[Case],
+    *,
+    on_outcome: Callable[[Outcome], None],
+    on_progress: Callable[[str, float], None] | None = None,
+    client=None,
+    scheduler: str | None = None,
+    jobs: int | None = None,
+) -> None:
+    """Runs every case on Dask and calls ``on_outcome`` with each outcome,
+    in the calling thread, as it arrives.
+
+    Args:
+        cases: the cases, with unique keys; submitted in this order.
+        on_outcome: receives each :class:`Outcome` (write its files here).
+        on_progress: receives (key, simulated time) of the runs in
+            progress, about every REPORT_PERIOD_S; (key, 0.0) when a run
+            starts.
+        client: a ``distributed.Client`` to use (and leave open); else one
+            is made for the batch from ``scheduler``.
+        scheduler: the address of a running Dask scheduler; None: a
+            ``LocalCluster`` of ``jobs`` (default :func:`default_workers`)
+            worker processes on this machine.
+        jobs: with a local cluster, its worker processes; with a client or
+            a scheduler, the most cases in flight at once (default: every
+            worker thread).
+
+    Raises:
+        KeyboardInterrupt: after a Ctrl-C, once the runs in progress have
+            stopped and their partial results were handed to
+            ``on_outcome`` (within INTERRUPT_GRACE_S).
+        ScenarioError: bad arguments (before any run), or a scheduler that
+            cannot be reached.
+    """
+    keys = [c.key for c in cases]
+    if len(set(keys)) != len(keys):
+        raise ScenarioError("cases: their keys must be unique")
+    jobs = checked_jobs(jobs)
+    scheduler = checked_scheduler(scheduler)
+    if not cases:
+        return
+    if client is None:
+        workers = jobs or default_workers(len(cases))
+        with _quiet_dask_logs(), dask_client(scheduler=scheduler, workers=workers) as new:
+            _run_on(new, cases, on_outcome, on_progress, None if scheduler is None else jobs)
+        return
+    with _quiet_dask_logs():
+        _run_on(client, cases, on_outcome, on_progress, jobs)
+
+
+def _run_on(client, cases, on_outcome, on_progress, jobs) -> None:
+    token = uuid.uuid4().hex
+    messages: queue.SimpleQueue = queue.SimpleQueue()
+
+    def on_message(event) -> None:  # in the client's event-loop thread
+        _, msg = event
+        if isinstance(msg, dict) and msg.get("token") == token:
+            messages.put((msg["key"], float(msg["t"])))
+
+    client.subscribe_topic(PROGRESS_TOPIC, on_message)
+    try:
+        _submit_and_collect(client, cases, on_outcome, on_progress, jobs, token, messages)
+    finally:
+        with contextlib.suppress(Exception):
+            client.unsubscribe_topic(PROGRESS_TOPIC)
+
+
+def _submit_and_collect(client, cases, on_outcome, on_progress, jobs, token, messages):
+    slots = _slots(client, jobs)
+    waiting = list(cases)
+    running: dict = {}  # future -> case
+
+    def drain_progress() -> None:
+        while True:
+            try:
+                key, t = messages.get_nowait()
+            except queue.Empty:
+                return
+            if on_progress is not None:
+                on_progress(key, t)
+
+    def collect(future) -> None:
+        case = running.pop(future)
+        try:
+            result, worker = future.result()
+            outcome = Outcome(case.key, result, None, worker)
+        except Exception as e:  # the case's own failure; the batch goes on
+            outcome = Outcome(case.key, None, _failure(e), "")
+        finally:
+            future.release()
+        on_outcome(outcome)
+
+    def submit_more() -> None:
+        while waiting and len(running) < slots:
+            case = waiting.pop(0)
+            future = client.submit(
+                run_case, case, token, key=f"drake-el-{token[:8]}-{case.key}", pure=False
+            )
+            running[future] = case
+
+    try:
+        submit_more()
+        while running:
+            time.sleep(POLL_S)
+            drain_progress()
+            for future in [f for f in running if f.done()]:
+                collect(future)
+            submit_more()
+    except KeyboardInterrupt:
+        # Runs in progress stop at their next report and come back with
+        # what they logged; nothing more is submitted.
+        waiting.clear()
+        with _deferred_interrupts():
+            _stop_and_collect(client, token, running, collect, drain_progress)
+        raise
+
+
+@contextlib.contextmanager
+def _deferred_interrupts() -> Iterator[None]:
+    """A second Ctrl-C while the runs stop is ignored (the first is being
+    answered); only in the main thread with Python's own handler."""
+    import threading
+
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
+        yield
+        return
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def _stop_and_collect(client, token, running, collect, drain_progress) -> None:
+    with contextlib.suppress(Exception):
+        client.run(request_stop, token, on_error="ignore")
+    deadline = time.monotonic() + INTERRUPT_GRACE_S
+    while running and time.monotonic() < deadline:
+        time.sleep(POLL_S)
+        drain_progress()
+        for future in [f for f in running if f.done()]:
+            collect(future)
+    for future in list(running):  # past the grace period: given up
+        with contextlib.suppress(Exception):
+            future.cancel()
+        running.pop(future)
+
+
+__all__ = ["Case", "Outcome", "run_cases", "dask_client", "default_workers"]

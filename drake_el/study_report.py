@@ -1,0 +1,369 @@
+"""A study's table (runs.csv, runs.parquet), figures and study.md.
+
+One row per case: its id, grid point and sample, every varied value, then
+the columns of ROW_METRICS. Library code: no printing.
+"""
+
+import io
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from drake_el.files import atomic_write_bytes, atomic_write_text
+
+# The measured columns of a row, in order (per-follower event counts,
+# events_follower<i>, follow events_total).
+ROW_METRICS = (
+    "ended",
+    "complete",
+    "reason",
+    "t_reached",
+    "events_total",
+    "min_inter_event_time",
+    "median_inter_event_time",
+    "fraction_saved",
+    "rms_tracking_error",
+    "final_position_error",
+    "final_velocity_error",
+    "tracking_error_last_10pct",
+    "consensus",
+    "rms_observer_error",
+    "wall_time_s",
+    "worker",
+)
+
+
+def _nan_if_none(x) -> float:
+    return float("nan") if x is None else float(x)
+
+
+def case_metrics(outcome, tolerance: float) -> dict:
+    """The measured columns of a case that has a result (see ROW_METRICS):
+    events per follower and in all; the smallest and the median of every
+    follower's inter-event times (from t_0 = 0); the mean fraction of 1 kHz
+    samples saved; the RMS position error over every follower, joint and
+    logged sample; the largest final position and velocity errors; the
+    largest position error over the last 10 % of the run and whether it is
+    within ``tolerance`` (consensus, for a finished run only); the mean RMS
+    observer error over the second half."""
+    from drake_el.claims import tracking_window
+    from drake_el.results import metrics
+
+    r = outcome.result
+    m = metrics(r)
+    iets = [r.inter_event_times(i) for i in range(r.num_followers)]
+    pooled = np.concatenate(iets) if iets else np.zeros(0)
+    pos = r.q - r.q_leader[:, None, :]
+    saved = [x for x in m["fraction_of_1khz_samples_saved"] if x is not None]
+    window, _ = tracking_window(r)
+    out = {f"events_follower{i + 1}": n for i, n in enumerate(m["events_per_follower"])}
+    out.update(
+        ended=r.stop_kind,
+        complete=bool(r.complete),
+        reason=r.reason,
+        t_reached=float(r.t_reached),
+        events_total=int(sum(m["events_per_follower"])),
+        min_inter_event_time=float(pooled.min()) if pooled.size else float("nan"),
+        median_inter_event_time=float(np.median(pooled)) if pooled.size else float("nan"),
+        fraction_saved=float(np.mean(saved)) if saved else float("nan"),
+        rms_tracking_error=float(np.sqrt(np.mean(pos**2))) if pos.size else float("nan"),
+        final_position_error=float(np.max(m["final_position_error"])),
+        final_velocity_error=float(np.max(m["final_velocity_error"])),
+        tracking_error_last_10pct=window,
+        consensus=bool(r.complete and math.isfinite(window) and window <= tolerance),
+        rms_observer_error=float(np.mean(m["rms_observer_error"])),
+        wall_time_s=float(r.wall_time_s),
+        worker=outcome.worker,
+    )
+    return out
+
+
+def failed_metrics(outcome) -> dict:
+    """The columns of a case without a result (its worker died)."""
+    out = {k: float("nan") for k in ROW_METRICS}
+    out.update(ended="failed", complete=False, reason=outcome.failure, consensus=False, worker="")
+    return out
+
+
+def row(case, metrics: dict) -> dict:
+    """A case's row: its identity, its varied values, its metrics."""
+    ident = {"case": case.case_id, "grid_point": case.grid_point, "sample": case.sample}
+    varied = {k: _cell(v) for k, v in case.varied.items()}
+    return {**ident, **varied, **metrics}
+
+
+def _cell(value):
+    """A varied value as a table cell: numbers and strings as they are,
+    lists as their JSON text."""
+    import json
+
+    if isinstance(value, (list, dict)):
+        return json.dumps(value)
+    return value
+
+
+def table(rows: list[dict]):
+    """The rows as a pandas DataFrame, columns in a fixed order."""
+    import pandas as pd
+
+    df = pd.DataFrame(rows)
+    events = sorted(
+        (c for c in df.columns if c.startswith("events_follower")),
+        key=lambda c: int(c.removeprefix("events_follower")),
+    )
+    first = ["case", "grid_point", "sample"]
+    known = set(first) | set(ROW_METRICS) | set(events)
+    varied = [c for c in df.columns if c not in known]
+    order = first + varied + ["ended", "complete", "reason", "t_reached"] + events
+    order += [c for c in ROW_METRICS if c not in order]
+    return df.reindex(columns=[c for c in order if c in df.columns])
+
+
+def write_tables(outdir: Path, rows: list[dict]) -> None:
+    """runs.csv and runs.parquet (atomic), one row per case in ``rows``."""
+    df = table(rows)
+    atomic_write_text(Path(outdir) / "runs.csv", df.to_csv(index=False))
+    buf = io.BytesIO()
+    df.to_parquet(buf, index=False)
+    atomic_write_bytes(Path(outdir) / "runs.parquet", buf.getvalue())
+
+
+# ----------------------------------------------------------------- figures
+
+
+def _letter_values(study) -> dict:
+    """For each grid key, the letter's value there, where every place the
+    key addresses holds the same value in the letter's scenario."""
+    import copy
+
+    from drake_el.scenario import Scenario
+    from drake_el.study import _get, locations
+
+    letter = Scenario()
+    out = {}
+    for key in study.grid:
+        try:
+            values = [copy.deepcopy(_get(letter, p)) for p in locations(letter, key)]
+        except Exception:
+            continue
+        if values and all(v == values[0] for v in values):
+            out[key] = _cell(values[0])
+    return out
+
+
+def tradeoff_figure(study, df):
+    """Events against RMS tracking error, one marker per case, coloured by
+    the first grid key (marker shape by the second); the cases at the
+    letter's values ringed."""
+    import matplotlib.pyplot as plt
+
+    keys = list(study.grid)
+    fig, (ax_events, ax_saved) = plt.subplots(1, 2, figsize=(11, 4.6))
+    ok = df[df["ended"] != "failed"]
+    colour_key = keys[0]
+    values = list(dict.fromkeys(df[colour_key]))
+    cmap = plt.get_cmap("viridis", max(len(values), 2))
+    markers = "osD^v<>Ph*"
+    shape_values = list(dict.fromkeys(df[keys[1]])) if len(keys) > 1 else [None]
+    letter = _letter_values(study)
+    for ax, x in ((ax_events, "events_total"), (ax_saved, "fraction_saved")):
+        for i, v in enumerate(values):
+            for j, w in enumerate(shape_values):
+                sel = ok[ok[colour_key] == v]
+                if w is not None:
+                    sel = sel[sel[keys[1]] == w]
+                if sel.empty:
+                    continue
+                label = f"{colour_key} = {v}" + ("" if w is None else f", {keys[1]} = {w}")
+                ax.scatter(
+                    sel[x],
+                    sel["rms_tracking_error"],
+                    color=cmap(i),
+                    marker=markers[j % len(markers)],
+                    s=40,
+                    label=label if ax is ax_events else None,
+                    edgecolors="none",
+                )
+        at_letter = ok
+        for k, v in letter.items():
+            at_letter = at_letter[at_letter[k] == v]
+        if len(letter) == len(keys) and not at_letter.empty:
+            ax.scatter(
+                at_letter[x],
+                at_letter["rms_tracking_error"],
+                s=160,
+                facecolors="none",
+                edgecolors="red",
+                linewidths=1.5,
+                label="the letter's values" if ax is ax_events else None,
+            )
+        ax.set_ylabel("RMS tracking error [rad]")
+        ax.grid(True, alpha=0.3)
+    ax_events.set_xlabel("events, all followers")
+    ax_saved.set_xlabel("fraction of 1 kHz samples saved (mean over followers)")
+    ax_events.legend(fontsize=7, loc="best")
+    fig.suptitle(f"Event-triggering trade-off: {len(df)} cases, t_final = {_t(df)} s")
+    fig.tight_layout()
+    return fig
+
+
+def _t(df) -> str:
+    t = df["t_reached"].dropna()
+    return f"{t.max():g}" if len(t) else "?"
+
+
+def distributions_figure(study, df):
+    """Histograms of the tracking error (last 10 % of each run) and of the
+    events over the random draws, with the fraction that reached consensus."""
+    import matplotlib.pyplot as plt
+
+    tol = study.settings.consensus_tolerance
+    ok = df[df["ended"] != "failed"]
+    fig, (ax_err, ax_ev) = plt.subplots(1, 2, figsize=(11, 4.2))
+    err = ok["tracking_error_last_10pct"].dropna()
+    if len(err):
+        ax_err.hist(err, bins=min(30, max(5, len(err) // 2)), color="tab:blue")
+    ax_err.axvline(tol, color="red", linestyle="--", label=f"tolerance {tol:g} rad")
+    ax_err.set_xlabel("max |q_i - q_0| over the last 10 % of the run [rad]")
+    ax_err.set_ylabel("cases")
+    ax_err.legend(fontsize=8)
+    ev = ok["events_total"].dropna()
+    if len(ev):
+        ax_ev.hist(ev, bins=min(30, max(5, len(ev) // 2)), color="tab:orange")
+    ax_ev.set_xlabel("events, all followers")
+    frac = consensus_fraction(df)
+    fig.suptitle(
+        f"{len(df)} random draws: {frac:.0%} reached consensus within {tol:g} rad"
+        + (
+            f" ({(df['ended'] == 'failed').sum()} failed)"
+            if (df["ended"] == "failed").any()
+            else ""
+        )
+    )
+    fig.tight_layout()
+    return fig
+
+
+def consensus_fraction(df) -> float:
+    """The fraction of the cases that reached consensus (a failed case
+    counts as not)."""
+    return float(df["consensus"].astype(bool).mean()) if len(df) else float("nan")
+
+
+def write_figures(outdir: Path, study, rows: list[dict]) -> list[str]:
+    """tradeoff.png for a grid, distributions.png for random draws."""
+    from drake_el import plots
+
+    df = table(rows)
+    written = []
+    if study.grid:
+        plots.save_figure(tradeoff_figure(study, df), Path(outdir) / "tradeoff.png")
+        written.append("tradeoff.png")
+    if study.settings.random.samples:
+        plots.save_figure(distributions_figure(study, df), Path(outdir) / "distributions.png")
+        written.append("distributions.png")
+    return written
+
+
+# ---------------------------------------------------------------- study.md
+
+
+def _fmt(x, digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "n/a"
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    if isinstance(x, (float, np.floating)):
+        return f"{x:.{digits}g}"
+    return str(x).replace("|", "\\|")
+
+
+def _spread(series) -> str:
+    s = series.dropna().astype(float)
+    if not len(s):
+        return "n/a"
+    q = np.percentile(s, [5, 50, 95])
+    return f"{_fmt(q[1])} [{_fmt(q[0])}, {_fmt(q[2])}]"
+
+
+def markdown(study, rows: list[dict], header: dict) -> str:
+    """study.md: what ran, how each case ended, and the numbers the study
+    answers (per grid value: events and errors; over the draws: their
+    spread and the consensus fraction)."""
+    df = table(rows)
+    n = len(df)
+    ended = df["ended"].value_counts().to_dict()
+    lines = [
+        "# Study",
+        "",
+        f"{n} cases, t_final = {_fmt(header['t_final'])} s, seed {header['seed']}; run on "
+        f"{time.strftime('%Y-%m-%d')}, {header['machine']}, drake "
+        f"{header['versions'].get('drake')}, drake_el {header['versions'].get('drake-el')}.",
+        "How the cases ended: " + ", ".join(f"{k} {v}" for k, v in sorted(ended.items())) + ".",
+        "",
+    ]
+    tol = study.settings.consensus_tolerance
+    ok = df[df["ended"] != "failed"]
+    for key in study.grid:
+        lines += [
+            f"## By `{key}`",
+            "",
+            "| value | cases | events (all followers), mean | fraction saved, mean | "
+            "RMS tracking error [rad], mean | last-10 % error [rad], max | consensus |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for v, sel in ok.groupby(key, sort=False):
+            lines.append(
+                f"| {_fmt(v)} | {len(sel)} | {_fmt(sel['events_total'].mean())} | "
+                f"{_fmt(sel['fraction_saved'].mean())} | "
+                f"{_fmt(sel['rms_tracking_error'].mean())} | "
+                f"{_fmt(sel['tracking_error_last_10pct'].max())} | "
+                f"{int(sel['consensus'].sum())} of {len(sel)} |"
+            )
+        lines.append("")
+    if study.settings.random.samples:
+        lines += [
+            "## Over the random draws",
+            "",
+            "Median [5 %, 95 %] over the cases that have a result.",
+            "",
+            "| quantity | value |",
+            "|---|---|",
+            f"| RMS tracking error [rad] | {_spread(ok['rms_tracking_error'])} |",
+            f"| max error over the last 10 % [rad] | {_spread(ok['tracking_error_last_10pct'])} |",
+            f"| events, all followers | {_spread(ok['events_total'])} |",
+            f"| fraction of 1 kHz samples saved | {_spread(ok['fraction_saved'])} |",
+            f"| RMS observer error | {_spread(ok['rms_observer_error'])} |",
+            f"| reached consensus (last-10 % error <= {tol:g} rad, run finished) | "
+            f"{int(df['consensus'].sum())} of {n} ({_fmt(100 * consensus_fraction(df))} %) |",
+            "",
+        ]
+    lines += [
+        "## Cases",
+        "",
+        "| case | varied | ended | events | RMS tracking error [rad] | consensus | wall [s] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    metric_cols = set(ROW_METRICS) | {"case", "grid_point", "sample"}
+    varied_cols = [c for c in df.columns if c not in metric_cols and not c.startswith("events_")]
+    for _, r in df.head(200).iterrows():
+        varied = "; ".join(f"{c} = {_fmt(r[c], 4)}" for c in varied_cols[:4])
+        if len(varied_cols) > 4:
+            varied += f"; ... ({len(varied_cols)} values, see runs.csv)"
+        lines.append(
+            f"| {r['case']} | {varied} | {_fmt(r['ended'])} | {_fmt(r['events_total'])} | "
+            f"{_fmt(r['rms_tracking_error'])} | {_fmt(r['consensus'])} | "
+            f"{_fmt(r['wall_time_s'])} |"
+        )
+    if n > 200:
+        lines.append(f"| ... | {n - 200} more cases in runs.csv | | | | | |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def write_markdown(outdir: Path, study, rows: list[dict], header: dict) -> None:
+    atomic_write_text(Path(outdir) / "study.md", markdown(study, rows, header))

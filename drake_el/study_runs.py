@@ -1,0 +1,254 @@
+"""drake-el study: a study's cases run on Dask, written into a results
+folder that a second run of the same command completes.
+
+The folder::
+
+    study.json            the study, its seed, the package versions, "complete"
+    runs.csv, runs.parquet one row per case (see study_report.ROW_COLUMNS)
+    study.md              the tables and what they show
+    tradeoff.png          (a grid) events against tracking error
+    distributions.png     (random draws) tracking error and events
+    cases/<id>/summary.json  each case (+ trajectories.npz, events.csv, figures if kept)
+
+A case is done when its summary.json has its id and a result of the
+simulation (finished, or stopped by Zeno detection, divergence, a stall or
+an error of the run); an interrupted case, one whose worker died and a
+missing one run again. Library code: no printing.
+"""
+
+import json
+import platform
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from drake_el.files import write_json
+from drake_el.results import machine_description, mark_started, write_run
+from drake_el.runner import Case, Outcome, checked_jobs, checked_scheduler, run_cases
+from drake_el.scenario import ScenarioError
+from drake_el.study import Study, StudyCase, load_study, study_cases
+
+CASES = "cases"
+STUDY_FILES = ("study.json", "runs.csv", "runs.parquet", "study.md")
+FIGURES = ("tradeoff.png", "distributions.png")
+# A case's stop_kind that is a result of its simulation (kept on resume).
+RESULT_KINDS = ("finished", "zeno", "divergence", "stalled", "error")
+FAILED = "failed"  # stop_kind of a case without a result (its worker died)
+
+
+def versions() -> dict:
+    """The versions of the packages a study's numbers depend on."""
+    from importlib import metadata
+
+    out = {"python": platform.python_version()}
+    for name in ("drake-el", "drake", "numpy", "dask", "distributed", "pandas", "pyarrow"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def case_folder(outdir: Path, case: StudyCase) -> Path:
+    return Path(outdir) / CASES / case.case_id
+
+
+def finished_row(outdir: Path, case: StudyCase) -> dict | None:
+    """The row of ``case`` from its folder if that holds its result, else
+    None (the varied values are this study's names for them)."""
+    from drake_el.study_report import row
+
+    path = case_folder(outdir, case) / "summary.json"
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("case_id") != case.case_id:
+        return None
+    if data.get("stop_kind") not in RESULT_KINDS or not isinstance(data.get("metrics"), dict):
+        return None
+    return row(case, data["metrics"])
+
+
+def check_study_folder(outdir: Path) -> None:
+    """Refuses (ScenarioError naming --output) a folder a study cannot use:
+    not a folder, one holding another command's run (a top-level
+    summary.json), or one where a study's file name is a folder."""
+    from drake_el.results import check_output_folder
+
+    outdir = Path(outdir)
+    check_output_folder(outdir, "diagram", "--output")  # the path's parents
+    if (outdir / "summary.json").is_file():
+        raise ScenarioError(
+            f"--output: {outdir} holds another command's results (summary.json); "
+            "give a study its own folder"
+        )
+    for name in STUDY_FILES + FIGURES:
+        if (outdir / name).is_dir():
+            raise ScenarioError(f"--output: {outdir / name} is a folder; a study writes that file")
+    if (outdir / CASES).exists() and not (outdir / CASES).is_dir():
+        raise ScenarioError(f"--output: {outdir / CASES} exists and is not a folder")
+
+
+def run_study(
+    study: Study | str | Path,
+    outdir: str | Path,
+    *,
+    t_final: float | None = None,
+    scheduler: str | None = None,
+    jobs: int | None = None,
+    client=None,
+    on_case: Callable[[int, int, int], None] | None = None,
+    on_start: Callable[[int, int], None] | None = None,
+) -> dict:
+    """Runs every case of ``study`` not done yet in ``outdir`` and writes
+    the tables, figures and study.md.
+
+    Args:
+        study: a :class:`drake_el.study.Study`, or a study file's path.
+        outdir: the study's folder (created; a second run resumes it).
+        t_final: every case's horizon (default: the study's, else the
+            base scenario's).
+        scheduler, jobs, client: where the cases run (see
+            :func:`drake_el.runner.run_cases`).
+        on_case: receives (cases ended in this run, cases to run, failed)
+            after each case.
+        on_start: receives (cases to run, cases already done) before the
+            first run.
+
+    Returns:
+        study.json's content. ``complete`` is True once every case has an
+        outcome (a case whose worker died counts, as ``failed``).
+
+    Raises:
+        ScenarioError: a bad study or argument, before anything is written.
+        KeyboardInterrupt: after Ctrl-C, with every run in progress written
+            (incomplete) and study.json saying the study is incomplete.
+    """
+    from drake_el import study_report
+
+    if not isinstance(study, Study):
+        study = load_study(study)
+    if t_final is not None:
+        from drake_el.simulate import positive_number
+
+        t_final = positive_number("t_final", t_final)
+    jobs, scheduler = checked_jobs(jobs), checked_scheduler(scheduler)
+    cases = study_cases(study, t_final)  # every case validated before anything runs
+    outdir = Path(outdir)
+    check_study_folder(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    header = {
+        "study": study.source,
+        "seed": study.settings.random.seed,
+        "t_final": cases[0].scenario.t_final,
+        "num_cases": len(cases),
+        "versions": versions(),
+        "machine": machine_description(),
+        "engine": scheduler or "Dask LocalCluster on this machine",
+        "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+    }
+
+    rows = {c.case_id: finished_row(outdir, c) for c in cases}
+    todo = [c for c in cases if rows[c.case_id] is None]
+    write_json(
+        outdir / "study.json",
+        {"complete": False, "reason": "study started and has not finished", **header},
+    )
+    if on_start is not None:
+        on_start(len(todo), len(cases) - len(todo))
+    by_id = {c.case_id: c for c in cases}
+    counts = {"ended": 0, "failed": 0}
+
+    def on_outcome(outcome: Outcome) -> None:
+        case = by_id[outcome.key]
+        row = _write_case(outdir, case, outcome, study)
+        if outcome.result is None or outcome.result.stop_kind != "interrupted":
+            rows[case.case_id] = row
+            counts["ended"] += 1
+            counts["failed"] += outcome.result is None
+        if on_case is not None:
+            on_case(counts["ended"], len(todo), counts["failed"])
+
+    horizon = cases[0].scenario.t_final
+    try:
+        run_cases(
+            [Case(c.case_id, c.scenario, horizon) for c in todo],
+            on_outcome=on_outcome,
+            client=client,
+            scheduler=scheduler,
+            jobs=jobs,
+        )
+    except BaseException as e:
+        table = [rows[c.case_id] for c in cases if rows[c.case_id] is not None]
+        study_report.write_tables(outdir, table)
+        interrupted = isinstance(e, KeyboardInterrupt)
+        why = "interrupted (Ctrl-C or SIGTERM)" if interrupted else f"failed: {type(e).__name__}"
+        write_json(
+            outdir / "study.json",
+            {
+                "complete": False,
+                "reason": f"{why}; {len(table)} of {len(cases)} cases done; "
+                "the same command resumes it",
+                **header,
+            },
+        )
+        raise
+    table = [rows[c.case_id] for c in cases]
+    failed = sum(r["ended"] == FAILED for r in table)
+    study_report.write_tables(outdir, table)
+    files = study_report.write_figures(outdir, study, table)
+    study_report.write_markdown(outdir, study, table, header)
+    data = {
+        "complete": True,
+        "reason": "finished" if not failed else f"finished; {failed} case(s) failed",
+        **header,
+        "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "ran_now": len(todo),
+        "resumed": len(cases) - len(todo),
+        "failed": failed,
+        "stopped_early": sum(r["ended"] not in ("finished", FAILED) for r in table),
+        "files": [*STUDY_FILES, *files],
+    }
+    write_json(outdir / "study.json", data)
+    return data
+
+
+def _write_case(outdir: Path, case: StudyCase, outcome: Outcome, study: Study) -> dict:
+    """The case's folder from its outcome (client side); returns its row."""
+    from drake_el.study_report import case_metrics, failed_metrics, row
+
+    folder = case_folder(outdir, case)
+    mark_started(folder, "case")
+    meta = {
+        "case_id": case.case_id,
+        "grid_point": case.grid_point,
+        "sample": case.sample,
+        "varied": case.varied,
+        "worker": outcome.worker,
+    }
+    if outcome.result is None:
+        metrics = failed_metrics(outcome)
+        write_json(
+            folder / "summary.json",
+            {
+                "complete": False,
+                "stop_kind": FAILED,
+                "reason": outcome.failure,
+                **meta,
+                "metrics": metrics,
+            },
+        )
+        return row(case, metrics)
+    keep = study.settings.keep
+    metrics = case_metrics(outcome, study.settings.consensus_tolerance)
+    write_run(
+        folder,
+        outcome.result,
+        None,
+        figures=keep.figures,
+        trajectories=keep.trajectories,
+        events=keep.events,
+        extra={**meta, "t_requested": case.scenario.t_final, "metrics": metrics},
+    )
+    return row(case, metrics)
