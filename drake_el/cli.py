@@ -22,7 +22,6 @@ from pathlib import Path
 
 EXIT_OK, EXIT_CONDITION, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INTERNAL = 0, 1, 2, 3, 4
 EXIT_INTERRUPTED = 130
-REPO_DIAGRAMS = Path(__file__).resolve().parent.parent / "diagrams"
 
 
 class UsageError(Exception):
@@ -125,8 +124,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--jobs",
         type=job_count,
         default=None,
-        help="parallel processes (default: one per run, up to 2 x cores)",
+        help="worker processes (default: one per run, up to 2 x cores); with --scheduler, "
+        "the most runs in flight",
     )
+    scheduler_arg(sp)
 
     sp = sub.add_parser("diagram", help="export the diagram as Graphviz")
     scenario_arg(sp)
@@ -160,8 +161,13 @@ def build_parser() -> argparse.ArgumentParser:
     output_arg(sp)
     t_final_arg(sp)
     sp.add_argument(
-        "--jobs", type=job_count, default=None, help="parallel processes (default: up to 2 x cores)"
+        "--jobs",
+        type=job_count,
+        default=None,
+        help="worker processes (default: one per run, up to 2 x cores); with --scheduler, "
+        "the most runs in flight",
     )
+    scheduler_arg(sp)
     return p
 
 
@@ -221,7 +227,6 @@ def _interrupts_deferred():
 # The modules whose import loads pydrake's C++ libraries (drake_el imports
 # them lazily, where they are used).
 DRAKE_MODULES = (
-    "drake_el.errors",
     "pydrake.common.yaml",
     "pydrake.math",
     "pydrake.multibody.plant",
@@ -262,6 +267,21 @@ def _file_identity(path: Path):
     return (st.st_dev, st.st_ino, st.st_mtime_ns)
 
 
+def _folder_layout(command: str):
+    """What ``command`` writes: (files at the top, {subfolder: files})."""
+    from drake_el.results import ONE_RUN
+
+    if command == "reproduce":
+        from drake_el.reproduce import folder_layout
+
+        return folder_layout((1, 2, 3))
+    if command == "compare":
+        from drake_el.compare import folder_layout
+
+        return folder_layout()
+    return ONE_RUN, {}
+
+
 def _guarded(fn):
     """Runs a command; if it fails after starting to write its folder, marks
     the folder incomplete. A command starts a folder with
@@ -276,7 +296,7 @@ def _guarded(fn):
         if out is not None:
             from drake_el.results import check_output_folder
 
-            check_output_folder(Path(out), args.command)  # before anything is written
+            check_output_folder(Path(out), *_folder_layout(args.command))  # before any write
         try:
             return fn(args)
         except BaseException as e:
@@ -291,17 +311,16 @@ def _guarded(fn):
 
 def _note_slow_checks(scenario) -> None:
     """One line on stderr before a theory report that searches Property 2's
-    constants for long arms (about 15 s per distinct nominal arm of six
-    links), so that the wait is explained."""
+    constants (arms of four links or more: seconds to tens of seconds per
+    distinct nominal arm), so that the wait is explained."""
     n = scenario.num_joints
     if n >= 4:
         from drake_el.arms import params_key
 
         distinct = {params_key(f.nominal) for f in scenario.followers}
-        seconds = {4: 3, 5: 7, 6: 15, 7: 25}[n]  # measured on 2 cores, 2026-12-14
         print(
             f"drake-el: Property 2 by search for {len(distinct)} distinct {n}-link nominal "
-            f"arm(s) (no closed form): about {seconds} s each",
+            "arm(s) (no closed form); this takes a while",
             file=sys.stderr,
         )
 
@@ -362,27 +381,37 @@ def cmd_reproduce(args) -> int:
     base = load_scenario(args.scenario)
     t_final = args.t_final or base.t_final
     bars = {}
-    if sys.stderr.isatty():
-        from tqdm import tqdm
 
-        for pos, m in enumerate((1, 2, 3)):
-            bars[m] = tqdm(
+    def progress(order, t):
+        if not sys.stderr.isatty():
+            return
+        if order not in bars:
+            from tqdm import tqdm
+
+            bars[order] = tqdm(
                 total=t_final,
-                desc=f"order {m}",
-                position=pos,
+                desc=f"order {order}",
+                position=len(bars),
                 bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s",
             )
-
-    def progress(key, t):
-        if key in bars:
-            bars[key].update(t - bars[key].n)
+        bars[order].update(t - bars[order].n)
 
     t0 = time.perf_counter()
     try:
-        data = reproduce(args.output, base=base, t_final=t_final, jobs=args.jobs, progress=progress)
+        data = reproduce(
+            args.output,
+            base=base,
+            t_final=t_final,
+            jobs=args.jobs,
+            progress=progress,
+            scheduler=args.scheduler,
+        )
     finally:
         for b in bars.values():
             b.close()
+    if "claims" not in data:  # a run's worker died: no report
+        print(f"stopped: {data['reason']}", file=sys.stderr)
+        return EXIT_STOPPED
     _warn_checks(data["checks"])
     for row in data["claims"]:
         print(f"{row['claim']}: {row['verdict']}")
@@ -395,11 +424,11 @@ def cmd_reproduce(args) -> int:
 
 def cmd_diagram(args) -> int:
     from drake_el.builder import build_diagram
-    from drake_el.results import check_output_folder, write_diagram
+    from drake_el.results import DIAGRAM_FILES, check_output_folder, write_diagram
     from drake_el.scenario import ScenarioError, load_scenario
 
     scenario = load_scenario(args.scenario)
-    check_output_folder(args.output, "diagram")
+    check_output_folder(args.output, DIAGRAM_FILES)
     if (args.output / "summary.json").is_file():
         # Its diagram.dot belongs to that run: replacing it would leave the
         # folder describing one system and drawing another.
@@ -433,11 +462,13 @@ def cmd_compare(args) -> int:
     from drake_el.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    data = compare(args.output, scenario, t_final=args.t_final, jobs=args.jobs)
+    data = compare(
+        args.output, scenario, t_final=args.t_final, jobs=args.jobs, scheduler=args.scheduler
+    )
     print(f"wrote {args.output / 'compare.md'} and compare.png")
     for row in data["variants"]:
         print(f"  {row['label']}: {row['ended']}")
-    return EXIT_OK
+    return EXIT_OK if data["complete"] else EXIT_STOPPED
 
 
 def cmd_study(args) -> int:

@@ -1,7 +1,7 @@
 """Triggering study: the letter's trigger, Zeno-free variants and baselines
 on one scenario (drake-el compare). Library code: no printing."""
 
-import copy
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,9 +10,18 @@ import numpy as np
 
 from drake_el.checks import choices_text
 from drake_el.files import atomic_write_text, write_json
-from drake_el.results import check_output_folder, machine_description, mark_started, metrics
-from drake_el.scenario import Scenario, validate
+from drake_el.results import (
+    RUN_FILES,
+    RUN_QUEUED,
+    check_output_folder,
+    machine_description,
+    mark_started,
+    metrics,
+)
+from drake_el.runner import Case, checked_jobs, checked_scheduler, run_cases
+from drake_el.scenario import Scenario, ScenarioError, replace, validate
 from drake_el.simulate import positive_number
+from drake_el.systems.arguments import shown
 
 
 @dataclass(frozen=True)
@@ -76,14 +85,36 @@ VARIANTS = (
 
 
 def variant_scenario(base: Scenario, variant: Variant) -> Scenario:
-    s = copy.deepcopy(base)
-    for dotted, value in variant.changes.items():
-        obj = s
-        *path, last = dotted.split(".")
-        for p in path:
-            obj = getattr(obj, p)
-        setattr(obj, last, value)
-    return validate(s)
+    """``base`` with the variant's changes (validated)."""
+    return replace(base, **variant.changes)
+
+
+_VARIANT_KEY = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")
+
+
+def checked_variants(variants) -> tuple[Variant, ...]:
+    """``variants`` as a tuple of Variant with distinct keys that are folder
+    names (letters, digits, '_', '-', '.'); else ScenarioError naming it."""
+    if isinstance(variants, Variant) or not isinstance(variants, (list, tuple)) or not variants:
+        raise ScenarioError("variants: expected a non-empty list of compare.Variant")
+    for v in variants:
+        if not isinstance(v, Variant):
+            raise ScenarioError(f"variants: expected compare.Variant entries, got {shown(v)}")
+        if not isinstance(v.key, str) or not _VARIANT_KEY.fullmatch(v.key) or v.key in (".", ".."):
+            raise ScenarioError(
+                f"variants: key {shown(v.key)} is not a folder name (letters, digits, _ - .)"
+            )
+    keys = [v.key for v in variants]
+    if len(set(keys)) != len(keys):
+        raise ScenarioError("variants: their keys must be distinct")
+    return tuple(variants)
+
+
+def folder_layout(variants=VARIANTS) -> tuple[tuple[str, ...], dict[str, tuple[str, ...]]]:
+    """What compare writes: (files at the top, {variants/<key>: its run's files})."""
+    return ("summary.json", "compare.md", "compare.png"), {
+        f"variants/{v.key}": RUN_FILES for v in variants
+    }
 
 
 def _fmt(x, d=4):
@@ -94,12 +125,27 @@ def _fmt(x, d=4):
     return f"{x:.{d}g}"
 
 
-def ended(result) -> str:
+def ended(result, failure: str | None = None) -> str:
+    if result is None:
+        return f"failed: {failure}"
     if result.complete:
         return "finished"
     if result.stop_kind == "zeno":
         return f"stopped by Zeno detection at t = {result.t_reached:.6g} s"
     return f"stopped ({result.stop_kind}) at t = {result.t_reached:.6g} s: {result.reason}"
+
+
+def _failed_row(v: Variant, failure: str) -> dict:
+    return dict(
+        key=v.key,
+        label=v.label,
+        note=v.note,
+        ended=ended(None, failure),
+        complete=False,
+        stop_kind="failed",
+        reason=failure,
+        t_reached=0.0,
+    )
 
 
 def compare(
@@ -110,31 +156,61 @@ def compare(
     jobs: int | None = None,
     variants=VARIANTS,
     figure: bool = True,
+    scheduler: str | None = None,
+    client=None,
 ) -> dict:
-    """Runs every variant; writes compare.md, compare.png, summary.json and
-    each variant's run folder (variants/<key>/)."""
-    from drake_el.reproduce import checked_jobs, run_many
+    """Runs every variant on Dask (:func:`drake_el.runner.run_cases`) and
+    writes compare.md, compare.png, summary.json and each variant's run
+    folder (variants/<key>/, as soon as its run ends).
+
+    Args:
+        outdir: the results folder.
+        base: the scenario every variant changes.
+        t_final: the runs' horizon (default: the base's).
+        variants: the variants (default: VARIANTS).
+        figure: whether to write compare.png.
+        jobs, scheduler, client: where the runs go (see run_cases).
+
+    Returns:
+        summary.json's content: ``complete`` once every variant has a
+        result (stopped early or not; ``stopped_variants`` lists those that
+        stopped), False when a variant's worker died.
+    """
+    from drake_el.reproduce import write_outcome
 
     # Bad input is refused before any file is written.
     validate(base)
     if t_final is not None:
         t_final = positive_number("t_final", t_final)
-    jobs = checked_jobs(jobs)
+    jobs, scheduler = checked_jobs(jobs), checked_scheduler(scheduler)
+    variants = checked_variants(variants)
     outdir = Path(outdir)
-    check_output_folder(outdir, "compare", "outdir")
+    check_output_folder(outdir, *folder_layout(variants), "outdir")
     scenarios = {v.key: variant_scenario(base, v) for v in variants}
     mark_started(outdir, "compare")
-    # Each variant's folder is written as soon as its run ends (and, after a
-    # Ctrl-C, with its partial results): see reproduce.run_many.
-    results = run_many(
-        scenarios,
-        t_final=t_final,
+    folders = {v.key: outdir / "variants" / v.key for v in variants}
+    for folder in folders.values():
+        mark_started(folder, "run", reason=RUN_QUEUED)
+    outcomes = {}
+
+    def on_outcome(outcome) -> None:
+        outcomes[outcome.key] = outcome
+        write_outcome(folders[outcome.key], outcome, t_final)
+
+    run_cases(
+        [Case(key, s, t_final) for key, s in scenarios.items()],
+        on_outcome=on_outcome,
+        client=client,
+        scheduler=scheduler,
         jobs=jobs,
-        outdirs={v.key: outdir / "variants" / v.key for v in variants},
     )
+    results = {k: o.result for k, o in outcomes.items()}
     rows = []
     for v in variants:
         r = results[v.key]
+        if r is None:
+            rows.append(_failed_row(v, outcomes[v.key].failure))
+            continue
         m = metrics(r)
         pos = r.q - r.q_leader[:, None, :]
         rms_track = float(np.sqrt(np.mean(pos**2))) if pos.size else float("nan")
@@ -174,6 +250,9 @@ def compare(
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        if r["stop_kind"] == "failed":
+            lines.append(f"| {r['label']} | {r['ended']} | n/a | n/a | n/a | n/a | n/a | n/a |")
+            continue
         mins = "; ".join(
             f"{_fmt(a, 3)} / {_fmt(b, 3)}"
             for a, b in zip(r["min_inter_event_time"], r["median_inter_event_time"])
@@ -205,7 +284,9 @@ def compare(
         from drake_el import plots
 
         plots.save_figure(
-            plots.compare_figure([(v.label, results[v.key]) for v in variants]),
+            plots.compare_figure(
+                [(v.label, results[v.key]) for v in variants if results[v.key] is not None]
+            ),
             outdir / "compare.png",
         )
     # complete: the study ran every variant; a variant may stop early (the
@@ -215,9 +296,10 @@ def compare(
         for r in rows
         if not r["complete"]
     ]
+    failed = [r["key"] for r in rows if r["stop_kind"] == "failed"]
     data = {
-        "complete": True,
-        "reason": "finished",
+        "complete": not failed,
+        "reason": "finished" if not failed else f"failed: variant(s) {', '.join(failed)}",
         "stopped_variants": stopped,
         "variants": rows,
         "choices": choices_text(base),

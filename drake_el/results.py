@@ -79,36 +79,28 @@ def remove_stale_files(outdir: Path) -> None:
     _remove_if_empty(outdir / "variants")
 
 
-def command_outputs(command: str) -> tuple[tuple[str, ...], dict[str, tuple[str, ...]]]:
-    """What ``command`` writes: (files at the top of its folder, {run
-    subfolder: files in it})."""
-    one_run = RUN_FILES + FIGURE_FILES + DIAGRAM_FILES
-    if command == "diagram":
-        return DIAGRAM_FILES, {}
-    if command == "reproduce":
-        return ("summary.json", "report.md") + FIGURE_FILES + DIAGRAM_FILES, {
-            f"order{m}": one_run for m in (1, 2, 3)
-        }
-    if command == "compare":
-        from drake_el.compare import VARIANTS
-
-        subs = {f"variants/{v.key}": one_run for v in VARIANTS}
-        return ("summary.json", "compare.md", "compare.png"), subs
-    return one_run, {}
+# What a single run's folder holds (simulate, and each run folder of
+# reproduce, compare and study).
+ONE_RUN = RUN_FILES + FIGURE_FILES + DIAGRAM_FILES
 
 
-def check_output_folder(outdir: Path, command: str, key: str = "--output") -> None:
-    """Refuses (ScenarioError) a results folder ``command`` cannot fill: a
+def check_output_folder(
+    outdir: Path,
+    files: tuple[str, ...],
+    subfolders: dict[str, tuple[str, ...]] | None = None,
+    key: str = "--output",
+) -> None:
+    """Refuses (ScenarioError) a results folder a command cannot fill: a
     path on its way that exists but is not a folder or is a symbolic link
     to a missing target (mkdir would fail late with "File exists"), or a
-    file it writes (:func:`command_outputs`) whose name a folder holds.
-    Called before anything is written, so that a refused folder is left as
-    it was. ``key`` names the argument in the message (the CLI's --output,
-    the library's outdir)."""
+    file it writes (``files`` at the top, ``subfolders``: {relative folder:
+    its files}) whose name a folder holds. Called before anything is
+    written, so that a refused folder is left as it was. ``key`` names the
+    argument in the message (the CLI's --output, the library's outdir)."""
     from drake_el.scenario import ScenarioError
 
     outdir = Path(outdir)
-    top, subs = command_outputs(command)
+    subs = subfolders or {}
     folders = [*reversed(outdir.parents), outdir]
     folders += [outdir / p for sub in subs for p in _parents(sub)]
     for folder in dict.fromkeys(folders):
@@ -116,7 +108,7 @@ def check_output_folder(outdir: Path, command: str, key: str = "--output") -> No
             raise ScenarioError(f"{key}: {folder} is a symbolic link to a missing target")
         if folder.exists() and not folder.is_dir():
             raise ScenarioError(f"{key}: {folder} exists and is not a folder")
-    for folder, names in [(outdir, top)] + [(outdir / sub, n) for sub, n in subs.items()]:
+    for folder, names in [(outdir, files)] + [(outdir / sub, n) for sub, n in subs.items()]:
         for name in names:
             if (folder / name).is_dir():
                 raise ScenarioError(

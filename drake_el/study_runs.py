@@ -77,17 +77,12 @@ def check_study_folder(outdir: Path) -> None:
     from drake_el.results import check_output_folder
 
     outdir = Path(outdir)
-    check_output_folder(outdir, "diagram", "--output")  # the path's parents
+    check_output_folder(outdir, STUDY_FILES + FIGURES, {CASES: ()}, "--output")
     if (outdir / "summary.json").is_file():
         raise ScenarioError(
             f"--output: {outdir} holds another command's results (summary.json); "
             "give a study its own folder"
         )
-    for name in STUDY_FILES + FIGURES:
-        if (outdir / name).is_dir():
-            raise ScenarioError(f"--output: {outdir / name} is a folder; a study writes that file")
-    if (outdir / CASES).exists() and not (outdir / CASES).is_dir():
-        raise ScenarioError(f"--output: {outdir / CASES} exists and is not a folder")
 
 
 def run_study(
