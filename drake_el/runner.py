@@ -210,7 +210,7 @@ def _signals_held() -> Iterator[None]:
 def dask_client(*, scheduler: str | None = None, workers: int = 1) -> Iterator[object]:
     """A ``distributed.Client``: of the cluster at ``scheduler``, or of a
     new ``LocalCluster`` of ``workers`` processes (one thread each, bound
-    to 127.0.0.1, no dashboard), closed on exit."""
+    to 127.0.0.1, its dashboard on a free loopback port), closed on exit."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -230,7 +230,7 @@ def dask_client(*, scheduler: str | None = None, workers: int = 1) -> Iterator[o
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            dashboard_address=None,
+            dashboard_address="127.0.0.1:0",  # a free port on loopback (None still took 8787)
             worker_dashboard_address=None,
             silence_logs=logging.CRITICAL,
         )

@@ -23,7 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from drake_el.files import write_json
-from drake_el.results import machine_description, mark_started, write_run
+from drake_el.results import RUN_STARTED, machine_description, mark_started, write_run
 from drake_el.runner import Case, Outcome, checked_jobs, checked_scheduler, run_cases
 from drake_el.scenario import ScenarioError
 from drake_el.study import Study, StudyCase, load_study, study_cases
@@ -165,11 +165,19 @@ def run_study(
         if on_case is not None:
             on_case(counts["ended"], len(todo), counts["failed"])
 
+    started = set()
+
+    def on_progress(key: str, t: float) -> None:
+        if key not in started:  # its folder says so while it runs
+            started.add(key)
+            mark_started(case_folder(outdir, by_id[key]), "case", reason=RUN_STARTED)
+
     horizon = cases[0].scenario.t_final
     try:
         run_cases(
             [Case(c.case_id, c.scenario, horizon) for c in todo],
             on_outcome=on_outcome,
+            on_progress=on_progress,
             client=client,
             scheduler=scheduler,
             jobs=jobs,

@@ -1,0 +1,394 @@
+"""drake-el study: study files, their cases, a grid and a Monte Carlo run
+on Dask, resumption, a worker killed mid-run, a real scheduler through
+--scheduler, and the refusals."""
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_el import cli
+from drake_el.study import case_id, load_study, parse_key, study_cases
+from drake_el.study_runs import run_study
+
+PERIODIC = "base: {trigger: {mode: periodic}}\n"
+GRID = PERIODIC + "t_final: 0.1\ngrid:\n  trigger.sigma: [0.2, 0.4]\n  controller.k1: [0.9, 1.8]\n"
+RANDOM = (
+    PERIODIC
+    + "t_final: 0.1\n"
+    + "random:\n  samples: 4\n  seed: 5\n  draws:\n"
+    + "    followers[*].actual.masses: {distribution: uniform, low: -0.3, high: 0.3, "
+    + "apply: relative}\n"
+    + "    followers[*].disturbance[*][*].phase: {distribution: uniform, low: 0.0, high: 6.28}\n"
+)
+
+
+def test_keys_address_one_follower_or_all():
+    assert parse_key("followers[*].actual.masses") == ["followers", "*", "actual", "masses"]
+    assert parse_key("graph.adjacency[0][3]") == ["graph", "adjacency", 0, 3]
+    study = load_study(data=PERIODIC + "grid: {'followers[1].q0': [[0.0, 0.0]]}\n")
+    (case,) = study_cases(study)
+    assert case.scenario.followers[1].q0 == [0.0, 0.0]
+    assert case.scenario.followers[0].q0 == [-1.1, 1.1]
+    study = load_study(data=PERIODIC + "grid: {'followers[*].q0': [[0.0, 0.0]]}\n")
+    (case,) = study_cases(study)
+    assert all(f.q0 == [0.0, 0.0] for f in case.scenario.followers)
+
+
+def test_a_grid_is_a_full_factorial():
+    cases = study_cases(load_study(data=GRID))
+    assert [(c.varied["trigger.sigma"], c.varied["controller.k1"]) for c in cases] == [
+        (0.2, 0.9),
+        (0.2, 1.8),
+        (0.4, 0.9),
+        (0.4, 1.8),
+    ]
+    assert len({c.case_id for c in cases}) == 4
+    assert all(c.scenario.t_final == 0.1 and c.scenario.trigger.mode == "periodic" for c in cases)
+
+
+def test_the_same_seed_gives_the_same_cases():
+    a = study_cases(load_study(data=RANDOM))
+    b = study_cases(load_study(data=RANDOM))
+    c = study_cases(load_study(data=RANDOM.replace("seed: 5", "seed: 6")))
+    assert [x.case_id for x in a] == [x.case_id for x in b]
+    assert [x.varied for x in a] == [x.varied for x in b]
+    assert not {x.case_id for x in a} & {x.case_id for x in c}
+    masses = np.array([[f.actual.masses for f in x.scenario.followers] for x in a])
+    base = np.array([[1.2, 1.1], [0.9, 1.2], [1.1, 0.9], [1.3, 1.25]])
+    assert np.all(masses >= 0.7 * base - 1e-12) and np.all(masses <= 1.3 * base + 1e-12)
+    assert len({x.case_id for x in a}) == 4
+
+
+def test_a_case_id_is_its_scenario():
+    (case,) = study_cases(load_study(data=PERIODIC + "grid: {trigger.sigma: [0.3]}\n"))
+    assert case.case_id == case_id(case.scenario) and len(case.case_id) == 12
+    assert (
+        study_cases(load_study(data=PERIODIC + "grid: {trigger.sigma: [0.3]}\n"))[0].case_id
+        == case.case_id
+    )
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("grid: {trigger.sigmaa: [0.1]}\n", "grid.trigger.sigmaa: no such scenario key"),
+        ("grid: {trigger.sigma: []}\n", "grid.trigger.sigma: expected a non-empty list"),
+        (
+            "grid: {trigger.sigma: [0.3, 1.5]}\n",
+            "case grid point 1 (trigger.sigma = 1.5): trigger.sigma: 1.5 is outside",
+        ),
+        (
+            "grid: {'followers[7].q0': [[0, 0]]}\n",
+            "grid.followers[7].q0: index 7 is past the end of followers",
+        ),
+        ("grid: {trigger.sigma: [0.3, 0.3]}\n", "is the same scenario as grid point 0"),
+        ("{}\n", "the study varies nothing"),
+        ("grids: {}\n", "grids: unknown key"),
+        ("t_final: -1\ngrid: {trigger.sigma: [0.3]}\n", "t_final: must be a finite number > 0"),
+        (
+            "random: {samples: 2, draws: {'followers[*].actual.masses': "
+            "{distribution: normal, mean: 0, std: 0.1, apply: relative}}}\n",
+            "random.draws.followers[*].actual.masses: can draw invalid values (no low bound",
+        ),
+        (
+            "random: {samples: 2, draws: {trigger.sigma: "
+            "{distribution: uniform, low: 0.1, high: 1.2}}}\n",
+            "random.draws.trigger.sigma: can draw invalid values (high 1.2): trigger.sigma",
+        ),
+        (
+            "random: {samples: 2, draws: {trigger.sigma: {low: 0.5, high: 0.1}}}\n",
+            "low must be below high",
+        ),
+        ("random: {samples: 2}\n", "random.draws: samples without a key to draw"),
+        (
+            "random: {samples: 2, draws: {trigger.mode: {low: 0, high: 1}}}\n",
+            "random.draws.trigger.mode: trigger.mode is not a number",
+        ),
+        ("random: {samples: 2.5, draws: {}}\n", "random.samples: expected an integer"),
+        ("base: nowhere.yaml\ngrid: {trigger.sigma: [0.3]}\n", "base: "),
+        ("grid: {trigger.sigma: [0.3]}\ngrid: {trigger.a: [1]}\n", "duplicate key 'grid'"),
+    ],
+    ids=lambda x: x[:40] if isinstance(x, str) else x,
+)
+def test_bad_study_files_are_refused_with_exit_2(text, message, tmp_path, capsys):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert cli.main(["study", str(path), "--output", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_grid_study_writes_its_table_and_tradeoff(tmp_path, dask_client):
+    out = tmp_path / "grid"
+    data = run_study(load_study(data=GRID), out, client=dask_client)
+    assert data["complete"] is True and data["num_cases"] == 4 and data["ran_now"] == 4
+    assert data["versions"]["drake"] and data["seed"] == 0
+    import pandas as pd
+
+    csv = pd.read_csv(out / "runs.csv")
+    parquet = pd.read_parquet(out / "runs.parquet")
+    assert len(csv) == len(parquet) == 4
+    assert list(csv["trigger.sigma"]) == [0.2, 0.2, 0.4, 0.4]
+    assert set(csv["ended"]) == {"finished"}
+    assert (
+        csv["events_total"] == csv[[f"events_follower{i}" for i in range(1, 5)]].sum(axis=1)
+    ).all()
+    assert (csv["worker"].str.startswith("tcp://127.0.0.1:")).all()
+    assert (csv["rms_tracking_error"] > 0).all() and (
+        csv["min_inter_event_time"] >= 1e-3 - 1e-12
+    ).all()
+    assert (out / "tradeoff.png").stat().st_size > 0 and not (out / "distributions.png").exists()
+    md = (out / "study.md").read_text()
+    assert "## By `trigger.sigma`" in md and "## By `controller.k1`" in md
+    for case in csv["case"]:
+        summary = json.loads((out / "cases" / case / "summary.json").read_text())
+        assert summary["case_id"] == case and summary["complete"] is True
+        assert not (out / "cases" / case / "trajectories.npz").exists()  # not kept by default
+    assert not list(out.rglob(".*.tmp"))
+
+
+def test_a_monte_carlo_study_writes_its_distributions(tmp_path, dask_client):
+    out = tmp_path / "mc"
+    text = RANDOM + "keep: {trajectories: true}\n"
+    data = run_study(load_study(data=text), out, client=dask_client)
+    assert data["complete"] is True and data["num_cases"] == 4
+    import pandas as pd
+
+    df = pd.read_parquet(out / "runs.parquet")
+    assert list(df["sample"]) == [0, 1, 2, 3]
+    assert "followers[3].actual.masses[1]" in df.columns
+    assert (out / "distributions.png").stat().st_size > 0
+    assert "reached consensus" in (out / "study.md").read_text()
+    for case in df["case"]:
+        assert (out / "cases" / case / "trajectories.npz").is_file()
+
+
+def test_an_interrupted_study_resumes_without_recomputing(tmp_path, dask_client):
+    """Ctrl-C after the first case: study.json says incomplete; the same
+    study on the same folder runs only the rest and the table is whole."""
+    out = tmp_path / "resume"
+    study = load_study(data=GRID)
+    ended = []
+
+    def stop_after_first(done, total, failed):
+        ended.append(done)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(study, out, client=dask_client, jobs=1, on_case=stop_after_first)
+    state = json.loads((out / "study.json").read_text())
+    assert state["complete"] is False and "interrupted" in state["reason"]
+    finished = {
+        p.parent.name: p.stat().st_mtime_ns
+        for p in (out / "cases").glob("*/summary.json")
+        if json.loads(p.read_text())["stop_kind"] == "finished"
+    }
+    assert len(finished) >= 1
+    data = run_study(study, out, client=dask_client)
+    assert data["complete"] is True and data["resumed"] == len(finished)
+    assert data["ran_now"] == 4 - len(finished)
+    for case, mtime in finished.items():  # not recomputed, not rewritten
+        assert (out / "cases" / case / "summary.json").stat().st_mtime_ns == mtime
+    import pandas as pd
+
+    df = pd.read_csv(out / "runs.csv")
+    assert len(df) == 4 and set(df["ended"]) == {"finished"}
+
+
+def test_a_killed_worker_fails_only_its_case(tmp_path, dask_client):
+    out = tmp_path / "kill"
+    study = load_study(data=PERIODIC + "t_final: 20\ngrid: {trigger.sigma: [0.2, 0.4]}\n")
+    killed = []
+
+    def on_case(done, total, failed):
+        pass
+
+    import threading
+
+    def killer():
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not killed:
+            processing = dask_client.processing()
+            busy = [w for w, keys in processing.items() if keys]
+            if len(busy) == 2:
+                time.sleep(1.0)
+                pid = dask_client.run(os.getpid, workers=[busy[0]])[busy[0]]
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+            time.sleep(0.1)
+
+    thread = threading.Thread(target=killer, daemon=True)
+    thread.start()
+    data = run_study(
+        load_study(data=PERIODIC + "t_final: 3\ngrid: {trigger.sigma: [0.2, 0.4]}\n"),
+        out,
+        client=dask_client,
+        on_case=on_case,
+    )
+    thread.join()
+    assert killed and study is not None
+    assert data["complete"] is True and data["failed"] == 1
+    import pandas as pd
+
+    df = pd.read_csv(out / "runs.csv")
+    assert sorted(df["ended"]) == ["failed", "finished"]
+    failed = df[df["ended"] == "failed"].iloc[0]
+    assert "worker process died" in failed["reason"]
+    summary = json.loads((out / "cases" / failed["case"] / "summary.json").read_text())
+    assert summary["stop_kind"] == "failed"
+    dask_client.wait_for_workers(2, timeout=60)
+    again = run_study(
+        load_study(data=PERIODIC + "t_final: 3\ngrid: {trigger.sigma: [0.2, 0.4]}\n"),
+        out,
+        client=dask_client,
+    )
+    assert again["ran_now"] == 1 and again["failed"] == 0  # the failed case runs again
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.skipif(
+    shutil.which("dask") is None and not Path(sys.executable).with_name("dask").exists(),
+    reason="the dask command is not installed",
+)
+def test_a_real_scheduler_and_worker_through_the_command_line(tmp_path):
+    """`dask scheduler` and `dask worker` started as processes on
+    127.0.0.1, used through --scheduler, then stopped."""
+    dask = str(Path(sys.executable).with_name("dask"))
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}
+    procs = [
+        subprocess.Popen(
+            [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+    ]
+    try:
+        procs.append(
+            subprocess.Popen(
+                [
+                    dask,
+                    "worker",
+                    address,
+                    "--host",
+                    "127.0.0.1",
+                    "--nworkers",
+                    "1",
+                    "--nthreads",
+                    "1",
+                    "--no-dashboard",
+                ],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+        )
+        study = tmp_path / "study.yaml"
+        study.write_text(PERIODIC + "t_final: 0.05\ngrid: {trigger.sigma: [0.2, 0.4]}\n")
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "drake_el.cli",
+                "study",
+                str(study),
+                "--output",
+                str(tmp_path / "out"),
+                "--scheduler",
+                address,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=240,
+        )
+        assert proc.returncode == 0, proc.stderr
+        state = json.loads((tmp_path / "out" / "study.json").read_text())
+        assert state["complete"] is True and state["engine"] == address
+        import pandas as pd
+
+        df = pd.read_csv(tmp_path / "out" / "runs.csv")
+        assert len(df) == 2 and set(df["ended"]) == {"finished"}
+    finally:
+        for p in reversed(procs):
+            os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+
+
+def test_ctrl_c_stops_a_study_from_the_command_line(tmp_path):
+    """SIGINT to the whole process group (Ctrl-C in a terminal): exit 130
+    within seconds, one line, each run in progress kept incomplete."""
+    study = tmp_path / "study.yaml"
+    study.write_text(PERIODIC + "t_final: 40\ngrid: {trigger.sigma: [0.2, 0.4, 0.6]}\n")
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "drake_el.cli",
+            "study",
+            str(study),
+            "--output",
+            str(out),
+            "--jobs",
+            "2",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while not (out / "study.json").exists():
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+
+        def running():
+            return [
+                p for p in (out / "cases").glob("*/summary.json") if "run started" in p.read_text()
+            ]
+
+        while len(running()) < 2:  # both workers' runs under way
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        time.sleep(1.0)
+        os.killpg(proc.pid, signal.SIGINT)
+        t0 = time.monotonic()
+        _, err = proc.communicate(timeout=60)
+        assert time.monotonic() - t0 < 15
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    lines = [e for e in err.splitlines() if not e.startswith("study:")]
+    assert proc.returncode == 130 and lines == ["drake-el: interrupted"], err
+    state = json.loads((out / "study.json").read_text())
+    assert state["complete"] is False and "interrupted" in state["reason"]
+    kinds = [json.loads(p.read_text())["stop_kind"] for p in (out / "cases").glob("*/summary.json")]
+    assert kinds.count("interrupted") == 2, kinds
+    assert not list(out.rglob(".*.tmp"))
