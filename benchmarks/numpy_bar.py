@@ -3,7 +3,7 @@
     python benchmarks/numpy_bar.py [--t-final 100] [--scenario PATH]
 
 Written from the letter (eqs. (1), (3), (5), (7)-(11)) and the closed-form
-two-link model of NOTES.md, independently of drake_el's pydrake systems and
+two-link model of uniform rods, independently of drake_el's pydrake systems and
 of its ``laws``/``arms`` modules (only the scenario, the observer gains and
 ||WH|| of Lemma 1 are read from drake_el). It reproduces drake_el's
 ``trigger.mode: periodic`` with trigger.period = observer.period = T: at each
@@ -29,7 +29,7 @@ from drake_el.scenario import Scenario, load_scenario, observer_gains
 
 
 def arm_constants(arms) -> tuple[np.ndarray, ...]:
-    """theta_1..theta_5 (NOTES.md: uniform rods, lc = l/2, I = m l^2/12) and
+    """theta_1..theta_5 (uniform rods, lc = l/2, I = m l^2/12) and
     the gravity of N arms, each of shape (N,)."""
     m = np.array([a.masses for a in arms], dtype=float)
     l = np.array([a.lengths for a in arms], dtype=float)

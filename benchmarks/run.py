@@ -1,4 +1,4 @@
-"""Speed benchmark of drake_el (issue: speed targets).
+"""Speed benchmark of drake_el: one run of each case, side by side with Drake's own floor.
 
     python benchmarks/run.py            # every case, full horizons (several minutes)
     python benchmarks/run.py --quick    # short horizons, to check that it works
@@ -24,7 +24,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 CASES = {
-    # The bar (NOTES.md): a vectorized NumPy sampled-data model of the same
+    # The bar: a vectorized NumPy sampled-data model of the same
     # loop, periodic checks at 1 ms, RK4 (benchmarks/numpy_bar.py). Measured
     # in the same run, it calibrates the machine.
     "numpy_bar": dict(kind="numpy_bar", t=100.0),
@@ -51,7 +51,7 @@ CASES = {
     "ring_witness_N16": dict(kind="ring", N=16, t=2.0, mode="witness"),
 }
 TARGETS = {
-    "numpy_bar": "(the bar; NOTES.md: about 50 s)",
+    "numpy_bar": "(the bar: the same loop in plain NumPy)",
     "periodic_1ms": "<= 20 s wall",
     "drake_floor": "(no Python: a lower bound for periodic_1ms)",
     "witness_1ms": "<= 60 s wall",

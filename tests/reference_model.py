@@ -1,7 +1,7 @@
 """An independent NumPy/SciPy reference of the letter's closed loop.
 
 Written from the letter (eqs. (1)-(3), (5), (7), (8), (11)) and the
-closed-form two-link model of NOTES.md, without any of drake_el's systems or
+closed-form two-link model of uniform rods, without any of drake_el's systems or
 laws; only the Scenario dataclasses are read. It models the baseline that
 drake_el calls trigger mode ``continuous`` (nothing held: u_i is eq. (11)
 with the current values), switching ``saturation`` (sat(s_i / boundary_layer)
@@ -12,7 +12,7 @@ Per follower i the state is q_i, v_i (the actual arm, eq. (1)) and
 z_i = (z_i1, ..., z_im) (the HODO, eq. (5)); all N followers are integrated
 together, vectorised over i, by scipy's DOP853.
 
-Conventions (NOTES.md): planar two-link arm of uniform rods in the vertical
+Conventions (the project's choices, README): planar two-link arm of uniform rods in the vertical
 plane, gravity along -y, q measured from +x, lc = l/2, I = m l^2 / 12;
 a_ij > 0 means follower i receives from follower j; tau*_i is added to u_i.
 """

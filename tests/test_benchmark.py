@@ -68,3 +68,11 @@ def test_drake_floor_cli_refuses_a_bad_horizon(capsys):
     floor = _load("drake_floor")
     assert floor.main(["--t-final", "nan"]) == 2
     assert "--t-final" in capsys.readouterr().err
+
+
+def test_the_study_engine_benchmark_reports_its_ratios():
+    engine = _load("study_engine")
+    row = engine.main(["--quick"])
+    assert row["runs"] == 4 and row["parallel_efficiency"] > 0
+    for key in ("direct_s", "one_worker_s", "two_workers_s", "overhead_per_case_s"):
+        assert key in row

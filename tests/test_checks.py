@@ -435,8 +435,8 @@ def test_theorem2_all_pinned_tiny_weights(letter, weight, bound):
 
 
 def test_k1_bound_below_letter_k1_with_an_unpinned_follower():
-    """NOTES.md says the k1 bound drops below 0.9 only when every follower
-    is pinned. Not quite: 50 followers pinned with b = 0.85, no edges among
+    """One might expect the k1 bound to drop below 0.9 only when every
+    follower is pinned. Not quite: 50 followers pinned with b = 0.85, no edges among
     them, all feeding one unpinned follower with weight 0.0274 give 0.894.
     (For the small graphs we searched, N <= 5, an unpinned follower kept the
     bound above 1.2.)"""

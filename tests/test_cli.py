@@ -215,24 +215,6 @@ def test_reproduce_short(tmp_path, capsys):
     assert_only_program_files(out)
 
 
-def test_parallel_runs_write_their_own_files(tmp_path):
-    """run_many in worker processes: each run's folder is written by its own
-    process, complete, and the results come back to the caller."""
-    from drake_el.reproduce import order_scenario, run_many
-    from drake_el.scenario import load_scenario
-
-    base = load_scenario()
-    scenarios = {m: order_scenario(base, m) for m in (1, 2)}
-    outdirs = {m: tmp_path / f"order{m}" for m in scenarios}
-    results = run_many(scenarios, t_final=0.05, jobs=2, outdirs=outdirs)
-    for m, result in results.items():
-        assert result.complete and result.scenario.observer.order == m
-        summary = json.loads((outdirs[m] / "summary.json").read_text())
-        assert summary["complete"] is True
-        assert (outdirs[m] / "events.csv").is_file()
-        assert not list(outdirs[m].glob(".*.tmp"))
-
-
 def test_a_failure_while_writing_marks_the_folder_incomplete(tmp_path, monkeypatch, capsys):
     from drake_el import plots
 

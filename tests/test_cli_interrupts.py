@@ -1,8 +1,8 @@
-"""Ctrl-C: at start-up (inside pydrake's module initialisation), while
-writing, and in reproduce's worker processes. Exit code 130, one line, and
+"""Ctrl-C and SIGTERM: at start-up (inside pydrake's module
+initialisation), while writing, and in the batches' Dask workers; a worker
+or the client killed. Exit code 130, one line, and
 the results folder consistent and marked incomplete."""
 
-import contextlib
 import json
 import os
 import signal
@@ -74,29 +74,6 @@ def test_ctrl_c_during_the_drake_imports_is_held_until_they_end():
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
-def test_sequential_runs_stop_at_ctrl_c(tmp_path):
-    """run_many with jobs=1: the interrupted run is written, marked
-    incomplete; the next one is not started (its placeholder stays)."""
-    from drake_el.reproduce import order_scenario, run_many
-    from drake_el.scenario import load_scenario
-
-    def progress(key, t):
-        if t >= 0.1:
-            raise KeyboardInterrupt
-
-    base = load_scenario()
-    scenarios = {m: order_scenario(base, m) for m in (1, 2)}
-    outdirs = {m: tmp_path / f"order{m}" for m in scenarios}
-    with pytest.raises(KeyboardInterrupt):
-        run_many(scenarios, t_final=1.0, jobs=1, progress=progress, outdirs=outdirs)
-    first = json.loads((outdirs[1] / "summary.json").read_text())
-    assert first["complete"] is False and first["stop_kind"] == "interrupted"
-    assert 0.09 < first["t_reached"] < 0.2 and (outdirs[1] / "events.csv").is_file()
-    second = json.loads((outdirs[2] / "summary.json").read_text())
-    assert second == {"complete": False, "reason": "run queued; not started"}
-    assert not (outdirs[2] / "events.csv").exists()
-
-
 # ------------------------------------------------------------ subprocesses
 
 
@@ -151,32 +128,58 @@ def test_ctrl_c_while_pydrake_initialises(tmp_path, delay):
     assert not (tmp_path / "out").exists()
 
 
-def worker_pids(pid: int) -> list[int]:
-    """The multiprocessing workers among the children of ``pid`` (Linux)."""
-    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
-    out = []
-    for child in children:
-        try:
-            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
-        except OSError:
-            continue
-        if b"spawn_main" in cmdline:
-            out.append(int(child))
+def descendants(pid: int) -> list[int]:
+    """Every process below ``pid`` (Linux): the local Dask cluster's nannies
+    and their workers."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        children = []
+        for task in Path(f"/proc/{p}/task").glob("*"):  # children of every thread
+            try:
+                children += (task / "children").read_text().split()
+            except OSError:
+                continue
+        out += map(int, children)
+        todo += map(int, children)
     return out
 
 
-def workers_running(pid: int, count: int) -> bool:
-    """``count`` workers have pydrake loaded (so their runs are starting)."""
-    pids = worker_pids(pid)
-    if len(pids) != count:
-        return False
+def cpu_ticks(pid: int) -> int:
     try:
-        return all("libdrake" in Path(f"/proc/{w}/maps").read_text() for w in pids)
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0
+    return int(fields[11]) + int(fields[12])  # utime + stime
+
+
+def has_pydrake(pid: int) -> bool:
+    try:
+        return "libdrake" in Path(f"/proc/{pid}/maps").read_text()
     except OSError:
         return False
 
 
+def busiest_worker(pid: int) -> int:
+    """The worker below ``pid`` (a process with pydrake loaded, not a nanny
+    or the resource tracker) that used the most CPU over half a second: one
+    in the middle of a run."""
+    procs = [p for p in descendants(pid) if has_pydrake(p)]
+    before = {p: cpu_ticks(p) for p in procs}
+    time.sleep(0.5)
+    return max(procs, key=lambda p: cpu_ticks(p) - before[p])
+
+
 HAS_CHILDREN_FILE = Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exists()
+
+
+def runs_started(folders) -> bool:
+    """Each run folder says its run is under way (the client writes it when
+    the run's first progress report arrives)."""
+    try:
+        return all("run started" in (d / "summary.json").read_text() for d in folders)
+    except OSError:
+        return False
 
 
 @pytest.mark.parametrize(
@@ -184,25 +187,21 @@ HAS_CHILDREN_FILE = Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exi
     [
         ("process group", signal.SIGINT),
         ("main process", signal.SIGINT),
-        # kill: SIGTERM to drake-el is taken as Ctrl-C (its workers keep
-        # SIGTERM's default, which Pool.terminate() relies on)
         ("main process", signal.SIGTERM),
+        ("process group", signal.SIGTERM),
     ],
-    ids=["SIGINT-group", "SIGINT-main", "SIGTERM-main"],
+    ids=["SIGINT-group", "SIGINT-main", "SIGTERM-main", "SIGTERM-group"],
 )
 def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target, signum):
-    """SIGINT to the process group (Ctrl-C in a terminal), or to the main
-    process only (which passes it on to its workers), and SIGTERM to the
-    main process: every run stops, writes its partial results and is
-    marked incomplete."""
+    """SIGINT or SIGTERM, to the process group (Ctrl-C in a terminal;
+    timeout and batch schedulers) or to drake-el only (kill): every run
+    stops, comes back with its partial results, is written and marked
+    incomplete; exit code 130 within seconds."""
     out = tmp_path / "rep"
     proc = start("reproduce", "--output", out, "--t-final", "30", cwd=tmp_path)
     orders = [out / f"order{m}" for m in (1, 2, 3)]
-    # The runs' placeholders are written just before the workers start.
-    wait_until(lambda: all((d / "summary.json").exists() for d in orders), proc)
-    if HAS_CHILDREN_FILE:  # a slow machine: let the workers load pydrake first
-        wait_until(lambda: workers_running(proc.pid, 3), proc)
-    time.sleep(3.0)
+    wait_until(lambda: runs_started(orders), proc, timeout=120)
+    time.sleep(1.0)
     assert proc.poll() is None
     if target == "process group":
         os.killpg(proc.pid, signum)
@@ -212,9 +211,7 @@ def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target, 
     errors = finish(proc)
     assert errors == ["drake-el: interrupted"]
     assert proc.returncode == 130
-    # bounded, not instant: the main process also finishes the side job it is in
-    # (theory report, diagram or the short Zeno probe), seconds on a slow machine
-    assert time.monotonic() - t0 < 45
+    assert time.monotonic() - t0 < 30
     top = json.loads((out / "summary.json").read_text())
     assert top == {"complete": False, "reason": INTERRUPTED}
     for d in orders:
@@ -227,75 +224,27 @@ def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target, 
 
 
 @pytest.mark.skipif(not HAS_CHILDREN_FILE, reason="needs Linux /proc/PID/task/PID/children")
-def test_a_worker_that_dies_does_not_hang_reproduce(tmp_path):
-    """A worker killed (or aborted by a C++ assertion, which Python cannot
-    catch) would leave multiprocessing.Pool waiting for its task for ever:
-    reproduce ends with one line and exit code 4, the other runs keep their
-    partial results, and the folder says it is incomplete."""
+def test_a_worker_that_dies_fails_its_own_run_only(tmp_path):
+    """A worker killed mid-run (or aborted by a C++ assertion, which Python
+    cannot catch): its run is marked failed with the reason, the others
+    finish, reproduce writes no report and exits 3 with one line."""
     out = tmp_path / "rep"
-    proc = start("reproduce", "--output", out, "--t-final", "30", cwd=tmp_path)
+    proc = start("reproduce", "--output", out, "--t-final", "6", cwd=tmp_path)
     orders = [out / f"order{m}" for m in (1, 2, 3)]
-    wait_until(lambda: all((d / "summary.json").exists() for d in orders), proc)
-    wait_until(lambda: workers_running(proc.pid, 3), proc)
-    time.sleep(3.0)
+    wait_until(lambda: runs_started(orders), proc, timeout=120)
+    time.sleep(1.5)  # the short probe of the letter's trigger has ended
     assert proc.poll() is None
-    os.kill(worker_pids(proc.pid)[0], signal.SIGKILL)
-    t0 = time.monotonic()
-    errors = finish(proc)
-    assert proc.returncode == 4
-    assert len(errors) == 1 and errors[0].startswith("drake-el: internal error: WorkerDied:")
-    assert "exit code -9" in errors[0]
-    assert time.monotonic() - t0 < 55  # bounded (see test_wait_* for the lost run)
+    os.kill(busiest_worker(proc.pid), signal.SIGKILL)
+    errors = finish(proc, timeout=120)
+    assert proc.returncode == 3, errors
+    assert len(errors) == 1 and errors[0].startswith("stopped: failed: order")
+    assert "its worker process died" in errors[0]
     top = json.loads((out / "summary.json").read_text())
-    assert top["complete"] is False and "WorkerDied" in top["reason"]
-    kinds = sorted(
-        json.loads((d / "summary.json").read_text()).get("stop_kind", "none") for d in orders
-    )
-    # the killed run keeps its placeholder; the two others stopped and wrote
-    assert kinds == ["interrupted", "interrupted", "none"]
+    assert top["complete"] is False and list(top["failed"]) == [errors[0].split()[2][:-1]]
+    kinds = sorted(json.loads((d / "summary.json").read_text())["stop_kind"] for d in orders)
+    assert kinds == ["failed", "finished", "finished"]
+    assert not (out / "report.md").exists()
     assert not list(out.rglob(".*.tmp"))
-
-
-class FakeResult:
-    def __init__(self, ready):
-        self._ready = ready
-
-    def ready(self):
-        return self._ready
-
-
-class FakeWorker:
-    def __init__(self, exitcode):
-        self.exitcode = exitcode
-
-
-def test_wait_raises_when_a_worker_died():
-    from drake_el.reproduce import WorkerDied, _wait
-
-    pending = {1: FakeResult(True), 2: FakeResult(False)}
-    with pytest.raises(WorkerDied, match="exit code -9"):
-        _wait(pending, None, None, workers=[FakeWorker(None), FakeWorker(-9)])
-
-
-def test_wait_does_not_wait_for_the_runs_of_dead_workers():
-    from drake_el.reproduce import _wait
-
-    pending = {1: FakeResult(True), 2: FakeResult(False)}
-    t0 = time.monotonic()
-    assert _wait(pending, None, None, timeout=5.0, lost=1) is True
-    assert time.monotonic() - t0 < 0.1
-    assert _wait(pending, None, None, timeout=0.3, lost=0) is False  # the timeout bounds it
-
-
-RUN_MANY_FROM_PYTHON = """
-from pathlib import Path
-from drake_el import reproduce
-from drake_el.scenario import load_scenario
-
-outdirs = {k: Path(f"run{k}") for k in (1, 2)}
-reproduce.run_many({1: load_scenario(), 2: load_scenario()}, t_final=30.0, jobs=2,
-                   outdirs=outdirs)
-"""
 
 
 def pid_alive(pid: int) -> bool:
@@ -307,53 +256,48 @@ def pid_alive(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not HAS_CHILDREN_FILE, reason="needs Linux /proc/PID/task/PID/children")
-def test_workers_of_a_parent_that_died_write_their_partial_results_and_exit(tmp_path):
-    """multiprocessing.Pool's workers would wait for tasks for ever once
-    their parent is gone: each stops its run at the next chunk, writes it
-    and exits."""
-    proc = subprocess.Popen(
-        [sys.executable, "-c", RUN_MANY_FROM_PYTHON],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,  # its workers too: the cleanup below kills the group
+def test_a_study_whose_client_is_killed_leaves_no_worker_and_loses_nothing(tmp_path):
+    """SIGKILL to drake-el study: its local workers end by themselves, the
+    cases written before are kept, and the same command resumes."""
+    study = tmp_path / "study.yaml"
+    study.write_text(
+        "base: {trigger: {mode: periodic}}\nt_final: 0.4\n"
+        "grid: {trigger.sigma: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8]}\n"
     )
-    try:
-        wait_until(lambda: workers_running(proc.pid, 2), proc)
-        workers = worker_pids(proc.pid)
-        time.sleep(3.0)
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.communicate(timeout=30)
-        deadline = time.monotonic() + 30
-        while any(pid_alive(w) for w in workers) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert not any(pid_alive(w) for w in workers), "orphaned workers are still running"
-    finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
-    for k in (1, 2):
-        summary = json.loads((tmp_path / f"run{k}" / "summary.json").read_text())
-        assert summary["complete"] is False and summary["stop_kind"] == "interrupted", summary
-        assert 0 < summary["t_reached"] < 30
-        assert (tmp_path / f"run{k}" / "trajectories.npz").is_file()
-    assert not list(tmp_path.rglob(".*.tmp"))
+    out = tmp_path / "out"
+    proc = start("study", study, "--output", out, "--jobs", "2", cwd=tmp_path)
+    finished = []
 
+    def some_finished():
+        finished[:] = [
+            p
+            for p in out.glob("cases/*/summary.json")
+            if '"stop_kind": "finished"' in p.read_text()
+        ]
+        return len(finished) >= 2
 
-def test_a_run_queued_when_ctrl_c_came_is_not_started(tmp_path, monkeypatch):
-    """A worker that takes a queued run after its Ctrl-C leaves the run's
-    "queued" placeholder (before: it built the diagram, ran a chunk and
-    wrote "interrupted")."""
-    from drake_el import reproduce
-    from drake_el.results import RUN_QUEUED, mark_started
-    from drake_el.scenario import load_scenario
-
-    monkeypatch.setitem(reproduce._worker_state, "interrupted", True)
-    mark_started(tmp_path, "run", reason=RUN_QUEUED)
-    assert reproduce._worker(load_scenario(), 0.5, 3, tmp_path) is None
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary == {"complete": False, "reason": "run queued; not started"}
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.json"]
+    wait_until(some_finished, proc, timeout=120)
+    workers = descendants(proc.pid)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=30)
+    deadline = time.monotonic() + 60
+    while any(pid_alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    leftover = [w for w in workers if pid_alive(w)]
+    for w in leftover:
+        os.kill(w, signal.SIGKILL)
+    assert not leftover, "the killed client's workers are still running"
+    kept = {p: p.stat().st_mtime_ns for p in finished}
+    again = subprocess.run(
+        [sys.executable, "-m", "drake_el.cli", "study", str(study), "--output", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert again.returncode == 0, again.stderr
+    state = json.loads((out / "study.json").read_text())
+    assert state["complete"] is True and state["resumed"] >= len(kept)
+    assert all(p.stat().st_mtime_ns == m for p, m in kept.items())
 
 
 def test_sigterm_stops_a_simulate_run_as_ctrl_c_does(tmp_path):

@@ -31,7 +31,9 @@ def test_subsystems_and_ports_are_named_after_their_agent():
     assert {"follower2/u", "follower2/tau_hat", "follower2/state", "leader/position"} <= outputs
     dot = built.diagram.GetGraphvizString(max_depth=1)
     assert "follower3/controller" in dot and "graph" in dot
-    np.testing.assert_allclose(built.trigger_gain, 18.19, atol=0.01)  # NOTES.md: about 18
+    np.testing.assert_allclose(
+        built.trigger_gain, 18.19, atol=0.01
+    )  # ||WH|| / k_m of the default graph
 
 
 @pytest.mark.parametrize("n_followers", [1, 3, 6])

@@ -178,7 +178,7 @@ def test_two_link_plant_equals_closed_form(masses):
 def test_mass_bounds_closed_form_and_search_agree():
     params = ArmParameters()
     lo, hi = arms.two_link_mass_bounds(params)
-    # Eigenvalues of M at cos q2 = 1 (NOTES.md: about 0.066).
+    # Eigenvalues of M at cos q2 = 1 (about 0.066).
     M0 = arms.TwoLinkNominalModel(params).mass_matrix(np.array([0.0, 0.0]))
     np.testing.assert_allclose(lo, np.linalg.eigvalsh(M0)[0], rtol=1e-9)
     np.testing.assert_allclose(lo, 0.0663, atol=1e-4)

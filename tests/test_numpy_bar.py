@@ -47,7 +47,7 @@ def test_numpy_bar_agrees_with_drake_el_periodic_mode(bar, min_interval):
         if only:
             print(f"follower {i + 1}: events in one model only, at k =", only)
         assert len(only) <= 2, f"follower {i + 1}: {len(only)} mismatched events"
-        assert len(mine) > 10  # sign(s) makes the trigger fire often (NOTES.md)
+        assert len(mine) > 10  # sign(s) makes the trigger fire often
 
     # drake_el logs every log_period at the instants t_j (before the updates
     # due at t_j, as numpy_bar records tau_hat and u).

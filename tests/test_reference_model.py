@@ -2,7 +2,7 @@
 
 tests/reference_model.py writes the letter's closed loop (plant (1), HODO
 (5), controller (7), (8), (11) with nothing held, sat in place of sign) from
-the letter and NOTES.md alone; here it is checked on its own and then
+the letter and the closed-form two-link model alone; here it is checked on its own and then
 compared with ``drake_el.simulate.run`` in trigger mode ``continuous``.
 
 Drake side: runge_kutta5 at accuracy 1e-8 (max_step 0.01; with the default
@@ -111,7 +111,7 @@ def test_nominal_mass_matrix_closed_form():
     np.testing.assert_allclose(M0, [[8 / 3, 5 / 6], [5 / 6, 1 / 3]], rtol=1e-14)
     M90 = arm.mass(np.array([[-1.2, math.pi / 2]]))[0]
     np.testing.assert_allclose(M90, [[5 / 3, 1 / 3], [1 / 3, 1 / 3]], rtol=1e-14, atol=1e-15)
-    # The smallest eigenvalue (NOTES.md: about 0.066 at q2 = 0).
+    # The smallest eigenvalue (about 0.066 at q2 = 0).
     lam = np.linalg.eigvalsh(M0)[0]
     assert lam == pytest.approx((3 - math.sqrt(9 - 7 / 9)) / 2, rel=1e-12)
     assert lam == pytest.approx(0.066, abs=5e-4)

@@ -144,11 +144,10 @@ def test_an_order_valid_only_at_the_scenarios_order_names_reproduces_truncation(
         (list(range(100_000)), "progress: expected a callable, got [0, 1, 2, 3, 4, 5, ...]"),
     ],
 )
-def test_run_many_checks_its_progress_before_any_run(progress, message, tmp_path):
-    from drake_el.reproduce import order_scenario, run_many
+def test_reproduce_checks_its_progress_before_any_run(progress, message, tmp_path):
+    from drake_el.reproduce import reproduce
     from drake_el.scenario import ScenarioError
 
-    scenarios = {1: order_scenario(load_scenario(), 1)}
     with pytest.raises(ScenarioError, match=re.escape(message)):
-        run_many(scenarios, t_final=0.01, jobs=1, progress=progress, outdirs={1: tmp_path / "o"})
+        reproduce(tmp_path / "o", t_final=0.01, progress=progress)
     assert not (tmp_path / "o").exists()  # refused before anything was written
