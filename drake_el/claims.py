@@ -9,12 +9,7 @@ from drake_el.checks import choices_text
 from drake_el.results import machine_description, metrics
 from drake_el.scenario import Scenario
 from drake_el.simulate import Result
-
-
-def _fmt(x, digits=4) -> str:
-    if x is None or (isinstance(x, float) and not np.isfinite(x)):
-        return "n/a"
-    return f"{x:.{digits}g}"
+from drake_el.text import number
 
 
 def _cell(text: str) -> str:
@@ -51,11 +46,11 @@ def _short_horizon_note(main: Result) -> list[str]:
     elif main.t_reached < main.scenario.t_final:
         why = "`--t-final` asked for it; run `drake-el reproduce` without it for the letter's"
     else:
-        why = f"the scenario's t_final is {_fmt(main.scenario.t_final)} s"
+        why = f"the scenario's t_final is {number(main.scenario.t_final)} s"
     return [
         "",
-        f"**Short horizon:** {_fmt(main.t_reached)} s, where the letter simulates "
-        f"{_fmt(letter)} s: {why}. The verdicts judge this horizon only (Fig. 3: its second "
+        f"**Short horizon:** {number(main.t_reached)} s, where the letter simulates "
+        f"{number(letter)} s: {why}. The verdicts judge this horizon only (Fig. 3: its second "
         "half; Fig. 4: its last 10 %).",
     ]
 
@@ -102,9 +97,9 @@ def claims_report(
         dict(
             claim="Fig. 3: the higher the HODO order, the smaller the observer error",
             measured="RMS(tau_11 - tau-hat_11), 2nd half: "
-            + ", ".join(f"m={m}: {_fmt(errs[m])}" for m in orders)
+            + ", ".join(f"m={m}: {number(errs[m])}" for m in orders)
             + "; mean over followers and joints: "
-            + ", ".join(f"m={m}: {_fmt(errs_all[m])}" for m in orders),
+            + ", ".join(f"m={m}: {number(errs_all[m])}" for m in orders),
             verdict=verdict1,
         )
     )
@@ -118,16 +113,16 @@ def claims_report(
         verdict = "holds"
     elif ep < 0.05 and ev < 0.05:
         verdict = (
-            f"holds approximately: errors stay within {_fmt(ep, 2)} rad and "
-            f"{_fmt(ev, 2)} rad/s, not zero (the held sign term chatters)"
+            f"holds approximately: errors stay within {number(ep, 2)} rad and "
+            f"{number(ev, 2)} rad/s, not zero (the held sign term chatters)"
         )
     else:
         verdict = "does not hold"
     rows.append(
         dict(
             claim="Fig. 4: position and velocity tracking errors converge to zero",
-            measured=f"max |q_i - q_0| over the last 10% of the run: {_fmt(ep)} rad; "
-            f"max |v_i - v_0|: {_fmt(ev)} rad/s; at t_final: {_fmt(fp)} rad, {_fmt(fv)} rad/s",
+            measured=f"max |q_i - q_0| over the last 10% of the run: {number(ep)} rad; "
+            f"max |v_i - v_0|: {number(ev)} rad/s; at t_final: {number(fp)} rad, {number(fv)} rad/s",
             verdict=verdict if main.complete else f"run incomplete: {main.reason}",
         )
     )
@@ -139,7 +134,7 @@ def claims_report(
     mi = main.scenario.trigger.min_interval
     zeno = zeno_probe.stop_kind == "zeno"
     if zeno_probe.complete:
-        probe = f"as written (min_interval 0): no pile-up within {_fmt(zeno_probe.t_reached)} s"
+        probe = f"as written (min_interval 0): no pile-up within {number(zeno_probe.t_reached)} s"
     else:
         probe = f"as written (min_interval 0): {zeno_probe.reason}"
     if zeno:
@@ -159,10 +154,10 @@ def claims_report(
         verdict3 = f"run incomplete: {main.reason}"
     rows.append(
         dict(
-            claim=f"Fig. 5 / Theorem 3: finitely many triggers in [0, {_fmt(main.t_reached)} s], "
+            claim=f"Fig. 5 / Theorem 3: finitely many triggers in [0, {number(main.t_reached)} s], "
             "no Zeno behaviour",
             measured=f"with min_interval {mi:g} s: events per follower {events}, min "
-            f"inter-event times {[_fmt(x) for x in mins]} s; {probe}",
+            f"inter-event times {[number(x) for x in mins]} s; {probe}",
             verdict=verdict3,
         )
     )
@@ -170,7 +165,7 @@ def claims_report(
         dict(
             claim="Event triggering reduces the update frequency",
             measured="fraction of 1 kHz samples saved per follower: "
-            + ", ".join(_fmt(x, 3) for x in saved),
+            + ", ".join(number(x, 3) for x in saved),
             verdict=_saved_verdict(saved, main),
         )
     )
@@ -186,7 +181,7 @@ def claims_report(
         "# drake_el reproduction of the letter's simulation",
         "",
         f"Run on {date}, {machine_description()}.",
-        f"Horizon {_fmt(main.t_reached)} s; trigger `{trg.mode}`, "
+        f"Horizon {number(main.t_reached)} s; trigger `{trg.mode}`, "
         f"switching `{main.scenario.controller.switching}`, {regularization}.",
         *_short_horizon_note(main),
         "",
@@ -206,7 +201,7 @@ def claims_report(
     for m in orders:
         r = by_order[m]
         lines.append(
-            f"| {m} | {r.complete} | {_fmt(r.wall_time_s, 3)} | "
+            f"| {m} | {r.complete} | {number(r.wall_time_s, 3)} | "
             f"{metrics(r)['events_per_follower']} |"
         )
     if checks is not None:

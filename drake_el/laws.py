@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_el.systems.arguments import shown
+from drake_el.text import shown
 
 # Order of the sampled terms of eq. (9) inside a held-term vector.
 HELD_TERMS = ("M_v", "M_s", "M_switch", "M_f", "M_tau_hat")

@@ -2,19 +2,9 @@
 drake_el by hand: a wrong one is refused in one line (pybind11's multi-line
 TypeError or an AttributeError deep inside would say less)."""
 
-import reprlib
+from drake_el.text import shown
 
-
-def shown(value) -> str:
-    """``reprlib.repr(value)`` for a message (long values shortened), or a
-    description where even that fails (an integer of more than 4300 digits:
-    Python refuses to write it)."""
-    try:
-        return " ".join(reprlib.repr(value).split())  # one line (numpy breaks rows)
-    except ValueError:
-        if isinstance(value, int):
-            return "an integer of more than 4300 digits"
-        return f"a {type(value).__name__} holding an integer of more than 4300 digits"
+__all__ = ["checked_model", "checked_name", "shown"]
 
 
 def checked_name(name, key: str = "name") -> str:
