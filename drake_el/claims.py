@@ -5,7 +5,7 @@ Library code: no printing (cli.py does that).
 
 import numpy as np
 
-from drake_el.checks import choices_text
+from drake_el.choices import choices_text
 from drake_el.results import machine_description, metrics
 from drake_el.scenario import Scenario
 from drake_el.simulate import Result
@@ -205,7 +205,7 @@ def claims_report(
             f"{metrics(r)['events_per_follower']} |"
         )
     if checks is not None:
-        from drake_el.checks import failed_conditions
+        from drake_el.theory import failed_conditions
 
         failed = failed_conditions(checks)
         lines += ["", "## Sufficient conditions of the letter (drake-el check)", ""]

@@ -155,7 +155,7 @@ def _progress_bar(total: float, desc: str):
 
 
 def _warn_checks(checks: dict) -> None:
-    from drake_el.checks import failed_conditions
+    from drake_el.theory import failed_conditions
 
     for line in failed_conditions(checks):
         print(f"warning: {line}", file=sys.stderr)
@@ -287,10 +287,10 @@ def _note_slow_checks(scenario) -> None:
 @_guarded
 def cmd_simulate(args) -> int:
     from drake_el.builder import build_diagram
-    from drake_el.checks import add_run_measurements, theory_report
     from drake_el.results import mark_started, metrics, write_run
     from drake_el.scenario import load_scenario
     from drake_el.simulate import run
+    from drake_el.theory import add_run_measurements, theory_report
 
     scenario = load_scenario(args.scenario)
     t_final = args.t_final or scenario.t_final
@@ -392,8 +392,8 @@ def cmd_diagram(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from drake_el.checks import failed_conditions, format_report, theory_report
     from drake_el.scenario import load_scenario
+    from drake_el.theory import failed_conditions, format_report, theory_report
 
     scenario = load_scenario(args.scenario)
     _note_slow_checks(scenario)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_el.checks import choices_text
+from drake_el.choices import choices_text
 from drake_el.files import atomic_write_text, write_json
 from drake_el.results import check_output_folder, machine_description, mark_started, metrics
 from drake_el.scenario import Scenario, validate

@@ -47,7 +47,7 @@ class Lemma1:
 
     Note: the letter states that R is positive definite; that is not true for
     every graph satisfying Assumption 1 (``R_positive_definite`` says which;
-    drake_el.checks reports it)."""
+    drake_el.theory reports it)."""
 
     T: np.ndarray
     W: np.ndarray

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_el.checks import choices_text
+from drake_el.choices import choices_text
 from drake_el.claims import claims_report
 from drake_el.files import write_json
 from drake_el.results import (
@@ -315,8 +315,8 @@ def reproduce(
     and summary.json into ``outdir``. Returns the summary."""
     from drake_el import plots
     from drake_el.builder import build_diagram
-    from drake_el.checks import add_run_measurements, theory_report
     from drake_el.results import check_output_folder, mark_started, write_diagram
+    from drake_el.theory import add_run_measurements, theory_report
 
     base = load_scenario() if base is None else validate(base)
     if t_final is not None:

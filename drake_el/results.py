@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_el.checks import choices_text
+from drake_el.choices import choices_text
 from drake_el.files import atomic_write_bytes, atomic_write_text, write_json
 from drake_el.simulate import LETTER_TRIGGER_LAW, PLANAR_ARM, Result
 

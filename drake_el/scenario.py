@@ -450,7 +450,7 @@ def validate_trigger(trg: TriggerConfig, key: str = "trigger") -> TriggerConfig:
     _finite(f"{key}.sigma", trg.sigma, low=0.0, high=1.0, low_open=True, high_open=True)
     _finite(f"{key}.a", trg.a, low=0.0, low_open=True)
     # c = 0 (a constant threshold) lies outside the letter (0 < c < 1) but is
-    # allowed as a study variant; checks.py reports it.
+    # allowed as a study variant; drake_el.theory reports it.
     _finite(f"{key}.c", trg.c, low=0.0, high=1.0, high_open=True)
     _finite(f"{key}.min_interval", trg.min_interval, low=0.0)
     _finite(f"{key}.period", trg.period, low=MIN_PERIOD)

@@ -1,6 +1,6 @@
 """Give the letter's loop your own robot: any MultibodyPlant, built by a function.
 
-``run(scenario, arm_factory=f)`` (and ``build_diagram``, ``checks.theory_report``)
+``run(scenario, arm_factory=f)`` (and ``build_diagram``, ``theory.theory_report``)
 build each follower's plant as ``f(followers[i].actual)`` and its nominal
 model from ``f(followers[i].nominal)``. Two robots here:
 
@@ -22,7 +22,7 @@ import argparse
 
 import numpy as np
 
-from drake_el import checks
+from drake_el import theory
 from drake_el.cli import positive_time
 from drake_el.scenario import ArmParameters, load_scenario
 from drake_el.simulate import run
@@ -91,7 +91,7 @@ def main(argv=None) -> int:
     factory = ROBOTS[args.robot]
 
     scenario = load_scenario()  # the letter's scenario: only the robot changes
-    p2 = checks.theory_report(scenario, arm_factory=factory)["property2"]
+    p2 = theory.theory_report(scenario, arm_factory=factory)["property2"]
     print(
         f"robot: {args.robot}; k_m in [{p2['k_m_lower']:.4g}, {p2['k_m_upper']:.4g}] "
         f"({p2['followers'][0]['k_m_source']}), trigger gain ||WH||/k_m = {p2['trigger_gain']:.4g}"

@@ -1,4 +1,4 @@
-"""Tests of drake_el.checks (the theory report), against values computed by hand."""
+"""Tests of drake_el.theory (the theory report), against values computed by hand."""
 
 import json
 import math
@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from drake_el import arms, checks, laws
+from drake_el import arms, choices, laws, theory
 from drake_el.scenario import (
     ArmParameters,
     LeaderConfig,
@@ -24,7 +24,7 @@ def letter():
 
 @pytest.fixture(scope="module")
 def letter_report(letter):
-    return checks.theory_report(letter)
+    return theory.theory_report(letter)
 
 
 def _three_followers(scenario, adjacency, pinning):
@@ -107,8 +107,8 @@ CHAIN_HEAVY = (
     ids=["chain", "star", "chain-heavy-edge"],
 )
 def test_lemma1_by_hand(adjacency, pinning, H, T, W, R, lam_min_R, norm_WH, R_pd):
-    assert checks.assumption1(adjacency, pinning) == {"holds": True, "unreachable_followers": []}
-    rep = checks.lemma1_report(adjacency, pinning)
+    assert theory.assumption1(adjacency, pinning) == {"holds": True, "unreachable_followers": []}
+    rep = theory.lemma1_report(adjacency, pinning)
     assert rep["H_nonsingular"] is True
     np.testing.assert_allclose(rep["H"], H, atol=1e-14)
     np.testing.assert_allclose(rep["T"], T, rtol=1e-12)
@@ -140,7 +140,7 @@ def test_chain_hand_polynomials():
 @pytest.mark.parametrize("scenario_graph", [CHAIN, STAR], ids=["chain", "star"])
 def test_lemma1_in_theory_report(letter, scenario_graph):
     s = _three_followers(letter, scenario_graph[0], scenario_graph[1])
-    rep = checks.theory_report(s)
+    rep = theory.theory_report(s)
     np.testing.assert_allclose(rep["lemma1"]["lambda_min_R"], scenario_graph[6], rtol=1e-10)
     np.testing.assert_allclose(rep["lemma1"]["norm_WH"], scenario_graph[7], rtol=1e-10)
     np.testing.assert_allclose(
@@ -154,14 +154,14 @@ def test_no_spanning_tree(letter):
     # The leader pins follower 1; 2 and 3 only talk to each other.
     adjacency = [[0, 0, 0], [0, 0, 1], [0, 1, 0]]
     pinning = [1, 0, 0]
-    assert checks.assumption1(adjacency, pinning) == {
+    assert theory.assumption1(adjacency, pinning) == {
         "holds": False,
         "unreachable_followers": [2, 3],
     }
-    rep = checks.lemma1_report(adjacency, pinning)
+    rep = theory.lemma1_report(adjacency, pinning)
     assert rep["H_nonsingular"] is False and rep["lambda_min_R"] is None
-    report = {"assumption1": checks.assumption1(adjacency, pinning), "lemma1": rep}
-    lines = checks.failed_conditions(report)
+    report = {"assumption1": theory.assumption1(adjacency, pinning), "lemma1": rep}
+    lines = theory.failed_conditions(report)
     assert any("Assumption 1" in x and "2, 3" in x for x in lines)
     assert any("singular" in x for x in lines)
     with pytest.raises(ScenarioError, match=r"Assumption 1.*follower\(s\) 2, 3"):
@@ -173,18 +173,18 @@ def test_lemma1_ill_conditioned_H_is_not_called_singular(letter):
     adjacency = [[0, 0, 0, 1e6], [1e-6, 0, 0, 0], [0, 1e6, 0, 0], [0, 0, 1e-6, 0]]
     pinning = [1e-6, 0, 1e6, 0]
     message = "Lemma 1: H = L + B is ill-conditioned (condition number 9.9e+12 > 1e+12)"
-    rep = checks.lemma1_report(adjacency, pinning)
+    rep = theory.lemma1_report(adjacency, pinning)
     assert rep["H_nonsingular"] is True and rep["T"] is None
     assert rep["note"].startswith(message)
-    report = {"assumption1": checks.assumption1(adjacency, pinning), "lemma1": rep}
-    assert checks.failed_conditions(report) == [message]
+    report = {"assumption1": theory.assumption1(adjacency, pinning), "lemma1": rep}
+    assert theory.failed_conditions(report) == [message]
     with pytest.raises(ScenarioError, match=f"^graph: {re.escape(message)}$"):
         replace(letter, **{"graph.adjacency": adjacency, "graph.pinning": pinning})
 
 
 def test_lemma1_small_but_well_conditioned_H():
     # H = 0.02 I_8: |det H| = 2.6e-14, yet H is perfectly conditioned.
-    rep = checks.lemma1_report(np.zeros((8, 8)), 0.02 * np.ones(8))
+    rep = theory.lemma1_report(np.zeros((8, 8)), 0.02 * np.ones(8))
     assert rep["H_nonsingular"] is True
     np.testing.assert_allclose(rep["T"], 50.0 * np.ones(8))  # T = 1 / 0.02
     np.testing.assert_allclose(rep["lambda_min_R"], 2 * 0.02**2)  # R = 2 W H
@@ -202,7 +202,7 @@ def test_two_link_mass_bounds_closed_form(letter_report):
     np.testing.assert_allclose(lo, 0.0663, atol=1e-4)
     params = ArmParameters()
     np.testing.assert_allclose(arms.two_link_mass_bounds(params), (lo, hi), rtol=1e-12)
-    np.testing.assert_allclose(checks.two_link_mass_bounds_exact(params), (lo, hi), rtol=1e-12)
+    np.testing.assert_allclose(theory.two_link_mass_bounds_exact(params), (lo, hi), rtol=1e-12)
     for row in letter_report["property2"]["followers"]:
         np.testing.assert_allclose(row["k_m_lower"], lo, rtol=1e-12)
         np.testing.assert_allclose(row["k_m_lower_search"], lo, atol=1e-6)
@@ -227,7 +227,7 @@ def test_followers_with_different_nominal_arms_each_get_their_own_bounds(letter)
         for f, k in zip(letter.followers, scale)
     ]
     s = replace(letter, followers=followers)
-    p2 = checks.theory_report(s)["property2"]
+    p2 = theory.theory_report(s)["property2"]
     for row, k in zip(p2["followers"], scale):
         np.testing.assert_allclose(row["k_m_lower"], k * lo, rtol=1e-12)
         np.testing.assert_allclose(row["k_m_upper"], k * hi, rtol=1e-12)
@@ -250,14 +250,14 @@ def test_two_link_mass_bounds_endpoints_vs_dense(masses, lengths):
             for q2 in np.linspace(-math.pi, math.pi, 4001)
         ]
     )
-    lo, hi = checks.two_link_mass_bounds_exact(params)
+    lo, hi = theory.two_link_mass_bounds_exact(params)
     np.testing.assert_allclose((eig[:, 0].min(), eig[:, 1].max()), (lo, hi), rtol=1e-12)
 
 
 def test_gravity_and_coriolis_bounds(letter_report):
     # k_g = g sqrt((t4 + t5)^2 + t5^2) = 9.81 sqrt(2^2 + 0.5^2) at q = 0.
     kg = 9.81 * math.sqrt(4.25)
-    np.testing.assert_allclose(checks.two_link_gravity_bound(ArmParameters()), kg, rtol=1e-12)
+    np.testing.assert_allclose(theory.two_link_gravity_bound(ArmParameters()), kg, rtol=1e-12)
     p2 = letter_report["property2"]
     for row in p2["followers"]:
         np.testing.assert_allclose(row["k_g"], kg, rtol=1e-9)
@@ -273,7 +273,7 @@ def test_christoffel_tensor_matches_closed_form():
     rng = np.random.default_rng(3)
     for _ in range(5):
         q, v = rng.uniform(-3, 3, 2), rng.normal(size=2)
-        G = checks.christoffel_tensor(model.coriolis, q, 2)
+        G = theory.christoffel_tensor(model.coriolis, q, 2)
         C = np.einsum("ijk,k->ij", G, v)
         h = model.k.t3 * math.sin(q[1])
         np.testing.assert_allclose(
@@ -302,7 +302,7 @@ def test_christoffel_tensor_matches_closed_form():
 )
 def test_theorem1(gains, hurwitz):
     K = [k * np.eye(2) for k in gains]
-    rep = checks.theorem1_gain_set(K)
+    rep = theory.theorem1_gain_set(K)
     json.dumps(rep, allow_nan=False)
     assert rep["hurwitz"] is hurwitz
     assert rep["can_be_met"] is hurwitz
@@ -327,7 +327,7 @@ def test_theorem1(gains, hurwitz):
     # Q = alpha I  =>  P = alpha P1: the condition holds just below alpha_max only.
     for factor, holds in ((0.99, True), (1.01, False)):
         alpha = factor * rep["alpha_max"]
-        Pa = checks.lyapunov_P(A, alpha * np.eye(A.shape[0]))
+        Pa = theory.lyapunov_P(A, alpha * np.eye(A.shape[0]))
         np.testing.assert_allclose(Pa, alpha * P, rtol=1e-9, atol=1e-12)
         assert bool(alpha - np.linalg.eigvalsh(Pa).max() ** 2 > 0) is holds
 
@@ -374,7 +374,7 @@ def test_assumption4_letter_leader(letter_report):
 )
 def test_assumption4_other_leaders(amplitude, frequency, phase, method):
     leader = LeaderConfig(amplitude=amplitude, frequency=frequency, phase=phase, offset=[0.0, 0.0])
-    a4 = checks.leader_bounds(leader)
+    a4 = theory.leader_bounds(leader)
     assert a4["method"] == method
     A, w, p = (np.array(x) for x in (amplitude, frequency, phase))
     if method == "upper_bound":
@@ -404,7 +404,7 @@ def test_theorem2_letter_default(letter_report):
     np.testing.assert_allclose(t2["k2"]["bound"], 1.1)
     np.testing.assert_allclose(t2["k2"]["margin"], 0.1, atol=1e-12)
     assert t2["k2"]["holds"] is True
-    failed = checks.failed_conditions(letter_report)
+    failed = theory.failed_conditions(letter_report)
     assert failed and any(x.startswith("Theorem 2: k1 = 0.9 <= 7.714") for x in failed)
     assert not any(x.startswith("Theorem 2: k2") for x in failed)
 
@@ -424,13 +424,13 @@ def test_theorem2_letter_default(letter_report):
 def test_theorem2_all_pinned_tiny_weights(letter, weight, bound):
     A = [[0, 0, 0, weight], [weight, 0, 0, 0], [0, weight, 0, 0], [0, 0, weight, 0]]
     s = replace(letter, **{"graph.adjacency": A, "graph.pinning": [1.0] * 4, "trigger.sigma": 0.3})
-    rep = checks.theory_report(s)
+    rep = theory.theory_report(s)
     np.testing.assert_allclose(rep["lemma1"]["T"], np.ones(4), rtol=1e-12)
     np.testing.assert_allclose(rep["lemma1"]["lambda_min_R"], 2.0, rtol=1e-12)
     np.testing.assert_allclose(rep["lemma1"]["norm_WH"], 1 + 2 * weight, rtol=1e-12)
     np.testing.assert_allclose(rep["theorem2"]["k1"]["bound"], bound, rtol=1e-12)
     assert rep["theorem2"]["k1"]["holds"] is (bound < 0.9)
-    k1_failed = any(x.startswith("Theorem 2: k1") for x in checks.failed_conditions(rep))
+    k1_failed = any(x.startswith("Theorem 2: k1") for x in theory.failed_conditions(rep))
     assert k1_failed is (bound >= 0.9)
 
 
@@ -444,9 +444,9 @@ def test_k1_bound_below_letter_k1_with_an_unpinned_follower():
     A = np.zeros((k + 1, k + 1))
     A[k, :k] = 0.0274
     b = np.r_[0.85 * np.ones(k), 0.0]
-    assert checks.assumption1(A, b)["holds"]
-    lem = checks.lemma1_report(A, b)
-    t2 = checks.theorem2_bounds(lem["lambda_min_R"], lem["norm_WH"], 0.3, 1.0, 1.0, 0.1, 0.9, 1.2)
+    assert theory.assumption1(A, b)["holds"]
+    lem = theory.lemma1_report(A, b)
+    t2 = theory.theorem2_bounds(lem["lambda_min_R"], lem["norm_WH"], 0.3, 1.0, 1.0, 0.1, 0.9, 1.2)
     assert t2["k1"]["bound"] < 0.9 and t2["k1"]["holds"]
     np.testing.assert_allclose(t2["k1"]["bound"], 0.8943, atol=1e-4)
 
@@ -460,10 +460,10 @@ def test_theorem2_without_lemma1(letter):
             "graph.pinning": CHAIN_HEAVY[1],
         },
     )
-    rep = checks.theory_report(s)
+    rep = theory.theory_report(s)
     assert rep["assumption1"]["holds"] and not rep["lemma1"]["R_positive_definite"]
     assert rep["theorem2"]["k1"]["bound"] is None and rep["theorem2"]["k1"]["holds"] is False
-    failed = checks.failed_conditions(rep)
+    failed = theory.failed_conditions(rep)
     assert any(x.startswith("Lemma 1: R") for x in failed)
     assert any(x.startswith("Theorem 2: no k1") for x in failed)
 
@@ -478,23 +478,23 @@ def test_trigger_parameters_and_theorem3_variants(letter, letter_report):
     assert t3["hypothesis_holds"] is True and t3["proof_in_letter"] is False
     assert t3["assumption3"]["holds"] is True and t3["measured"] is None
     # Its hypothesis holds: not a failed sufficient condition (a run tests it).
-    assert not any(x.startswith("Theorem 3") for x in checks.failed_conditions(letter_report))
-    assert "does NOT apply (sign switching)" in checks.format_report(letter_report)
+    assert not any(x.startswith("Theorem 3") for x in theory.failed_conditions(letter_report))
+    assert "does NOT apply (sign switching)" in theory.format_report(letter_report)
 
     s = replace(letter, **{"trigger.c": 0.0, "controller.switching": "saturation"})
-    rep = checks.theory_report(s)
+    rep = theory.theory_report(s)
     assert rep["trigger_parameters"]["c"]["holds"] is False
     assert "outside" in rep["trigger_parameters"]["c"]["note"]
     assert rep["trigger_parameters"]["holds"] is False
     assert rep["theorem3"]["usual_argument_applies"] is True
-    failed = checks.failed_conditions(rep)
+    failed = theory.failed_conditions(rep)
     assert any(x.startswith("Trigger parameters: c = 0") for x in failed)
     assert not any(x.startswith("Theorem 3") for x in failed)
 
 
 def test_add_run_measurements(letter_report):
     before = json.dumps(letter_report, sort_keys=True)
-    rep = checks.add_run_measurements(
+    rep = theory.add_run_measurements(
         letter_report, [0.0021, None, 0.001, 0.004], [120, 1, 5000, 30], 100.0
     )
     assert json.dumps(letter_report, sort_keys=True) == before  # a copy
@@ -507,15 +507,15 @@ def test_add_run_measurements(letter_report):
     assert "cannot prove" in m["verdict"] and "by construction" in m["verdict"]
     assert "fewer than two events" in m["verdict"]
 
-    bad = checks.add_run_measurements(letter_report, [0.0, 0.5, 0.5, 0.5], [9, 3, 3, 3], 10.0)
+    bad = theory.add_run_measurements(letter_report, [0.0, 0.5, 0.5, 0.5], [9, 3, 3, 3], 10.0)
     assert bad["theorem3"]["measured"]["zeno_free_in_run"] is False
     assert "follower(s) 1" in bad["theorem3"]["measured"]["verdict"]
     assert bad["theorem3"]["measured"]["at_regularization_floor"] == []
     with pytest.raises(ValueError, match="2 minimum intervals but 3 event counts"):
-        checks.add_run_measurements(letter_report, [0.1, 0.1], [1, 2, 3], 1.0)
+        theory.add_run_measurements(letter_report, [0.1, 0.1], [1, 2, 3], 1.0)
     with pytest.raises(ValueError, match="expected 4 followers, got 3"):
-        checks.add_run_measurements(letter_report, [0.1, 0.1, 0.1], [1, 2, 3], 1.0)
-    text = checks.format_report(rep)
+        theory.add_run_measurements(letter_report, [0.1, 0.1, 0.1], [1, 2, 3], 1.0)
+    text = theory.format_report(rep)
     assert "Measured over 100 s" in text
     json.dumps(rep, allow_nan=False)
 
@@ -545,7 +545,7 @@ def test_report_is_plain_json_and_readable(letter_report):
         "theorem3",
     ):
         assert key in letter_report
-    text = checks.format_report(letter_report)
+    text = theory.format_report(letter_report)
     for word in (
         "Assumption 1",
         "Lemma 1",
@@ -560,7 +560,7 @@ def test_report_is_plain_json_and_readable(letter_report):
         "0.07697",
     ):
         assert word in text, word
-    assert "Assumption 2" in "\n".join(checks.failed_conditions(letter_report))
+    assert "Assumption 2" in "\n".join(theory.failed_conditions(letter_report))
 
 
 def test_property2_of_a_three_link_arm_is_the_plant_search():
@@ -571,7 +571,7 @@ def test_property2_of_a_three_link_arm_is_the_plant_search():
     from drake_el.scenario import load_scenario
 
     path = Path(__file__).resolve().parent.parent / "examples" / "three_link.yaml"
-    rep = checks.theory_report(load_scenario(path))
+    rep = theory.theory_report(load_scenario(path))
     p2 = rep["property2"]
     for row in p2["followers"]:
         assert row["k_m_source"] == "plant search, an estimate"
@@ -581,7 +581,7 @@ def test_property2_of_a_three_link_arm_is_the_plant_search():
         assert row["k_c"] > 0 and row["k_g"] > 0
     assert p2["all_agree"] is None  # nothing to compare with
     np.testing.assert_allclose(p2["trigger_gain"], rep["lemma1"]["norm_WH"] / p2["k_m_lower"])
-    text = checks.format_report(rep)
+    text = theory.format_report(rep)
     assert "(plant search, an estimate)" in text and "DISAGREE" not in text
     assert "4 followers, 3 joints" in text
 
@@ -591,12 +591,12 @@ def test_choices_text_says_what_this_scenario_takes_of_ours(letter):
 
     from drake_el.scenario import load_scenario
 
-    text = checks.choices_text(letter)
+    text = choices.choices_text(letter)
     assert "ours is a ring 1->2->3->4->1" in text and "(1.3, 1.25)" in text
     assert "the HODO is a 0.001 s zero-order hold" in text
     assert "min_interval = 0.001 s" in text and "sign(0) = 0" in text
     three = load_scenario(Path(__file__).resolve().parent.parent / "examples" / "three_link.yaml")
-    text = checks.choices_text(three)
+    text = choices.choices_text(three)
     assert "planar 3-link arms of uniform rods with the scenario's masses" in text
     assert "ring 1->2->3->4->1" in text  # its graph is the default one
     assert "the leader is the scenario's" in text and "disturbances are the scenario's" in text
@@ -610,7 +610,7 @@ def test_choices_text_says_what_this_scenario_takes_of_ours(letter):
             "trigger.min_interval": 0.0,
         },
     )
-    text = checks.choices_text(other, robot="my.arm")
+    text = choices.choices_text(other, robot="my.arm")
     assert "the graph is the scenario's" in text and "ring" not in text
     assert "the arms are built by my.arm" in text and "(1.3, 1.25)" not in text
     assert "sat(s / 0.05) replaces the letter's sign(s)" in text and "min_interval" not in text
@@ -644,11 +644,11 @@ def test_assumption2_judges_the_lumped_disturbance(
     changes = {"followers": _followers(letter, disturbance=disturbance, model_error=model_error)}
     if not leader_moves:
         changes["leader.amplitude"] = [0.0, 0.0]
-    rep = checks.theory_report(replace(letter, **changes))
+    rep = theory.theory_report(replace(letter, **changes))
     a2 = rep["assumption2"]
     assert a2["holds"] is holds and a2["external_holds"] is external
     assert a2["model_error_failing_followers"] == model_failing
-    failed = "\n".join(checks.failed_conditions(rep))
+    failed = "\n".join(theory.failed_conditions(rep))
     assert ("Assumption 2: the model error" in failed) is (bool(model_failing) and external)
     assert ("Assumption 2" in failed) is (not holds)
 
@@ -690,7 +690,7 @@ def test_assumption2_judges_the_lumped_disturbance(
     ],
 )
 def test_choices_text_follows_the_trigger(letter, changes, law, present, absent):
-    text = checks.choices_text(replace(letter, **changes), trigger_law=law)
+    text = choices.choices_text(replace(letter, **changes), trigger_law=law)
     for fragment in present:
         assert fragment in text
     for fragment in absent:
@@ -707,7 +707,7 @@ def test_two_link_k_m_has_no_cancellation_for_extreme_arms():
     np.testing.assert_allclose(lo * hi, det, rtol=1e-12)
     default = ArmParameters()
     np.testing.assert_allclose(
-        arms.two_link_mass_bounds(default), checks.two_link_mass_bounds_exact(default), rtol=1e-12
+        arms.two_link_mass_bounds(default), theory.two_link_mass_bounds_exact(default), rtol=1e-12
     )
 
 
@@ -722,7 +722,7 @@ def test_a_singular_nominal_mass_matrix_is_refused_in_one_line(letter, tmp_path)
     s = replace(letter, **one)
     s.followers[0].nominal = ArmParameters(masses=[1.0e4, 1.0e-4], lengths=[1.0e3, 1.0e-3])
     message = "followers[0].nominal: the nominal mass matrix M-hat is singular to working precision"
-    for call in (build_diagram, checks.theory_report):
+    for call in (build_diagram, theory.theory_report):
         with pytest.raises(ScenarioError, match=re.escape(message)):
             call(s)
     path = tmp_path / "extreme.yaml"
@@ -744,10 +744,10 @@ def test_a_factory_whose_plant_changes_is_not_served_from_a_cache(letter):
         return arms.make_planar_arm(ArmParameters(masses=[masses[0]] * 2, lengths=[1.0, 1.0]))
 
     before = build_diagram(letter, arm_factory=factory).k_m_lower
-    kc_before = checks.theory_report(letter, arm_factory=factory)["property2"]["k_c"]
+    kc_before = theory.theory_report(letter, arm_factory=factory)["property2"]["k_c"]
     masses[0] = 10.0
     np.testing.assert_allclose(build_diagram(letter, arm_factory=factory).k_m_lower, 10 * before)
-    kc_after = checks.theory_report(letter, arm_factory=factory)["property2"]["k_c"]
+    kc_after = theory.theory_report(letter, arm_factory=factory)["property2"]["k_c"]
     np.testing.assert_allclose(kc_after, 10 * kc_before, rtol=1e-6)
 
 
@@ -766,9 +766,9 @@ def test_the_theory_report_refuses_what_validate_refuses(letter, change, fragmen
     s = copy.deepcopy(letter)
     change(s)
     with pytest.raises(ScenarioError, match=re.escape(fragment)):
-        checks.theory_report(s)
+        theory.theory_report(s)
     with pytest.raises(ScenarioError, match="scenario: expected a Scenario, got NoneType"):
-        checks.theory_report(None)
+        theory.theory_report(None)
 
 
 def test_theorem1_reports_the_zero_order_hold_step(letter, letter_report):
@@ -780,14 +780,14 @@ def test_theorem1_reports_the_zero_order_hold_step(letter, letter_report):
     assert s["zoh_period"] == 0.001
     np.testing.assert_allclose(s["zoh_spectral_radius"], rho, rtol=1e-12)
     assert rho < 1
-    assert "spectral radius of I + T A_i = 0.999439" in checks.format_report(letter_report)
-    continuous = checks.theory_report(replace(letter, **{"observer.period": 0.0}))
+    assert "spectral radius of I + T A_i = 0.999439" in theory.format_report(letter_report)
+    continuous = theory.theory_report(replace(letter, **{"observer.period": 0.0}))
     (s,) = continuous["theorem1"]["gain_sets"]
     assert s["zoh_period"] is None and s["zoh_spectral_radius"] is None
 
 
 def test_a_run_stopped_by_zeno_detection_is_not_called_zeno_free(letter_report):
-    stopped = checks.add_run_measurements(
+    stopped = theory.add_run_measurements(
         letter_report,
         [None, 1.0e-6, None, None],
         [1, 19, 0, 1],
@@ -796,10 +796,10 @@ def test_a_run_stopped_by_zeno_detection_is_not_called_zeno_free(letter_report):
     )["theorem3"]["measured"]
     assert stopped["zeno_free_in_run"] is False and stopped["stop_kind"] == "zeno"
     assert stopped["verdict"].startswith("Not Zeno-free in this run: it stopped by Zeno detection")
-    none = checks.add_run_measurements(letter_report, [None] * 4, [0] * 4, 1.0)
+    none = theory.add_run_measurements(letter_report, [None] * 4, [0] * 4, 1.0)
     assert none["theorem3"]["measured"]["zeno_free_in_run"] is None
     assert "No follower had two events" in none["theorem3"]["measured"]["verdict"]
-    diverged = checks.add_run_measurements(
+    diverged = theory.add_run_measurements(
         letter_report, [0.5] * 4, [3] * 4, 0.2, ("divergence", "divergence: ...")
     )["theorem3"]["measured"]
     assert diverged["zeno_free_in_run"] is True

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_el import arms, checks
+from drake_el import arms, theory
 from drake_el.builder import build_diagram
 from drake_el.errors import ScenarioError
 from drake_el.results import summary
@@ -69,12 +69,12 @@ def test_k_m_of_a_user_robot_is_searched_and_matches_the_closed_form():
     lo, hi = arms.mass_bounds(params, ROBOT.point_mass_arm)
     np.testing.assert_allclose([lo, hi], [3 - 2 * math.sqrt(2), 3 + 2 * math.sqrt(2)], rtol=1e-6)
     assert arms.mass_bounds_source(params, ROBOT.point_mass_arm) == "plant search, an estimate"
-    report = checks.theory_report(LETTER, arm_factory=ROBOT.point_mass_arm)
+    report = theory.theory_report(LETTER, arm_factory=ROBOT.point_mass_arm)
     p2 = report["property2"]
     np.testing.assert_allclose(p2["k_m_lower"], lo, rtol=1e-12)
     assert all(r["k_m_source"] == "plant search, an estimate" for r in p2["followers"])
     assert report["scenario"]["arm_factory"].endswith("point_mass_arm")
-    assert "arms: built by custom_robot.point_mass_arm" in checks.format_report(report)
+    assert "arms: built by custom_robot.point_mass_arm" in theory.format_report(report)
     built = build_diagram(LETTER, arm_factory=ROBOT.point_mass_arm)
     np.testing.assert_allclose(built.k_m_lower, lo, rtol=1e-12)
 
@@ -115,11 +115,11 @@ def test_a_model_file_robot_runs_with_its_damping_in_the_nominal_model():
     assert all(len(e) > 0 for e in r.events)
     assert np.abs(r.v).max() > 0.5  # the arms move, so damping acts
     np.testing.assert_allclose(r.tau, 0.0, atol=1e-9)
-    a2 = checks.theory_report(still, arm_factory=ROBOT.acrobot_arm)["assumption2"]
+    a2 = theory.theory_report(still, arm_factory=ROBOT.acrobot_arm)["assumption2"]
     assert a2["model_error_followers"] == [] and a2["holds"] is True
     # The planar rods of the letter's scenario differ (actual masses), and
     # the point-mass factory reads them: a model error, judged on the plants.
-    a2 = checks.theory_report(LETTER, arm_factory=ROBOT.point_mass_arm)["assumption2"]
+    a2 = theory.theory_report(LETTER, arm_factory=ROBOT.point_mass_arm)["assumption2"]
     assert a2["model_error_followers"] == [1, 2, 3, 4]
 
 
@@ -231,7 +231,7 @@ def test_bad_robots_are_refused_in_one_line(factory, fragment):
     assert "\n" not in str(info.value)
     if factory is _massless_tip:  # and the theory report says the same
         with pytest.raises(ScenarioError, match=re.escape(fragment)):
-            checks.theory_report(LETTER, arm_factory=factory)
+            theory.theory_report(LETTER, arm_factory=factory)
 
 
 def test_run_checks_the_arm_factory_signature_before_it_simulates():
@@ -350,7 +350,7 @@ def test_an_unhashable_callable_object_is_a_factory_too():
     np.testing.assert_allclose(
         built.k_m_lower, arms.mass_bounds(ArmParameters(), ROBOT.point_mass_arm)[0], rtol=1e-12
     )
-    report = checks.theory_report(LETTER, arm_factory=Factory())
+    report = theory.theory_report(LETTER, arm_factory=Factory())
     assert report["scenario"]["arm_factory"].endswith("Factory instance")
 
 

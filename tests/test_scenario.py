@@ -288,16 +288,16 @@ def test_sinusoids_beyond_what_the_theory_report_can_bound_are_refused(yaml_text
 
 
 def test_sinusoids_at_their_bounds_load_and_are_reported():
-    from drake_el import checks
+    from drake_el import theory
 
     s = load_scenario(
         data="leader: {amplitude: [1.0e+6, -1.0e+6], frequency: [1.0e+4, -1.0e+4], "
         "offset: [1.0e+6, 0.0]}\n"
         "followers: [{disturbance: [[{amplitude: 1.0e+6, frequency: 1.0e+4}], []]}, {}, {}, {}]"
     )
-    rep = checks.theory_report(s)
+    rep = theory.theory_report(s)
     json.dumps(rep, allow_nan=False)
-    assert "Assumption 4" in checks.format_report(rep)
+    assert "Assumption 4" in theory.format_report(rep)
 
 
 @pytest.mark.parametrize(

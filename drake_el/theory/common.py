@@ -1,0 +1,31 @@
+"""Small helpers shared by the theory modules: plural words, lists of
+followers, and a golden-section maximizer."""
+
+import math
+from collections.abc import Callable, Sequence
+
+
+def plural(count: int, word: str) -> str:
+    return f"{count} {word}" if count == 1 else f"{count} {word}s"
+
+
+def follower_list(followers: Sequence[int]) -> str:
+    return ", ".join(str(i) for i in followers)
+
+
+def golden_max(fun: Callable[[float], float], lo: float, hi: float, iters: int = 80) -> float:
+    """Maximizer of a unimodal scalar function on [lo, hi] (golden section)."""
+    r = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = lo, hi
+    x1, x2 = b - r * (b - a), a + r * (b - a)
+    f1, f2 = fun(x1), fun(x2)
+    for _ in range(iters):
+        if f1 < f2:
+            a, x1, f1 = x1, x2, f2
+            x2 = a + r * (b - a)
+            f2 = fun(x2)
+        else:
+            b, x2, f2 = x2, x1, f1
+            x1 = b - r * (b - a)
+            f1 = fun(x1)
+    return 0.5 * (a + b)
