@@ -28,7 +28,10 @@ def tracking_window(result: Result, fraction: float = 0.1) -> tuple[float, float
 
 
 def observer_error_tau11(result: Result) -> float:
-    """RMS of tau_11 - tau-hat_11 over the second half of the run."""
+    """RMS of tau_11 - tau-hat_11 over the second half of the run (nan for
+    a run that logged nothing)."""
+    if result.t.size == 0:
+        return float("nan")
     half = result.t >= 0.5 * result.t[-1]
     e = result.tau[half, 0, 0] - result.tau_hat[half, 0, 0]
     return float(np.sqrt(np.mean(e**2)))
@@ -64,7 +67,27 @@ def _saved_verdict(saved: list, main: Result) -> str:
         return "n/a: no fraction saved to judge (continuous control, or no 1 kHz sample)"
     if min(saved) > 0.5:
         return "holds"
+    if min(saved) <= 0:
+        return (
+            "does not hold: "
+            + ("more updates than" if min(saved) < 0 else "as many updates as")
+            + " 1 kHz sampling for some follower"
+        )
     return "barely: most samples trigger (the threshold shrinks while the held terms drift)"
+
+
+def _tracking_residue(scenario: Scenario) -> str:
+    """Why Claim 2's errors stay small but not zero, for the scenario's
+    switching and trigger mode."""
+    ctl = scenario.controller
+    if ctl.switching == "saturation":
+        return (
+            f"the sat(s / {number(ctl.boundary_layer)}) boundary layer leaves s_i in a layer "
+            "of its width: practical consensus"
+        )
+    if scenario.trigger.mode == "continuous":
+        return "the sign term chatters"
+    return "the held sign term chatters"
 
 
 def claims_report(
@@ -79,8 +102,11 @@ def claims_report(
     errs = {m: observer_error_tau11(by_order[m]) for m in orders}
     errs_all = {m: float(np.mean(metrics(by_order[m])["rms_observer_error"])) for m in orders}
     decreasing = all(errs[a] > errs[b] for a, b in zip(orders, orders[1:]))
-    spread = (max(errs.values()) - min(errs.values())) / max(errs.values())
-    if decreasing:
+    largest = max(errs.values())
+    spread = (largest - min(errs.values())) / largest if largest > 0 else 0.0
+    if not all(np.isfinite(e) for e in errs.values()):
+        verdict1 = "n/a: no observer error measured (a run logged nothing)"
+    elif decreasing:
         verdict1 = "holds"
     elif len(orders) > 1 and min(errs[m] for m in orders[1:]) < errs[orders[0]]:
         verdict1 = (
@@ -114,7 +140,7 @@ def claims_report(
     elif ep < 0.05 and ev < 0.05:
         verdict = (
             f"holds approximately: errors stay within {number(ep, 2)} rad and "
-            f"{number(ev, 2)} rad/s, not zero (the held sign term chatters)"
+            f"{number(ev, 2)} rad/s, not zero ({_tracking_residue(main.scenario)})"
         )
     else:
         verdict = "does not hold"

@@ -152,3 +152,81 @@ def test_run_many_checks_its_progress_before_any_run(progress, message, tmp_path
     with pytest.raises(ScenarioError, match=re.escape(message)):
         run_many(scenarios, t_final=0.01, jobs=1, progress=progress, outdirs={1: tmp_path / "o"})
     assert not (tmp_path / "o").exists()  # refused before anything was written
+
+
+@pytest.mark.parametrize("count, verdict", [(50, "does not hold"), (60, "does not hold")])
+def test_the_saved_updates_verdict_fails_when_nothing_is_saved(short_run, count, verdict):
+    """As many events as 1 kHz samples (nothing saved), or more (compare's
+    saturation variant, where the saving is negative): no reduction."""
+    events = [np.linspace(0.0005, 0.05, count) for _ in range(4)]
+    r = dataclasses.replace(short_run, events=events)
+    _, rows = claims_report({1: r, 2: r, 3: r}, r, None, "2026-12-17")
+    (row,) = [x for x in rows if x["claim"].startswith("Event triggering")]
+    assert row["verdict"].split(":")[0] == verdict
+    assert f"{1 - count / 50:.3g}" in row["measured"]
+
+
+@pytest.mark.parametrize(
+    "changes, present, absent",
+    [
+        ({}, "the held sign term chatters", "boundary layer"),
+        (
+            {"controller.switching": "saturation"},
+            "sat(s / 0.01) boundary layer",
+            "sign term",
+        ),
+        (
+            {"trigger.mode": "continuous", "controller.switching": "sign"},
+            "the sign term chatters",
+            "held",
+        ),
+    ],
+)
+def test_the_fig4_reason_fits_the_switching(short_run, changes, present, absent):
+    scenario = replace(short_run.scenario, **{"controller.boundary_layer": 0.01, **changes})
+    r = dataclasses.replace(
+        short_run,
+        scenario=scenario,
+        q=np.repeat(short_run.q_leader[:, None, :], 4, axis=1) + 0.01,
+        v=np.repeat(short_run.v_leader[:, None, :], 4, axis=1),
+    )
+    _, rows = claims_report({1: r, 2: r, 3: r}, r, None, "2026-12-17")
+    (row,) = [x for x in rows if x["claim"].startswith("Fig. 4")]
+    assert row["verdict"].startswith("holds approximately")
+    assert present in row["verdict"] and absent not in row["verdict"]
+
+
+def _empty(r):
+    """``r`` as if the run had logged nothing (t of size 0)."""
+    N, n = r.q.shape[1], r.q.shape[2]
+    return dataclasses.replace(
+        r,
+        t=np.zeros(0),
+        q=np.zeros((0, N, n)),
+        v=np.zeros((0, N, n)),
+        u=np.zeros((0, N, n)),
+        q_leader=np.zeros((0, n)),
+        v_leader=np.zeros((0, n)),
+        tau=np.zeros((0, N, n)),
+        tau_hat=np.zeros((0, N, n)),
+    )
+
+
+@pytest.mark.filterwarnings("error")
+def test_an_empty_run_has_no_observer_error_and_its_verdict_says_na(short_run):
+    from drake_el.claims import observer_error_tau11
+
+    empty = _empty(short_run)
+    assert np.isnan(observer_error_tau11(empty))
+    _, rows = claims_report({1: empty, 2: empty, 3: empty}, short_run, None, "2026-12-17")
+    (row,) = [x for x in rows if x["claim"].startswith("Fig. 3")]
+    assert row["verdict"].startswith("n/a")
+    assert "m=1: n/a" in row["measured"]
+
+
+@pytest.mark.filterwarnings("error")
+def test_perfect_estimates_do_not_divide_by_zero(short_run):
+    by_order = {m: _estimate_off_by(short_run, 0.0) for m in (1, 2, 3)}
+    _, rows = claims_report(by_order, short_run, None, "2026-12-17")
+    (row,) = [x for x in rows if x["claim"].startswith("Fig. 3")]
+    assert row["verdict"].startswith("does not hold")
