@@ -6,6 +6,7 @@ receives from follower j; ``pinning[i] = b_i > 0`` means follower i receives
 from the leader. Followers are numbered from 1 in messages.
 """
 
+import enum
 from collections import deque
 from dataclasses import dataclass
 
@@ -15,6 +16,25 @@ from numpy.typing import ArrayLike
 
 class GraphError(ValueError):
     """The graph is malformed or violates Assumption 1."""
+
+
+class Lemma1Failure(enum.Enum):
+    """Why Lemma 1's quantities cannot be computed from H."""
+
+    SINGULAR = "singular"
+    ILL_CONDITIONED = "ill_conditioned"
+    T_HAS_ZERO_ENTRY = "T_has_zero_entry"
+
+
+class Lemma1Error(GraphError):
+    """H admits no T, W, R of Lemma 1; ``failure`` says why (a
+    :class:`Lemma1Failure`), the message says it in words, and
+    ``condition_number`` is H's (None when singular)."""
+
+    def __init__(self, failure: Lemma1Failure, message: str, condition_number: float | None):
+        super().__init__(message)
+        self.failure = failure
+        self.condition_number = condition_number
 
 
 def _as_matrix(adjacency: ArrayLike) -> np.ndarray:
@@ -47,7 +67,10 @@ class Lemma1:
 
     Note: the letter states that R is positive definite; that is not true for
     every graph satisfying Assumption 1 (``R_positive_definite`` says which;
-    drake_el.theory reports it)."""
+    drake_el.theory reports it). ``W_positive_definite`` is computed too:
+    for a :class:`CommunicationGraph` (weights >= 0, Assumption 1) H is a
+    nonsingular M-matrix, T > 0 and W is always positive definite; an H
+    with a negative weight may give a t_i < 0 and W indefinite."""
 
     T: np.ndarray
     W: np.ndarray
@@ -141,31 +164,50 @@ MAX_CONDITION = 1e12  # of H: beyond it Lemma 1's T = H^-1 1 is not trusted
 
 
 def lemma1(H: np.ndarray) -> Lemma1:
-    """Lemma 1 for a given H = L + B (raises GraphError if H is singular, or
-    so ill-conditioned, condition number > MAX_CONDITION, that T and W
-    computed from it are meaningless)."""
+    """Lemma 1 for a given H = L + B: T = H^-1 1, W = diag(1/t_i),
+    R = WH + H^T W, whether W and R are positive definite (eigenvalues of
+    their symmetric parts), lambda_min(R) and ||WH||.
+
+    Args:
+        H: The N x N matrix H = L + B.
+
+    Returns:
+        The :class:`Lemma1` quantities.
+
+    Raises:
+        Lemma1Error: H is singular, or so ill-conditioned (condition number
+            > MAX_CONDITION) that T and W computed from it are meaningless,
+            or T has a zero entry (W undefined); its ``failure`` says which.
+    """
     H = np.asarray(H, dtype=float)
     cond = np.linalg.cond(H)
     # An exactly singular H has a finite condition number in floating point
     # (about 1e16 for the letter's sizes); its numerical rank tells.
     if not np.isfinite(cond) or np.linalg.matrix_rank(H) < H.shape[0]:
-        raise GraphError("Lemma 1: H = L + B is singular")
+        raise Lemma1Error(Lemma1Failure.SINGULAR, "Lemma 1: H = L + B is singular", None)
     if cond > MAX_CONDITION:
-        raise GraphError(
+        raise Lemma1Error(
+            Lemma1Failure.ILL_CONDITIONED,
             f"Lemma 1: H = L + B is ill-conditioned "
-            f"(condition number {cond:.2g} > {MAX_CONDITION:g})"
+            f"(condition number {cond:.2g} > {MAX_CONDITION:g})",
+            float(cond),
         )
     T = np.linalg.solve(H, np.ones(H.shape[0]))
-    if np.any(T <= 0):
-        raise GraphError("Lemma 1: T = H^-1 1 has a non-positive entry")
+    if np.any(np.abs(T) <= 1e-12 * np.abs(T).max()):
+        raise Lemma1Error(
+            Lemma1Failure.T_HAS_ZERO_ENTRY,
+            "Lemma 1: T = H^-1 1 has a zero entry (W = diag(1/t_i) is undefined)",
+            float(cond),
+        )
     W = np.diag(1.0 / T)
     R = W @ H + H.T @ W
     eig_R = np.linalg.eigvalsh(0.5 * (R + R.T))
+    eig_W = np.linalg.eigvalsh(0.5 * (W + W.T))
     return Lemma1(
         T=T,
         W=W,
         R=R,
-        W_positive_definite=bool(np.all(np.diag(W) > 0)),
+        W_positive_definite=bool(eig_W.min() > 0),
         R_positive_definite=bool(eig_R.min() > 0),
         lambda_min_R=float(eig_R.min()),
         norm_WH=float(np.linalg.norm(W @ H, 2)),

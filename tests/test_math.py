@@ -332,3 +332,32 @@ def test_two_link_mass_bounds_are_the_closed_form():
     params = ArmParameters(masses=[1.2, 1.1])
     assert arms.mass_bounds(params) == arms.two_link_mass_bounds(params)
     assert isinstance(arms.nominal_model(params), arms.TwoLinkNominalModel)
+
+
+@pytest.mark.parametrize(
+    "H, failure",
+    [
+        (graph.CommunicationGraph(ILL_A, ILL_B).H, "ill_conditioned"),
+        ([[1, 0, 0], [0, 1, -1], [0, -1, 1]], "singular"),
+        (np.zeros((3, 3)), "singular"),
+        # t = H^-1 1 = (0, 1): W = diag(1/t_i) undefined
+        ([[1, 1], [0, 1]], "T_has_zero_entry"),
+    ],
+    ids=["ill-conditioned", "singular", "zero", "zero-t"],
+)
+def test_lemma1_says_what_failed_in_a_typed_field(H, failure):
+    with pytest.raises(graph.Lemma1Error) as info:
+        graph.lemma1(H)
+    assert info.value.failure is graph.Lemma1Failure(failure)
+    assert isinstance(info.value, graph.GraphError)
+
+
+def test_lemma1_W_is_judged_not_assumed():
+    """A negative weight (which CommunicationGraph refuses, but H may carry)
+    gives t = H^-1 1 = (-1, 1): W = diag(-1, 1) is not positive definite.
+    For a CommunicationGraph (weights >= 0, Assumption 1) H is a nonsingular
+    M-matrix and W is always positive definite."""
+    lem = graph.lemma1(np.array([[1.0, 2.0], [0.0, 1.0]]))
+    np.testing.assert_allclose(lem.T, [-1.0, 1.0])
+    assert lem.W_positive_definite is False
+    assert graph.CommunicationGraph(RING_A, RING_B).lemma1().W_positive_definite is True

@@ -58,12 +58,16 @@ def lemma1_report(adjacency, pinning) -> dict:
         "lambda_min_R": None,
         "norm_WH": None,
         "repaired_W": None,
+        "failure": None,
+        "condition_number": None,
         "note": "",
     }
     try:
         lem = graph.lemma1(H)
-    except graph.GraphError as e:
-        out["H_nonsingular"] = "is singular" not in str(e)
+    except graph.Lemma1Error as e:
+        out["H_nonsingular"] = e.failure is not graph.Lemma1Failure.SINGULAR
+        out["failure"] = e.failure.value
+        out["condition_number"] = e.condition_number
         out["note"] = f"{e}; Lemma 1's quantities are undefined."
         return plain(out)
     out.update(
@@ -76,7 +80,12 @@ def lemma1_report(adjacency, pinning) -> dict:
         lambda_min_R=lem.lambda_min_R,
         norm_WH=lem.norm_WH,
     )
-    if lem.R_positive_definite:
+    if not lem.W_positive_definite:
+        out["note"] = (
+            "W = diag(1/t_i) is NOT positive definite (T = H^-1 1 has a negative entry, "
+            "which a graph of non-negative weights never gives): Lemma 1 does not apply."
+        )
+    elif lem.R_positive_definite:
         out["note"] = "H nonsingular, W and R positive definite, as Lemma 1 states"
     else:
         out["repaired_W"] = lemma1_repaired_W(H)
