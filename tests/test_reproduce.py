@@ -230,3 +230,32 @@ def test_perfect_estimates_do_not_divide_by_zero(short_run):
     _, rows = claims_report(by_order, short_run, None, "2026-12-17")
     (row,) = [x for x in rows if x["claim"].startswith("Fig. 3")]
     assert row["verdict"].startswith("does not hold")
+
+
+@pytest.mark.parametrize(
+    "probe_kind, main_kind, verdict",
+    [
+        ("finished", "finished", "holds in this run"),
+        ("zeno", "finished", "does not hold for the trigger as written"),
+        ("stalled", "finished", "not judged"),
+        ("finished", "zeno", "does not hold: the run stopped by"),
+        ("finished", "divergence", "run incomplete"),
+    ],
+)
+def test_the_zeno_verdict_can_fail(short_run, probe_kind, main_kind, verdict):
+    probe = short_run if probe_kind == "finished" else _stopped(short_run, probe_kind)
+    main = short_run if main_kind == "finished" else _stopped(short_run, main_kind)
+    _, rows = claims_report({1: main, 2: main, 3: main}, probe, None, "2026-12-17")
+    (row,) = [x for x in rows if x["claim"].startswith("Fig. 5")]
+    assert row["verdict"].startswith(verdict)
+
+
+def test_the_conditions_section_of_report_md_lists_failures_or_all_hold(short_run):
+    from drake_el import theory
+
+    r = short_run
+    letter = theory.theory_report(r.scenario)
+    report, _ = claims_report({1: r, 2: r, 3: r}, r, letter, "2026-12-17")
+    assert "- Theorem 2: k1 = 0.9 <= 7.714" in report and "- all hold" not in report
+    report, _ = claims_report({1: r, 2: r, 3: r}, r, {"assumption1": {}}, "2026-12-17")
+    assert "- Assumption 1: not judged" in report

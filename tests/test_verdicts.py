@@ -137,3 +137,148 @@ def test_the_text_says_when_W_is_not_positive_definite(letter_report):
     text = theory.format_report(report)
     assert "W = diag(1/t_i) is NOT positive definite" in text
     assert "  - Lemma 1: W is not positive definite" in text
+
+
+# ------------------------------------------- every verdict of `check`
+
+CHAIN_HEAVY = ([[0, 0], [10, 0]], [1, 0])  # R = WH + H^T W indefinite
+
+
+def _with(report: dict, **sections) -> dict:
+    out = copy.deepcopy(report)
+    out.update(copy.deepcopy(sections))
+    return out
+
+
+def _gain_set(K: float) -> dict:
+    """Theorem 1's entry for the order-1 HODO of gain K I (A = -K I)."""
+    s = theory.theorem1_gain_set([[[K, 0.0], [0.0, K]]])
+    return {"gain_sets": [dict(s, followers=[1, 2, 3, 4], zoh_period=None)]}
+
+
+def _disagree(report: dict) -> dict:
+    out = copy.deepcopy(report)
+    out["property2"]["followers"][0]["k_c_agree"] = False
+    return out
+
+
+def _measured(report: dict, mins) -> dict:
+    return theory.add_run_measurements(report, mins, [3] * 4, 1.0)
+
+
+# (family, holding report, failing report, text of the failure in
+# format_report, line of failed_conditions or None where the verdict is
+# not a sufficient condition of the letter)
+FAMILIES = {
+    "assumption1": (
+        lambda r: r,
+        lambda r: _with(r, **_graph_report(*SINGULAR)),
+        "FAILS: the leader cannot reach follower(s) 2, 3.",
+        "Assumption 1: the leader cannot reach follower(s) 2, 3",
+    ),
+    "lemma1-singular": (
+        lambda r: r,
+        lambda r: _with(r, **_graph_report(*SINGULAR)),
+        "Lemma 1: Lemma 1: H = L + B is singular",
+        "Lemma 1: H = L + B is singular",
+    ),
+    "lemma1-R": (
+        lambda r: r,
+        lambda r: _with(r, **_graph_report(*CHAIN_HEAVY)),
+        "(R NOT positive definite)",
+        "Lemma 1: R = WH + H^T W is not positive definite",
+    ),
+    "property2": (
+        lambda r: r,
+        _disagree,
+        "search and closed form DISAGREE",
+        None,
+    ),
+    "assumption2": (
+        lambda r: _with(
+            r,
+            assumption2=dict(
+                r["assumption2"],
+                external_holds=True,
+                holds=True,
+                failing_followers=[],
+                model_error_failing_followers=[],
+            ),
+        ),
+        lambda r: r,
+        "FAILS for the external disturbances of follower(s) 1, 2, 3, 4",
+        "Assumption 2: d^m tau*_i/dt^m (m = 3) is a persistent sinusoid",
+    ),
+    "theorem1-hurwitz": (
+        lambda r: _with(r, theorem1=_gain_set(1.0)),
+        lambda r: _with(r, theorem1=_gain_set(-1.0)),
+        "A_i is NOT Hurwitz",
+        "Theorem 1: A_i is not Hurwitz (max Re eigenvalue 1) for follower(s) 1, 2, 3, 4",
+    ),
+    "theorem1-Q-identity": (
+        lambda r: _with(r, theorem1=_gain_set(1.0)),
+        lambda r: r,
+        "lambda_max(P)^2 = -11.99 (fails)",
+        None,  # scale-dependent: Q = alpha I meets it (the text says so)
+    ),
+    "theorem2-k2": (
+        lambda r: r,
+        lambda r: _with(r, theorem2=theory.theorem2_bounds(2.0, 1.0, 0.3, 1.0, 1.0, 0.1, 9.0, 1.0)),
+        "k2 = 1 vs varphi02 + kappa phi02 = 1.1: FAILS",
+        "Theorem 2: k2 = 1 <= 1.1 = varphi02 + kappa phi02",
+    ),
+    "theorem2-k1": (
+        lambda r: _with(r, theorem2=theory.theorem2_bounds(2.0, 1.0, 0.3, 1.0, 1.0, 0.1, 9.0, 2.0)),
+        lambda r: r,
+        "k1 = 0.9 vs (2 sigma + ||WH||^2) / lambda_min(R) = 7.714: FAILS",
+        "Theorem 2: k1 = 0.9 <= 7.714",
+    ),
+    "theorem3-measured": (
+        lambda r: _measured(r, [0.1] * 4),
+        lambda r: _measured(r, [0.0, 0.1, 0.1, 0.1]),
+        "Not Zeno-free in this run: follower(s) 1 had a zero inter-event time.",
+        None,  # a run's measure, not a sufficient condition
+    ),
+}
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_every_verdict_of_check_can_fail(letter_report, family):
+    holding, failing, text, line = FAMILIES[family]
+    good, bad = holding(letter_report), failing(letter_report)
+    assert text not in theory.format_report(good)
+    assert text in theory.format_report(bad)
+    if line is not None:
+        assert not any(x.startswith(line) for x in theory.failed_conditions(good))
+        assert any(x.startswith(line) for x in theory.failed_conditions(bad))
+        assert f"  - {line}" in theory.format_report(bad)
+
+
+@pytest.mark.parametrize(
+    "changes, text",
+    [
+        ({"trigger.c": 0.0}, "c = 0 (outside 0 < c < 1)"),
+        ({"controller.switching": "sign"}, "the usual argument does NOT apply (sign switching)"),
+    ],
+)
+def test_trigger_and_theorem3_verdicts_can_fail(letter, changes, text):
+    holding = replace(letter, **{"trigger.c": 0.5, "controller.switching": "saturation"})
+    assert text not in theory.format_report(theory.theory_report(holding))
+    assert text in theory.format_report(theory.theory_report(replace(holding, **changes)))
+
+
+def test_the_summary_line_of_check_follows_the_failures(letter_report):
+    holding = _with(
+        letter_report,
+        assumption2=dict(
+            letter_report["assumption2"],
+            external_holds=True,
+            holds=True,
+            failing_followers=[],
+            model_error_failing_followers=[],
+        ),
+        theorem2=theory.theorem2_bounds(2.0, 1.0, 0.3, 1.0, 1.0, 0.1, 9.0, 2.0),
+    )
+    assert theory.failed_conditions(holding) == []
+    assert "All sufficient conditions that can be judged hold." in theory.format_report(holding)
+    assert "Sufficient conditions that fail:" in theory.format_report(letter_report)
