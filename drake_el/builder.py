@@ -164,10 +164,10 @@ def build_diagram(
         controller = builder.AddNamedSystem(
             f"{name}/controller",
             EventTriggeredSlidingModeController(
-                model,
-                scenario.controller,
-                scenario.trigger,
-                trigger_gain,
+                model=model,
+                controller=scenario.controller,
+                trigger=scenario.trigger,
+                trigger_gain=trigger_gain,
                 label=name,
                 trigger_law=trigger_law,
                 unrestricted_update_at_every_check=zoh_at_every_check,

@@ -156,7 +156,9 @@ def test_observer_has_no_feedthrough_from_control():
 def make_controller(mode="witness", switching="sign", min_interval=0.0, **trigger):
     ctl_cfg = ControllerConfig(switching=switching)
     trg = TriggerConfig(mode=mode, min_interval=min_interval, **trigger)
-    ctl = EventTriggeredSlidingModeController(MODEL, ctl_cfg, trg, trigger_gain=18.0, label="f1")
+    ctl = EventTriggeredSlidingModeController(
+        model=MODEL, controller=ctl_cfg, trigger=trg, trigger_gain=18.0, label="f1"
+    )
     ctx = ctl.CreateDefaultContext()
     return ctl, ctx
 
@@ -416,7 +418,12 @@ def test_custom_trigger_law_replaces_eq10(mode):
     trg = TriggerConfig(mode=mode, min_interval=0.0, period=period)
     threshold = 0.05
     ctl = EventTriggeredSlidingModeController(
-        MODEL, ctl_cfg, trg, 18.0, label="f1", trigger_law=_error_law(threshold)
+        model=MODEL,
+        controller=ctl_cfg,
+        trigger=trg,
+        trigger_gain=18.0,
+        label="f1",
+        trigger_law=_error_law(threshold),
     )
     s0, d = np.array([0.3, 0.4]), np.array([0.2, 0.1])
     traj = PiecewisePolynomial.FirstOrderHold(
@@ -449,7 +456,12 @@ def test_custom_trigger_law_replaces_eq10(mode):
 )
 def test_custom_trigger_law_must_return_a_finite_number(law, fragment):
     ctl = EventTriggeredSlidingModeController(
-        MODEL, ControllerConfig(), TriggerConfig(), 18.0, label="f3", trigger_law=law
+        model=MODEL,
+        controller=ControllerConfig(),
+        trigger=TriggerConfig(),
+        trigger_gain=18.0,
+        label="f3",
+        trigger_law=law,
     )
     ctx = ctl.CreateDefaultContext()
     fix_controller_inputs(ctl, ctx)
@@ -463,7 +475,11 @@ def test_custom_trigger_law_must_return_a_finite_number(law, fragment):
 @pytest.mark.parametrize("value", [np.float32(-0.5), np.array(-0.5), -1, np.int64(-2)])
 def test_custom_trigger_law_may_return_any_real_scalar(value):
     ctl = EventTriggeredSlidingModeController(
-        MODEL, ControllerConfig(), TriggerConfig(), 18.0, trigger_law=lambda *args: value
+        model=MODEL,
+        controller=ControllerConfig(),
+        trigger=TriggerConfig(),
+        trigger_gain=18.0,
+        trigger_law=lambda *args: value,
     )
     ctx = ctl.CreateDefaultContext()
     fix_controller_inputs(ctl, ctx)
@@ -480,7 +496,11 @@ def test_custom_trigger_law_may_return_any_real_scalar(value):
 def test_a_trigger_law_with_the_wrong_signature_is_refused_at_once(law, fragment):
     with pytest.raises(ScenarioError, match=re.escape(fragment)):
         EventTriggeredSlidingModeController(
-            MODEL, ControllerConfig(), TriggerConfig(), 18.0, trigger_law=law
+            model=MODEL,
+            controller=ControllerConfig(),
+            trigger=TriggerConfig(),
+            trigger_gain=18.0,
+            trigger_law=law,
         )
 
 
@@ -493,7 +513,11 @@ def test_a_trigger_law_cannot_change_the_sample():
         return 1.0
 
     ctl = EventTriggeredSlidingModeController(
-        MODEL, ControllerConfig(), TriggerConfig(min_interval=0.0), 18.0, trigger_law=in_place
+        model=MODEL,
+        controller=ControllerConfig(),
+        trigger=TriggerConfig(min_interval=0.0),
+        trigger_gain=18.0,
+        trigger_law=in_place,
     )
     ctx = ctl.CreateDefaultContext()
     fix_controller_inputs(ctl, ctx)
@@ -508,10 +532,10 @@ def test_no_event_at_the_instant_of_the_last_sample():
     again, see the next test): with min_interval 0 the first check event
     comes one period after the initial sample, not at t = 0."""
     ctl = EventTriggeredSlidingModeController(
-        MODEL,
-        ControllerConfig(),
-        TriggerConfig(mode="periodic", min_interval=0.0),
-        18.0,
+        model=MODEL,
+        controller=ControllerConfig(),
+        trigger=TriggerConfig(mode="periodic", min_interval=0.0),
+        trigger_gain=18.0,
         trigger_law=lambda *args: 1.0,
     )
     ctx = ctl.CreateDefaultContext()
@@ -580,7 +604,12 @@ def test_custom_trigger_law_is_given_eq9_terms_and_parameters():
         return -1.0
 
     ctl = EventTriggeredSlidingModeController(
-        MODEL, ControllerConfig(), TriggerConfig(), 18.0, label="f1", trigger_law=spy
+        model=MODEL,
+        controller=ControllerConfig(),
+        trigger=TriggerConfig(),
+        trigger_gain=18.0,
+        label="f1",
+        trigger_law=spy,
     )
     ctx = ctl.CreateDefaultContext()
     local, tau_hat = (0.2, -0.1, 0.3, 0.4), (0.05, -0.02)
@@ -600,17 +629,21 @@ def test_custom_trigger_law_is_given_eq9_terms_and_parameters():
 def test_controller_refuses_a_trigger_law_that_is_not_a_function():
     with pytest.raises(ScenarioError, match="trigger_law: expected a function"):
         EventTriggeredSlidingModeController(
-            MODEL, ControllerConfig(), TriggerConfig(), 18.0, trigger_law=0.3
+            model=MODEL,
+            controller=ControllerConfig(),
+            trigger=TriggerConfig(),
+            trigger_gain=18.0,
+            trigger_law=0.3,
         )
 
 
 def test_controller_refuses_a_trigger_law_in_continuous_mode():
     with pytest.raises(ScenarioError, match="trigger_law: trigger.mode is continuous"):
         EventTriggeredSlidingModeController(
-            MODEL,
-            ControllerConfig(switching="saturation"),
-            TriggerConfig(mode="continuous"),
-            18.0,
+            model=MODEL,
+            controller=ControllerConfig(switching="saturation"),
+            trigger=TriggerConfig(mode="continuous"),
+            trigger_gain=18.0,
             trigger_law=lambda *args: 0.0,
         )
 
@@ -695,16 +728,27 @@ def test_observer_accepts_scalar_gains():
 
 def test_controller_refuses_bad_arguments():
     with pytest.raises(ValueError, match="trigger_gain"):
-        EventTriggeredSlidingModeController(MODEL, ControllerConfig(), TriggerConfig(), -1.0)
+        EventTriggeredSlidingModeController(
+            model=MODEL, controller=ControllerConfig(), trigger=TriggerConfig(), trigger_gain=-1.0
+        )
     for gain in (np.int64(18), np.float32(18.0), 18):  # numpy numbers are numbers
-        EventTriggeredSlidingModeController(MODEL, ControllerConfig(), TriggerConfig(), gain)
+        EventTriggeredSlidingModeController(
+            model=MODEL, controller=ControllerConfig(), trigger=TriggerConfig(), trigger_gain=gain
+        )
     with pytest.raises(ValueError, match="trigger.mode"):
         EventTriggeredSlidingModeController(
-            MODEL, ControllerConfig(), TriggerConfig(mode="often"), 18.0
+            model=MODEL,
+            controller=ControllerConfig(),
+            trigger=TriggerConfig(mode="often"),
+            trigger_gain=18.0,
         )
     with pytest.raises(ScenarioError, match="unrestricted_update_at_every_check: expected True"):
         EventTriggeredSlidingModeController(
-            MODEL, ControllerConfig(), TriggerConfig(), 18.0, unrestricted_update_at_every_check=1
+            model=MODEL,
+            controller=ControllerConfig(),
+            trigger=TriggerConfig(),
+            trigger_gain=18.0,
+            unrestricted_update_at_every_check=1,
         )
 
 
@@ -774,28 +818,37 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (lambda: make_controller(zeno_window=float("nan")), "trigger.zeno_window"),
         (
             lambda: EventTriggeredSlidingModeController(
-                MODEL, ControllerConfig(kappa=float("nan")), TriggerConfig(), 18.0
+                model=MODEL,
+                controller=ControllerConfig(kappa=float("nan")),
+                trigger=TriggerConfig(),
+                trigger_gain=18.0,
             ),
             "controller.kappa",
         ),
         (
             lambda: EventTriggeredSlidingModeController(
-                MODEL, ControllerConfig(k1=-5.0), TriggerConfig(), 18.0
+                model=MODEL,
+                controller=ControllerConfig(k1=-5.0),
+                trigger=TriggerConfig(),
+                trigger_gain=18.0,
             ),
             "controller.k1",
         ),
         (
             lambda: EventTriggeredSlidingModeController(
-                MODEL,
-                ControllerConfig(switching="saturation", boundary_layer=0.0),
-                TriggerConfig(),
-                18.0,
+                model=MODEL,
+                controller=ControllerConfig(switching="saturation", boundary_layer=0.0),
+                trigger=TriggerConfig(),
+                trigger_gain=18.0,
             ),
             "controller.boundary_layer",
         ),
         (
             lambda: EventTriggeredSlidingModeController(
-                MODEL, ControllerConfig(), TriggerConfig(), "18"
+                model=MODEL,
+                controller=ControllerConfig(),
+                trigger=TriggerConfig(),
+                trigger_gain="18",
             ),
             "trigger_gain",
         ),
@@ -902,38 +955,58 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (lambda: LumpedDisturbanceMonitor(None), "model: expected a nominal model"),
         (
             lambda: EventTriggeredSlidingModeController(
-                MODEL, ControllerConfig(), TriggerConfig(), 18.0, label=""
+                model=MODEL,
+                controller=ControllerConfig(),
+                trigger=TriggerConfig(),
+                trigger_gain=18.0,
+                label="",
             ),
             "label: expected a non-empty string, got ''",
         ),
         (
             lambda: EventTriggeredSlidingModeController(
-                MODEL, ControllerConfig(), TriggerConfig(), 18.0, label=1
+                model=MODEL,
+                controller=ControllerConfig(),
+                trigger=TriggerConfig(),
+                trigger_gain=18.0,
+                label=1,
             ),
             "label: expected a non-empty string, got 1",
         ),
         (lambda: HighOrderDisturbanceObserver("arm", GAINS, 0.001), "model: expected a nominal"),
         (
             lambda: EventTriggeredSlidingModeController(
-                None, ControllerConfig(), TriggerConfig(), 18.0
+                model=None,
+                controller=ControllerConfig(),
+                trigger=TriggerConfig(),
+                trigger_gain=18.0,
             ),
             "model: expected a nominal model",
         ),
         (
             lambda: EventTriggeredSlidingModeController(
-                MODEL, ControllerConfig(), TriggerConfig(), 10**400
+                model=MODEL,
+                controller=ControllerConfig(),
+                trigger=TriggerConfig(),
+                trigger_gain=10**400,
             ),
             "trigger_gain: ||WH|| / k_m must be finite and > 0, got 1000",
         ),
         (
             lambda: EventTriggeredSlidingModeController(
-                MODEL, ControllerConfig(), TriggerConfig(), 10**5000
+                model=MODEL,
+                controller=ControllerConfig(),
+                trigger=TriggerConfig(),
+                trigger_gain=10**5000,
             ),
             "trigger_gain: ||WH|| / k_m must be finite and > 0, got an integer of more than 4300",
         ),
         (
             lambda: EventTriggeredSlidingModeController(
-                MODEL, ControllerConfig(), TriggerConfig(), np.True_
+                model=MODEL,
+                controller=ControllerConfig(),
+                trigger=TriggerConfig(),
+                trigger_gain=np.True_,
             ),
             "trigger_gain: ||WH|| / k_m must be finite and > 0, got np.True_",
         ),
@@ -992,10 +1065,10 @@ def test_a_silent_witness_is_left_out_only_where_promised(promised):
     the promise of an unrestricted update at every check the silent witness
     is left out."""
     ctl = EventTriggeredSlidingModeController(
-        MODEL,
-        ControllerConfig(),
-        TriggerConfig(min_interval=0.01),
-        18.0,
+        model=MODEL,
+        controller=ControllerConfig(),
+        trigger=TriggerConfig(min_interval=0.01),
+        trigger_gain=18.0,
         unrestricted_update_at_every_check=promised,
     )
     ctx = ctl.CreateDefaultContext()
@@ -1010,3 +1083,8 @@ def test_a_silent_witness_is_left_out_only_where_promised(promised):
     ctx.SetDiscreteState(trigger, [0.0, 0.0, 0.01])  # after that check
     assert ctl._guard(ctx) != -laws.decay_term(0.01, ctl.params) - 1e-12
     assert len(ctl.GetWitnessFunctions(ctx)) == 1
+
+
+def test_the_controller_takes_its_arguments_by_keyword():
+    with pytest.raises(TypeError, match="positional"):
+        EventTriggeredSlidingModeController(MODEL, ControllerConfig(), TriggerConfig(), 18.0)

@@ -164,6 +164,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
     def __init__(
         self,
+        *,
         model,
         controller: ControllerConfig,
         trigger: TriggerConfig,
@@ -172,6 +173,27 @@ class EventTriggeredSlidingModeController(LeafSystem):
         trigger_law: laws.TriggerLaw | None = None,
         unrestricted_update_at_every_check: bool = False,
     ):
+        """Builds the controller of one follower; every argument by keyword.
+
+        Args:
+            model: The follower's nominal model (drake_el.arms.nominal_model),
+                giving M-hat_i and C-hat_i v + G-hat_i.
+            controller: Gains and switching of eq. (11) (validated as in a
+                scenario).
+            trigger: Parameters and mode of the trigger of eq. (10)
+                (validated as in a scenario).
+            trigger_gain: ||WH|| / k_m-lower of eq. (10), finite and > 0.
+            label: The follower's name in error messages.
+            trigger_law: A function replacing eq. (10) (see the class
+                docstring), or None for the letter's.
+            unrestricted_update_at_every_check: True promises that the
+                diagram applies an unrestricted update at every check time.
+
+        Raises:
+            ValueError: An argument is refused (a ScenarioError, itself a
+                ValueError, for the configurations, the label, the promise
+                and the trigger law).
+        """
         super().__init__()
         # The scenario's own checks (one place), for a controller built by hand.
         validate_controller(controller)

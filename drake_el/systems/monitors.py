@@ -24,6 +24,14 @@ class LumpedDisturbanceMonitor(LeafSystem):
     """
 
     def __init__(self, model):
+        """Builds the monitor of one follower.
+
+        Args:
+            model: The follower's nominal model (drake_el.arms.nominal_model).
+
+        Raises:
+            ValueError: ``model`` is not a nominal model.
+        """
         super().__init__()
         n = checked_model(model).num_joints
         self._n = n

@@ -82,6 +82,19 @@ class HighOrderDisturbanceObserver(LeafSystem):
         period: float,
         initial_velocity: np.ndarray | None = None,
     ):
+        """Builds the observer of one follower.
+
+        Args:
+            model: The follower's nominal model (drake_el.arms.nominal_model).
+            gains: K_1..K_m of eq. (5), each a scalar or an n x n matrix.
+            period: The zero-order hold's step in seconds, or 0 for the
+                continuous observer.
+            initial_velocity: v_i(0) for the default state (z = -K v(0)),
+                n finite numbers, or None for zeros.
+
+        Raises:
+            ValueError: A model, gains, period or velocity that is refused.
+        """
         super().__init__()
         n = checked_model(model).num_joints
         self._model = model
