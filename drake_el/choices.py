@@ -23,7 +23,16 @@ def choices_text(
     """The choices that are ours, not the letter's, in ``scenario`` (for
     summaries and reports): what it takes of our defaults where the letter
     is silent, and its departures from the letter. ``robot`` and
-    ``trigger_law`` name a user's arm_factory and trigger law."""
+    ``trigger_law`` name a user's arm_factory and trigger law.
+
+    Args:
+        scenario: The scenario.
+        robot: The name of a user's arm factory, or None.
+        trigger_law: The name of a user's trigger law, or None.
+
+    Returns:
+        One paragraph.
+    """
     out = []
     if scenario.graph == GraphConfig():
         out.append(
@@ -101,6 +110,15 @@ def choices_text(
 
 
 def arms_are_our_default(scenario: Scenario) -> bool:
+    """Whether the scenario's arms are our default planar arms (the
+    letter gives none).
+
+    Args:
+        scenario: The scenario.
+
+    Returns:
+        True for the default arms' nominal and actual parameters.
+    """
     return (
         scenario.num_followers == len(LETTER_ACTUAL_MASSES)
         and all(f.nominal == ArmParameters() for f in scenario.followers)

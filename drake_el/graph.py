@@ -48,7 +48,15 @@ def _as_matrix(adjacency: ArrayLike) -> np.ndarray:
 
 
 def unreachable_followers(adjacency: np.ndarray, pinning: np.ndarray) -> list[int]:
-    """Followers (1-based) with no directed path from the leader (Assumption 1)."""
+    """Followers (1-based) with no directed path from the leader (Assumption 1).
+
+    Args:
+        adjacency: The N x N matrix a_ij (a_ij > 0: follower i receives from j).
+        pinning: The N pinning gains b_i.
+
+    Returns:
+        The 1-based followers the leader cannot reach, in order.
+    """
     N = len(pinning)
     reached = [bool(pinning[i] > 0) for i in range(N)]
     queue = deque(i for i in range(N) if reached[i])
@@ -88,6 +96,14 @@ class CommunicationGraph:
     weight or a non-zero diagonal, a pinning vector of the wrong length or
     with negative entries, and a graph that breaks Assumption 1 (the error
     names the followers the leader cannot reach).
+
+    Args:
+        adjacency: The N x N matrix a_ij (a_ij > 0: follower i receives
+            from follower j).
+        pinning: The N pinning gains b_i (b_i > 0: the leader pins i).
+
+    Raises:
+        GraphError: The graph is refused (as said above).
     """
 
     def __init__(self, adjacency: ArrayLike, pinning: ArrayLike):
@@ -136,7 +152,14 @@ class CommunicationGraph:
         return self.laplacian + np.diag(self.pinning)
 
     def lemma1(self) -> Lemma1:
-        """T, W, R of Lemma 1 and the two numbers the controller needs."""
+        """T, W, R of Lemma 1 and the two numbers the controller needs.
+
+        Returns:
+            :func:`lemma1` of :attr:`H`.
+
+        Raises:
+            Lemma1Error: As :func:`lemma1`.
+        """
         return lemma1(self.H)
 
     def local_difference_matrix(self, n: int) -> np.ndarray:
@@ -145,6 +168,12 @@ class CommunicationGraph:
         With X = [x_11; ...; x_N1; x_12; ...; x_N2; x_01; x_02] (each block
         of size n), ``D @ X`` is [x_11r; x_12r; x_21r; x_22r; ...]: for each
         follower its position and velocity local differences.
+
+        Args:
+            n: The number of joints.
+
+        Returns:
+            D, shape (2 N n, 2 N n + 2 n).
         """
         N = self.num_followers
         Hn = np.kron(self.H, np.eye(n))
@@ -218,7 +247,16 @@ def directed_ring(
     N: int, pinned: tuple[int, ...] = (1,), weight: float = 1.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Adjacency and pinning of a ring 1 -> 2 -> ... -> N -> 1 (follower i
-    receives from i-1), with the leader pinning the 1-based ``pinned``."""
+    receives from i-1), with the leader pinning the 1-based ``pinned``.
+
+    Args:
+        N: The number of followers.
+        pinned: The 1-based followers the leader pins.
+        weight: The weight of every edge of the ring.
+
+    Returns:
+        (adjacency, pinning).
+    """
     A = np.zeros((N, N))
     for i in range(N if N > 1 else 0):
         A[i, (i - 1) % N] = weight
@@ -230,7 +268,15 @@ def directed_ring(
 def mux_matrix(graph: CommunicationGraph, n: int) -> np.ndarray:
     """The map from the mux input [x_1; x_2; ...; x_N; x_01; x_02] (x_i =
     [q_i; v_i]) to [x_11r; x_12r; x_21r; x_22r; ...] (eq. (7)): the local
-    difference matrix with the inputs reordered from per-follower states."""
+    difference matrix with the inputs reordered from per-follower states.
+
+    Args:
+        graph: The communication graph.
+        n: The number of joints.
+
+    Returns:
+        The matrix, shape (2 N n, 2 N n + 2 n).
+    """
     N = graph.num_followers
     D = graph.local_difference_matrix(n)  # expects [q_1..q_N; v_1..v_N; x01; x02]
     P = np.zeros((2 * N * n + 2 * n, 2 * N * n + 2 * n))

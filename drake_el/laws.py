@@ -29,6 +29,17 @@ def local_differences(
 
     ``x1``, ``x2`` have shape (N, n); ``x01``, ``x02`` shape (n,). Returns
     two (N, n) arrays.
+
+    Args:
+        adjacency: The N x N matrix a_ij.
+        pinning: The N pinning gains b_i.
+        x1: The followers' positions, shape (N, n).
+        x2: The followers' velocities, shape (N, n).
+        x01: The leader's position, shape (n,).
+        x02: The leader's velocity, shape (n,).
+
+    Returns:
+        (x1r, x2r), each of shape (N, n).
     """
     A = np.asarray(adjacency, dtype=float)
     b = np.asarray(pinning, dtype=float)
@@ -39,13 +50,34 @@ def local_differences(
 
 
 def sliding_surface(x1r: np.ndarray, x2r: np.ndarray, kappa: float) -> np.ndarray:
-    """Eq. (8): s_i = x_i2r + kappa x_i1r."""
+    """Eq. (8): s_i = x_i2r + kappa x_i1r.
+
+    Args:
+        x1r: The position local difference x_i1r.
+        x2r: The velocity local difference x_i2r.
+        kappa: The surface's slope.
+
+    Returns:
+        s_i, of the shape of ``x1r``.
+    """
     return x2r + kappa * x1r
 
 
 def switching_term(s: np.ndarray, kind: str, boundary_layer: float) -> np.ndarray:
     """The switching term of eqs. (9) and (11): sign(s_i) (the letter, with
-    sign(0) = 0) or sat(s_i / boundary_layer) (a boundary layer)."""
+    sign(0) = 0) or sat(s_i / boundary_layer) (a boundary layer).
+
+    Args:
+        s: The sliding variable s_i.
+        kind: ``"sign"`` or ``"saturation"``.
+        boundary_layer: The layer's width (``saturation`` only).
+
+    Returns:
+        The switching term, of the shape of ``s``.
+
+    Raises:
+        ValueError: ``kind`` is neither.
+    """
     if kind == "sign":
         return np.sign(s)
     if kind == "saturation":
@@ -62,7 +94,19 @@ def held_terms(
     tau_hat: np.ndarray,
 ) -> np.ndarray:
     """The terms of eq. (9) at one instant, stacked (see HELD_TERMS):
-    [g^-1 x_i2, g^-1 s_i, g^-1 sign(s_i), g^-1 f_i, g^-1 tau-hat_i]."""
+    [g^-1 x_i2, g^-1 s_i, g^-1 sign(s_i), g^-1 f_i, g^-1 tau-hat_i].
+
+    Args:
+        M: M-hat_i(q), n x n.
+        v: x_i2 (the velocity), shape (n,).
+        s: s_i, shape (n,).
+        switch: The switching term of ``s``, shape (n,).
+        bias: C-hat_i v + G-hat_i, shape (n,).
+        tau_hat: tau-hat_i, shape (n,).
+
+    Returns:
+        The five terms stacked, shape (5n,).
+    """
     # One product for the four g^-1-weighted terms (row k of X @ M^T is
     # M @ X[k]); row 3 holds bias only to be overwritten.
     terms = np.array((v, s, switch, bias, tau_hat)) @ M.T
@@ -73,13 +117,33 @@ def held_terms(
 def control_from_held_terms(held: np.ndarray, kappa: float, k1: float, k2: float) -> np.ndarray:
     """Eq. (11): u_i = g^-1(t_k)(-kappa x_i2 - k1 s_i - k2 sign(s_i) - f_i - tau-hat_i)(t_k).
 
-    A system applying it often precomputes :func:`control_gain_matrix`."""
+    A system applying it often precomputes :func:`control_gain_matrix`.
+
+    Args:
+        held: The held terms of :func:`held_terms`, shape (5n,).
+        kappa: The surface's slope.
+        k1: The gain on s_i.
+        k2: The gain on the switching term.
+
+    Returns:
+        u_i, shape (n,).
+    """
     return control_gain_matrix(kappa, k1, k2, held.shape[0] // 5) @ held
 
 
 def control_gain_matrix(kappa: float, k1: float, k2: float, n: int) -> np.ndarray:
     """Eq. (11) as a linear map: u_i = U @ held for the held terms of
-    :func:`held_terms`, U = [-kappa I, -k1 I, -k2 I, -I, -I] (n x 5n)."""
+    :func:`held_terms`, U = [-kappa I, -k1 I, -k2 I, -I, -I] (n x 5n).
+
+    Args:
+        kappa: The surface's slope.
+        k1: The gain on s_i.
+        k2: The gain on the switching term.
+        n: The number of joints.
+
+    Returns:
+        U, shape (n, 5n).
+    """
     return np.kron(np.array([[-kappa, -k1, -k2, -1.0, -1.0]]), np.eye(n))
 
 
@@ -101,7 +165,18 @@ def trigger_function(
 ) -> float:
     """Eq. (10): h_i(t) from the held terms at t_k and the current terms
     (both as built by :func:`held_terms`); the errors e_i1..e_i5 of eq. (9)
-    are ``held - current``."""
+    are ``held - current``.
+
+    Args:
+        held: The terms of eq. (9) held since t_k, shape (5n,).
+        current: The same terms now, shape (5n,).
+        s: s_i now, shape (n,).
+        t: The time.
+        p: The constants of eq. (10).
+
+    Returns:
+        h_i(t); an event comes where it reaches 0.
+    """
     e = (held - current).tolist()
     n = len(e) // 5
     # Python floats: for these few numbers math.hypot beats NumPy's reductions.
@@ -116,7 +191,15 @@ TriggerLaw = Callable[[np.ndarray, np.ndarray, np.ndarray, float, TriggerParamet
 
 
 def decay_term(t: float, p: TriggerParameters) -> float:
-    """The decaying part a e^{-c t} of eq. (10)'s threshold."""
+    """The decaying part a e^{-c t} of eq. (10)'s threshold.
+
+    Args:
+        t: The time.
+        p: The constants of eq. (10).
+
+    Returns:
+        a e^{-c t}.
+    """
     return p.a * math.exp(-p.c * t)
 
 
@@ -131,7 +214,16 @@ def blackout_end(t_last: float, min_interval: float, period: float) -> float:
     slack keep a sum that rounds just above a grid point on that point; below
     one period the slack is relative (GRID_SLACK of the sum), so that a
     period far longer than t_k + min_interval still ends the blackout at
-    the first grid point after 0, not at 0."""
+    the first grid point after 0, not at 0.
+
+    Args:
+        t_last: The time of the last event t_k.
+        min_interval: The time regularization (0: none).
+        period: The check period.
+
+    Returns:
+        The end of the blackout.
+    """
     if min_interval <= 0:
         return t_last
     x = (t_last + min_interval) / period
@@ -142,6 +234,14 @@ def observer_estimates(z: np.ndarray, v: np.ndarray, gains: Sequence[np.ndarray]
     """Eq. (5), first lines: tau-hat^(j-1) = z_j + K_j x_i2, j = 1..m.
 
     ``z`` has shape (m*n,); returns shape (m*n,) = [tau-hat, tau-hat', ...].
+
+    Args:
+        z: The observer's state, shape (m n,).
+        v: x_i2 (the velocity), shape (n,).
+        gains: K_1..K_m, each n x n.
+
+    Returns:
+        The estimates [tau-hat, tau-hat', ...], shape (m n,).
     """
     return z + np.concatenate([K @ v for K in gains])
 
@@ -150,7 +250,17 @@ def observer_rates(
     z: np.ndarray, v: np.ndarray, nominal_acceleration: np.ndarray, gains: Sequence[np.ndarray]
 ) -> np.ndarray:
     """Eq. (5), rates: dz_j/dt = -K_j (f + g u + tau-hat) + tau-hat^(j), with
-    tau-hat^(m) = 0. ``nominal_acceleration`` is f_i + g_i u_i."""
+    tau-hat^(m) = 0. ``nominal_acceleration`` is f_i + g_i u_i.
+
+    Args:
+        z: The observer's state, shape (m n,).
+        v: x_i2 (the velocity), shape (n,).
+        nominal_acceleration: f_i + g_i u_i, shape (n,).
+        gains: K_1..K_m, each n x n.
+
+    Returns:
+        dz/dt, shape (m n,).
+    """
     m = len(gains)
     n = v.shape[0]
     est = observer_estimates(z, v, gains)
@@ -170,6 +280,12 @@ def observer_rate_matrices(
     With Kc = [K_1; ...; K_m], E1 z = z_1 and S the block shift
     (S est)_j = est_{j+1} (0 for j = m): est = z + Kc v, so
     Az = S - Kc E1, Bv = S Kc - Kc K_1, Ba = -Kc.
+
+    Args:
+        gains: K_1..K_m, each n x n.
+
+    Returns:
+        (Az, Bv, Ba).
     """
     m = len(gains)
     n = gains[0].shape[0]
@@ -185,7 +301,15 @@ def observer_update_matrix(gains: Sequence[np.ndarray], period: float) -> np.nda
     """[Phi Gv Ga], applied to [z; v; f + g u], of eq. (5) in one product:
     the rates (Az, Bv, Ba of :func:`observer_rate_matrices`) for
     ``period == 0``, else their forward-Euler step over ``period``,
-    z+ = (I + T Az) z + T Bv v + T Ba (f + g u)."""
+    z+ = (I + T Az) z + T Bv v + T Ba (f + g u).
+
+    Args:
+        gains: K_1..K_m, each n x n.
+        period: The zero-order hold's step, or 0 for the rates.
+
+    Returns:
+        [Phi Gv Ga], shape (m n, m n + 2 n).
+    """
     Az, Bv, Ba = observer_rate_matrices(gains)
     if period > 0:
         Az, Bv, Ba = np.eye(Az.shape[0]) + period * Az, period * Bv, period * Ba
@@ -194,7 +318,14 @@ def observer_update_matrix(gains: Sequence[np.ndarray], period: float) -> np.nda
 
 def estimate_matrix(gains: Sequence[np.ndarray]) -> np.ndarray:
     """E with tau-hat = E @ [z; q; v]: eq. (5)'s first line, z_1 + K_1 x_i2,
-    as one matrix (for a C++ MatrixGain)."""
+    as one matrix (for a C++ MatrixGain).
+
+    Args:
+        gains: K_1..K_m, each n x n.
+
+    Returns:
+        E, shape (n, m n + 2 n).
+    """
     m, n = len(gains), gains[0].shape[0]
     E = np.zeros((n, m * n + 2 * n))
     E[:, :n] = np.eye(n)
@@ -203,7 +334,15 @@ def estimate_matrix(gains: Sequence[np.ndarray]) -> np.ndarray:
 
 
 def observer_initial_state(v0: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:
-    """z_ij(0) = -K_ij x_i2(0): all estimates start at zero."""
+    """z_ij(0) = -K_ij x_i2(0): all estimates start at zero.
+
+    Args:
+        v0: x_i2(0), shape (n,).
+        gains: K_1..K_m, each n x n.
+
+    Returns:
+        z(0), shape (m n,).
+    """
     return -np.concatenate([K @ v0 for K in gains])
 
 
@@ -212,7 +351,19 @@ def checked_observer_gains(gains: Sequence, n: int, period: float = 0.0) -> list
     (a scalar k means k I); raises
     ValueError when one is malformed, when A_i of eq. (6) is not Hurwitz,
     or, for a zero-order-hold observer (``period`` > 0), when its forward
-    Euler step is unstable: spectral radius of I + period A_i >= 1."""
+    Euler step is unstable: spectral radius of I + period A_i >= 1.
+
+    Args:
+        gains: One gain per order: a scalar or an n x n matrix each.
+        n: The number of joints.
+        period: The zero-order hold's step, or 0 for the continuous observer.
+
+    Returns:
+        The gains as n x n float matrices.
+
+    Raises:
+        ValueError: As said above.
+    """
     # A list, tuple or array only: a dict has a len, and its keys would be
     # taken as the gains.
     if not isinstance(gains, (list, tuple, np.ndarray)) or (
@@ -257,7 +408,15 @@ def checked_observer_gains(gains: Sequence, n: int, period: float = 0.0) -> list
 
 def observer_step_spectral_radius(gains: Sequence[np.ndarray], period: float) -> float:
     """Spectral radius of I + period A_i: the estimate error's map over one
-    forward-Euler step of the zero-order-hold HODO (< 1: stable)."""
+    forward-Euler step of the zero-order-hold HODO (< 1: stable).
+
+    Args:
+        gains: K_1..K_m, each n x n.
+        period: The zero-order hold's step.
+
+    Returns:
+        The spectral radius.
+    """
     return _step_spectral_radius(observer_error_matrix(gains), period)
 
 
@@ -266,7 +425,14 @@ def _step_spectral_radius(A: np.ndarray, period: float) -> float:
 
 
 def observer_error_matrix(gains: Sequence[np.ndarray]) -> np.ndarray:
-    """A_i of eq. (6) for gains K_i1..K_im (each n x n)."""
+    """A_i of eq. (6) for gains K_i1..K_im (each n x n).
+
+    Args:
+        gains: K_1..K_m, each n x n.
+
+    Returns:
+        A_i, shape (m n, m n).
+    """
     m = len(gains)
     n = gains[0].shape[0]
     A = np.zeros((m * n, m * n))

@@ -78,7 +78,18 @@ def assumption2_report(scenario: Scenario, arm_factory=None) -> dict:
     is persistent too whenever actual and nominal arms differ. So for the
     letter's own simulation Assumption 2 fails: the observer error can only
     be expected to become small (higher gains, smaller error), not to reach
-    zero."""
+    zero.
+
+    Args:
+        scenario: The scenario (validated).
+        arm_factory: A user's arm factory (as for
+            :func:`drake_el.builder.build_diagram`), or None for the planar arms.
+
+    Returns:
+        A JSON-serialisable dict: ``order_m``, per-follower rows,
+        ``external_holds``, ``failing_followers``, ``model_error_followers``,
+        ``model_error_failing_followers``, ``holds`` and a ``note``.
+    """
     m = int(scenario.observer.order)
     rows, failing = [], []
     for i, fol in enumerate(scenario.followers, start=1):

@@ -6,15 +6,42 @@ from collections.abc import Callable, Sequence
 
 
 def plural(count: int, word: str) -> str:
+    """``"1 follower"``, ``"3 followers"``.
+
+    Args:
+        count: How many.
+        word: The noun, singular.
+
+    Returns:
+        The count and the noun.
+    """
     return f"{count} {word}" if count == 1 else f"{count} {word}s"
 
 
 def follower_list(followers: Sequence[int]) -> str:
+    """``"1, 3"``.
+
+    Args:
+        followers: 1-based followers.
+
+    Returns:
+        Them, comma-separated.
+    """
     return ", ".join(str(i) for i in followers)
 
 
 def golden_max(fun: Callable[[float], float], lo: float, hi: float, iters: int = 80) -> float:
-    """Maximizer of a unimodal scalar function on [lo, hi] (golden section)."""
+    """Maximizer of a unimodal scalar function on [lo, hi] (golden section).
+
+    Args:
+        fun: The function.
+        lo: The interval's lower end.
+        hi: The interval's upper end.
+        iters: Golden-section steps.
+
+    Returns:
+        The maximizer's estimate.
+    """
     r = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = lo, hi
     x1, x2 = b - r * (b - a), a + r * (b - a)

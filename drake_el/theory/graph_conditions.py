@@ -19,6 +19,13 @@ def assumption1(adjacency, pinning) -> dict:
     receives from follower j+1; ``pinning[i] = b_i``), also on graphs that
     :func:`drake_el.scenario.validate` refuses. Returns
     ``{"holds": bool, "unreachable_followers": [1-based ints]}``.
+
+    Args:
+        adjacency: The N x N matrix a_ij.
+        pinning: The N pinning gains b_i.
+
+    Returns:
+        ``{"holds": bool, "unreachable_followers": [1-based ints]}``.
     """
     A = np.asarray(adjacency, dtype=float)
     b = np.asarray(pinning, dtype=float).reshape(-1)
@@ -27,7 +34,15 @@ def assumption1(adjacency, pinning) -> dict:
 
 
 def graph_matrix_H(adjacency, pinning) -> np.ndarray:
-    """H = L + B with L = C - A, C = diag(sum_j a_ij), B = diag(b_i) (Lemma 1)."""
+    """H = L + B with L = C - A, C = diag(sum_j a_ij), B = diag(b_i) (Lemma 1).
+
+    Args:
+        adjacency: The N x N matrix a_ij.
+        pinning: The N pinning gains b_i.
+
+    Returns:
+        H, N x N.
+    """
     A = np.asarray(adjacency, dtype=float)
     b = np.asarray(pinning, dtype=float).reshape(-1)
     return np.diag(A.sum(axis=1)) - A + np.diag(b)
@@ -45,6 +60,19 @@ def lemma1_report(adjacency, pinning) -> dict:
     T = (1, 1.1), R = [[2, -100/11], [-100/11, 200/11]], det R < 0. The
     report then says so (``R_positive_definite`` False) and adds, for
     reference only, the standard repair of :func:`lemma1_repaired_W`.
+
+    Args:
+        adjacency: The N x N matrix a_ij.
+        pinning: The N pinning gains b_i.
+
+    Returns:
+        A JSON-serialisable dict: ``H``, ``H_nonsingular``, ``T``,
+        ``W_diagonal``, ``R``, ``W_positive_definite``,
+        ``R_positive_definite``, ``lambda_min_R``, ``norm_WH``,
+        ``repaired_W``, ``failure`` (None, or the value of the
+        :class:`drake_el.graph.Lemma1Failure` that made Lemma 1's quantities
+        undefined), ``condition_number`` (H's, with a failure other than
+        singular) and a ``note``.
     """
     H = graph_matrix_H(adjacency, pinning)
     out = {
@@ -108,6 +136,13 @@ def lemma1_repaired_W(H: np.ndarray) -> dict:
     R' t = W' 1 + H^T xi = xi ./ t + 1 > 0 (using W' t = xi); a symmetric
     Z-matrix mapping a positive vector to a positive vector is a
     nonsingular M-matrix, hence positive definite.
+
+    Args:
+        H: A nonsingular M-matrix H = L + B.
+
+    Returns:
+        ``W_diagonal``, ``lambda_min_R``, ``R_positive_definite`` and
+        ``norm_WH`` for W'.
     """
     H = np.asarray(H, dtype=float)
     ones = np.ones(H.shape[0])

@@ -41,6 +41,12 @@ def two_link_mass_bounds_exact(params: ArmParameters) -> tuple[float, float]:
     both extremes over the segment sit at an end point c = +-1. (They are
     not monotone in c: for the nominal arm lambda_min is 0.264 at c = -1,
     0.325 at c = -0.5, 0.255 at c = 0 and 0.0663 at c = 1.)
+
+    Args:
+        params: The arm's parameters (two links).
+
+    Returns:
+        (k_m-lower, k_m-upper).
     """
     k = arms.TwoLinkConstants.from_parameters(params)
     lo, hi = math.inf, -math.inf
@@ -59,6 +65,12 @@ def two_link_gravity_bound(params: ArmParameters) -> float:
     (t4 a + t5 b)^2 + (t5 b)^2 is convex in (a, b), so its maximum is at a
     corner, a = b = +-1 (t4, t5 > 0): k_g = g sqrt((t4 + t5)^2 + t5^2),
     reached at q = (0, 0).
+
+    Args:
+        params: The arm's parameters (two links).
+
+    Returns:
+        k_g.
     """
     k = arms.TwoLinkConstants.from_parameters(params)
     return float(k.g * math.hypot(k.t4 + k.t5, k.t5))
@@ -94,6 +106,12 @@ def two_link_coriolis_bounds(params: ArmParameters) -> tuple[float, float]:
 
     at |sin q2| = 1. Returns (matrix, vector); the maxima over th come from
     a dense grid refined by golden section. (Both constants are 1.6445.)
+
+    Args:
+        params: The arm's parameters (two links).
+
+    Returns:
+        (k_c of the matrix, k_c of the vector).
     """
     k = arms.TwoLinkConstants.from_parameters(params)
 
@@ -119,6 +137,14 @@ def christoffel_tensor(coriolis: Callable, q: np.ndarray, n: int) -> np.ndarray:
     c(e_j). For a rigid-body model this is exactly the Christoffel-symbol
     factorization (c_ijk symmetric in j, k), the one for which
     dM/dt - 2C is skew-symmetric.
+
+    Args:
+        coriolis: ``coriolis(q, v) = C(q, v) v``.
+        q: The configuration.
+        n: The number of joints.
+
+    Returns:
+        Gamma, shape (n, n, n).
     """
     E = np.eye(n)
     G = np.empty((n, n, n))
@@ -201,6 +227,15 @@ def coriolis_bounds(model, num_joints: int, samples: int = 1000, seed: int = 0) 
     depend on which factorization C is meant); for the two-link arm the
     two coincide (1.6445 t3). Both are search estimates: the true suprema
     are at least as large.
+
+    Args:
+        model: A nominal model (``model.coriolis(q, v)``).
+        num_joints: Its number of joints.
+        samples: Random configurations searched (besides the grid).
+        seed: The random generator's seed.
+
+    Returns:
+        ``{"k_c", "k_c_vector", "q_at_max"}``.
     """
     rng = np.random.default_rng(seed)
     # Fewer directions per dimension beyond three joints: the direction grid
@@ -238,7 +273,17 @@ def coriolis_bounds(model, num_joints: int, samples: int = 1000, seed: int = 0) 
 
 def gravity_bound(model, num_joints: int, samples: int = 1000, seed: int = 0) -> dict:
     """Search estimate of Property 2's k_g = max_q ||G-hat(q)|| for any
-    nominal model (random + grid candidates, coordinate refinement)."""
+    nominal model (random + grid candidates, coordinate refinement).
+
+    Args:
+        model: A nominal model (``model.gravity(q)``).
+        num_joints: Its number of joints.
+        samples: Random configurations searched (besides the grid).
+        seed: The random generator's seed.
+
+    Returns:
+        ``{"k_g", "q_at_max"}``.
+    """
     rng = np.random.default_rng(seed)
     cands = _q_candidates(num_joints, samples, rng)
     kg, q = arms.maximize_over_q(lambda q: float(np.linalg.norm(model.gravity(q))), cands)
@@ -318,7 +363,20 @@ def property2_follower(
     the plant, each checked against the two-link closed form. Other link
     counts and a user's ``arm_factory``: the plant searches alone
     (``*_agree`` and the closed forms are None; ``k_m_source`` says where
-    k_m comes from)."""
+    k_m comes from).
+
+    Args:
+        params: The nominal arm's parameters.
+        arm_factory: A user's arm factory, or None for the planar arms.
+        key: The parameters' name in error messages.
+
+    Returns:
+        A JSON-serialisable dict of the constants, their sources and
+        agreements.
+
+    Raises:
+        ScenarioError: ``params`` is refused.
+    """
     validate_arm(params, key)
     return copy.deepcopy(_property2(*arms.params_key(params), arm_factory, key))
 
@@ -328,7 +386,19 @@ def property2_report(
 ) -> dict:
     """Property 2 for every follower's nominal model, the overall constants
     (k_m-lower = min over followers, as used by eq. (10)) and the trigger
-    gain ||WH|| / k_m-lower of eq. (10)."""
+    gain ||WH|| / k_m-lower of eq. (10).
+
+    Args:
+        scenario: The scenario (validated).
+        norm_WH: ||WH|| of Lemma 1, or None where it is undefined.
+        arm_factory: A user's arm factory (as for
+            :func:`drake_el.builder.build_diagram`), or None for the planar arms.
+
+    Returns:
+        A JSON-serialisable dict: per-follower ``followers``, ``k_m_lower``,
+        ``k_m_upper``, ``k_c``, ``k_g``, ``all_agree`` (None without a closed
+        form), ``trigger_gain`` (None without ``norm_WH``) and a ``note``.
+    """
     per_follower = arms.per_distinct_nominal_arm(
         scenario.followers, lambda params, key: property2_follower(params, arm_factory, key)
     )

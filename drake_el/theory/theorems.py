@@ -24,7 +24,15 @@ from drake_el.theory.common import golden_max
 
 def lyapunov_P(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """P solving P A + A^T P = -Q (Theorem 1), via Drake's
-    RealContinuousLyapunovEquation (A^T X + X A + Q = 0)."""
+    RealContinuousLyapunovEquation (A^T X + X A + Q = 0).
+
+    Args:
+        A: A Hurwitz matrix.
+        Q: A symmetric positive definite matrix.
+
+    Returns:
+        P, symmetric.
+    """
     from pydrake.math import RealContinuousLyapunovEquation
 
     P = np.asarray(RealContinuousLyapunovEquation(np.asarray(A, float), np.asarray(Q, float)))
@@ -48,6 +56,15 @@ def theorem1_gain_set(gains: Sequence[np.ndarray]) -> dict:
     Young weight; a free weight removes it.) If A is not Hurwitz no
     P > 0 exists for Q > 0 (Lyapunov), whatever the inequality says about
     the indefinite P the equation may still have.
+
+    Args:
+        gains: K_1..K_m, each n x n.
+
+    Returns:
+        A JSON-serialisable dict: ``order_m``, ``gains``, ``A``,
+        ``eigenvalues``, ``hurwitz``, ``P``, ``lambda_max_P``,
+        ``condition_value_Q_identity``, ``holds_for_Q_identity``,
+        ``alpha_max``, ``alpha_best`` and a ``note``.
     """
     gains = [np.atleast_2d(np.asarray(K, dtype=float)) for K in gains]
     A = laws.observer_error_matrix(gains)
@@ -101,7 +118,16 @@ def theorem1_gain_set(gains: Sequence[np.ndarray]) -> dict:
 
 def theorem1_report(scenario: Scenario) -> dict:
     """Theorem 1 per distinct gain set (all followers share
-    ``scenario.observer``'s gains, so there is one set)."""
+    ``scenario.observer``'s gains, so there is one set).
+
+    Args:
+        scenario: The scenario (validated).
+
+    Returns:
+        ``gain_sets`` (each as :func:`theorem1_gain_set`, with ``followers``
+        and the zero-order hold's spectral radius), ``hurwitz``,
+        ``can_be_met`` and a ``note``.
+    """
     gains, period = observer_gains(scenario), scenario.observer.period
     gain_set = theorem1_gain_set(gains)
     # Ours: the zero-order-hold HODO steps eq. (5) by forward Euler; its
@@ -197,6 +223,15 @@ def leader_bounds(leader: LeaderConfig, max_cycles: int = 4000) -> dict:
     sqrt(sum (A_j w_j)^2) and sqrt(sum (A_j w_j^2)^2) are used (method
     ``upper_bound``). For the letter's leader (sin t, cos t) both are
     exactly 1 (the bounds would give sqrt 2).
+
+    Args:
+        leader: The leader's sinusoids.
+        max_cycles: The longest common period searched, in cycles of the
+            fastest joint.
+
+    Returns:
+        A JSON-serialisable dict: ``phi02``, ``varphi02``, ``method``, the
+        plain upper bounds, ``common_period`` and a ``note``.
     """
     A = np.array(leader.amplitude, dtype=float)
     w = np.array(leader.frequency, dtype=float)
@@ -261,7 +296,22 @@ def theorem2_bounds(
     """Theorem 2's gain conditions: k1 > (2 sigma + ||WH||^2) / lambda_min(R)
     and k2 > varphi02 + kappa phi02 (sigma = max_i sigma_i). When R is not
     positive definite (Lemma 1 failing) no k1 satisfies the first; its
-    bound is then None and ``holds`` False."""
+    bound is then None and ``holds`` False.
+
+    Args:
+        lambda_min_R: lambda_min(R) of Lemma 1, or None.
+        norm_WH: ||WH|| of Lemma 1, or None.
+        sigma: max_i sigma_i of eq. (10).
+        phi02: The leader's velocity bound (Assumption 4).
+        varphi02: The leader's acceleration bound (Assumption 4).
+        kappa: The surface's slope.
+        k1: The controller's k1.
+        k2: The controller's k2.
+
+    Returns:
+        A JSON-serialisable dict: ``k1`` and ``k2`` rows (``bound``,
+        ``value``, ``margin``, ``holds``, ``formula``), ``holds`` and a ``note``.
+    """
     if lambda_min_R is None or norm_WH is None or lambda_min_R <= 0:
         b1 = None
         k1_row = {
@@ -302,7 +352,15 @@ def theorem2_bounds(
 def trigger_parameters_report(scenario: Scenario) -> dict:
     """The ranges of eq. (10) and Theorem 2: 0 < sigma_i < 1, a_i > 0,
     0 < c_i < 1 (and kappa > 0). ``c = 0`` (constant threshold) is allowed
-    by the scenario as a study variant but lies outside the letter."""
+    by the scenario as a study variant but lies outside the letter.
+
+    Args:
+        scenario: The scenario (validated).
+
+    Returns:
+        Rows ``sigma``, ``a``, ``c``, ``kappa`` (``value``, ``range``,
+        ``holds``) and ``holds``.
+    """
     trg, ctl = scenario.trigger, scenario.controller
     rows = {
         "sigma": {"value": trg.sigma, "range": "0 < sigma < 1", "holds": 0 < trg.sigma < 1},
@@ -336,6 +394,14 @@ def theorem3_report(scenario: Scenario) -> dict:
     letter's scenario as written stops by Zeno detection). With
     ``saturation`` the switching term is Lipschitz in s and the argument
     applies (but the control is no longer the letter's eq. (11)).
+
+    Args:
+        scenario: The scenario (validated).
+
+    Returns:
+        ``assumption3``, ``hypothesis_holds``, ``usual_argument_applies``,
+        the switching, trigger mode and min_interval, a ``note`` and
+        ``measured`` (None: see :func:`add_run_measurements`).
     """
     ctl, trg = scenario.controller, scenario.trigger
     sign = ctl.switching == "sign"
