@@ -21,9 +21,11 @@ statement it checks, one module per family:
   applies;
 - :mod:`~drake_el.theory.report`: the whole report, a JSON-serialisable
   dict (:func:`theory_report`), what a run measured
-  (:func:`add_run_measurements`), the sufficient conditions that fail
-  (:func:`failed_conditions`) and the report in words
-  (:func:`format_report`).
+  (:func:`add_run_measurements`) and the report in words
+  (:func:`format_report`);
+- :mod:`~drake_el.theory.verdicts`: the sufficient conditions that fail
+  (:func:`failed_conditions`), from the report's typed entries, failing
+  closed.
 
 Nothing here prints, exits, or has import-time side effects; pydrake is
 imported inside the functions that need it.
@@ -50,7 +52,6 @@ from drake_el.theory.property2 import (
 from drake_el.theory.report import (
     add_run_measurements,
     departures_from_letter,
-    failed_conditions,
     format_report,
     theory_report,
 )
@@ -63,9 +64,12 @@ from drake_el.theory.theorems import (
     theorem3_report,
     trigger_parameters_report,
 )
+from drake_el.theory.verdicts import CONDITION_SECTIONS, NO_REPORT, failed_conditions
 
 __all__ = [
     "AGREEMENT_RTOL",
+    "CONDITION_SECTIONS",
+    "NO_REPORT",
     "add_run_measurements",
     "assumption1",
     "assumption2_report",
