@@ -1,8 +1,8 @@
 """The theory report ("drake-el check"): every section of
 :mod:`drake_el.theory` gathered for a :class:`~drake_el.scenario.Scenario`
-(:func:`theory_report`), what a run measured (:func:`add_run_measurements`),
-the sufficient conditions that fail (:func:`failed_conditions`) and the
-whole report in words (:func:`format_report`)."""
+(:func:`theory_report`), what a run measured (:func:`add_run_measurements`)
+and the whole report in words (:func:`format_report`), which ends with the
+sufficient conditions that fail (:func:`drake_el.theory.verdicts.failed_conditions`)."""
 
 import copy
 from collections.abc import Sequence
