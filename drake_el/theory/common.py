@@ -1,4 +1,4 @@
-"""Small helpers shared by the theory modules: plural words, lists of
+"""Small functions the theory modules have in common: plural words, lists of
 followers, and a golden-section maximizer."""
 
 import math
