@@ -19,12 +19,12 @@ from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 from drake_el import arms, laws
 from drake_el.graph import CommunicationGraph
 from drake_el.scenario import Scenario, ScenarioError, observer_gains, validate
-from drake_el.systems.arguments import shown
 from drake_el.systems.controller import EventTriggeredSlidingModeController
 from drake_el.systems.graph_mux import GraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
 from drake_el.systems.observer import HighOrderDisturbanceObserver
 from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory
+from drake_el.text import shown
 
 
 @dataclass
@@ -164,10 +164,10 @@ def build_diagram(
         controller = builder.AddNamedSystem(
             f"{name}/controller",
             EventTriggeredSlidingModeController(
-                model,
-                scenario.controller,
-                scenario.trigger,
-                trigger_gain,
+                model=model,
+                controller=scenario.controller,
+                trigger=scenario.trigger,
+                trigger_gain=trigger_gain,
                 label=name,
                 trigger_law=trigger_law,
                 unrestricted_update_at_every_check=zoh_at_every_check,

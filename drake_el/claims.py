@@ -5,16 +5,11 @@ Library code: no printing (cli.py does that).
 
 import numpy as np
 
-from drake_el.checks import choices_text
+from drake_el.choices import choices_text
 from drake_el.results import machine_description, metrics
 from drake_el.scenario import Scenario
 from drake_el.simulate import Result
-
-
-def _fmt(x, digits=4) -> str:
-    if x is None or (isinstance(x, float) and not np.isfinite(x)):
-        return "n/a"
-    return f"{x:.{digits}g}"
+from drake_el.text import number
 
 
 def _cell(text: str) -> str:
@@ -33,7 +28,10 @@ def tracking_window(result: Result, fraction: float = 0.1) -> tuple[float, float
 
 
 def observer_error_tau11(result: Result) -> float:
-    """RMS of tau_11 - tau-hat_11 over the second half of the run."""
+    """RMS of tau_11 - tau-hat_11 over the second half of the run (nan for
+    a run that logged nothing)."""
+    if result.t.size == 0:
+        return float("nan")
     half = result.t >= 0.5 * result.t[-1]
     e = result.tau[half, 0, 0] - result.tau_hat[half, 0, 0]
     return float(np.sqrt(np.mean(e**2)))
@@ -51,11 +49,11 @@ def _short_horizon_note(main: Result) -> list[str]:
     elif main.t_reached < main.scenario.t_final:
         why = "`--t-final` asked for it; run `drake-el reproduce` without it for the letter's"
     else:
-        why = f"the scenario's t_final is {_fmt(main.scenario.t_final)} s"
+        why = f"the scenario's t_final is {number(main.scenario.t_final)} s"
     return [
         "",
-        f"**Short horizon:** {_fmt(main.t_reached)} s, where the letter simulates "
-        f"{_fmt(letter)} s: {why}. The verdicts judge this horizon only (Fig. 3: its second "
+        f"**Short horizon:** {number(main.t_reached)} s, where the letter simulates "
+        f"{number(letter)} s: {why}. The verdicts judge this horizon only (Fig. 3: its second "
         "half; Fig. 4: its last 10 %).",
     ]
 
@@ -69,7 +67,27 @@ def _saved_verdict(saved: list, main: Result) -> str:
         return "n/a: no fraction saved to judge (continuous control, or no 1 kHz sample)"
     if min(saved) > 0.5:
         return "holds"
+    if min(saved) <= 0:
+        return (
+            "does not hold: "
+            + ("more updates than" if min(saved) < 0 else "as many updates as")
+            + " 1 kHz sampling for some follower"
+        )
     return "barely: most samples trigger (the threshold shrinks while the held terms drift)"
+
+
+def _tracking_residue(scenario: Scenario) -> str:
+    """Why Claim 2's errors stay small but not zero, for the scenario's
+    switching and trigger mode."""
+    ctl = scenario.controller
+    if ctl.switching == "saturation":
+        return (
+            f"the sat(s / {number(ctl.boundary_layer)}) boundary layer leaves s_i in a layer "
+            "of its width: practical consensus"
+        )
+    if scenario.trigger.mode == "continuous":
+        return "the sign term chatters"
+    return "the held sign term chatters"
 
 
 def claims_report(
@@ -84,8 +102,11 @@ def claims_report(
     errs = {m: observer_error_tau11(by_order[m]) for m in orders}
     errs_all = {m: float(np.mean(metrics(by_order[m])["rms_observer_error"])) for m in orders}
     decreasing = all(errs[a] > errs[b] for a, b in zip(orders, orders[1:]))
-    spread = (max(errs.values()) - min(errs.values())) / max(errs.values())
-    if decreasing:
+    largest = max(errs.values())
+    spread = (largest - min(errs.values())) / largest if largest > 0 else 0.0
+    if not all(np.isfinite(e) for e in errs.values()):
+        verdict1 = "n/a: no observer error measured (a run logged nothing)"
+    elif decreasing:
         verdict1 = "holds"
     elif len(orders) > 1 and min(errs[m] for m in orders[1:]) < errs[orders[0]]:
         verdict1 = (
@@ -102,9 +123,9 @@ def claims_report(
         dict(
             claim="Fig. 3: the higher the HODO order, the smaller the observer error",
             measured="RMS(tau_11 - tau-hat_11), 2nd half: "
-            + ", ".join(f"m={m}: {_fmt(errs[m])}" for m in orders)
+            + ", ".join(f"m={m}: {number(errs[m])}" for m in orders)
             + "; mean over followers and joints: "
-            + ", ".join(f"m={m}: {_fmt(errs_all[m])}" for m in orders),
+            + ", ".join(f"m={m}: {number(errs_all[m])}" for m in orders),
             verdict=verdict1,
         )
     )
@@ -118,16 +139,16 @@ def claims_report(
         verdict = "holds"
     elif ep < 0.05 and ev < 0.05:
         verdict = (
-            f"holds approximately: errors stay within {_fmt(ep, 2)} rad and "
-            f"{_fmt(ev, 2)} rad/s, not zero (the held sign term chatters)"
+            f"holds approximately: errors stay within {number(ep, 2)} rad and "
+            f"{number(ev, 2)} rad/s, not zero ({_tracking_residue(main.scenario)})"
         )
     else:
         verdict = "does not hold"
     rows.append(
         dict(
             claim="Fig. 4: position and velocity tracking errors converge to zero",
-            measured=f"max |q_i - q_0| over the last 10% of the run: {_fmt(ep)} rad; "
-            f"max |v_i - v_0|: {_fmt(ev)} rad/s; at t_final: {_fmt(fp)} rad, {_fmt(fv)} rad/s",
+            measured=f"max |q_i - q_0| over the last 10% of the run: {number(ep)} rad; "
+            f"max |v_i - v_0|: {number(ev)} rad/s; at t_final: {number(fp)} rad, {number(fv)} rad/s",
             verdict=verdict if main.complete else f"run incomplete: {main.reason}",
         )
     )
@@ -139,7 +160,7 @@ def claims_report(
     mi = main.scenario.trigger.min_interval
     zeno = zeno_probe.stop_kind == "zeno"
     if zeno_probe.complete:
-        probe = f"as written (min_interval 0): no pile-up within {_fmt(zeno_probe.t_reached)} s"
+        probe = f"as written (min_interval 0): no pile-up within {number(zeno_probe.t_reached)} s"
     else:
         probe = f"as written (min_interval 0): {zeno_probe.reason}"
     if zeno:
@@ -159,10 +180,10 @@ def claims_report(
         verdict3 = f"run incomplete: {main.reason}"
     rows.append(
         dict(
-            claim=f"Fig. 5 / Theorem 3: finitely many triggers in [0, {_fmt(main.t_reached)} s], "
+            claim=f"Fig. 5 / Theorem 3: finitely many triggers in [0, {number(main.t_reached)} s], "
             "no Zeno behaviour",
             measured=f"with min_interval {mi:g} s: events per follower {events}, min "
-            f"inter-event times {[_fmt(x) for x in mins]} s; {probe}",
+            f"inter-event times {[number(x) for x in mins]} s; {probe}",
             verdict=verdict3,
         )
     )
@@ -170,7 +191,7 @@ def claims_report(
         dict(
             claim="Event triggering reduces the update frequency",
             measured="fraction of 1 kHz samples saved per follower: "
-            + ", ".join(_fmt(x, 3) for x in saved),
+            + ", ".join(number(x, 3) for x in saved),
             verdict=_saved_verdict(saved, main),
         )
     )
@@ -186,7 +207,7 @@ def claims_report(
         "# drake_el reproduction of the letter's simulation",
         "",
         f"Run on {date}, {machine_description()}.",
-        f"Horizon {_fmt(main.t_reached)} s; trigger `{trg.mode}`, "
+        f"Horizon {number(main.t_reached)} s; trigger `{trg.mode}`, "
         f"switching `{main.scenario.controller.switching}`, {regularization}.",
         *_short_horizon_note(main),
         "",
@@ -206,11 +227,11 @@ def claims_report(
     for m in orders:
         r = by_order[m]
         lines.append(
-            f"| {m} | {r.complete} | {_fmt(r.wall_time_s, 3)} | "
+            f"| {m} | {r.complete} | {number(r.wall_time_s, 3)} | "
             f"{metrics(r)['events_per_follower']} |"
         )
     if checks is not None:
-        from drake_el.checks import failed_conditions
+        from drake_el.theory import failed_conditions
 
         failed = failed_conditions(checks)
         lines += ["", "## Sufficient conditions of the letter (drake-el check)", ""]

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_el.checks import choices_text
+from drake_el.choices import choices_text
 from drake_el.files import atomic_write_text, write_json
 from drake_el.results import (
     RUN_FILES,
@@ -21,7 +21,7 @@ from drake_el.results import (
 from drake_el.runner import Case, checked_jobs, checked_scheduler, run_cases
 from drake_el.scenario import Scenario, ScenarioError, replace, validate
 from drake_el.simulate import positive_number
-from drake_el.systems.arguments import shown
+from drake_el.text import number, shown
 
 
 @dataclass(frozen=True)
@@ -115,14 +115,6 @@ def folder_layout(variants=VARIANTS) -> tuple[tuple[str, ...], dict[str, tuple[s
     return ("summary.json", "compare.md", "compare.png"), {
         f"variants/{v.key}": RUN_FILES for v in variants
     }
-
-
-def _fmt(x, d=4):
-    if x is None:
-        return "n/a"
-    if isinstance(x, float) and not np.isfinite(x):
-        return "n/a"
-    return f"{x:.{d}g}"
 
 
 def ended(result, failure: str | None = None) -> str:
@@ -237,7 +229,7 @@ def compare(
     lines = [
         "# Triggering study",
         "",
-        f"Scenario horizon {_fmt(t_final or base.t_final)} s, {base.num_followers} followers; "
+        f"Scenario horizon {number(t_final or base.t_final)} s, {base.num_followers} followers; "
         f"run on {time.strftime('%Y-%m-%d')}, {machine_description()}.",
         "Inter-event times count from t_0 = 0; 'saved' is 1 - events / (t / 1 ms) "
         "(negative: more updates than 1 kHz sampling).",
@@ -254,7 +246,7 @@ def compare(
             lines.append(f"| {r['label']} | {r['ended']} | n/a | n/a | n/a | n/a | n/a | n/a |")
             continue
         mins = "; ".join(
-            f"{_fmt(a, 3)} / {_fmt(b, 3)}"
+            f"{number(a, 3)} / {number(b, 3)}"
             for a, b in zip(r["min_inter_event_time"], r["median_inter_event_time"])
         )
         if all(x is None for x in r["fraction_saved"]) and r["t_reached"] >= 1e-3:
@@ -262,17 +254,17 @@ def compare(
         elif r["t_reached"] < 1e-3:
             saved = "n/a (stopped before 1 ms)"
         else:
-            saved = ", ".join(_fmt(x, 3) for x in r["fraction_saved"])
-        errors = f"{_fmt(r['rms_tracking_error'])} / {_fmt(r['final_position_error'])}"
-        observer = _fmt(r["rms_observer_error"])
+            saved = ", ".join(number(x, 3) for x in r["fraction_saved"])
+        errors = f"{number(r['rms_tracking_error'])} / {number(r['final_position_error'])}"
+        observer = number(r["rms_observer_error"])
         if not r["complete"]:
             t = r["t_reached"]
-            errors += f" (over [0, {_fmt(t, 3)}] s)"
-            observer += f" (over [{_fmt(t / 2, 3)}, {_fmt(t, 3)}] s)"
+            errors += f" (over [0, {number(t, 3)}] s)"
+            observer += f" (over [{number(t / 2, 3)}, {number(t, 3)}] s)"
         note = f" ({r['note']})" if r["note"] else ""
         lines.append(
             f"| {r['label']}{note} | {r['ended']} | {r['events_per_follower']} | {mins} | "
-            f"{saved} | {errors} | {observer} | {_fmt(r['wall_time_s'], 3)} |"
+            f"{saved} | {errors} | {observer} | {number(r['wall_time_s'], 3)} |"
         )
     lines += [
         "",

@@ -10,7 +10,7 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from drake_el.checks import choices_text
+from drake_el.choices import choices_text
 from drake_el.claims import claims_report
 from drake_el.files import atomic_write_text, write_json
 from drake_el.results import (
@@ -106,8 +106,8 @@ def reproduce(
     """
     from drake_el import plots
     from drake_el.builder import build_diagram
-    from drake_el.checks import add_run_measurements, theory_report
     from drake_el.results import check_output_folder, write_diagram
+    from drake_el.theory import add_run_measurements, theory_report
 
     base = load_scenario() if base is None else validate(base)
     if t_final is not None:

@@ -130,7 +130,7 @@ def checked_jobs(jobs) -> int | None:
     ScenarioError naming it."""
     import numpy as np
 
-    from drake_el.systems.arguments import shown
+    from drake_el.text import shown
 
     if jobs is not None and (
         isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1

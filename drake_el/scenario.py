@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_el.systems.arguments import shown
+from drake_el.text import number
 
 HALF_PI = math.pi / 2
 
@@ -228,19 +228,6 @@ class _HugeYamlInt:
         return f"an integer of {self.digits} digits"
 
 
-def _show(value) -> str:
-    """repr(value), but an integer of more than 20 digits as its length (its
-    repr is unreadable, and raises ValueError beyond 4300 digits), and a
-    long value shortened with '...' (a message stays one short line)."""
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
-        try:
-            return f"an integer of {len(str(abs(value)))} digits"
-        except ValueError:
-            return "an integer of more than 4300 digits"
-    text = repr(value)
-    return text if len(text) <= 120 else shown(value)
-
-
 def _refuse_huge(key: str, value) -> None:
     """An int too large for a float (math.isfinite and float() raise
     OverflowError on it) is refused as not finite."""
@@ -251,13 +238,13 @@ def _refuse_huge(key: str, value) -> None:
             float(value)
         except OverflowError:
             raise ScenarioError(
-                f"{key}: must be finite, got {_show(value)} (too large for a float)"
+                f"{key}: must be finite, got {number(value, None)} (too large for a float)"
             ) from None
 
 
 def _finite(key: str, value, *, low=None, high=None, low_open=False, high_open=False):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{key}: expected a number, got {_show(value)}")
+        raise ScenarioError(f"{key}: expected a number, got {number(value, None)}")
     _refuse_huge(key, value)
     if not math.isfinite(value):
         raise ScenarioError(f"{key}: must be finite, got {value!r}")
@@ -272,14 +259,14 @@ def _finite(key: str, value, *, low=None, high=None, low_open=False, high_open=F
         lb = "(" if low_open or low is None else "["
         hb = ")" if high_open or high is None else "]"
         raise ScenarioError(
-            f"{key}: {_show(value)} is outside the allowed range {lb}{lo}, {hi}{hb}"
+            f"{key}: {number(value, None)} is outside the allowed range {lb}{lo}, {hi}{hb}"
         )
     return float(value)
 
 
 def _vector(key: str, values, size: int | None = None, **bounds) -> np.ndarray:
     if not isinstance(values, (list, tuple, np.ndarray)):
-        raise ScenarioError(f"{key}: expected a list of numbers, got {_show(values)}")
+        raise ScenarioError(f"{key}: expected a list of numbers, got {number(values, None)}")
     if size is not None and len(values) != size:
         raise ScenarioError(f"{key}: expected {size} values, got {len(values)}")
     return np.array([_finite(f"{key}[{i}]", v, **bounds) for i, v in enumerate(values)])
@@ -287,7 +274,7 @@ def _vector(key: str, values, size: int | None = None, **bounds) -> np.ndarray:
 
 def _choice(key: str, value, allowed) -> str:
     if value not in allowed:
-        raise ScenarioError(f"{key}: {_show(value)} is not one of {', '.join(allowed)}")
+        raise ScenarioError(f"{key}: {number(value, None)} is not one of {', '.join(allowed)}")
     return value
 
 
@@ -327,14 +314,14 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
         fields = {f.name: f.type for f in dataclasses.fields(tp)}
         if from_yaml:
             if not isinstance(value, dict):
-                raise ScenarioError(f"{name}: expected a mapping, got {_show(value)}")
+                raise ScenarioError(f"{name}: expected a mapping, got {number(value, None)}")
             items = value.items()
         elif isinstance(value, tp):
             items = ((k, getattr(value, k)) for k in fields)
         else:
-            raise ScenarioError(f"{name}: expected a {tp.__name__}, got {_show(value)}")
+            raise ScenarioError(f"{name}: expected a {tp.__name__}, got {number(value, None)}")
         for k, v in items:
-            k_text = str(k) if len(str(k)) <= 80 else _show(str(k))
+            k_text = str(k) if len(str(k)) <= 80 else number(str(k), None)
             sub = f"{key}.{k_text}" if key else k_text
             if k not in fields:
                 raise ScenarioError(f"{sub}: unknown key (allowed: {', '.join(fields)})")
@@ -345,33 +332,33 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
             _check_structure(inner, value, key, from_yaml=from_yaml)
     elif typing.get_origin(tp) is dict:
         if not isinstance(value, dict):
-            raise ScenarioError(f"{name}: expected a mapping, got {_show(value)}")
+            raise ScenarioError(f"{name}: expected a mapping, got {number(value, None)}")
         _, item = typing.get_args(tp)
         for k, v in value.items():
             if not isinstance(k, str):
-                raise ScenarioError(f"{name}: expected names as keys, got {_show(k)}")
+                raise ScenarioError(f"{name}: expected names as keys, got {number(k, None)}")
             _check_structure(item, v, f"{key}.{k}" if key else k, from_yaml=from_yaml)
     elif tp is bool:
         if not isinstance(value, bool):
-            raise ScenarioError(f"{name}: expected true or false, got {_show(value)}")
+            raise ScenarioError(f"{name}: expected true or false, got {number(value, None)}")
     elif typing.get_origin(tp) is list:
         if not isinstance(value, list):
-            raise ScenarioError(f"{name}: expected a list, got {_show(value)}")
+            raise ScenarioError(f"{name}: expected a list, got {number(value, None)}")
         (item,) = typing.get_args(tp)
         for i, v in enumerate(value):
             _check_structure(item, v, f"{key}[{i}]", from_yaml=from_yaml)
     elif tp is float:
         _refuse_huge(name, value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(f"{name}: expected a number, got {_show(value)}")
+            raise ScenarioError(f"{name}: expected a number, got {number(value, None)}")
     elif tp is int:
         if isinstance(value, _HugeYamlInt):
             _refuse_huge(name, value)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(f"{name}: expected an integer, got {_show(value)}")
+            raise ScenarioError(f"{name}: expected an integer, got {number(value, None)}")
     elif tp is str:
         if not isinstance(value, str):
-            raise ScenarioError(f"{name}: expected a string, got {_show(value)}")
+            raise ScenarioError(f"{name}: expected a string, got {number(value, None)}")
 
 
 def _weight(key: str, value) -> float:
@@ -380,7 +367,7 @@ def _weight(key: str, value) -> float:
     lo, hi = WEIGHT_RANGE
     if value != 0.0 and not (lo <= value <= hi):
         what = "negative weight" if value < 0 else "weight"
-        raise ScenarioError(f"{key}: {what} {_show(value)} (allowed: 0 or [{lo:g}, {hi:g}])")
+        raise ScenarioError(f"{key}: {what} {number(value, None)} (allowed: 0 or [{lo:g}, {hi:g}])")
     return value
 
 
@@ -466,13 +453,13 @@ def validate_trigger(trg: TriggerConfig, key: str = "trigger") -> TriggerConfig:
     _finite(f"{key}.sigma", trg.sigma, low=0.0, high=1.0, low_open=True, high_open=True)
     _finite(f"{key}.a", trg.a, low=0.0, low_open=True)
     # c = 0 (a constant threshold) lies outside the letter (0 < c < 1) but is
-    # allowed as a study variant; checks.py reports it.
+    # allowed as a study variant; drake_el.theory reports it.
     _finite(f"{key}.c", trg.c, low=0.0, high=1.0, high_open=True)
     _finite(f"{key}.min_interval", trg.min_interval, low=0.0)
     _finite(f"{key}.period", trg.period, low=MIN_PERIOD)
     if not 2 <= trg.zeno_events <= MAX_ZENO_EVENTS:
         raise ScenarioError(
-            f"{key}.zeno_events: {_show(trg.zeno_events)} is outside the allowed range "
+            f"{key}.zeno_events: {number(trg.zeno_events, None)} is outside the allowed range "
             f"[2, {MAX_ZENO_EVENTS}]"
         )
     _finite(f"{key}.zeno_window", trg.zeno_window, low=0.0, low_open=True)
@@ -544,7 +531,7 @@ def validate(scenario: Scenario) -> Scenario:
     if not 1 <= obs.order <= MAX_OBSERVER_ORDER:
         raise ScenarioError(
             f"observer.order: expected an integer in [1, {MAX_OBSERVER_ORDER}], "
-            f"got {_show(obs.order)}"
+            f"got {number(obs.order, None)}"
         )
     if obs.gain_matrices:
         if len(obs.gain_matrices) != obs.order:

@@ -21,7 +21,7 @@ from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.laws import TriggerLaw
 from drake_el.names import callable_name, check_call_signature
 from drake_el.scenario import Scenario, validate
-from drake_el.systems.arguments import shown
+from drake_el.text import shown
 
 LETTER_TRIGGER_LAW = "eq. (10)"
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_el.files import atomic_write_bytes, atomic_write_text
+from drake_el.text import number
 
 # The measured columns of a row, in order (per-follower event counts,
 # events_follower<i>, follow events_total).
@@ -271,15 +272,15 @@ def write_figures(outdir: Path, study, rows: list[dict]) -> list[str]:
 
 
 def _fmt(x, digits: int = 3) -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "n/a"
+    """A Markdown table cell: text escaped, a bool as yes/no, an integer
+    whole, a number by :func:`drake_el.text.number`."""
+    if isinstance(x, str):
+        return x.replace("|", "\\|")
     if isinstance(x, (bool, np.bool_)):
         return "yes" if x else "no"
     if isinstance(x, (int, np.integer)):
         return str(int(x))
-    if isinstance(x, (float, np.floating)):
-        return f"{x:.{digits}g}"
-    return str(x).replace("|", "\\|")
+    return number(x, digits)
 
 
 def _spread(series) -> str:
