@@ -140,6 +140,26 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument(
         "--jobs", type=job_count, default=None, help="parallel processes (default: up to 2 x cores)"
     )
+
+    sp = sub.add_parser(
+        "replay",
+        help="a Meshcat replay (HTML) of a run folder; --meshcat serves it live",
+        description="Rebuilds the Meshcat replay of a run folder that `drake-el simulate` "
+        "wrote (summary.json, trajectories.npz). --meshcat serves it on 127.0.0.1 until "
+        "Ctrl-C (exit code 130).",
+    )
+    sp.add_argument("run_dir", type=_output_dir, help="the run folder")
+    sp.add_argument(
+        "--output",
+        type=_output_dir,
+        default=None,
+        help="the HTML file to write (default: RUN_DIR/replay.html; with --meshcat: none)",
+    )
+    sp.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="serve the replay on a Meshcat at 127.0.0.1, print its URL, run until Ctrl-C",
+    )
     return p
 
 
@@ -418,12 +438,44 @@ def cmd_compare(args) -> int:
     return EXIT_OK
 
 
+def cmd_replay(args) -> int:
+    from drake_el.replay import publish, write_replay
+    from drake_el.results import read_run
+    from drake_el.scenario import ScenarioError
+    from drake_el.simulate import PLANAR_ARM
+
+    result = read_run(args.run_dir)
+    if result.robot != PLANAR_ARM:
+        raise ScenarioError(
+            f"{args.run_dir}: its robot is {result.robot}, which a run folder cannot rebuild; "
+            "call drake_el.replay.write_replay(result, path, arm_factory=...) from Python"
+        )
+    output = args.output
+    if output is None and not args.meshcat:
+        output = args.run_dir / "replay.html"
+    if output is not None:
+        if output.is_dir():
+            raise ScenarioError(f"--output: {output} is a folder; expected an HTML file's name")
+        write_replay(result, output)
+        print(f"wrote {output}")
+    if not args.meshcat:
+        return EXIT_OK
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    meshcat = Meshcat(MeshcatParams(host="127.0.0.1"))
+    publish(result, meshcat)
+    print(f"replay at {meshcat.web_url()} (Ctrl-C to stop)", flush=True)
+    while True:  # until Ctrl-C: main() answers it with exit code 130
+        time.sleep(1.0)
+
+
 COMMANDS = {
     "simulate": cmd_simulate,
     "reproduce": cmd_reproduce,
     "diagram": cmd_diagram,
     "check": cmd_check,
     "compare": cmd_compare,
+    "replay": cmd_replay,
 }
 
 

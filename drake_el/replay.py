@@ -26,6 +26,7 @@ frame, so that a revolute or prismatic joint's motion between two keys is
 what the player's interpolation draws.
 """
 
+import logging
 import math
 import re
 from collections.abc import Sequence
@@ -662,7 +663,15 @@ def write_replay(
 
     if not isinstance(path, (str, Path)) or str(path) == "":
         raise ValueError(f"path: expected a file name, got {path!r}")
-    meshcat = Meshcat(MeshcatParams(host="127.0.0.1"))
+    # The Meshcat is a means to the file: its "listening at" notice would
+    # name a server that is gone when this returns.
+    drake_logger = logging.getLogger("drake")
+    level = drake_logger.level
+    drake_logger.setLevel(max(level, logging.WARNING))
+    try:
+        meshcat = Meshcat(MeshcatParams(host="127.0.0.1"))
+    finally:
+        drake_logger.setLevel(level)
     try:
         publish(result, meshcat, arm_factory=arm_factory, fps=fps, tolerance=tolerance)
         html = meshcat.StaticHtml()

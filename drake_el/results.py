@@ -30,9 +30,10 @@ from drake_el.simulate import LETTER_TRIGGER_LAW, PLANAR_ARM, Result
 # every command writes nothing else.
 RUN_FILES = ("summary.json", "trajectories.npz", "events.csv")
 FIGURE_FILES = ("observer.png", "tracking.png", "triggers.png")
+REPLAY_FILES = ("replay.html",)
 DIAGRAM_FILES = ("diagram.dot", "diagram.svg")
 REPORT_FILES = ("report.md", "compare.md", "compare.png")
-PROGRAM_FILES = RUN_FILES + FIGURE_FILES + DIAGRAM_FILES + REPORT_FILES
+PROGRAM_FILES = RUN_FILES + FIGURE_FILES + REPLAY_FILES + DIAGRAM_FILES + REPORT_FILES
 RUN_SUBFOLDER = re.compile(r"order\d+|variants/[^/]+")  # relative to a results folder
 
 
@@ -82,7 +83,7 @@ def remove_stale_files(outdir: Path) -> None:
 def command_outputs(command: str) -> tuple[tuple[str, ...], dict[str, tuple[str, ...]]]:
     """What ``command`` writes: (files at the top of its folder, {run
     subfolder: files in it})."""
-    one_run = RUN_FILES + FIGURE_FILES + DIAGRAM_FILES
+    one_run = RUN_FILES + FIGURE_FILES + REPLAY_FILES + DIAGRAM_FILES
     if command == "diagram":
         return DIAGRAM_FILES, {}
     if command == "reproduce":
@@ -305,10 +306,29 @@ def write_run(
     checks: dict | None = None,
     *,
     figures: bool = True,
+    replay: bool | None = None,
+    arm_factory=None,
     diagram=None,
     extra: dict | None = None,
 ) -> dict:
-    """Writes every file of a single run; summary.json last. Returns the summary."""
+    """Writes every file of a single run; summary.json last. Returns the summary.
+
+    Args:
+        outdir: the results folder (created if missing).
+        result: the run.
+        checks: the theory report for summary.json (None: none).
+        figures: whether to write the PNG figures.
+        replay: whether to write replay.html (drake_el.replay.write_replay);
+            None: when ``figures`` is true and the run's robot can be drawn
+            (the planar arm of rods, or ``arm_factory`` given).
+        arm_factory: the factory that built the run's robot (None for the
+            planar arm of rods); only the replay needs it.
+        diagram: a Diagram to export as diagram.dot (and .svg), or None.
+        extra: more keys for summary.json.
+
+    Returns:
+        The summary written.
+    """
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     write_trajectories(outdir / "trajectories.npz", result)
@@ -324,6 +344,13 @@ def write_run(
         ):
             plots.save_figure(fig, outdir / name)
             files.append(name)
+    if replay is None:
+        replay = figures and (result.robot == PLANAR_ARM or arm_factory is not None)
+    if replay:
+        from drake_el.replay import write_replay
+
+        write_replay(result, outdir / "replay.html", arm_factory=arm_factory)
+        files.append("replay.html")
     if diagram is not None:
         files += write_diagram(outdir, diagram)
     data = summary(result, checks)
@@ -332,3 +359,83 @@ def write_run(
         data.update(extra)
     write_json(outdir / "summary.json", data)
     return data
+
+
+# ----------------------------------------------------------------- reading
+
+TRAJECTORY_ARRAYS = ("t", "q", "v", "u", "tau", "tau_hat", "q_leader", "v_leader")
+
+
+def read_run(folder: Path) -> Result:
+    """The Result of a run folder that :func:`write_run` wrote, rebuilt from
+    its summary.json (the scenario, how the run ended, its robot) and
+    trajectories.npz (the logged arrays); events are left empty (events.csv
+    is not read). Raises ScenarioError, in one line naming the file, for a
+    folder that is missing, incomplete or corrupt.
+
+    Args:
+        folder: the run folder.
+
+    Returns:
+        The run's Result.
+    """
+    import json
+    import zipfile
+
+    from drake_el.scenario import ScenarioError, load_scenario
+
+    if not isinstance(folder, (str, os.PathLike)) or str(folder) == "":
+        raise ScenarioError(f"folder: expected a run folder's path, got {folder!r}")
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ScenarioError(f"{folder}: no such run folder")
+    summary_path = folder / "summary.json"
+    if not summary_path.is_file():
+        raise ScenarioError(f"{summary_path}: missing (not a run folder of drake-el)")
+    try:
+        data = json.loads(summary_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise ScenarioError(
+            f"{summary_path}: not readable JSON ({' '.join(str(e).split())})"
+        ) from None
+    if not isinstance(data, dict) or not isinstance(data.get("scenario"), dict):
+        reason = data.get("reason") if isinstance(data, dict) else None
+        why = f" ({reason})" if isinstance(reason, str) else ""
+        raise ScenarioError(f"{summary_path}: holds no scenario: not a finished run{why}")
+    try:
+        scenario = load_scenario(data=json.dumps(data["scenario"]))
+    except ScenarioError as e:
+        raise ScenarioError(f"{summary_path}: its scenario: {e}") from None
+    npz_path = folder / "trajectories.npz"
+    if not npz_path.is_file():
+        raise ScenarioError(f"{npz_path}: missing")
+    try:
+        with np.load(npz_path, allow_pickle=False) as npz:
+            arrays = {k: np.asarray(npz[k], dtype=float) for k in TRAJECTORY_ARRAYS}
+    except KeyError as e:
+        raise ScenarioError(f"{npz_path}: has no array {e}") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        raise ScenarioError(f"{npz_path}: not readable ({' '.join(str(e).split())})") from None
+    K, N, n = arrays["t"].size, scenario.num_followers, scenario.num_joints
+    expected = {"t": (K,), "q_leader": (K, n), "v_leader": (K, n)}
+    for key in TRAJECTORY_ARRAYS:
+        shape = expected.get(key, (K, N, n))
+        if arrays[key].shape != shape:
+            raise ScenarioError(
+                f"{npz_path}: {key} has shape {arrays[key].shape}, expected {shape} "
+                f"({K} samples, {N} followers, {n} joints)"
+            )
+    robot = data.get("robot", PLANAR_ARM)
+    law = data.get("trigger", {}).get("law") if isinstance(data.get("trigger"), dict) else None
+    return Result(
+        scenario=scenario,
+        events=[np.zeros(0) for _ in range(N)],
+        complete=bool(data.get("complete", False)),
+        reason=str(data.get("reason", "")),
+        stop_kind=str(data.get("stop_kind", "finished")),
+        t_reached=float(data.get("t_reached") or (arrays["t"][-1] if K else 0.0)),
+        wall_time_s=float(data.get("wall_time_s") or 0.0),
+        robot=robot if isinstance(robot, str) else str(robot),
+        trigger_law=law if isinstance(law, str) else LETTER_TRIGGER_LAW,
+        **arrays,
+    )
