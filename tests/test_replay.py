@@ -473,6 +473,7 @@ def test_replay_refuses_in_one_line(run_folder, tmp_path, capsys, what, fragment
 
 def test_replay_meshcat_serves_on_loopback_until_ctrl_c(run_folder):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    written = (run_folder / "replay.html").stat().st_mtime_ns
     proc = subprocess.Popen(
         [sys.executable, "-m", "drake_el.cli", "replay", str(run_folder), "--meshcat"],
         stdout=subprocess.PIPE,
@@ -492,4 +493,4 @@ def test_replay_meshcat_serves_on_loopback_until_ctrl_c(run_folder):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert not (run_folder / "replay.html").stat().st_size == 0
+    assert (run_folder / "replay.html").stat().st_mtime_ns == written  # no file without --output
