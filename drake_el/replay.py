@@ -28,6 +28,7 @@ what the player's interpolation draws.
 
 import logging
 import math
+import os
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -498,7 +499,7 @@ def _arms(result, arm_factory, fps: float, tolerance: float):
         arm_list.append(
             _Arm(f"{root}/leader", kin.drawing, leader_keys, leader_poses[id(plant)], GHOST_RGBA)
         )
-    return arm_list, qf.shape[0]
+    return arm_list
 
 
 def _paths(arm: _Arm) -> list[str]:
@@ -527,7 +528,10 @@ def publish(
 ) -> None:
     """Publishes the replay of ``result`` to ``meshcat``: the scene (under
     /drake_el, replaced if there) and its animation, which Meshcat's
-    "Animations" panel plays, pauses and scrubs.
+    "Animations" panel plays, pauses and scrubs. Sets the camera too: an
+    orthographic view from +z (Set2dRenderMode, which also hides the grid
+    and background) when every drawn point stays in the x-y plane, as the
+    planar arms' do; else a perspective view from above one corner.
 
     Args:
         result: the drake_el.simulate.Result of a run (a run that diverged
@@ -554,7 +558,7 @@ def publish(
     tolerance = float(_finite_array("tolerance", tolerance, ndim=0))
     if tolerance < 0:
         raise ValueError(f"tolerance: must be >= 0, got {tolerance!r}")
-    arm_list, frame_count = _arms(result, arm_factory, fps, tolerance)
+    arm_list = _arms(result, arm_factory, fps, tolerance)
 
     # Sizes from what is drawn: every segment end over every kept frame.
     reach_of = []
@@ -610,9 +614,8 @@ def publish(
     if planar:
         _set_2d_view(meshcat, half)
     else:
-        d = 1.6 * float(max(half))
+        d = 1.1 * float(max(half))
         meshcat.SetCameraPose(np.array([d, -d, 0.8 * d]), np.zeros(3))
-    del frame_count
 
 
 def _set_2d_view(meshcat, half: np.ndarray) -> None:
@@ -661,7 +664,7 @@ def write_replay(
     """
     from pydrake.geometry import Meshcat, MeshcatParams
 
-    if not isinstance(path, (str, Path)) or str(path) == "":
+    if not isinstance(path, (str, os.PathLike)) or str(path) == "":
         raise ValueError(f"path: expected a file name, got {path!r}")
     # The Meshcat is a means to the file: its "listening at" notice would
     # name a server that is gone when this returns.
