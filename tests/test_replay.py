@@ -494,3 +494,8 @@ def test_replay_meshcat_serves_on_loopback_until_ctrl_c(run_folder):
             proc.kill()
             proc.wait()
     assert (run_folder / "replay.html").stat().st_mtime_ns == written  # no file without --output
+
+
+def test_publish_refuses_what_is_not_a_meshcat(short_run):
+    with pytest.raises(ValueError, match="meshcat: expected a pydrake.geometry.Meshcat"):
+        replay.publish(short_run, "http://127.0.0.1:7000")
