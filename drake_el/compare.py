@@ -11,6 +11,7 @@ import numpy as np
 from drake_el.choices import choices_text
 from drake_el.files import atomic_write_text, write_json
 from drake_el.results import (
+    REPLAY_FILES,
     RUN_FILES,
     RUN_QUEUED,
     check_output_folder,
@@ -113,7 +114,7 @@ def checked_variants(variants) -> tuple[Variant, ...]:
 def folder_layout(variants=VARIANTS) -> tuple[tuple[str, ...], dict[str, tuple[str, ...]]]:
     """What compare writes: (files at the top, {variants/<key>: its run's files})."""
     return ("summary.json", "compare.md", "compare.png"), {
-        f"variants/{v.key}": RUN_FILES for v in variants
+        f"variants/{v.key}": RUN_FILES + REPLAY_FILES for v in variants
     }
 
 

@@ -16,6 +16,7 @@ from drake_el.files import atomic_write_text, write_json
 from drake_el.results import (
     DIAGRAM_FILES,
     FIGURE_FILES,
+    REPLAY_FILES,
     RUN_FILES,
     RUN_QUEUED,
     RUN_STARTED,
@@ -64,7 +65,7 @@ def order_scenario(base: Scenario, order: int) -> Scenario:
 def folder_layout(orders) -> tuple[tuple[str, ...], dict[str, tuple[str, ...]]]:
     """What reproduce writes: (files at the top, {order<m>: its run's files})."""
     top = ("summary.json", "report.md", *FIGURE_FILES, *DIAGRAM_FILES)
-    return top, {f"order{m}": RUN_FILES for m in orders}
+    return top, {f"order{m}": RUN_FILES + REPLAY_FILES for m in orders}
 
 
 ZENO_PROBE = "zeno_probe"
@@ -211,7 +212,8 @@ def reproduce(
 
 def write_outcome(folder: Path, outcome, t_final: float | None) -> None:
     """A run's folder from its outcome: its files (no figures), or, when
-    its worker died, a summary saying so (stop_kind "failed")."""
+    its worker died, a summary saying so (stop_kind "failed"). A run's
+    folder holds its trajectories, so it gets its replay.html too."""
     if outcome.result is None:
         write_json(
             folder / "summary.json",
@@ -222,5 +224,6 @@ def write_outcome(folder: Path, outcome, t_final: float | None) -> None:
         folder,
         outcome.result,
         figures=False,
+        replay=True,
         extra={"t_requested": t_final, "worker": outcome.worker},
     )

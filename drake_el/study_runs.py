@@ -250,6 +250,7 @@ def _write_case(outdir: Path, case: StudyCase, outcome: Outcome, study: Study) -
         outcome.result,
         None,
         figures=keep.figures,
+        replay=keep.trajectories,
         trajectories=keep.trajectories,
         events=keep.events,
         extra={**meta, "t_requested": case.scenario.t_final, "metrics": metrics},
