@@ -22,3 +22,26 @@ def test_python_example_runs(capsys):
 
 def test_ci_commands_are_marked():
     assert "<!-- ci:install -->" in README and "<!-- ci:test -->" in README
+
+
+def test_ci_commands_are_the_install_and_test_lines():
+    assert '<!-- ci:install -->\n```bash\npip install -e ".[test]"\n```' in README
+    assert "<!-- ci:test -->\n```bash\npython -m pytest -q\n```" in README
+
+
+def test_readme_is_short_and_for_users():
+    assert len(README.splitlines()) <= 200
+    lower = README.lower()
+    for word in ("session", "notes.md", "../shared", "the team", "helper", "issue #"):
+        assert word not in lower, word
+
+
+def test_readme_links_to_docs_exist():
+    root = Path(__file__).resolve().parent.parent
+    links = re.findall(r"\((docs/[^)#\s]+\.md)", README)
+    assert links, "README links to no docs/ page"
+    for link in links:
+        assert (root / link).exists(), link
+    for page in (root / "docs").glob("*.md"):
+        for link in re.findall(r"\]\(([^)#\s:]+\.(?:md|png|py))", page.read_text()):
+            assert (page.parent / link).exists() or link.endswith("replay.png"), (page.name, link)
