@@ -4,12 +4,16 @@
     python docs/make_results.py                    # 20 s horizon, docs/results.md
     python docs/make_results.py --t-final 100      # the letter's horizon
     python docs/make_results.py --t-final 0.2 --output /tmp/results.md --workdir /tmp/runs
+    python docs/make_results.py --from-workdir /tmp/runs   # rewrite from those runs
 
 The runs go into ``--workdir`` (default: a temporary folder, removed
 afterwards); the tables are taken from their report.md and compare.md.
+``--from-workdir`` writes the page again from a ``--workdir`` of an earlier
+run (its horizon and wall time are in its make_results.json).
 """
 
 import argparse
+import json
 import os
 import platform
 import sys
@@ -21,6 +25,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUTPUT = ROOT / "docs" / "results.md"
 DEFAULT_T_FINAL = 20.0
+LETTER_T_FINAL = 100.0
+RUN_FILE = "make_results.json"
 
 
 def _version(name: str) -> str:
@@ -81,6 +87,16 @@ def results_markdown(
         f"- machine: {platform.platform()}, {platform.machine()}, {os.cpu_count()} cores",
         f"- wall time of both commands: {wall_s:.0f} s",
         "",
+    ]
+    if t_final < LETTER_T_FINAL:
+        lines += [
+            f"At {t_final:g} s the verdicts judge this horizon only (Fig. 3: its second half; "
+            "Fig. 4: its last 10 %): the arms are still converging, so the tracking errors "
+            "are those of the transient. The letter's 100 s give the verdicts summarized in "
+            "the README.",
+            "",
+        ]
+    lines += [
         "## The letter's claims",
         "",
         f"`drake-el reproduce --output DIR{flag}`: the letter's scenario with HODO orders "
@@ -130,13 +146,24 @@ def run_and_write(t_final: float, workdir: Path, output: Path, jobs: int | None)
         jobs=jobs or len(VARIANTS),
         figure=False,
     )
-    wall = time.perf_counter() - t0
+    run = {
+        "t_final": t_final,
+        "wall_s": time.perf_counter() - t0,
+        "date": time.strftime("%Y-%m-%d"),
+    }
+    (workdir / RUN_FILE).write_text(json.dumps(run))
+    return write_from(workdir, output)
+
+
+def write_from(workdir: Path, output: Path) -> str:
+    """docs/results.md from the runs in ``workdir`` (see run_and_write)."""
+    run = json.loads((workdir / RUN_FILE).read_text())
     text = results_markdown(
         (workdir / "reproduce" / "report.md").read_text(),
         (workdir / "compare" / "compare.md").read_text(),
-        t_final=t_final,
-        wall_s=wall,
-        date=time.strftime("%Y-%m-%d"),
+        t_final=run["t_final"],
+        wall_s=run["wall_s"],
+        date=run["date"],
     )
     output.parent.mkdir(parents=True, exist_ok=True)
     output.write_text(text)
@@ -158,10 +185,18 @@ def main(argv=None) -> int:
         "--workdir", type=Path, default=None, help="where the runs go (default: a temporary folder)"
     )
     parser.add_argument("--jobs", type=int, default=None, help="worker processes")
+    parser.add_argument(
+        "--from-workdir",
+        type=Path,
+        default=None,
+        help="write the page from the runs of an earlier --workdir (no new run)",
+    )
     args = parser.parse_args(argv)
     if not args.t_final > 0:
         parser.error("--t-final must be > 0")
-    if args.workdir is not None:
+    if args.from_workdir is not None:
+        write_from(args.from_workdir, args.output)
+    elif args.workdir is not None:
         run_and_write(args.t_final, args.workdir, args.output, args.jobs)
     else:
         with tempfile.TemporaryDirectory(prefix="drake_el_results_") as tmp:
