@@ -1,16 +1,13 @@
 """The benchmark script runs (no timing asserts: speed is measured by
 benchmarks/run.py, never by tests)."""
 
-import importlib.util
-from pathlib import Path
+from support import BENCHMARKS, load_module
 
-BENCH = Path(__file__).resolve().parent.parent / "benchmarks" / "run.py"
+BENCH = BENCHMARKS / "run.py"
 
 
 def test_benchmark_case_runs_and_reports_its_columns():
-    spec = importlib.util.spec_from_file_location("bench", BENCH)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = load_module(BENCH, "bench")
     row = bench.run_case("ring_periodic_N4", quick=True)
     for key in ("wall_s", "t_sim", "steps", "events", "python_calls_per_sim_s", "peak_rss_mib"):
         assert key in row
@@ -18,11 +15,7 @@ def test_benchmark_case_runs_and_reports_its_columns():
 
 
 def _load(name):
-    path = BENCH.parent / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module(BENCHMARKS / f"{name}.py")
 
 
 def test_drake_floor_runs_the_diagram_without_python_systems_but_the_monitors():

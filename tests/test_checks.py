@@ -18,11 +18,6 @@ from drake_el.scenario import (
 
 
 @pytest.fixture(scope="module")
-def letter():
-    return load_scenario()
-
-
-@pytest.fixture(scope="module")
 def letter_report(letter):
     return theory.theory_report(letter)
 
@@ -568,8 +563,6 @@ def test_property2_of_a_three_link_arm_is_the_plant_search():
     search alone, the report says so, and nothing claims an agreement."""
     from pathlib import Path
 
-    from drake_el.scenario import load_scenario
-
     path = Path(__file__).resolve().parent.parent / "examples" / "three_link.yaml"
     rep = theory.theory_report(load_scenario(path))
     p2 = rep["property2"]
@@ -588,8 +581,6 @@ def test_property2_of_a_three_link_arm_is_the_plant_search():
 
 def test_choices_text_says_what_this_scenario_takes_of_ours(letter):
     from pathlib import Path
-
-    from drake_el.scenario import load_scenario
 
     text = choices.choices_text(letter)
     assert "ours is a ring 1->2->3->4->1" in text and "(1.3, 1.25)" in text

@@ -192,6 +192,7 @@ def runs_started(folders) -> bool:
     ],
     ids=["SIGINT-group", "SIGINT-main", "SIGTERM-main", "SIGTERM-group"],
 )
+@pytest.mark.slow
 def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target, signum):
     """SIGINT or SIGTERM, to the process group (Ctrl-C in a terminal;
     timeout and batch schedulers) or to drake-el only (kill): every run
@@ -223,6 +224,7 @@ def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target, 
     assert not list(out.rglob(".*.tmp"))
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not HAS_CHILDREN_FILE, reason="needs Linux /proc/PID/task/PID/children")
 def test_a_worker_that_dies_fails_its_own_run_only(tmp_path):
     """A worker killed mid-run (or aborted by a C++ assertion, which Python
@@ -255,6 +257,7 @@ def pid_alive(pid: int) -> bool:
     return True
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not HAS_CHILDREN_FILE, reason="needs Linux /proc/PID/task/PID/children")
 def test_a_study_whose_client_is_killed_leaves_no_worker_and_loses_nothing(tmp_path):
     """SIGKILL to drake-el study: its local workers end by themselves, the

@@ -1,23 +1,18 @@
 """benchmarks/numpy_bar.py: an independent NumPy model of drake_el's periodic loop."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
+from support import BENCHMARKS, load_module
 
 from drake_el import simulate
 from drake_el.scenario import load_scenario, replace
 
-BAR = Path(__file__).resolve().parent.parent / "benchmarks" / "numpy_bar.py"
+BAR = BENCHMARKS / "numpy_bar.py"
 
 
 @pytest.fixture(scope="module")
 def bar():
-    spec = importlib.util.spec_from_file_location("numpy_bar", BAR)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module(BAR)
 
 
 @pytest.mark.parametrize(

@@ -1,13 +1,12 @@
 """A user's robot (``arm_factory``): the plant checks, k_m by search, and a
 closed loop held against an independent closed-form model of that robot."""
 
-import importlib.util
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
+from support import EXAMPLES, load_module
 
 from drake_el import arms, theory
 from drake_el.builder import build_diagram
@@ -17,18 +16,10 @@ from drake_el.scenario import ArmParameters, load_scenario, replace
 from drake_el.simulate import run
 from drake_el.systems.sources import disturbance_value
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 LETTER = load_scenario()
 
 
-def _example():
-    spec = importlib.util.spec_from_file_location("custom_robot", EXAMPLES / "custom_robot.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-ROBOT = _example()
+ROBOT = load_module(EXAMPLES / "custom_robot.py")
 
 
 def point_mass_model(params: ArmParameters, q, v):

@@ -4,7 +4,6 @@ on Dask, resumption, a worker killed mid-run, a real scheduler through
 
 import json
 import os
-import shutil
 import signal
 import socket
 import subprocess
@@ -205,6 +204,7 @@ def test_an_interrupted_study_resumes_without_recomputing(tmp_path, dask_client)
     assert len(df) == 4 and set(df["ended"]) == {"finished"}
 
 
+@pytest.mark.slow
 def test_a_killed_worker_fails_only_its_case(tmp_path, dask_client):
     out = tmp_path / "kill"
     study = load_study(data=PERIODIC + "t_final: 20\ngrid: {trigger.sigma: [0.2, 0.4]}\n")
@@ -261,10 +261,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.mark.skipif(
-    shutil.which("dask") is None and not Path(sys.executable).with_name("dask").exists(),
-    reason="the dask command is not installed",
-)
+@pytest.mark.slow
 def test_a_real_scheduler_and_worker_through_the_command_line(tmp_path):
     """`dask scheduler` and `dask worker` started as processes on
     127.0.0.1, used through --scheduler, then stopped."""
@@ -338,6 +335,7 @@ def test_a_real_scheduler_and_worker_through_the_command_line(tmp_path):
                 p.wait()
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_a_study_from_the_command_line(tmp_path):
     """SIGINT to the whole process group (Ctrl-C in a terminal): exit 130
     within seconds, one line, each run in progress kept incomplete."""

@@ -7,12 +7,7 @@ import copy
 import pytest
 
 from drake_el import theory
-from drake_el.scenario import load_scenario, replace
-
-
-@pytest.fixture(scope="module")
-def letter():
-    return load_scenario()
+from drake_el.scenario import replace
 
 
 @pytest.fixture(scope="module")
