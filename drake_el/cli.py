@@ -329,6 +329,23 @@ def _guarded(fn):
     return wrapper
 
 
+def _note_long_run(scenario, t_final: float, runs: int = 1, workers: int = 1) -> None:
+    """One line on stderr before runs expected to take more than
+    resources.LONG_RUN_S of wall time (the benchmark's measured cost per
+    follower and simulated second)."""
+    from drake_el.resources import LONG_RUN_S, wall_time_estimate
+
+    seconds = wall_time_estimate(scenario, t_final) * runs / max(1, workers)
+    if seconds > LONG_RUN_S:
+        print(
+            f"drake-el: this may take about {seconds / 60:.0f} min or more "
+            f"({scenario.num_followers} followers, {t_final:g} s simulated"
+            + (f", {runs} runs" if runs > 1 else "")
+            + ", by the benchmark's cost per follower and simulated second)",
+            file=sys.stderr,
+        )
+
+
 def _note_slow_checks(scenario) -> None:
     """One line on stderr before a theory report that searches Property 2's
     constants (arms of four links or more: seconds to tens of seconds per
@@ -355,7 +372,11 @@ def cmd_simulate(args) -> int:
 
     scenario = load_scenario(args.scenario)
     t_final = args.t_final or scenario.t_final
+    from drake_el.resources import check_memory
+
+    check_memory(scenario, t_final)  # before the theory report and any file
     _note_slow_checks(scenario)
+    _note_long_run(scenario, t_final)
     checks = theory_report(scenario)
     _warn_checks(checks)
     mark_started(args.output, "simulate")

@@ -10,6 +10,7 @@ import numpy as np
 
 from drake_el.choices import choices_text
 from drake_el.files import atomic_write_text, write_json
+from drake_el.resources import check_memory
 from drake_el.results import (
     REPLAY_FILES,
     RUN_FILES,
@@ -180,6 +181,8 @@ def compare(
     outdir = Path(outdir)
     check_output_folder(outdir, *folder_layout(variants), "outdir")
     scenarios = {v.key: variant_scenario(base, v) for v in variants}
+    for s in scenarios.values():
+        check_memory(s, t_final or s.t_final)
     mark_started(outdir, "compare")
     folders = {v.key: outdir / "variants" / v.key for v in variants}
     for folder in folders.values():

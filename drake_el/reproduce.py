@@ -13,6 +13,7 @@ from pathlib import Path
 from drake_el.choices import choices_text
 from drake_el.claims import claims_report
 from drake_el.files import atomic_write_text, write_json
+from drake_el.resources import check_memory
 from drake_el.results import (
     DIAGRAM_FILES,
     FIGURE_FILES,
@@ -121,6 +122,7 @@ def reproduce(
         raise ScenarioError("orders: expected at least one HODO order")
     order_scenario(base, max(orders))  # names the gains it needs: all of the highest order
     scenarios = {m: order_scenario(base, m) for m in orders}  # bad input before any file
+    check_memory(scenarios[max(orders)], t_final or base.t_final)
     check_output_folder(outdir, *folder_layout(orders), "outdir")
     mark_started(outdir, "reproduce")
     main_order = max(orders)

@@ -287,7 +287,10 @@ WEIGHT_RANGE = (1.0e-6, 1.0e6)  # a non-zero a_ij or b_i
 MIN_PERIOD = 1.0e-5  # s: trigger.period, observer.period (if > 0)
 MIN_LOG_PERIOD = 1.0e-4  # s
 MAX_ZENO_EVENTS = 10_000
-MAX_OBSERVER_ORDER = 10  # the letter's HODO has m = 1..3
+MAX_OBSERVER_ORDER = 10
+# Followers of a scenario: Lemma 1's algebra is dense (eigen-decompositions
+# of N x N matrices), and each follower is a MultibodyPlant of its own.
+MAX_FOLLOWERS = 1024  # the letter's HODO has m = 1..3
 # Joints per arm (the letter's arms have 2; 7 admits a 7-joint robot arm
 # through arm_factory). Property 2's search grows about 1.6-2x per joint:
 # 15 s per distinct nominal arm of 6 joints, 18-25 s of 7, 40 s of 8.
@@ -502,8 +505,11 @@ def validate(scenario: Scenario) -> Scenario:
     n = scenario.num_joints  # the leader's joints: every arm must have as many
 
     N = len(scenario.followers)
-    if N < 1:
-        raise ScenarioError("followers: expected at least one follower")
+    if not 1 <= N <= MAX_FOLLOWERS:
+        raise ScenarioError(
+            f"followers: expected 1 to {MAX_FOLLOWERS} followers, got {N} (the graph algebra "
+            "is dense: N x N matrices)"
+        )
     adjacency = scenario.graph.adjacency
     if len(adjacency) != N:
         raise ScenarioError(

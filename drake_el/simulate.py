@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
-from drake_el import laws
+from drake_el import laws, resources
 from drake_el.arms import ArmFactory
 from drake_el.builder import BuiltDiagram, build_diagram, log_rows, set_initial_conditions
 from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
@@ -310,16 +310,21 @@ def run(
     chunk: float = 0.1,
     trigger_law: TriggerLaw | None = None,
     arm_factory: ArmFactory | None = None,
+    memory_limit: int | None = None,
 ) -> Result:
     """Builds and simulates ``scenario`` to ``t_final`` (default: the
     scenario's). Never raises on Zeno, divergence or Ctrl-C: the Result says
     how the run ended. ``progress(t)``, if given, receives the simulated
     time after each chunk. ``trigger_law`` replaces eq. (10), ``arm_factory``
-    the planar arm of rods (see :func:`drake_el.builder.build_diagram`)."""
+    the planar arm of rods (see :func:`drake_el.builder.build_diagram`).
+    A run whose logs would need more than ``memory_limit`` bytes (default:
+    half this machine's memory; :func:`drake_el.resources.check_memory`) is
+    refused with ScenarioError before anything is built."""
     from drake_el.errors import ScenarioError
 
     validate(scenario)
     t_end = scenario.t_final if t_final is None else positive_number("t_final", t_final)
+    resources.check_memory(scenario, t_end, memory_limit)  # before anything is built
     chunk = positive_number("chunk", chunk)
     if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")

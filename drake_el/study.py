@@ -351,10 +351,23 @@ def _normal_mass(mean: float, std: float, lo: float, hi: float) -> float:
 
 def case_id(scenario: Scenario) -> str:
     """A stable id of a case: 12 hex digits of the SHA-256 of its scenario
-    (every key, t_final included) as canonical JSON. The same scenario
-    gives the same id on every machine and run."""
-    text = json.dumps(plain(to_dict(scenario)), sort_keys=True, separators=(",", ":"))
+    (every key, t_final included; optional keys left out when unset) as
+    canonical JSON. The same scenario gives the same id on every machine
+    and run."""
+    text = json.dumps(
+        _without_none(plain(to_dict(scenario))), sort_keys=True, separators=(",", ":")
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _without_none(data):
+    """``data`` without the mapping entries that are None (optional keys
+    left out), so that a new optional scenario key keeps every id."""
+    if isinstance(data, dict):
+        return {k: _without_none(v) for k, v in data.items() if v is not None}
+    if isinstance(data, list):
+        return [_without_none(v) for v in data]
+    return data
 
 
 def _draw(d: Distribution, rng: np.random.Generator, count: int) -> np.ndarray:

@@ -23,6 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from drake_el.files import write_json
+from drake_el.resources import check_memory
 from drake_el.results import RUN_STARTED, machine_description, mark_started, write_run
 from drake_el.runner import Case, Outcome, checked_jobs, checked_scheduler, run_cases
 from drake_el.scenario import ScenarioError
@@ -130,6 +131,11 @@ def run_study(
         t_final = positive_number("t_final", t_final)
     jobs, scheduler = checked_jobs(jobs), checked_scheduler(scheduler)
     cases = study_cases(study, t_final)  # every case validated before anything runs
+    for c in cases:
+        try:
+            check_memory(c.scenario, c.scenario.t_final)
+        except ScenarioError as e:
+            raise ScenarioError(f"case {c.case_id} ({c.varied}): {e}") from None
     outdir = Path(outdir)
     check_study_folder(outdir)
     outdir.mkdir(parents=True, exist_ok=True)

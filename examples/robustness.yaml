@@ -1,10 +1,11 @@
 # How robust is the letter's controller? 64 Monte Carlo draws of the
-# letter's scenario (periodic checks every 1 ms, 20 s each): every actual
-# link mass within +-30 % of the letter's (the nominal model stays), and
-# every disturbance phase uniform on [0, 2 pi).
+# letter's scenario with periodic checks every 1 ms, 50 s each (the
+# tracking errors decay slowly, kappa = 0.1: about 0.3 rad are left at
+# 20 s): every actual link mass within +-30 % of the letter's (the nominal
+# model stays), and every disturbance phase uniform on [0, 2 pi).
 #   drake-el study examples/robustness.yaml --output results/robustness
 base: letter.yaml
-t_final: 20.0
+t_final: 50.0
 grid:
   trigger.mode: [periodic]
 random:

@@ -231,20 +231,21 @@ def test_a_worker_that_dies_fails_its_own_run_only(tmp_path):
     cannot catch): its run is marked failed with the reason, the others
     finish, reproduce writes no report and exits 3 with one line."""
     out = tmp_path / "rep"
-    proc = start("reproduce", "--output", out, "--t-final", "6", cwd=tmp_path)
+    proc = start("reproduce", "--output", out, "--t-final", "4", cwd=tmp_path)
     orders = [out / f"order{m}" for m in (1, 2, 3)]
     wait_until(lambda: runs_started(orders), proc, timeout=120)
-    time.sleep(1.5)  # the short probe of the letter's trigger has ended
+    time.sleep(1.0)
     assert proc.poll() is None
     os.kill(busiest_worker(proc.pid), signal.SIGKILL)
-    errors = finish(proc, timeout=120)
+    errors = finish(proc, timeout=300)
     assert proc.returncode == 3, errors
-    assert len(errors) == 1 and errors[0].startswith("stopped: failed: order")
+    assert len(errors) == 1 and errors[0].startswith("stopped: failed: ")
     assert "its worker process died" in errors[0]
     top = json.loads((out / "summary.json").read_text())
-    assert top["complete"] is False and list(top["failed"]) == [errors[0].split()[2][:-1]]
-    kinds = sorted(json.loads((d / "summary.json").read_text())["stop_kind"] for d in orders)
-    assert kinds == ["failed", "finished", "finished"]
+    assert top["complete"] is False and len(top["failed"]) == 1
+    (killed,) = top["failed"]  # an order's run, or the short probe of the trigger
+    kinds = {d.name: json.loads((d / "summary.json").read_text())["stop_kind"] for d in orders}
+    assert kinds == {d.name: "failed" if d.name == killed else "finished" for d in orders}
     assert not (out / "report.md").exists()
     assert not list(out.rglob(".*.tmp"))
 

@@ -1,0 +1,93 @@
+"""What a run will cost, estimated from its scenario before it starts: the
+memory of its logs and event lists, and its wall time.
+
+Pure arithmetic on the scenario (no pydrake): ``simulate.run`` refuses a run
+whose logs would not fit (:func:`check_memory`), and the command line
+announces a long one (:func:`wall_time_estimate`).
+"""
+
+import os
+
+from drake_el.scenario import Scenario, ScenarioError
+
+BYTES_PER_FLOAT = 8
+# Drake's VectorLog grows its storage by doubling, and the run copies the
+# logs into its Result: up to about 4 copies of every logged value at once.
+LOG_COPIES = 4
+# Steps of the simulator per max_step of simulated time, about (the letter's
+# 100 s took 114,855 steps at max_step 1 ms in periodic mode and 126,658 with
+# the witness: `python benchmarks/run.py`).
+STEPS_PER_MAX_STEP = 1.5
+# Wall seconds per follower and simulated second, measured by
+# `python benchmarks/run.py` (cases periodic_1ms and witness_1ms: 74.7 s and
+# 102.7 s for the letter's 100 s with four followers on a 2-core x86_64).
+WALL_PER_FOLLOWER_SECOND = {"periodic": 0.19, "witness": 0.26, "continuous": 0.26}
+# Runs expected to take longer than this (wall seconds) are announced.
+LONG_RUN_S = 600.0
+
+
+def machine_memory_bytes() -> int | None:
+    """This machine's physical memory, or None where it cannot be read."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def default_memory_limit() -> int | None:
+    """Half this machine's memory (None where it cannot be read)."""
+    total = machine_memory_bytes()
+    return None if total is None else total // 2
+
+
+def log_memory_estimate(scenario: Scenario, t_final: float) -> int:
+    """Bytes the logs of a run of ``scenario`` to ``t_final`` will hold.
+
+    Args:
+        scenario: the (validated) scenario.
+        t_final: the simulated time [s].
+
+    Returns:
+        The estimate in bytes: the signal logs (every
+        ``simulation.log_period``: t, the leader's q0, v0 and each
+        follower's q, v, u, tau, tau-hat) and, outside continuous mode, the
+        trigger logs (a sample per simulator step and follower), times
+        LOG_COPIES.
+    """
+    n, N = scenario.num_joints, scenario.num_followers
+    samples = t_final / scenario.simulation.log_period + 2
+    floats = samples * (1 + 2 * n + N * 5 * n)
+    if scenario.trigger.mode != "continuous":
+        steps = STEPS_PER_MAX_STEP * t_final / scenario.simulation.max_step + 2
+        floats += steps * N * 3  # time, event count, h_i
+    return int(LOG_COPIES * BYTES_PER_FLOAT * floats)
+
+
+def _gib(b: float) -> str:
+    return f"{b / 2**30:.3g} GiB"
+
+
+def check_memory(scenario: Scenario, t_final: float, limit: int | None = None) -> int:
+    """Refuses (ScenarioError) a run whose logs would exceed ``limit`` bytes
+    (default: half this machine's memory), naming the keys that drive the
+    estimate. Returns the estimate."""
+    limit = default_memory_limit() if limit is None else limit
+    need = log_memory_estimate(scenario, t_final)
+    if limit is not None and need > limit:
+        raise ScenarioError(
+            f"t_final, simulation.log_period, simulation.max_step and the number of followers: "
+            f"{t_final:g} s logged every {scenario.simulation.log_period:g} s for "
+            f"{scenario.num_followers} followers needs about {_gib(need)} of memory, more than "
+            f"the limit {_gib(limit)} (half this machine's); shorten t_final or raise "
+            "simulation.log_period"
+        )
+    return need
+
+
+def wall_time_estimate(scenario: Scenario, t_final: float) -> float:
+    """Wall seconds a run may take on a machine like the benchmark's:
+    WALL_PER_FOLLOWER_SECOND x followers x simulated seconds (the witness
+    mode's cost grows faster than linearly with the followers: a lower
+    bound there)."""
+    per = WALL_PER_FOLLOWER_SECOND[scenario.trigger.mode]
+    return per * scenario.num_followers * t_final
