@@ -41,6 +41,10 @@ def make_planar_arm(params: ArmParameters, plant=None):
     )
 
     validate_arm(params, "params")
+    if params.robot is not None:
+        raise ScenarioError(
+            "params.robot: names a model file; make_planar_arm builds rods (use make_arm)"
+        )
     if plant is None:
         plant = MultibodyPlant(time_step=0.0)
     elif not isinstance(plant, MultibodyPlant) or plant.is_finalized() or plant.time_step() != 0:
@@ -374,10 +378,35 @@ def _check_factory(arm_factory) -> None:
     check_call_signature(arm_factory, 1, "arm_factory", "arm_factory(params)")
 
 
+def arm_num_joints(params: ArmParameters) -> int:
+    """The number of joints of an arm: its model file's (``params.robot``)
+    or one per entry of ``params.masses``."""
+    if params.robot is not None:
+        from drake_el.robot_files import robot_num_joints
+
+        return robot_num_joints(params.robot, params.gravity)
+    return len(params.masses)
+
+
+def _check_one_robot_source(params: ArmParameters, arm_factory) -> None:
+    if arm_factory is not None and params.robot is not None:
+        raise ScenarioError(
+            f"arm_factory: the scenario names a model file ({params.robot.file}) for this "
+            "arm; give either the robot key or an arm_factory, not both"
+        )
+
+
 def make_arm(params: ArmParameters, arm_factory: ArmFactory | None = None):
-    """The plant of an arm: :func:`make_planar_arm` (None), or a user's
-    ``arm_factory(params)``, checked by :func:`check_arm_plant`."""
+    """The plant of an arm: :func:`make_planar_arm` (None), the model file
+    of ``params.robot`` (:func:`drake_el.robot_files.load_robot`), or a
+    user's ``arm_factory(params)``, checked by :func:`check_arm_plant`."""
     validate_arm(params, "params")
+    _check_one_robot_source(params, arm_factory)
+    if params.robot is not None:
+        from drake_el.robot_files import load_robot
+
+        plant = load_robot(params.robot, params.gravity)
+        return check_arm_plant(plant, plant.num_velocities(), f"robot {params.robot.file}")
     if arm_factory is None:
         return make_planar_arm(params)
     _check_factory(arm_factory)
@@ -391,6 +420,7 @@ def nominal_model(params: ArmParameters, arm_factory: ArmFactory | None = None):
     1e-10) for the two-link planar arm, :class:`PlantNominalModel` of
     :func:`make_arm` otherwise (other link counts, a user's robot)."""
     validate_arm(params, "params")
+    _check_one_robot_source(params, arm_factory)
     if mass_bounds_source(params, arm_factory) == CLOSED_FORM:
         return TwoLinkNominalModel(params)
     return PlantNominalModel(make_arm(params, arm_factory))
@@ -405,9 +435,9 @@ PLANT_SEARCH = "plant search, an estimate"
 def mass_bounds_source(params: ArmParameters, arm_factory: ArmFactory | None = None) -> str:
     """Where :func:`mass_bounds` takes k_m from: CLOSED_FORM, CONSTANT_M or
     PLANT_SEARCH (their values are words, for reports)."""
-    if arm_factory is None and len(params.masses) == 2:
+    if arm_factory is None and params.robot is None and len(params.masses) == 2:
         return CLOSED_FORM
-    if arm_factory is None and len(params.masses) == 1:
+    if arm_factory is None and params.robot is None and len(params.masses) == 1:
         return CONSTANT_M
     return PLANT_SEARCH
 
@@ -419,12 +449,36 @@ MIN_MASS_RATIO = 1e-12
 
 
 def params_key(params: ArmParameters) -> tuple:
-    """(masses, lengths, gravity) as a hashable tuple of floats: the
-    arms with equal keys are the same arm."""
+    """(masses, lengths, gravity, robot) as a hashable tuple: the arms with
+    equal keys are the same arm. ``robot`` is None for the planar arms of
+    rods; for a model file it is
+    :func:`drake_el.robot_files.robot_identity` (the file's path and
+    SHA-256 hash, model, actuate, mass_scale), and masses and lengths are
+    empty (the file gives them)."""
+    if params.robot is not None:
+        from drake_el.robot_files import robot_identity
+
+        return ((), (), float(params.gravity), robot_identity(params.robot))
     return (
         tuple(float(m) for m in params.masses),
         tuple(float(x) for x in params.lengths),
         float(params.gravity),
+        None,
+    )
+
+
+def arm_from_key(key: tuple) -> ArmParameters:
+    """The ArmParameters of a :func:`params_key` (a model file by its
+    absolute path)."""
+    from drake_el.scenario import RobotFile
+
+    masses, lengths, gravity, robot = key
+    if robot is None:
+        return ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
+    path, _, model, actuate, mass_scale = robot
+    return ArmParameters(
+        gravity=gravity,
+        robot=RobotFile(file=path, model=model, actuate=actuate, mass_scale=mass_scale),
     )
 
 
@@ -454,14 +508,21 @@ def mass_bounds(
     bounds are at least as extreme). Raises ScenarioError, naming ``key``,
     when M-hat is singular (k_m-lower <= MIN_MASS_RATIO k_m-upper)."""
     validate_arm(params, key)
+    _check_one_robot_source(params, arm_factory)
     if arm_factory is not None:
         _check_factory(arm_factory)
     lo, hi = _mass_bounds(*params_key(params), arm_factory)
     if not (math.isfinite(lo) and math.isfinite(hi) and lo > MIN_MASS_RATIO * hi):
-        robot = "" if arm_factory is None else f" (arm_factory {callable_name(arm_factory)})"
+        robot = (
+            f" (arm_factory {callable_name(arm_factory)})"
+            if arm_factory is not None
+            else f" (model file {params.robot.file})"
+            if params.robot is not None
+            else ""
+        )
         hint = (
             "a body without mass or inertia?"
-            if arm_factory is not None
+            if arm_factory is not None or params.robot is not None
             else ("masses and lengths too far apart")
         )
         raise ScenarioError(
@@ -473,12 +534,16 @@ def mass_bounds(
 
 
 @cache_for_planar_arms(maxsize=64)
-def _mass_bounds(masses: tuple, lengths: tuple, gravity: float, arm_factory) -> tuple[float, float]:
-    params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
+def _mass_bounds(
+    masses: tuple, lengths: tuple, gravity: float, robot, arm_factory
+) -> tuple[float, float]:
+    # A model file's key holds its hash: an edited file is a new entry.
+    params = arm_from_key((masses, lengths, gravity, robot))
     source = mass_bounds_source(params, arm_factory)
     if source == CLOSED_FORM:
         return two_link_mass_bounds(params)
     if source == CONSTANT_M:
         k = masses[0] * lengths[0] ** 2 / 3.0
         return k, k
-    return mass_matrix_bounds(nominal_model(params, arm_factory), len(masses))
+    model = nominal_model(params, arm_factory)
+    return mass_matrix_bounds(model, model.num_joints)

@@ -41,7 +41,10 @@ def choices_text(
         )
     else:
         out.append("the graph is the scenario's (Fig. 2 is lost)")
-    if robot is not None:
+    files = model_files(scenario)
+    if files:
+        out.append(f"the arms are loaded from model files ({', '.join(files)})")
+    elif robot is not None:
         out.append(f"the arms are built by {robot}")
     elif arms_are_our_default(scenario):
         out.append(
@@ -107,6 +110,24 @@ def choices_text(
                     "later"
                 )
     return "Choices that are ours, not the letter's (see README): " + "; ".join(out) + "."
+
+
+def model_files(scenario: Scenario) -> list[str]:
+    """The model files of the scenario's arms (``robot.file``), each once,
+    in the followers' order; empty for planar arms of rods.
+
+    Args:
+        scenario: The scenario.
+
+    Returns:
+        The file names as the scenario holds them.
+    """
+    files = []
+    for f in scenario.followers:
+        for arm in (f.nominal, f.actual):
+            if arm.robot is not None and arm.robot.file not in files:
+                files.append(arm.robot.file)
+    return files
 
 
 def arms_are_our_default(scenario: Scenario) -> bool:

@@ -186,6 +186,35 @@ def metrics(result: Result) -> dict:
     }
 
 
+def robot_files_section(scenario) -> list | None:
+    """Per follower, the model files of its nominal and actual robots with
+    their SHA-256 hashes (:func:`drake_el.robot_files.robot_description`);
+    None when every arm is a planar arm of rods (or a user's factory).
+
+    Args:
+        scenario: The run's scenario.
+
+    Returns:
+        ``[{"follower": i, "nominal": {...}, "actual": {...}}, ...]`` or None.
+    """
+    from drake_el.robot_files import robot_description
+
+    if not any(arm.robot is not None for f in scenario.followers for arm in (f.nominal, f.actual)):
+        return None
+    return [
+        {
+            "follower": i,
+            **{
+                which: None
+                if getattr(f, which).robot is None
+                else robot_description(getattr(f, which).robot)
+                for which in ("nominal", "actual")
+            },
+        }
+        for i, f in enumerate(scenario.followers, start=1)
+    ]
+
+
 def summary(result: Result, checks: dict | None) -> dict:
     s = result.scenario
     from drake_el.scenario import to_dict
@@ -210,6 +239,7 @@ def summary(result: Result, checks: dict | None) -> dict:
             else "no time regularization (the letter as written)",
         },
         "robot": result.robot,
+        "robot_files": robot_files_section(s),
         "stats": result.stats,
         "checks": checks,
         "choices": choices_text(

@@ -71,15 +71,44 @@ class GraphConfig:
     pinning: list[float] = field(default_factory=lambda: [1.0, 0.0, 1.0, 0.0])
 
 
+ROBOT_ACTUATIONS = ("as_in_file", "all")
+
+
+@dataclass
+class RobotFile:
+    """A robot loaded from a model file with pydrake's Parser (see
+    :mod:`drake_el.robot_files` and docs/model-files.md).
+
+    ``file``: a URDF, SDFormat or other file Drake's Parser reads, as a path
+    (relative to the scenario file) or a ``package://drake/...`` URL.
+    ``model``: the model instance that is the robot, when the file holds
+    several (the others must not move); empty: the file's models.
+    ``actuate``: ``as_in_file`` (the file's actuators must drive every
+    joint, in joint order) or ``all`` (an actuator on every joint).
+    ``mass_scale``: multiplies every link's mass and rotational inertia
+    (URDF and SDFormat; e.g. an actual arm 10 % heavier than its nominal).
+    """
+
+    file: str = ""
+    model: str = ""
+    actuate: str = "as_in_file"
+    mass_scale: float = 1.0
+
+
 @dataclass
 class ArmParameters:
     """A planar arm of uniform rods (centre of mass at mid-length, inertia
     m l^2 / 12 about it), moving in the vertical plane; one link per entry
-    of ``masses`` and ``lengths`` (the letter's arms have two)."""
+    of ``masses`` and ``lengths`` (the letter's arms have two).
+
+    With ``robot`` the arm is the robot of that model file instead
+    (``masses`` and ``lengths`` do not apply; ``gravity`` does, along -z of
+    the file's world frame)."""
 
     masses: list[float] = field(default_factory=lambda: [1.0, 1.0])
     lengths: list[float] = field(default_factory=lambda: [1.0, 1.0])
     gravity: float = 9.81
+    robot: RobotFile | None = None
 
 
 def _s(a: float, w: float, p: float = 0.0) -> Sinusoid:
@@ -286,6 +315,7 @@ GRAVITY_RANGE = (0.0, 1.0e3)  # m/s^2
 WEIGHT_RANGE = (1.0e-6, 1.0e6)  # a non-zero a_ij or b_i
 MIN_PERIOD = 1.0e-5  # s: trigger.period, observer.period (if > 0)
 MIN_LOG_PERIOD = 1.0e-4  # s
+MASS_SCALE_RANGE = (1.0e-3, 1.0e3)  # robot.mass_scale
 MAX_ZENO_EVENTS = 10_000
 MAX_OBSERVER_ORDER = 10  # the letter's HODO has m = 1..3
 # Joints per arm (the letter's arms have 2; 7 admits a 7-joint robot arm
@@ -387,6 +417,11 @@ def validate_arm(
     MASS_RANGE, LENGTH_RANGE, GRAVITY_RANGE); returns it or raises
     ScenarioError."""
     _check_structure(ArmParameters, arm, key)
+    lo, hi = GRAVITY_RANGE
+    if arm.robot is not None:
+        _finite(f"{key}.gravity", arm.gravity, low=lo, high=hi)
+        validate_robot(arm.robot, arm.gravity, f"{key}.robot", num_joints, why)
+        return arm
     if num_joints is None:
         n = validate_num_joints(f"{key}.masses", len(arm.masses))
     else:
@@ -402,6 +437,25 @@ def validate_arm(
     lo, hi = GRAVITY_RANGE
     _finite(f"{key}.gravity", arm.gravity, low=lo, high=hi)
     return arm
+
+
+def validate_robot(
+    robot: RobotFile, gravity: float, key: str = "robot", num_joints: int | None = None, why=""
+) -> int:
+    """Checks a model-file robot: its keys' values, then the plant the file
+    gives (:func:`drake_el.robot_files.load_robot`: loaded once per version
+    of the file), with ``num_joints`` joints when given; returns its number
+    of joints or raises ScenarioError."""
+    from drake_el import robot_files  # local: it loads pydrake
+
+    _check_structure(RobotFile, robot, key)
+    _choice(f"{key}.actuate", robot.actuate, ROBOT_ACTUATIONS)
+    lo, hi = MASS_SCALE_RANGE
+    _finite(f"{key}.mass_scale", robot.mass_scale, low=lo, high=hi)
+    n = robot_files.robot_num_joints(robot, gravity, key)
+    if num_joints is not None and n != num_joints:
+        raise ScenarioError(f"{key}.file: {robot.file} has {n} joints; expected {num_joints}" + why)
+    return n
 
 
 def validate_leader(lead: LeaderConfig, key: str = "leader") -> LeaderConfig:
@@ -517,6 +571,13 @@ def validate(scenario: Scenario) -> Scenario:
         why = f" (one per joint: leader.amplitude has {n}, the letter's default 2)"
         validate_arm(fol.nominal, f"{key}.nominal", n, why)
         validate_arm(fol.actual, f"{key}.actual", n, why)
+        for has, lacks in (("nominal", "actual"), ("actual", "nominal")):
+            if getattr(fol, has).robot is not None and getattr(fol, lacks).robot is None:
+                raise ScenarioError(
+                    f"{key}.{lacks}.robot: missing, while {key}.{has}.robot names a model "
+                    f"file: name the {lacks} robot's file too (the same file, with mass_scale "
+                    "for a heavier arm)"
+                )
         for name in ("q0", "v0"):
             values = getattr(fol, name)
             if isinstance(values, list) and len(values) != n:
@@ -579,16 +640,40 @@ def observer_gains(scenario: Scenario) -> list[np.ndarray]:
 # ------------------------------------------------------------------ loading
 
 
-def load_scenario(filename: str | Path | None = None, *, data: str | None = None) -> Scenario:
+def load_scenario(
+    filename: str | Path | None = None,
+    *,
+    data: str | None = None,
+    folder: str | Path | None = None,
+) -> Scenario:
     """Reads a scenario from a YAML file (or YAML text ``data``) over the
     letter's defaults, and validates it. ``filename=None`` and no data gives
-    the letter's scenario."""
+    the letter's scenario.
+
+    Model files (``followers[i].nominal.robot.file``, ``.actual.robot.file``)
+    given as relative paths are made absolute: relative to the scenario
+    file's folder, or for YAML text to ``folder`` (default: the current
+    folder).
+
+    Args:
+        filename: The scenario file, or None.
+        data: YAML text instead of a file, or None.
+        folder: Where the relative model-file paths of ``data`` start.
+
+    Returns:
+        The validated Scenario.
+
+    Raises:
+        ScenarioError: a value is refused (one line naming the key).
+    """
     from pydrake.common.yaml import yaml_load_typed
 
     if filename is None and data is None:
         return validate(Scenario())
     if filename is not None and data is not None:
         raise ScenarioError("load_scenario: give a file name or YAML data, not both")
+    if filename is not None and folder is not None:
+        raise ScenarioError("load_scenario: folder is for YAML data; a file's own folder is used")
     if filename is not None:
         if not isinstance(filename, (str, os.PathLike)):
             raise ScenarioError(
@@ -596,6 +681,7 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
             )
         where = str(filename)
         path = Path(filename)
+        folder = path.absolute().parent
         if path.is_dir():
             raise ScenarioError(f"{where}: is a directory, not a scenario file")
         # Not is_file(): /dev/stdin, /dev/null and a FIFO (bash's <(...)) are
@@ -626,6 +712,21 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     for fol, entry in zip(scenario.followers, raw.get("followers") or []):
         if "disturbance" not in entry:
             fol.disturbance = [[] for _ in range(scenario.num_joints)]
+    base = Path.cwd() if folder is None else Path(folder).absolute()
+    for i, (fol, entry) in enumerate(zip(scenario.followers, raw.get("followers") or [])):
+        for which in ("nominal", "actual"):
+            arm_entry = entry.get(which) or {}
+            if arm_entry.get("robot") is None:
+                continue
+            for name in ("masses", "lengths"):
+                if name in arm_entry:
+                    raise ScenarioError(
+                        f"followers[{i}].{which}.{name}: not used with robot (the model file "
+                        "gives the links); remove it"
+                    )
+            robot = getattr(fol, which).robot
+            if robot is not None and robot.file and not robot.file.startswith("package://"):
+                robot.file = str(base / Path(robot.file).expanduser())
     return validate(scenario)
 
 

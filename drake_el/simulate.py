@@ -34,6 +34,19 @@ def trigger_law_name(law: TriggerLaw | None) -> str:
 
 
 PLANAR_ARM = "planar arm of uniform rods (drake_el.arms.make_planar_arm)"
+MODEL_FILES = "model files"
+
+
+def robot_name(scenario: Scenario, arm_factory: ArmFactory | None = None) -> str:
+    """What builds the arms, in words: PLANAR_ARM, the module.name of a
+    user's arm factory, or ``model files: <files>`` (the scenario's
+    ``robot`` keys)."""
+    from drake_el.choices import model_files
+
+    files = model_files(scenario)
+    if files:
+        return f"{MODEL_FILES}: {', '.join(files)}"
+    return PLANAR_ARM if arm_factory is None else callable_name(arm_factory)
 
 
 @dataclass
@@ -60,7 +73,7 @@ class Result:
     stats: dict = field(default_factory=dict)
     stop_kind: str = "finished"  # finished | zeno | divergence | stalled | interrupted | error
     trigger_law: str = LETTER_TRIGGER_LAW  # or the module.name of a user's law
-    robot: str = PLANAR_ARM  # or the module.name of a user's arm_factory
+    robot: str = PLANAR_ARM  # or a user's arm_factory, or model files (robot_name)
 
     @property
     def num_followers(self) -> int:
@@ -388,7 +401,7 @@ def run(
         reason=reason,
         stop_kind=kind,
         trigger_law=trigger_law_name(trigger_law),
-        robot=PLANAR_ARM if arm_factory is None else callable_name(arm_factory),
+        robot=robot_name(scenario, arm_factory),
         t_reached=float(context.get_time()),
         wall_time_s=wall,
         stats=stats,

@@ -1,35 +1,37 @@
 # The letter's simulation (Sec. "Simulation"), with our choices where it is
 # silent (see README "Choices"). Every key is optional: omitted keys take
 # exactly these defaults.
+# robot: null: the arms are planar arms of rods (a model file instead: see
+# docs/model-files.md and examples/acrobot_team.yaml).
 t_final: 100.0
 leader: {amplitude: [1.0, 1.0], frequency: [1.0, 1.0], phase: [0.0, 1.5707963267948966], offset: [0.0, 0.0]}
 graph:
   adjacency: [[0, 0, 0, 1], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]   # row i: whom follower i receives from
   pinning: [1, 0, 1, 0]
 followers:
-  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81}
-    actual: {masses: [1.2, 1.1], lengths: [1.0, 1.0], gravity: 9.81}
+  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81, robot: null}
+    actual: {masses: [1.2, 1.1], lengths: [1.0, 1.0], gravity: 9.81, robot: null}
     q0: [-1.1, 1.1]
     v0: [-0.8, 0.8]
     disturbance:   # tau*_1: one list per joint, sum of amplitude*sin(frequency*t + phase)
       - [{amplitude: 0.1, frequency: 0.3, phase: 0.0}, {amplitude: 0.04, frequency: 0.6, phase: 1.5707963267948966}]
       - [{amplitude: 0.2, frequency: 0.5, phase: 0.0}, {amplitude: 0.2, frequency: 0.3, phase: 0.5}]
-  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81}
-    actual: {masses: [0.9, 1.2], lengths: [1.0, 1.0], gravity: 9.81}
+  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81, robot: null}
+    actual: {masses: [0.9, 1.2], lengths: [1.0, 1.0], gravity: 9.81, robot: null}
     q0: [-1.1, 1.1]
     v0: [-0.8, 0.8]
     disturbance:
       - [{amplitude: 0.2, frequency: 0.5, phase: 1.5707963267948966}]
       - [{amplitude: 0.05, frequency: 0.53, phase: 1.5707963267948966}, {amplitude: 0.1, frequency: 0.1, phase: 1.5707963267948966}]
-  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81}
-    actual: {masses: [1.1, 0.9], lengths: [1.0, 1.0], gravity: 9.81}
+  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81, robot: null}
+    actual: {masses: [1.1, 0.9], lengths: [1.0, 1.0], gravity: 9.81, robot: null}
     q0: [-1.1, 1.1]
     v0: [-0.8, 0.8]
     disturbance:
       - [{amplitude: 0.75, frequency: 0.5, phase: 0.12}]
       - [{amplitude: 0.1, frequency: 0.1, phase: 1.5707963267948966}]
-  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81}
-    actual: {masses: [1.3, 1.25], lengths: [1.0, 1.0], gravity: 9.81}
+  - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81, robot: null}
+    actual: {masses: [1.3, 1.25], lengths: [1.0, 1.0], gravity: 9.81, robot: null}
     q0: [-1.1, 1.1]
     v0: [-0.8, 0.8]
     disturbance:

@@ -41,10 +41,11 @@ def _joint_amplitudes(terms: Sequence[Sinusoid], m: int) -> float:
 
 def _model_error(fol, arm_factory) -> bool:
     """Whether follower ``fol``'s actual arm differs from its nominal one:
-    by their parameters for the planar arms of rods; for a user's robot by
-    the two plants it builds (M-hat and the bias at 20 sampled states), since
-    a factory may ignore the parameters."""
-    if arm_factory is None:
+    by their parameters for the planar arms of rods; for a user's robot or
+    model files by the two plants (M-hat and the bias at 20 sampled states),
+    since a factory may ignore the parameters and two files may describe
+    one robot."""
+    if arm_factory is None and fol.nominal.robot is None and fol.actual.robot is None:
         return fol.actual != fol.nominal
     nominal = arms.nominal_model(fol.nominal, arm_factory)
     actual = arms.nominal_model(fol.actual, arm_factory)

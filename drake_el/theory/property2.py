@@ -18,6 +18,7 @@ import numpy as np
 from drake_el import arms
 from drake_el.files import plain
 from drake_el.names import cache_for_planar_arms
+from drake_el.robot_files import robot_description
 from drake_el.scenario import (
     ArmParameters,
     Scenario,
@@ -290,17 +291,19 @@ def gravity_bound(model, num_joints: int, samples: int = 1000, seed: int = 0) ->
     return {"k_g": kg, "q_at_max": q.tolist()}
 
 
-def _property2(masses: tuple, lengths: tuple, gravity: float, arm_factory, key: str) -> dict:
-    params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
+def _property2(masses: tuple, lengths: tuple, gravity: float, robot, arm_factory, key: str) -> dict:
+    params = arms.arm_from_key((masses, lengths, gravity, robot))
     lo, hi = arms.mass_bounds(params, arm_factory, key)  # what eq. (10) uses
-    return _property2_searches(masses, lengths, gravity, lo, hi, arm_factory)
+    return _property2_searches(masses, lengths, gravity, robot, lo, hi, arm_factory)
 
 
 @cache_for_planar_arms(maxsize=32)
 def _property2_searches(
-    masses: tuple, lengths: tuple, gravity: float, lo: float, hi: float, arm_factory
+    masses: tuple, lengths: tuple, gravity: float, robot, lo: float, hi: float, arm_factory
 ) -> dict:
-    params = ArmParameters(masses=list(masses), lengths=list(lengths), gravity=gravity)
+    # A model file's key (robot) holds the file's hash: an edited file is
+    # searched anew.
+    params = arms.arm_from_key((masses, lengths, gravity, robot))
     model = arms.PlantNominalModel(arms.make_arm(params, arm_factory))
     n = model.num_joints
     source = arms.mass_bounds_source(params, arm_factory)
@@ -310,7 +313,9 @@ def _property2_searches(
     kc = coriolis_bounds(model, n)
     kg = gravity_bound(model, n)
     row = {
-        "nominal": {"masses": list(masses), "lengths": list(lengths), "gravity": gravity},
+        "nominal": {"masses": list(masses), "lengths": list(lengths), "gravity": gravity}
+        if robot is None
+        else {"gravity": gravity, "robot": robot_description(params.robot)},
         "k_m_lower": lo,
         "k_m_upper": hi,
         "k_m_lower_search": lo_s,

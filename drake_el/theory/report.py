@@ -8,7 +8,7 @@ import copy
 from collections.abc import Sequence
 
 from drake_el import arms
-from drake_el.choices import arms_are_our_default, choices_text
+from drake_el.choices import arms_are_our_default, choices_text, model_files
 from drake_el.files import plain
 from drake_el.names import callable_name
 from drake_el.scenario import (
@@ -77,6 +77,7 @@ def _scenario_section(scenario: Scenario, arm_factory=None) -> dict:
         "graph_is_our_default": scenario.graph == GraphConfig(),
         "arms_are_our_default": arm_factory is None and arms_are_our_default(scenario),
         "arm_factory": robot,
+        "model_files": model_files(scenario),
         "disturbances_are_letter": [f.disturbance for f in scenario.followers]
         == LETTER_DISTURBANCES,
         "choices_note": choices_text(scenario, robot),
@@ -270,8 +271,10 @@ def format_report(report: dict) -> str:
                 "our default choice"
                 if sc["arms_are_our_default"]
                 else "from the scenario"
-                if not sc.get("arm_factory")
+                if not sc.get("arm_factory") and not sc.get("model_files")
                 else f"built by {sc['arm_factory']}"
+                if sc.get("arm_factory")
+                else f"model files {', '.join(sc['model_files'])}"
             )
             + "."
         )

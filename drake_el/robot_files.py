@@ -1,0 +1,327 @@
+"""Robots from model files: a scenario's ``followers[i].nominal.robot`` and
+``followers[i].actual.robot`` (:class:`drake_el.scenario.RobotFile`) loaded
+with pydrake's Parser into a continuous-time MultibodyPlant.
+
+Rules (each refused in one line naming the key, see docs/model-files.md):
+
+- ``file`` is a path (relative paths are relative to the scenario file, see
+  :func:`drake_el.scenario.load_scenario`) or a ``package://drake/...`` URL
+  of a file that the installed Drake ships. ``package://drake_models/...``
+  is refused: Drake would fetch it from the network at run time.
+- The plant has one single-degree-of-freedom joint per joint of the leader,
+  no floating base and no constraint (no closed loop).
+- The actuation matrix is the identity (one actuator per joint, in joint
+  order, as eq. (1) needs). ``actuate: all`` makes it so: every joint that
+  lacks an actuator gets one, and the actuators are renumbered in joint
+  order (keeping each one's name, effort limit, rotor inertia and gear
+  ratio). ``actuate: as_in_file`` takes the file's actuators as they are.
+- Joint damping and the file's other force elements are part of the model
+  (the nominal model's bias term includes them).
+- Gravity is the arm's ``gravity`` along -z of the file's world frame: model
+  files (URDF, SDFormat) are written z up. (The planar arms of rods of
+  :func:`drake_el.arms.make_planar_arm` move in the x-y plane with gravity
+  along -y; a two-link arm in the x-z plane with joints about -y is the same
+  arm, see examples/models/two_link.urdf.)
+- ``mass_scale`` multiplies every link's mass and rotational inertia (the
+  same shapes, a denser material): URDF and SDFormat files without
+  ``<include>`` only, the file's text scaled before it is parsed.
+
+The file's geometry is not loaded (drake_el adds no SceneGraph), so its
+meshes need not exist; the SHA-256 hash recorded in summary.json is the
+model file's own.
+"""
+
+import functools
+import hashlib
+import math
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+from drake_el.scenario import (
+    MASS_SCALE_RANGE,
+    ROBOT_ACTUATIONS,
+    RobotFile,
+    ScenarioError,
+    validate_num_joints,
+)
+
+DRAKE_PACKAGE = "package://drake/"
+PACKAGE_SCHEME = "package://"
+# Message texts of the parser are cut to this many characters (one line).
+MAX_PARSER_MESSAGE = 300
+SCALABLE_SUFFIXES = (".urdf", ".sdf")
+
+
+def resolve_file(file: str, key: str) -> Path:
+    """The path of ``file`` on this machine: a ``package://drake/...`` URL
+    resolved in the installed Drake, or the path itself (relative paths
+    against the current folder: :func:`drake_el.scenario.load_scenario`
+    makes a scenario file's relative paths absolute).
+
+    Args:
+        file: The ``file`` key of a RobotFile.
+        key: The key's name in error messages.
+
+    Returns:
+        The absolute path of an existing file.
+
+    Raises:
+        ScenarioError: an empty name, another package than drake's, or a
+            missing file.
+    """
+    if not file:
+        raise ScenarioError(f"{key}: expected a model file name or a package://drake/ URL")
+    if file.startswith(PACKAGE_SCHEME):
+        if not file.startswith(DRAKE_PACKAGE):
+            package = file[len(PACKAGE_SCHEME) :].split("/", 1)[0]
+            fetched = " (Drake fetches it from the network at run time)" * (
+                package == "drake_models"
+            )
+            raise ScenarioError(
+                f"{key}: {file!r}: package {package!r} is not accepted{fetched}; use a file "
+                "path or a package://drake/ URL of a file the installed Drake ships"
+            )
+        from pydrake.multibody.parsing import PackageMap
+
+        path = (Path(PackageMap().GetPath("drake")) / file[len(DRAKE_PACKAGE) :]).resolve()
+    else:
+        path = Path(file)
+    path = path.absolute()
+    if not path.is_file():
+        raise ScenarioError(f"{key}: {file!r}: no such model file")
+    return path
+
+
+@functools.cache
+def _hash_of(path: Path, mtime_ns: int, size: int) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def file_sha256(path: Path) -> str:
+    """The SHA-256 hash of the file at ``path`` (hex digits), computed once
+    per version of the file (its modification time and size)."""
+    stat = path.stat()
+    return _hash_of(path, stat.st_mtime_ns, stat.st_size)
+
+
+def robot_identity(robot: RobotFile, key: str = "robot") -> tuple:
+    """What makes two robots the same: (absolute path, SHA-256 of the file,
+    model, actuate, mass_scale), hashable (the file's content, not only its
+    name: an edited file is another robot)."""
+    path = resolve_file(robot.file, f"{key}.file")
+    return (str(path), file_sha256(path), robot.model, robot.actuate, float(robot.mass_scale))
+
+
+def robot_description(robot: RobotFile) -> dict:
+    """The robot's file, hash and settings, for summary.json and reports."""
+    path = resolve_file(robot.file, "robot.file")
+    return {
+        "file": robot.file,
+        "path": str(path),
+        "sha256": file_sha256(path),
+        "model": robot.model or None,
+        "actuate": robot.actuate,
+        "mass_scale": float(robot.mass_scale),
+    }
+
+
+def _one_line(text: str) -> str:
+    text = " ".join(str(text).split())
+    if len(text) > MAX_PARSER_MESSAGE:
+        text = text[: MAX_PARSER_MESSAGE - 3] + "..."
+    return text
+
+
+def _scaled_xml(path: Path, scale: float, key: str) -> str:
+    """The text of a URDF or SDFormat file with every link's mass and
+    rotational inertia multiplied by ``scale``."""
+    if path.suffix.lower() not in SCALABLE_SUFFIXES:
+        raise ScenarioError(
+            f"{key}.mass_scale: supported for URDF and SDFormat files (.urdf, .sdf), "
+            f"not {path.name}"
+        )
+    try:
+        tree = ElementTree.parse(path)
+    except ElementTree.ParseError as e:
+        raise ScenarioError(f"{key}.file: {path.name} does not parse: {_one_line(e)}") from None
+    root = tree.getroot()
+    if any(True for _ in root.iter("include")):
+        raise ScenarioError(
+            f"{key}.mass_scale: {path.name} has <include> elements; scale a file without them"
+        )
+    inertia_keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    for inertial in root.iter("inertial"):
+        for mass in inertial.iter("mass"):
+            if "value" in mass.attrib:  # URDF
+                mass.set("value", repr(float(mass.get("value")) * scale))
+            elif mass.text and mass.text.strip():  # SDFormat
+                mass.text = repr(float(mass.text) * scale)
+        for inertia in inertial.iter("inertia"):
+            for name in inertia_keys:
+                if name in inertia.attrib:
+                    inertia.set(name, repr(float(inertia.get(name)) * scale))
+                child = inertia.find(name)
+                if child is not None and child.text and child.text.strip():
+                    child.text = repr(float(child.text) * scale)
+    return ElementTree.tostring(root, encoding="unicode")
+
+
+def _parse(plant, path: Path, robot: RobotFile, key: str) -> list:
+    """Adds the file's models to ``plant``; returns their instances."""
+    from pydrake.multibody.parsing import Parser
+
+    parser = Parser(plant)
+    try:
+        if robot.mass_scale != 1.0:
+            text = _scaled_xml(path, float(robot.mass_scale), key)
+            return parser.AddModelsFromString(text, path.suffix.lower().lstrip("."))
+        return parser.AddModels(str(path))
+    except ScenarioError:
+        raise
+    except (RuntimeError, ValueError) as e:
+        raise ScenarioError(f"{key}.file: {robot.file} does not parse: {_one_line(e)}") from None
+
+
+def _actuate_all(plant, key: str) -> None:
+    """One actuator per single-dof joint, renumbered in joint order: the
+    file's actuators keep their names, effort limits, rotor inertias and
+    gear ratios; joints without one get ``<joint>_actuator``."""
+    existing = {}
+    for index in list(plant.GetJointActuatorIndices()):
+        act = plant.get_joint_actuator(index)
+        existing[act.joint().index()] = (
+            act.name(),
+            act.effort_limit(),
+            act.default_rotor_inertia(),
+            act.default_gear_ratio(),
+        )
+        plant.RemoveJointActuator(act)
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities() == 0:
+            continue
+        if joint.num_velocities() != 1:
+            raise ScenarioError(
+                f"{key}.actuate: all: joint {joint.name()!r} has {joint.num_velocities()} "
+                "degrees of freedom; drake_el needs joints of one degree of freedom"
+            )
+        name, limit, rotor, gear = existing.get(
+            index, (f"{joint.name()}_actuator", math.inf, 0.0, 1.0)
+        )
+        act = plant.AddJointActuator(name, joint, limit)
+        act.set_default_rotor_inertia(rotor)
+        act.set_default_gear_ratio(gear)
+
+
+def load_robot(robot: RobotFile, gravity: float, key: str = "robot"):
+    """A finalized continuous-time MultibodyPlant of the model file of
+    ``robot`` (the rules of the module docstring), with gravity ``gravity``
+    along -z.
+
+    Args:
+        robot: The RobotFile (its values already checked by
+            :func:`drake_el.scenario.validate_robot`).
+        gravity: The magnitude of gravity (m/s^2).
+        key: The robot's key in error messages (``followers[0].actual.robot``).
+
+    Returns:
+        The plant (a new one on each call).
+
+    Raises:
+        ScenarioError: a missing or unparsable file, a floating base, a
+            constraint, a joint of several degrees of freedom, or an
+            actuation matrix that is not the identity with ``actuate:
+            as_in_file``.
+    """
+    import numpy as np
+    from pydrake.multibody.plant import MultibodyPlant
+
+    path = resolve_file(robot.file, f"{key}.file")
+    plant = MultibodyPlant(time_step=0.0)
+    instances = _parse(plant, path, robot, key)
+    names = [plant.GetModelInstanceName(m) for m in instances]
+    if robot.model:
+        if robot.model not in names:
+            raise ScenarioError(
+                f"{key}.model: {robot.model!r} is not a model of {robot.file} "
+                f"(it has: {', '.join(names) or 'none'})"
+            )
+    if plant.num_constraints() > 0:
+        raise ScenarioError(
+            f"{key}.file: {robot.file} has {plant.num_constraints()} constraint(s) (a closed "
+            "loop?); drake_el needs an open chain of joints without constraints"
+        )
+    if robot.actuate == "all":
+        _actuate_all(plant, key)
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -float(gravity)])
+    try:
+        plant.Finalize()
+    except RuntimeError as e:
+        raise ScenarioError(f"{key}.file: {robot.file}: {_one_line(e)}") from None
+    floating = sorted(plant.get_body(b).name() for b in plant.GetFloatingBaseBodies())
+    if floating:
+        raise ScenarioError(
+            f"{key}.file: {robot.file} has a floating base (bodies {', '.join(floating)} are "
+            "not joined to the world); weld its base to the world"
+        )
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities() > 1 or joint.num_positions() != joint.num_velocities():
+            raise ScenarioError(
+                f"{key}.file: joint {joint.name()!r} of {robot.file} has "
+                f"{joint.num_velocities()} degrees of freedom; drake_el needs joints of one"
+            )
+    if robot.model:
+        chosen = plant.GetModelInstanceByName(robot.model)
+        other = plant.num_velocities() - plant.num_velocities(chosen)
+        if other:
+            raise ScenarioError(
+                f"{key}.model: the other models of {robot.file} add {other} degrees of "
+                f"freedom; only {robot.model!r} may move"
+            )
+    n = plant.num_velocities()
+    B = plant.MakeActuationMatrix()
+    if B.shape != (n, n) or not np.array_equal(B, np.eye(n)):
+        raise ScenarioError(
+            f"{key}.actuate: {robot.file} has {plant.num_actuators()} actuator(s) for {n} "
+            "joints, or not in joint order (actuation matrix B != I); set actuate: all"
+        )
+    return plant
+
+
+@functools.lru_cache(maxsize=64)
+def _num_joints(file: str, identity: tuple, gravity: float, key: str) -> int:
+    _, _, model, actuate, mass_scale = identity
+    robot = RobotFile(file=file, model=model, actuate=actuate, mass_scale=mass_scale)
+    return load_robot(robot, gravity, key).num_velocities()
+
+
+def robot_num_joints(robot: RobotFile, gravity: float, key: str = "robot") -> int:
+    """The number of joints of ``robot``'s plant, within JOINTS_RANGE
+    (the plant is loaded and checked once per version of its file).
+
+    Args:
+        robot: The RobotFile.
+        gravity: The magnitude of gravity (m/s^2).
+        key: The robot's key in error messages.
+
+    Returns:
+        The number of joints.
+
+    Raises:
+        ScenarioError: the file is refused (see :func:`load_robot`).
+    """
+    n = _num_joints(robot.file, robot_identity(robot, key), float(gravity), key)
+    return validate_num_joints(f"{key}.file", n)
+
+
+__all__ = [
+    "MASS_SCALE_RANGE",
+    "ROBOT_ACTUATIONS",
+    "file_sha256",
+    "load_robot",
+    "resolve_file",
+    "robot_description",
+    "robot_identity",
+    "robot_num_joints",
+]
