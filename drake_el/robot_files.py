@@ -92,16 +92,10 @@ def resolve_file(file: str, key: str) -> Path:
     return path
 
 
-@functools.cache
-def _hash_of(path: Path, mtime_ns: int, size: int) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def file_sha256(path: Path) -> str:
-    """The SHA-256 hash of the file at ``path`` (hex digits), computed once
-    per version of the file (its modification time and size)."""
-    stat = path.stat()
-    return _hash_of(path, stat.st_mtime_ns, stat.st_size)
+    """The SHA-256 hash of the file at ``path`` (hex digits), read anew on
+    each call (a file's time stamps may not change with a quick edit)."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def robot_identity(robot: RobotFile, key: str = "robot") -> tuple:
@@ -179,7 +173,13 @@ def _parse(plant, path: Path, robot: RobotFile, key: str) -> list:
     except ScenarioError:
         raise
     except (RuntimeError, ValueError) as e:
-        raise ScenarioError(f"{key}.file: {robot.file} does not parse: {_one_line(e)}") from None
+        # The parser's message starts with the file's name: "line 3: ..." is enough.
+        message = str(e)
+        for name in (str(path), f"<literal-string>{path.suffix.lower()}"):
+            message = message.replace(f"{name}:", "line ", 1)
+        raise ScenarioError(
+            f"{key}.file: {robot.file} does not parse: {_one_line(message)}"
+        ) from None
 
 
 def _actuate_all(plant, key: str) -> None:
