@@ -272,7 +272,8 @@ def _load_base(base, folder: Path, where: str) -> Scenario:
             raise ScenarioError(f"{where}: base: {e}") from None
     if isinstance(base, dict):
         try:
-            return load_scenario(data=json.dumps(base))
+            # Model files of an inline base are relative to the study file.
+            return load_scenario(data=json.dumps(base), folder=folder)
         except ScenarioError as e:
             raise ScenarioError(f"{where}: base: {str(e).removeprefix('<yaml>: ')}") from None
     raise ScenarioError(f"{where}: base: expected a scenario file name or a mapping")
