@@ -257,6 +257,8 @@ def test_the_refusals_accept_a_good_file(tmp_path):
     _refusal_cases(tmp_path)
     s = load_scenario(data=_team_yaml({"robot": {"file": str(tmp_path / "ok.urdf")}}))
     assert arms.arm_num_joints(s.followers[0].nominal) == 2
+    named = {"robot": {"file": str(tmp_path / "ok.urdf"), "model": "r"}}
+    assert arms.arm_num_joints(load_scenario(data=_team_yaml(named)).followers[0].actual) == 2
 
 
 @pytest.mark.parametrize("case", ["missing", "floating", "b_not_identity"])
