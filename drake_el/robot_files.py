@@ -35,15 +35,10 @@ import functools
 import hashlib
 import math
 import xml.etree.ElementTree as ElementTree
+from dataclasses import dataclass
 from pathlib import Path
 
-from drake_el.scenario import (
-    MASS_SCALE_RANGE,
-    ROBOT_ACTUATIONS,
-    RobotFile,
-    ScenarioError,
-    validate_num_joints,
-)
+from drake_el.scenario_error import ScenarioError
 
 DRAKE_PACKAGE = "package://drake/"
 PACKAGE_SCHEME = "package://"
@@ -98,7 +93,7 @@ def file_sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def robot_identity(robot: RobotFile, key: str = "robot") -> tuple:
+def robot_identity(robot, key: str = "robot") -> tuple:
     """What makes two robots the same: (absolute path, SHA-256 of the file,
     model, actuate, mass_scale), hashable (the file's content, not only its
     name: an edited file is another robot)."""
@@ -106,7 +101,7 @@ def robot_identity(robot: RobotFile, key: str = "robot") -> tuple:
     return (str(path), file_sha256(path), robot.model, robot.actuate, float(robot.mass_scale))
 
 
-def robot_description(robot: RobotFile) -> dict:
+def robot_description(robot) -> dict:
     """The robot's file, hash and settings, for summary.json and reports."""
     path = resolve_file(robot.file, "robot.file")
     return {
@@ -160,7 +155,7 @@ def _scaled_xml(path: Path, scale: float, key: str) -> str:
     return ElementTree.tostring(root, encoding="unicode")
 
 
-def _parse(plant, path: Path, robot: RobotFile, key: str) -> list:
+def _parse(plant, path: Path, robot, key: str) -> list:
     """Adds the file's models to ``plant``; returns their instances."""
     from pydrake.multibody.parsing import Parser
 
@@ -213,7 +208,7 @@ def _actuate_all(plant, key: str) -> None:
         act.set_default_gear_ratio(gear)
 
 
-def load_robot(robot: RobotFile, gravity: float, key: str = "robot"):
+def load_robot(robot, gravity: float, key: str = "robot"):
     """A finalized continuous-time MultibodyPlant of the model file of
     ``robot`` (the rules of the module docstring), with gravity ``gravity``
     along -z.
@@ -289,16 +284,25 @@ def load_robot(robot: RobotFile, gravity: float, key: str = "robot"):
     return plant
 
 
+@dataclass(frozen=True)
+class _Robot:
+    """The keys of a RobotFile (drake_el.scenario), hashable."""
+
+    file: str
+    model: str
+    actuate: str
+    mass_scale: float
+
+
 @functools.lru_cache(maxsize=64)
 def _num_joints(file: str, identity: tuple, gravity: float, key: str) -> int:
     _, _, model, actuate, mass_scale = identity
-    robot = RobotFile(file=file, model=model, actuate=actuate, mass_scale=mass_scale)
-    return load_robot(robot, gravity, key).num_velocities()
+    return load_robot(_Robot(file, model, actuate, mass_scale), gravity, key).num_velocities()
 
 
-def robot_num_joints(robot: RobotFile, gravity: float, key: str = "robot") -> int:
-    """The number of joints of ``robot``'s plant, within JOINTS_RANGE
-    (the plant is loaded and checked once per version of its file).
+def robot_num_joints(robot, gravity: float, key: str = "robot") -> int:
+    """The number of joints of ``robot``'s plant (the plant is loaded and
+    checked once per version of its file).
 
     Args:
         robot: The RobotFile.
@@ -311,13 +315,10 @@ def robot_num_joints(robot: RobotFile, gravity: float, key: str = "robot") -> in
     Raises:
         ScenarioError: the file is refused (see :func:`load_robot`).
     """
-    n = _num_joints(robot.file, robot_identity(robot, key), float(gravity), key)
-    return validate_num_joints(f"{key}.file", n)
+    return _num_joints(robot.file, robot_identity(robot, key), float(gravity), key)
 
 
 __all__ = [
-    "MASS_SCALE_RANGE",
-    "ROBOT_ACTUATIONS",
     "file_sha256",
     "load_robot",
     "resolve_file",

@@ -20,13 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_el.scenario_error import ScenarioError  # defined apart: robot_files raises it too
 from drake_el.text import number
 
 HALF_PI = math.pi / 2
-
-
-class ScenarioError(ValueError):
-    """A scenario value is missing, malformed or outside its allowed range."""
 
 
 @dataclass
@@ -452,7 +449,7 @@ def validate_robot(
     _choice(f"{key}.actuate", robot.actuate, ROBOT_ACTUATIONS)
     lo, hi = MASS_SCALE_RANGE
     _finite(f"{key}.mass_scale", robot.mass_scale, low=lo, high=hi)
-    n = robot_files.robot_num_joints(robot, gravity, key)
+    n = validate_num_joints(f"{key}.file", robot_files.robot_num_joints(robot, gravity, key))
     if num_joints is not None and n != num_joints:
         raise ScenarioError(f"{key}.file: {robot.file} has {n} joints; expected {num_joints}" + why)
     return n

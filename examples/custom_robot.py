@@ -13,6 +13,10 @@ model from ``f(followers[i].nominal)``. Two robots here:
   the actual arm are the same (the file's joint damping is part of both), and
   tau_i is the external disturbance alone.
 
+A model file needs no Python: a scenario can name it per follower
+(``robot: {file: ..., actuate: all}``, see docs/model-files.md and
+examples/acrobot_team.yaml).
+
 python examples/custom_robot.py                    # 10 s, point masses
 python examples/custom_robot.py --robot acrobot    # 10 s, Drake's Acrobot
 python examples/custom_robot.py --short            # 0.2 s (what the tests run)
