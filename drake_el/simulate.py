@@ -45,7 +45,8 @@ def robot_name(scenario: Scenario, arm_factory: ArmFactory | None = None) -> str
 
     files = model_files(scenario)
     if files:
-        return f"{MODEL_FILES}: {', '.join(files)}"
+        rods = any(f.nominal.robot is None for f in scenario.followers)
+        return f"{MODEL_FILES}: {', '.join(files)}" + (" and planar arms of rods" if rods else "")
     return PLANAR_ARM if arm_factory is None else callable_name(arm_factory)
 
 

@@ -134,10 +134,11 @@ def test_actuate_all_gives_one_actuator_per_joint_in_joint_order():
     np.testing.assert_array_equal(plant.gravity_field().gravity_vector(), [0, 0, -9.81])
 
 
-def test_mass_scale_scales_every_mass_and_inertia():
-    nominal = arms.nominal_model(ArmParameters(robot=RobotFile(file=ACROBOT, actuate="all")))
+@pytest.mark.parametrize("file", [ACROBOT, ACROBOT.replace(".urdf", ".sdf")])
+def test_mass_scale_scales_every_mass_and_inertia(file):
+    nominal = arms.nominal_model(ArmParameters(robot=RobotFile(file=file, actuate="all")))
     heavy = arms.nominal_model(
-        ArmParameters(robot=RobotFile(file=ACROBOT, actuate="all", mass_scale=1.5))
+        ArmParameters(robot=RobotFile(file=file, actuate="all", mass_scale=1.5))
     )
     q = np.array([0.3, -0.7])
     np.testing.assert_allclose(heavy.mass_matrix(q), 1.5 * nominal.mass_matrix(q), rtol=1e-12)
@@ -345,6 +346,7 @@ def test_a_heterogeneous_team_runs():
     result = run(s)
     assert result.complete, result.reason
     assert np.isfinite(result.q).all()
+    assert result.robot == f"model files: {ACROBOT} and planar arms of rods"
 
 
 def test_the_acrobot_example_runs_briefly():
