@@ -24,6 +24,7 @@ import numpy as np
 
 from drake_el.names import cache_for_planar_arms, callable_name, check_call_signature
 from drake_el.scenario import ArmParameters, ScenarioError, validate_arm
+from drake_el.text import shown
 
 
 def make_planar_arm(params: ArmParameters, plant=None):
@@ -49,7 +50,7 @@ def make_planar_arm(params: ArmParameters, plant=None):
         plant = MultibodyPlant(time_step=0.0)
     elif not isinstance(plant, MultibodyPlant) or plant.is_finalized() or plant.time_step() != 0:
         raise ScenarioError(
-            f"plant: expected a continuous-time MultibodyPlant not yet finalized, got {plant!r}"
+            f"plant: expected a continuous-time MultibodyPlant not yet finalized, got {shown(plant)}"
         )
     for k in range(1, len(params.masses) + 1):
         if plant.HasBodyNamed(f"link{k}") or plant.HasJointNamed(f"joint{k}"):
@@ -340,7 +341,7 @@ def check_arm_plant(plant, num_joints: int, what: str = "arm_factory"):
 
     n = num_joints
     if not isinstance(plant, MultibodyPlant):
-        raise ScenarioError(f"{what}: returned {plant!r}; expected a MultibodyPlant")
+        raise ScenarioError(f"{what}: returned {shown(plant)}; expected a MultibodyPlant")
     if not plant.is_finalized():
         raise ScenarioError(f"{what}: returned a plant that is not finalized (call Finalize())")
     if plant.time_step() != 0:
@@ -373,7 +374,7 @@ def _check_factory(arm_factory) -> None:
     before it is called, as the trigger law's signature is)."""
     if not callable(arm_factory):
         raise ScenarioError(
-            f"arm_factory: expected a function params -> MultibodyPlant, got {arm_factory!r}"
+            f"arm_factory: expected a function params -> MultibodyPlant, got {shown(arm_factory)}"
         )
     check_call_signature(arm_factory, 1, "arm_factory", "arm_factory(params)")
 

@@ -82,7 +82,7 @@ def switching_term(s: np.ndarray, kind: str, boundary_layer: float) -> np.ndarra
         return np.sign(s)
     if kind == "saturation":
         return np.clip(s / boundary_layer, -1.0, 1.0)
-    raise ValueError(f"switching: {kind!r} is not one of sign, saturation")
+    raise ValueError(f"switching: {shown(kind)} is not one of sign, saturation")
 
 
 def held_terms(

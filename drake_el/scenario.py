@@ -391,6 +391,9 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
             raise ScenarioError(f"{name}: expected a string, got {number(value, None)}")
 
 
+check_yaml_structure = _check_structure  # for the other YAML files (study files)
+
+
 def _weight(key: str, value) -> float:
     """A graph weight: 0 (no edge) or in WEIGHT_RANGE."""
     value = _finite(key, value)

@@ -41,7 +41,16 @@ from pathlib import Path
 import numpy as np
 
 from drake_el.files import plain
-from drake_el.scenario import Scenario, ScenarioError, load_scenario, read_yaml, to_dict, validate
+from drake_el.scenario import (
+    Scenario,
+    ScenarioError,
+    check_yaml_structure,
+    load_scenario,
+    read_yaml,
+    to_dict,
+    validate,
+)
+from drake_el.text import shown
 
 DISTRIBUTIONS = ("uniform", "normal")
 APPLY_KINDS = ("value", "relative", "offset")
@@ -249,7 +258,10 @@ def load_study(filename=None, *, data: str | None = None) -> Study:
     base = _load_base(raw.get("base"), folder, where)
     grid = _checked_grid(raw.get("grid", {}), where)
     rest = {k: v for k, v in raw.items() if k not in ("base", "grid")}
-    read_yaml(where, json.dumps(rest), StudySettings)  # types with dotted keys
+    try:
+        check_yaml_structure(StudySettings, rest, "", from_yaml=True)  # types, dotted keys
+    except ScenarioError as e:
+        raise ScenarioError(f"{where}: {e}") from None
     try:
         settings = yaml_load_typed(schema=StudySettings, data=json.dumps(rest))
     except Exception as e:
@@ -466,7 +478,7 @@ def study_cases(study: Study, t_final: float | None = None) -> list[StudyCase]:
         for key, value in varied.items():
             for path in locations(point, key):
                 _set(point, path, copy.deepcopy(value))
-        label = ", ".join(f"{k} = {json.dumps(v)}" for k, v in varied.items())
+        label = ", ".join(f"{k} = {shown(v)}" for k, v in varied.items())
         _validated(point, f"grid point {g}" + (f" ({label})" if label else ""))
         slots = {}
         for key, d in rnd.draws.items() if draws else ():

@@ -28,6 +28,7 @@ from drake_el.results import RUN_STARTED, machine_description, mark_started, wri
 from drake_el.runner import Case, Outcome, checked_jobs, checked_scheduler, run_cases
 from drake_el.scenario import ScenarioError
 from drake_el.study import Study, StudyCase, load_study, study_cases
+from drake_el.text import shown
 
 CASES = "cases"
 STUDY_FILES = ("study.json", "runs.csv", "runs.parquet", "study.md")
@@ -135,7 +136,7 @@ def run_study(
         try:
             check_memory(c.scenario, c.scenario.t_final)
         except ScenarioError as e:
-            raise ScenarioError(f"case {c.case_id} ({c.varied}): {e}") from None
+            raise ScenarioError(f"case {c.case_id} ({shown(c.varied)}): {e}") from None
     outdir = Path(outdir)
     check_study_folder(outdir)
     outdir.mkdir(parents=True, exist_ok=True)

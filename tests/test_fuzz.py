@@ -60,12 +60,25 @@ def paths(doc, prefix=()):
 
 LETTER_PATHS = paths(LETTER)
 
+# An integer of 5,000 digits, written into the YAML text (Python refuses
+# to convert it to a string itself).
+HUGE_INT = "__huge_int__"
+
+
+def _yaml(doc) -> str:
+    try:
+        text = yaml.safe_dump(doc, allow_unicode=True)
+    except (yaml.YAMLError, OverflowError, ValueError):
+        text = json.dumps(doc, default=str)
+    return text.replace(HUGE_INT, "9" * 5000)
+
+
 bad_values = st.one_of(
     st.none(),
     st.booleans(),
     st.integers(min_value=-(10**30), max_value=10**30),
     st.floats(allow_nan=True, allow_infinity=True),
-    st.sampled_from([1e308, -1e308, 1e-320, 0.0, -0.0, 1e400, 10**5000]),
+    st.sampled_from([1e308, -1e308, 1e-320, 0.0, -0.0, 1e400, HUGE_INT]),
     st.text(max_size=12),
     st.sampled_from(["sign", "witness", "\u00e9\u6f22", "1e-7", "010", "1_000", ".nan"]),
     st.lists(st.floats(allow_nan=True), max_size=6),
@@ -111,10 +124,7 @@ def scenario_documents(draw):
                     parent[draw(st.text(min_size=1, max_size=8))] = draw(bad_values)
         except (KeyError, IndexError, TypeError):
             pass  # an earlier mutation changed the shape there
-    try:
-        text = yaml.safe_dump(doc, allow_unicode=True)
-    except (yaml.YAMLError, OverflowError, ValueError):
-        text = json.dumps(doc, default=str)
+    text = _yaml(doc)
     damage = draw(st.sampled_from(["none", "none", "none", "tab", "cut", "dup", "garbage"]))
     if damage == "tab":
         k = draw(st.integers(0, len(text)))
@@ -213,10 +223,7 @@ def study_documents(draw):
         doc[draw(st.sampled_from(["keep", "consensus_tolerance", "t_final", "extra"]))] = draw(
             bad_values
         )
-    try:
-        return yaml.safe_dump(doc, allow_unicode=True)
-    except (yaml.YAMLError, OverflowError, ValueError):
-        return json.dumps(doc, default=str)
+    return _yaml(doc)
 
 
 @FUZZ

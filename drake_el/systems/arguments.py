@@ -10,7 +10,7 @@ __all__ = ["checked_model", "checked_name", "shown"]
 def checked_name(name, key: str = "name") -> str:
     """A system's name: a non-empty string."""
     if not isinstance(name, str) or not name:
-        raise ValueError(f"{key}: expected a non-empty string, got {name!r}")
+        raise ValueError(f"{key}: expected a non-empty string, got {shown(name)}")
     return name
 
 
@@ -26,6 +26,6 @@ def checked_model(model, key: str = "model"):
         or not all(callable(getattr(model, m, None)) for m in methods)
     ):
         raise ValueError(
-            f"{key}: expected a nominal model (drake_el.arms.nominal_model), got {model!r}"
+            f"{key}: expected a nominal model (drake_el.arms.nominal_model), got {shown(model)}"
         )
     return model

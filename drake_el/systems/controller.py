@@ -56,7 +56,7 @@ def _checked_trigger_law(law, label: str) -> laws.TriggerLaw:
         return laws.trigger_function
     if not callable(law):
         raise ScenarioError(
-            f"trigger_law: expected a function h(held, current, s, t, params), got {law!r}"
+            f"trigger_law: expected a function h(held, current, s, t, params), got {shown(law)}"
         )
     check_call_signature(law, 5, "trigger_law", "h(held, current, s, t, params)")
     name = callable_name(law)
@@ -72,7 +72,7 @@ def _checked_trigger_law(law, label: str) -> laws.TriggerLaw:
         value = _finite_value(h)
         if value is None:
             raise TriggerLawError(
-                f"{label}: the trigger law {name} returned {h!r} at t = {t:.6g} s; "
+                f"{label}: the trigger law {name} returned {shown(h)} at t = {t:.6g} s; "
                 "expected a finite number"
             )
         return value
@@ -350,7 +350,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
             "recent": self._recent_index,
         }
         if group not in groups:
-            raise ValueError(f"group: {group!r} is not one of {', '.join(groups)}")
+            raise ValueError(f"group: {shown(group)} is not one of {', '.join(groups)}")
         return groups[group]
 
     # -- math on the current inputs

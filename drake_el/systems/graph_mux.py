@@ -32,7 +32,7 @@ class GraphMux(Diagram):
     def __init__(self, graph: CommunicationGraph, n: int, name: str = "graph"):
         super().__init__()
         if not isinstance(graph, CommunicationGraph):
-            raise ValueError(f"graph: expected a CommunicationGraph, got {graph!r}")
+            raise ValueError(f"graph: expected a CommunicationGraph, got {shown(graph)}")
         # The scenario's own rules (one place): weights in WEIGHT_RANGE, H
         # well-conditioned (CommunicationGraph checks Assumption 1 only).
         validate_graph(graph.adjacency.tolist(), graph.pinning.tolist())

@@ -99,13 +99,15 @@ class HighOrderDisturbanceObserver(LeafSystem):
         n = checked_model(model).num_joints
         self._model = model
         period = validate_observer_period(period, "period")  # the scenario's rule
-        self._gains = laws.checked_observer_gains(gains, n, period)
-        m = len(self._gains)
+        # The order first: the Hurwitz check of many gains would take minutes.
+        m = len(gains) if isinstance(gains, (list, tuple, np.ndarray)) and np.ndim(gains) else 0
         if m > MAX_OBSERVER_ORDER:  # the scenario's observer.order range
             raise ScenarioError(
                 f"gains: {m} gains make an order-{m} HODO; the order must be in "
                 f"[1, {MAX_OBSERVER_ORDER}]"
             )
+        self._gains = laws.checked_observer_gains(gains, n, period)
+        m = len(self._gains)
         self._n, self._m = n, m
         self._period = float(period)
         # [Phi Gv Ga] applied to [z; v; f + g u] in one product (eq. (5)).

@@ -13,6 +13,7 @@ from drake_el.scenario import (
     validate_num_joints,
 )
 from drake_el.systems.arguments import checked_name
+from drake_el.text import shown
 
 
 class LeaderTrajectory(Diagram):
@@ -79,7 +80,7 @@ class ExternalDisturbance(Diagram):
     def __init__(self, terms: list[list[Sinusoid]], name: str = "disturbance"):
         super().__init__()
         if not isinstance(terms, list) or not terms:
-            raise ValueError(f"terms: expected one list of sinusoids per joint, got {terms!r}")
+            raise ValueError(f"terms: expected one list of sinusoids per joint, got {shown(terms)}")
         validate_num_joints("terms", len(terms))  # as a scenario's arms and leader
         validate_disturbance(terms, len(terms), "terms")
         builder = DiagramBuilder()
