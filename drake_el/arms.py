@@ -219,9 +219,16 @@ class TwoLinkNominalModel:
 
     def _terms(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float, float, float, float]:
         """(M11, M12, M22, b1, b2) as Python floats, b = C v + G."""
-        k = self.k
         q1, q2 = q.tolist()
         v1, v2 = v.tolist()
+        return self.terms_2(q1, q2, v1, v2)
+
+    def terms_2(
+        self, q1: float, q2: float, v1: float, v2: float
+    ) -> tuple[float, float, float, float, float]:
+        """(M11, M12, M22, b1, b2) from Python floats, b = C v + G (the
+        controllers' and observers' two-joint path)."""
+        k = self.k
         c2 = math.cos(q2)
         m12 = k.t2 + k.t3 * c2
         h = k.t3 * math.sin(q2)
@@ -235,11 +242,19 @@ class TwoLinkNominalModel:
 
     def nominal_acceleration(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
         """M^-1 (u - C v - G) by Cramer's rule on Python floats (hot path)."""
-        m11, m12, m22, b1, b2 = self._terms(q, v)
+        q1, q2 = q.tolist()
+        v1, v2 = v.tolist()
         u1, u2 = u.tolist()
+        return np.array(self.nominal_acceleration_2(q1, q2, v1, v2, u1, u2))
+
+    def nominal_acceleration_2(
+        self, q1: float, q2: float, v1: float, v2: float, u1: float, u2: float
+    ) -> tuple[float, float]:
+        """:meth:`nominal_acceleration` from and to Python floats."""
+        m11, m12, m22, b1, b2 = self.terms_2(q1, q2, v1, v2)
         r1, r2 = u1 - b1, u2 - b2
         det = m11 * m22 - m12 * m12
-        return np.array(((m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det))
+        return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
 
 
 def two_link_mass_bounds(params: ArmParameters) -> tuple[float, float]:

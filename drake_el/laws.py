@@ -185,6 +185,135 @@ def trigger_function(
     return p.gain * weighted - 0.5 * p.sigma * math.hypot(*s.tolist()) - decay_term(t, p)
 
 
+# -- Two joints on Python floats. For n = 2 the 2x2 products and the norms of
+# eqs. (9)-(11) cost less on plain floats than the NumPy calls around them;
+# these give the values of the generic functions above (to rounding, tested in
+# tests/test_math.py) on tuples of floats.
+
+
+def switching_term_2(s1: float, s2: float, kind: str, boundary_layer: float) -> tuple[float, float]:
+    """:func:`switching_term` for two joints, on floats (sign(0) = 0; NaN
+    stays NaN, as NumPy's).
+
+    Args:
+        s1: s_i, first joint.
+        s2: s_i, second joint.
+        kind: ``"sign"`` or ``"saturation"``.
+        boundary_layer: The layer's width (``saturation`` only).
+
+    Returns:
+        The switching term of both joints.
+
+    Raises:
+        ValueError: ``kind`` is neither.
+    """
+    if kind == "sign":
+        return _sign(s1), _sign(s2)
+    if kind == "saturation":
+        return _clip1(s1 / boundary_layer), _clip1(s2 / boundary_layer)
+    raise ValueError(f"switching: {kind!r} is not one of sign, saturation")
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
+
+
+def _clip1(x: float) -> float:
+    return 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
+
+
+def held_terms_2(
+    M: tuple[float, float, float],
+    v: Sequence[float],
+    s: Sequence[float],
+    switch: Sequence[float],
+    bias: Sequence[float],
+    tau_hat: Sequence[float],
+) -> list[float]:
+    """:func:`held_terms` for two joints, on floats.
+
+    Args:
+        M: (M11, M12, M22) of the symmetric M-hat_i(q).
+        v: x_i2, two floats.
+        s: s_i, two floats.
+        switch: The switching term of ``s``, two floats.
+        bias: C-hat_i v + G-hat_i, two floats.
+        tau_hat: tau-hat_i, two floats.
+
+    Returns:
+        The ten floats of the five terms (HELD_TERMS order).
+    """
+    m11, m12, m22 = M
+    v1, v2 = v
+    s1, s2 = s
+    w1, w2 = switch
+    t1, t2 = tau_hat
+    return [
+        v1 * m11 + v2 * m12,
+        v1 * m12 + v2 * m22,
+        s1 * m11 + s2 * m12,
+        s1 * m12 + s2 * m22,
+        w1 * m11 + w2 * m12,
+        w1 * m12 + w2 * m22,
+        -bias[0],
+        -bias[1],
+        t1 * m11 + t2 * m12,
+        t1 * m12 + t2 * m22,
+    ]
+
+
+def control_from_held_terms_2(
+    held: Sequence[float], kappa: float, k1: float, k2: float
+) -> tuple[float, float]:
+    """:func:`control_from_held_terms` for two joints, on floats.
+
+    Args:
+        held: The ten floats of :func:`held_terms_2`.
+        kappa: The surface's slope.
+        k1: The gain on s_i.
+        k2: The gain on the switching term.
+
+    Returns:
+        u_i, two floats.
+    """
+    h = held
+    return (
+        -kappa * h[0] - k1 * h[2] - k2 * h[4] - h[6] - h[8],
+        -kappa * h[1] - k1 * h[3] - k2 * h[5] - h[7] - h[9],
+    )
+
+
+def trigger_function_2(
+    held: Sequence[float],
+    current: Sequence[float],
+    s: Sequence[float],
+    t: float,
+    p: "TriggerParameters",
+) -> float:
+    """:func:`trigger_function` for two joints, on floats.
+
+    Args:
+        held: The ten held floats (as :func:`held_terms_2` builds them).
+        current: The same terms now.
+        s: s_i now, two floats.
+        t: The time.
+        p: The constants of eq. (10).
+
+    Returns:
+        h_i(t).
+    """
+    hy = math.hypot
+    e = [a - b for a, b in zip(held, current)]
+    weighted = (
+        p.kappa * hy(e[0], e[1])
+        + p.k1 * hy(e[2], e[3])
+        + p.k2 * hy(e[4], e[5])
+        + hy(e[6], e[7])
+        + hy(e[8], e[9])
+    )
+    return p.gain * weighted - 0.5 * p.sigma * hy(s[0], s[1]) - p.a * math.exp(-p.c * t)
+
+
 # A trigger law: h(held, current, s, t, params) -> float, the signature of
 # :func:`trigger_function`. An event comes when it reaches 0 from below.
 TriggerLaw = Callable[[np.ndarray, np.ndarray, np.ndarray, float, TriggerParameters], float]

@@ -1,5 +1,6 @@
 """The graph algebra, the letter's laws and the arm models, on their own."""
 
+import math
 import re
 
 import numpy as np
@@ -361,3 +362,53 @@ def test_lemma1_W_is_judged_not_assumed():
     np.testing.assert_allclose(lem.T, [-1.0, 1.0])
     assert lem.W_positive_definite is False
     assert graph.CommunicationGraph(RING_A, RING_B).lemma1().W_positive_definite is True
+
+
+@pytest.mark.parametrize("switching", ["sign", "saturation"])
+def test_the_two_joint_laws_equal_the_generic_ones(switching):
+    from drake_el.arms import TwoLinkNominalModel
+    from drake_el.scenario import load_scenario
+
+    rng = np.random.default_rng(3)
+    model = TwoLinkNominalModel(load_scenario().followers[0].nominal)
+    p = laws.TriggerParameters(gain=2.5, kappa=0.1, k1=0.9, k2=1.2, sigma=0.3, a=1.0, c=0.5)
+    for _ in range(200):
+        q, v, x1r, x2r, tau_hat = rng.normal(size=(5, 2))
+        s = laws.sliding_surface(x1r, x2r, p.kappa)
+        if rng.random() < 0.2:
+            s[rng.integers(2)] = 0.0  # sign(0) = 0
+        switch = laws.switching_term(s, switching, 0.05)
+        switch2 = laws.switching_term_2(s[0], s[1], switching, 0.05)
+        np.testing.assert_array_equal(switch2, switch)
+        M, bias = model.mass_and_bias(q, v)
+        m11, m12, m22, b1, b2 = model.terms_2(*q.tolist(), *v.tolist())
+        current = laws.held_terms(M, v, s, switch, bias, tau_hat)
+        current2 = laws.held_terms_2(
+            (m11, m12, m22), v.tolist(), s.tolist(), switch2, (b1, b2), tau_hat.tolist()
+        )
+        np.testing.assert_allclose(current2, current, rtol=1e-14, atol=1e-14)
+        held = current + rng.normal(size=10) * 0.1
+        t = rng.random() * 10
+        np.testing.assert_allclose(
+            laws.trigger_function_2(held.tolist(), current2, s.tolist(), t, p),
+            laws.trigger_function(held, current, s, t, p),
+            rtol=1e-13,
+            atol=1e-13,
+        )
+        np.testing.assert_allclose(
+            laws.control_from_held_terms_2(held.tolist(), p.kappa, p.k1, p.k2),
+            laws.control_from_held_terms(held, p.kappa, p.k1, p.k2),
+            rtol=1e-14,
+            atol=1e-14,
+        )
+        u = rng.normal(size=2)
+        np.testing.assert_allclose(
+            model.nominal_acceleration_2(*q.tolist(), *v.tolist(), *u.tolist()),
+            np.linalg.solve(M, u - bias),
+            rtol=1e-13,
+            atol=1e-13,
+        )
+    assert laws.switching_term_2(float("nan"), 0.0, "sign", 0.05)[1] == 0.0
+    assert math.isnan(laws.switching_term_2(float("nan"), 0.0, "sign", 0.05)[0])
+    with pytest.raises(ValueError, match="switching"):
+        laws.switching_term_2(0.0, 0.0, "tanh", 0.05)
