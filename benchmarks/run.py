@@ -81,8 +81,9 @@ CALLBACKS = {
         "_calc_terms",
         "_calc_continuous_control",
         "_initialize",
-        "DoGetWitnessFunctions",
     ],
+    # Witness mode only (see EventTriggeredSlidingModeController.__new__).
+    "drake_el.systems.controller._WitnessFunctions": ["DoGetWitnessFunctions"],
     "drake_el.systems.observer.HighOrderDisturbanceObserver": [
         "_zoh_update",
         "_calc_estimate",

@@ -12,7 +12,7 @@ from pydrake.systems.framework import (
     WitnessFunctionDirection,
 )
 
-from drake_el import laws
+from drake_el import arms, laws
 from drake_el.errors import TriggerLawError, ZenoError
 from drake_el.names import callable_name, check_call_signature
 from drake_el.scenario import (
@@ -162,6 +162,17 @@ class EventTriggeredSlidingModeController(LeafSystem):
     ``zeno_window`` seconds raises :class:`drake_el.errors.ZenoError`.
     """
 
+    def __new__(cls, *args, **kwargs):
+        # Only a witness-mode controller overrides DoGetWitnessFunctions:
+        # pybind11 decides per type whether the C++ side calls into Python,
+        # and Drake asks for the active witnesses after every unrestricted
+        # update (every observer update), so the other modes must not have
+        # the override at all. A subclass (a user's or a test's) gets the
+        # same treatment through a subclass of its own.
+        if getattr(kwargs.get("trigger"), "mode", None) == "witness":
+            cls = _with_witness_functions(cls)
+        return super().__new__(cls)
+
     def __init__(
         self,
         *,
@@ -172,6 +183,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         label: str = "controller",
         trigger_law: laws.TriggerLaw | None = None,
         unrestricted_update_at_every_check: bool = False,
+        fast_path: bool = True,
     ):
         """Builds the controller of one follower; every argument by keyword.
 
@@ -188,6 +200,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 docstring), or None for the letter's.
             unrestricted_update_at_every_check: True promises that the
                 diagram applies an unrestricted update at every check time.
+            fast_path: True (the default) computes eqs. (8)-(11) on Python
+                floats (laws.held_terms_2 and the other two-joint variants)
+                for the closed-form two-joint model and eq. (10); False
+                keeps the generic NumPy functions (any n; for comparison).
 
         Raises:
             ValueError: An argument is refused (a ScenarioError, itself a
@@ -213,6 +229,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
             )
         if not isinstance(label, str) or not label:  # as arguments.checked_name
             raise ScenarioError(f"label: expected a non-empty string, got {shown(label)}")
+        if not isinstance(fast_path, bool):
+            raise ScenarioError(f"fast_path: expected True or False, got {shown(fast_path)}")
         if not isinstance(unrestricted_update_at_every_check, bool):
             raise ScenarioError(
                 "unrestricted_update_at_every_check: expected True or False, "
@@ -238,6 +256,13 @@ class EventTriggeredSlidingModeController(LeafSystem):
         # (No effect without a witness, or with min_interval 0: never silent.)
         self._witness_left_out_while_silent = unrestricted_update_at_every_check
         self._zeno_possible = zeno_detection_possible(trigger)
+        # The two-joint path on Python floats (same values as the generic
+        # NumPy one to rounding; tests/test_speed_equivalence.py).
+        self._two_joint = (
+            fast_path
+            and isinstance(model, arms.TwoLinkNominalModel)
+            and self._trigger_law is laws.trigger_function
+        )
         # Eq. (11) as one matrix applied to the held terms.
         self._control_gain = laws.control_gain_matrix(
             float(controller.kappa), float(controller.k1), float(controller.k2), n
@@ -360,8 +385,24 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return both[: 5 * self._n], both[5 * self._n :]
 
     def _calc_terms(self, context, output: BasicVector):
+        if self._two_joint:
+            current, s = self._terms_now_2(context)
+            output.SetFromVector(np.array((*current, *s)))
+            return
         current, s = self._terms_now(context)
         output.SetFromVector(np.concatenate((current, s)))
+
+    def _terms_now_2(self, context) -> tuple[list[float], tuple[float, float]]:
+        """:meth:`_terms_now` for two joints, on Python floats: the ten
+        terms of eq. (9) and (s_1, s_2)."""
+        q1, q2, v1, v2 = self._state_input.Eval(context).tolist()
+        a1, a2, b1, b2 = self._local_input.Eval(context).tolist()
+        kappa = self.params.kappa
+        s = (b1 + kappa * a1, b2 + kappa * a2)  # eq. (8), as laws.sliding_surface
+        m11, m12, m22, c1, c2 = self._model.terms_2(q1, q2, v1, v2)
+        switch = laws.switching_term_2(s[0], s[1], self._switching, self._boundary_layer)
+        tau_hat = self._tau_hat_input.Eval(context).tolist()
+        return laws.held_terms_2((m11, m12, m22), (v1, v2), s, switch, (c1, c2), tau_hat), s
 
     def _terms_now(self, context) -> tuple[np.ndarray, np.ndarray]:
         """(current terms of eq. (9), s_i) computed from the inputs (no cache)."""
@@ -413,28 +454,44 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return t < t_end or t_check < t_end
 
     def _sample(
-        self, context, discrete, count_event: bool, current=None, old=None, t_check=None
+        self,
+        context,
+        discrete,
+        count_event: bool,
+        current=None,
+        t_check=None,
+        t=None,
+        trigger=None,
+        held=None,
     ) -> None:
         """Re-samples eq. (9)'s terms and u_i (eq. (11)) into ``discrete``
-        (the DiscreteValues being updated). ``current`` (the terms now) and
-        ``old`` (the context's DiscreteValues) if the caller has them;
-        ``t_check``, the time of the last periodic check to record (default:
-        now)."""
-        t = context.get_time()
+        (the DiscreteValues being updated, which Drake fills with the
+        context's values before an update: it is written in place, through
+        its arrays). ``current`` (the terms now: an array, or the ten floats
+        of the two-joint path), ``t`` (the time) and the ``trigger`` and
+        ``held`` arrays of ``discrete`` if the caller has them; ``t_check``,
+        the time of the last periodic check to record (default: now)."""
+        if t is None:
+            t = context.get_time()
         if current is None:
             current, _ = self._current(context)
-        if old is None:
-            old = context.get_discrete_state()
-        discrete.set_value(self._held_index, current)
-        discrete.set_value(self._u_index, self._control_gain @ current)
-        count = old.get_value(self._trigger_index)[1] + (1.0 if count_event else 0.0)
-        discrete.set_value(
-            self._trigger_index, np.array((t, count, t if t_check is None else t_check))
-        )
+        if held is None:
+            held = discrete.get_mutable_value(self._held_index)
+        if trigger is None:
+            trigger = discrete.get_mutable_value(self._trigger_index)
+        held[:] = current
+        u = discrete.get_mutable_value(self._u_index)
+        if isinstance(current, list):  # the two-joint path
+            p = self.params
+            u[:] = laws.control_from_held_terms_2(current, p.kappa, p.k1, p.k2)
+        else:
+            u[:] = self._control_gain @ current
+        count = float(trigger[1]) + (1.0 if count_event else 0.0)
+        trigger[:] = (t, count, t if t_check is None else t_check)
         if count_event and self._zeno_possible:
-            recent = old.get_value(self._recent_index)
-            discrete.set_value(self._recent_index, np.append(recent[1:], t))
-            span = t - recent[1]
+            recent = discrete.get_mutable_value(self._recent_index)
+            span = t - float(recent[1])
+            recent[:] = np.append(recent[1:], t)
             if span < self._zeno_window:
                 raise ZenoError(self._label, t, self._zeno_events, span)
 
@@ -458,14 +515,16 @@ class EventTriggeredSlidingModeController(LeafSystem):
         if self._witness_silent(t, old.get_value(self._trigger_index)):
             # Below h_i's lowest value (all errors zero, s_i = 0): no crossing.
             return -laws.decay_term(t, self.params) - 1e-12
-        return self._h_now(context, t, old)[0]
+        return self._h_now(context, t, old.get_value(self._held_index))[0]
 
-    def _h_now(self, context, t: float, old) -> tuple[float, np.ndarray]:
-        """(h_i(t) of eq. (10), the current terms) from the inputs; ``old`` is
-        the context's DiscreteValues."""
+    def _h_now(self, context, t: float, held: np.ndarray) -> tuple[float, np.ndarray]:
+        """(h_i(t) of eq. (10), the current terms) from the inputs and the
+        ``held`` terms."""
+        if self._two_joint:
+            current, s = self._terms_now_2(context)
+            return laws.trigger_function_2(held.tolist(), current, s, t, self.params), current
         current, s = self._terms_now(context)
-        h = self._trigger_law(old.get_value(self._held_index), current, s, t, self.params)
-        return h, current
+        return self._trigger_law(held, current, s, t, self.params), current
 
     def _on_forced(self, context, state):
         self._sample(context, state.get_mutable_discrete_state(), count_event=True)
@@ -479,29 +538,47 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
         Computes h_i directly rather than through the cached output ports:
         at a check the cache is almost never warm (the witness is silent in
-        the blackout), and each port evaluation is a Python callback more."""
+        the blackout), and each port evaluation is a Python callback more.
+        Reads and writes ``discrete_state`` in place (Drake fills it with the
+        context's values first): one call for each group it touches."""
         t = context.get_time()
-        old = context.get_discrete_state()
-        info = old.get_value(self._trigger_index).tolist()
-        if info[2] == -math.inf and t - info[0] <= laws.GRID_SLACK * self._check_period:
+        trigger = discrete_state.get_mutable_value(self._trigger_index)
+        t_last, _, t_check = trigger.tolist()
+        if t_check == -math.inf and t - t_last <= laws.GRID_SLACK * self._check_period:
             # The first check since initialization, at the initial sample's
             # instant (t = 0 is on the grid; a start time may differ from
             # Drake's k * period by a rounding): the observer's update due now
             # came after that sample, as the initialization events come
             # before the timed ones. Take the initial sample again, with the
             # estimate that update gives, as an event would: not an event.
-            self._sample(context, discrete_state, False, old=old)
+            self._sample(context, discrete_state, False, t=t, trigger=trigger)
             return EventStatus.Succeeded()
         # Never at t_k itself: a re-sample there would repeat the sample
         # (eq. (10) is negative there; a user's law need not be).
-        if t > info[0] and not self._in_blackout(t, info[0]):
-            h, current = self._h_now(context, t, old)
+        if t > t_last and not self._in_blackout(t, t_last):
+            held = discrete_state.get_mutable_value(self._held_index)
+            h, current = self._h_now(context, t, held)
             if h >= 0:
-                self._sample(context, discrete_state, True, current, old)
+                self._sample(
+                    context, discrete_state, True, current, t=t, trigger=trigger, held=held
+                )
                 return EventStatus.Succeeded()
         # The check ran (see _witness_silent).
-        discrete_state.set_value(self._trigger_index, np.array((info[0], info[1], t)))
+        trigger[2] = t
         return EventStatus.Succeeded()
+
+    def _calc_continuous_control(self, context, output: BasicVector):
+        """Eq. (11) on the current terms (continuous mode: nothing held)."""
+        current, _ = self._current(context)
+        output.SetFromVector(self._control_gain @ current)
+
+    def _calc_trigger_function(self, context, output: BasicVector):
+        output.SetFromVector([self._compute_h(context)])
+
+
+class _WitnessFunctions:
+    """DoGetWitnessFunctions for the witness mode (see
+    EventTriggeredSlidingModeController.__new__)."""
 
     def DoGetWitnessFunctions(self, context):  # noqa: N802 (Drake's name)
         """The witness h_i; none while it is silent (the blackout), if
@@ -525,10 +602,23 @@ class EventTriggeredSlidingModeController(LeafSystem):
             return []
         return self._witnesses
 
-    def _calc_continuous_control(self, context, output: BasicVector):
-        """Eq. (11) on the current terms (continuous mode: nothing held)."""
-        current, _ = self._current(context)
-        output.SetFromVector(self._control_gain @ current)
 
-    def _calc_trigger_function(self, context, output: BasicVector):
-        output.SetFromVector([self._compute_h(context)])
+_WITNESS_VARIANTS: dict[type, type] = {}
+
+
+def _with_witness_functions(cls: type) -> type:
+    """``cls`` with the override of DoGetWitnessFunctions (one subclass per
+    class, made once)."""
+    if issubclass(cls, _WitnessFunctions):
+        return cls
+    if cls not in _WITNESS_VARIANTS:
+        _WITNESS_VARIANTS[cls] = type(
+            cls.__name__,
+            (_WitnessFunctions, cls),
+            {
+                "__doc__": cls.__doc__,
+                "__module__": cls.__module__,
+                "__qualname__": cls.__qualname__,
+            },
+        )
+    return _WITNESS_VARIANTS[cls]

@@ -5,7 +5,7 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from drake_el import laws
+from drake_el import arms, laws
 from drake_el.scenario import MAX_OBSERVER_ORDER, ScenarioError, validate_observer_period
 from drake_el.systems.arguments import checked_model, shown
 
@@ -67,7 +67,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
     ``model`` is a nominal model (see drake_el.arms) giving f_i + g_i u_i.
     """
 
-    def __new__(cls, model, gains, period, initial_velocity=None):
+    def __new__(cls, model, gains, period, initial_velocity=None, fast_path=True):
         # The continuous observer is a subclass: only it overrides
         # DoCalcTimeDerivatives, so the discrete one costs no Python call per
         # derivative evaluation (pybind11 decides per type, not per instance).
@@ -81,6 +81,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
         gains: Sequence[np.ndarray],
         period: float,
         initial_velocity: np.ndarray | None = None,
+        fast_path: bool = True,
     ):
         """Builds the observer of one follower.
 
@@ -91,6 +92,10 @@ class HighOrderDisturbanceObserver(LeafSystem):
                 continuous observer.
             initial_velocity: v_i(0) for the default state (z = -K v(0)),
                 n finite numbers, or None for zeros.
+            fast_path: True (the default) reads the inputs and computes
+                f_i + g_i u_i on Python floats for the closed-form two-joint
+                model; False keeps the generic NumPy path (any n; for
+                comparison). The same values to rounding.
 
         Raises:
             ValueError: A model, gains, period or velocity that is refused.
@@ -107,6 +112,9 @@ class HighOrderDisturbanceObserver(LeafSystem):
                 f"[1, {MAX_OBSERVER_ORDER}]"
             )
         self._n, self._m = n, m
+        if not isinstance(fast_path, bool):
+            raise ValueError(f"fast_path: expected True or False, got {shown(fast_path)}")
+        self._two_joint = fast_path and isinstance(model, arms.TwoLinkNominalModel)
         self._period = float(period)
         # [Phi Gv Ga] applied to [z; v; f + g u] in one product (eq. (5)).
         self._affine_matrix = laws.observer_update_matrix(self._gains, self._period)
@@ -179,14 +187,19 @@ class HighOrderDisturbanceObserver(LeafSystem):
             return context.get_continuous_state_vector().CopyToVector()
         return context.get_discrete_state().get_value(self._z_index)
 
-    def _affine_map(self, context) -> np.ndarray:
+    def _affine_map(self, context, z: np.ndarray) -> np.ndarray:
         """Phi z + Gv v + Ga (f + g u): the rates of eq. (5) (continuous) or
-        the forward-Euler update of z (discrete)."""
+        the forward-Euler update of z (discrete), for the observer state z."""
+        if self._two_joint:
+            q1, q2, v1, v2 = self._state_input.Eval(context).tolist()
+            u1, u2 = self._control_input.Eval(context).tolist()
+            a1, a2 = self._model.nominal_acceleration_2(q1, q2, v1, v2, u1, u2)
+            return self._affine_matrix @ np.array((*z.tolist(), v1, v2, a1, a2))
         x = self._state_input.Eval(context)
         u = self._control_input.Eval(context)
         n = self._n
         accel = self._model.nominal_acceleration(x[:n], x[n:], u)
-        return self._affine_matrix @ np.concatenate((self._z(context), x[n:], accel))
+        return self._affine_matrix @ np.concatenate((z, x[n:], accel))
 
     # -- callbacks
     def _initialize(self, context, state):
@@ -198,8 +211,11 @@ class HighOrderDisturbanceObserver(LeafSystem):
             state.get_mutable_discrete_state(self._z_index).set_value(z0)
 
     def _zoh_update(self, context, state):
-        """The zero-order hold's step: z <- forward Euler of eq. (5)."""
-        state.get_mutable_discrete_state().set_value(self._z_index, self._affine_map(context))
+        """The zero-order hold's step: z <- forward Euler of eq. (5). Drake
+        fills ``state`` with the context's values before an update: z is read
+        and written in place, through one array."""
+        z = state.get_mutable_discrete_state(self._z_index).get_mutable_value()
+        z[:] = self._affine_map(context, z)
         return EventStatus.Succeeded()
 
     def _calc_all(self, context, output: BasicVector):
@@ -230,4 +246,4 @@ class ContinuousHighOrderDisturbanceObserver(HighOrderDisturbanceObserver):
     """
 
     def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
-        derivatives.get_mutable_vector().SetFromVector(self._affine_map(context))
+        derivatives.get_mutable_vector().SetFromVector(self._affine_map(context, self._z(context)))
