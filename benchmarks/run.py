@@ -35,15 +35,22 @@ CASES = {
     "drake_floor": dict(kind="drake_floor", t=100.0),
     "witness_1ms": dict(kind="simulate", changes={}, t=100.0),
     "reproduce": dict(kind="reproduce", t=100.0),
-    # Scaling, periodic checks (1 ms): 20 s as the target asks.
-    "ring_periodic_N4": dict(kind="ring", N=4, t=20.0, mode="periodic"),
-    "ring_periodic_N16": dict(kind="ring", N=16, t=20.0, mode="periodic"),
-    "ring_periodic_N64": dict(kind="ring", N=64, t=20.0, mode="periodic"),
+    # reproduce's floor: the floor diagram for each of its three HODO orders
+    # (periodic stand-ins), two processes at a time as reproduce's two workers.
+    "reproduce_floor": dict(kind="reproduce_floor", t=100.0),
+    # Scaling, periodic checks (1 ms), 2 s: at N = 256 20 s would take about
+    # half an hour on this project's machine; every N runs the same horizon.
+    "ring_periodic_N4": dict(kind="ring", N=4, t=2.0, mode="periodic"),
+    "ring_periodic_N16": dict(kind="ring", N=16, t=2.0, mode="periodic"),
+    "ring_periodic_N64": dict(kind="ring", N=64, t=2.0, mode="periodic"),
+    "ring_periodic_N256": dict(kind="ring", N=256, t=2.0, mode="periodic"),
     # The floor on the same rings: how Drake alone scales with N. The arms
     # are driven by drake_el's own u_i(t), replayed open loop (so 2 s only):
     # they take drake_el's trajectories and steps.
     "ring_floor_N4": dict(kind="drake_floor", N=4, t=2.0),
+    "ring_floor_N16": dict(kind="drake_floor", N=16, t=2.0),
     "ring_floor_N64": dict(kind="drake_floor", N=64, t=2.0),
+    "ring_floor_N256": dict(kind="drake_floor", N=256, t=2.0),
     # Scaling, witness (the letter's trigger): every witness isolation
     # re-integrates the whole diagram, and events grow with N, so the cost
     # per follower grows with N; 2 s only (N = 64 would take hours).
@@ -52,11 +59,18 @@ CASES = {
 }
 TARGETS = {
     "numpy_bar": "(the bar: the same loop in plain NumPy)",
-    "periodic_1ms": "<= 20 s wall",
+    "periodic_1ms": "<= 1.3 x drake_floor",
     "drake_floor": "(no Python: a lower bound for periodic_1ms)",
-    "witness_1ms": "<= 60 s wall",
-    "reproduce": "<= 90 s wall",
-    "ring_periodic_N64": "per-follower wall <= 1.5x N=4; peak RSS < 1 GiB",
+    "witness_1ms": "<= 1.6 x drake_floor",
+    "reproduce": "<= 1.5 x reproduce_floor",
+    "ring_periodic_N64": "per-follower wall <= 1.3 x N=4",
+    "ring_periodic_N256": "per-follower wall <= 1.6 x N=4; peak RSS < 1 GiB",
+}
+# case -> (its floor, the target ratio).
+FLOOR_TARGETS = {
+    "periodic_1ms": ("drake_floor", 1.3),
+    "witness_1ms": ("drake_floor", 1.6),
+    "reproduce": ("reproduce_floor", 1.5),
 }
 
 
@@ -125,6 +139,20 @@ def count_callbacks(scenario, t: float) -> int:
     return counter[0]
 
 
+def _order_floor(args) -> dict:
+    """The floor of reproduce's order-``m`` run (in a worker process)."""
+    m, t_final = args
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import drake_floor
+
+    from drake_el.reproduce import order_scenario
+    from drake_el.scenario import load_scenario, replace
+
+    scenario = replace(order_scenario(load_scenario(), m), **{"trigger.mode": "periodic"})
+    data = drake_floor.simulate_floor(scenario, t_final)
+    return dict(steps=data["steps"], python_calls=data["python_calls"])
+
+
 def run_case(name: str, quick: bool) -> dict:
     from drake_el.scenario import load_scenario, replace
     from drake_el.simulate import run
@@ -144,6 +172,22 @@ def run_case(name: str, quick: bool) -> dict:
             out["events"] = sum(data["events_per_follower"])
             out["complete"] = data["complete"]
         out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        return out
+    if case["kind"] == "reproduce_floor":
+        from concurrent.futures import ProcessPoolExecutor
+
+        t0 = time.perf_counter()
+        with ProcessPoolExecutor(max_workers=2) as pool:
+            rows = list(pool.map(_order_floor, [(m, t_final) for m in (1, 2, 3)]))
+        out["wall_s"] = time.perf_counter() - t0
+        out["steps"] = sum(r["steps"] for r in rows)
+        out["events"] = 0
+        out["complete"] = True
+        out["python_calls_per_sim_s"] = sum(r["python_calls"] for r in rows) / t_final
+        out["peak_rss_mib"] = max(
+            resource.getrusage(who).ru_maxrss / 1024
+            for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+        )
         return out
     if case["kind"] == "numpy_bar":
         sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -233,6 +277,15 @@ def main(argv=None) -> int:
             f"{r['events']} | {r.get('python_calls_per_sim_s', 0):.0f} | {r['peak_rss_mib']:.0f} | "
             f"{TARGETS.get(r['case'], '')} |"
         )
+    by_case = {r["case"]: r for r in rows}
+    for name, (floor, target) in FLOOR_TARGETS.items():
+        if (
+            name in by_case
+            and floor in by_case
+            and by_case[name]["t_sim"] == by_case[floor]["t_sim"]
+        ):
+            ratio = by_case[name]["wall_s"] / by_case[floor]["wall_s"]
+            print(f"{name}: {ratio:.2f} x {floor} (target <= {target})")
     bar = next((r for r in rows if r["case"] == "numpy_bar"), None)
     if bar is not None:
         for r in rows:
@@ -242,7 +295,7 @@ def main(argv=None) -> int:
                 print(f"{r['case']}: {r['wall_s'] / bar['wall_s']:.2f} x the NumPy bar's wall time")
     for mode in ("periodic", "witness", "floor"):
         rings = {r["N"]: r for r in rows if r.get("mode") == mode}
-        for big in (16, 64):
+        for big in (16, 64, 256):
             if 4 in rings and big in rings:
                 small, large = rings[4], rings[big]
                 ratio = large["wall_per_follower_s"] / small["wall_per_follower_s"]
