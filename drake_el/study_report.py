@@ -157,7 +157,7 @@ def _letter_values(study) -> dict:
 def tradeoff_figure(study, df):
     """Events against RMS tracking error, one marker per case, coloured by
     the first grid key (marker shape by the second); the cases at the
-    letter's values ringed."""
+    letter's values of the keys that vary ringed in red."""
     import matplotlib.pyplot as plt
 
     keys = list(study.grid)
@@ -187,10 +187,13 @@ def tradeoff_figure(study, df):
                     label=label if ax is ax_events else None,
                     edgecolors="none",
                 )
+        # The letter's values on the keys that vary (a key with one value
+        # sets the whole study apart, e.g. trigger.mode: [periodic]).
+        varying = [k for k in keys if len(study.grid[k]) > 1]
         at_letter = ok
-        for k, v in letter.items():
-            at_letter = at_letter[at_letter[k] == v]
-        if len(letter) == len(keys) and not at_letter.empty:
+        for k in varying:
+            at_letter = at_letter[at_letter[k] == letter[k]] if k in letter else at_letter[:0]
+        if varying and not at_letter.empty:
             ax.scatter(
                 at_letter[x],
                 at_letter["rms_tracking_error"],
