@@ -629,6 +629,13 @@ def _sigterm_as_ctrl_c():
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
+def _error_line(text: str) -> None:
+    """``text`` on stderr as one line: control characters of a user's input
+    (a line or record separator in a flag, say) written as escapes."""
+    line = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    print(line, file=sys.stderr)
+
+
 def main(argv=None) -> int:
     with _sigterm_as_ctrl_c():
         return _main(argv)
@@ -640,24 +647,24 @@ def _main(argv=None) -> int:
         _load_libraries()
         return COMMANDS[args.command](args)
     except UsageError as e:
-        print(str(e), file=sys.stderr)
+        _error_line(str(e))
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("drake-el: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except OSError as e:
-        print(f"drake-el: {e.strerror or e}: {e.filename or ''}".rstrip(": "), file=sys.stderr)
+        _error_line(f"drake-el: {e.strerror or e}: {e.filename or ''}".rstrip(": "))
         return EXIT_BAD_INPUT
     except Exception as e:
         if _interrupted(e):  # e.g. Ctrl-C inside a C++ module's initialisation
             print("drake-el: interrupted", file=sys.stderr)
             return EXIT_INTERRUPTED
         if isinstance(e, _bad_input_errors()):
-            print(f"drake-el: {e}", file=sys.stderr)
+            _error_line(f"drake-el: {e}")
             return EXIT_BAD_INPUT
         # a bug: one line, and the folder is marked incomplete
         msg = " ".join(str(e).split())
-        print(f"drake-el: internal error: {type(e).__name__}: {msg}", file=sys.stderr)
+        _error_line(f"drake-el: internal error: {type(e).__name__}: {msg}")
         return EXIT_INTERNAL
 
 

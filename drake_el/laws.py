@@ -550,7 +550,8 @@ def observer_step_spectral_radius(gains: Sequence[np.ndarray], period: float) ->
 
 
 def _step_spectral_radius(A: np.ndarray, period: float) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(np.eye(A.shape[0]) + period * A))))
+    with np.errstate(over="ignore", invalid="ignore"):  # huge gains: inf, refused by the caller
+        return float(np.max(np.abs(np.linalg.eigvals(np.eye(A.shape[0]) + period * A))))
 
 
 def observer_error_matrix(gains: Sequence[np.ndarray]) -> np.ndarray:

@@ -199,7 +199,10 @@ keys = st.sampled_from(
 def study_documents(draw):
     doc = {"base": {"trigger": {"mode": "periodic"}}, "t_final": 0.002}
     if draw(st.booleans()):
-        doc["grid"] = {draw(keys): draw(st.lists(bad_values, max_size=3))}
+        values = st.one_of(
+            bad_values, st.floats(0.05, 0.95), st.sampled_from(["sign", "saturation"])
+        )
+        doc["grid"] = {draw(keys): draw(st.lists(values, max_size=3))}
     if draw(st.booleans()):
         dist = draw(
             st.fixed_dictionaries(
