@@ -686,20 +686,8 @@ def load_scenario(
                 f"scenario: expected a file name (str or path), got {type(filename).__name__}"
             )
         where = str(filename)
-        path = Path(filename)
-        folder = path.absolute().parent
-        if path.is_dir():
-            raise ScenarioError(f"{where}: is a directory, not a scenario file")
-        # Not is_file(): /dev/stdin, /dev/null and a FIFO (bash's <(...)) are
-        # read like a file.
-        if not path.exists():
-            raise ScenarioError(f"{where}: no such scenario file")
-        try:
-            data = path.read_text(encoding="utf-8")
-        except UnicodeDecodeError:
-            raise ScenarioError(f"{where}: not a text (UTF-8) file") from None
-        except OSError as e:
-            raise ScenarioError(f"{where}: cannot be read: {e.strerror or e}") from None
+        folder = Path(filename).absolute().parent
+        data = read_text_file(filename, "scenario")
     else:
         where = "<yaml>"
         if not isinstance(data, str):
@@ -845,6 +833,24 @@ def _yaml_problem(e) -> str:
     context = getattr(e, "context", None)
     where = f"line {mark.line + 1}, column {mark.column + 1}"
     return f"{where}: {problem}" + (f" ({context})" if context else "")
+
+
+def read_text_file(filename, what: str) -> str:
+    """The UTF-8 text of ``filename`` (a ``what`` file: "scenario",
+    "study"), or ScenarioError naming it: a folder, a missing file, not
+    text, unreadable. Not is_file(): /dev/stdin, /dev/null and a FIFO
+    (bash's <(...)) are read like a file."""
+    where, path = str(filename), Path(filename)
+    if path.is_dir():
+        raise ScenarioError(f"{where}: is a directory, not a {what} file")
+    if not path.exists():
+        raise ScenarioError(f"{where}: no such {what} file")
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{where}: not a text (UTF-8) file") from None
+    except OSError as e:
+        raise ScenarioError(f"{where}: cannot be read: {e.strerror or e}") from None
 
 
 def read_yaml(where: str, text: str, schema=None):

@@ -46,6 +46,7 @@ from drake_el.scenario import (
     ScenarioError,
     check_yaml_structure,
     load_scenario,
+    read_text_file,
     read_yaml,
     to_dict,
     validate,
@@ -233,18 +234,9 @@ def load_study(filename=None, *, data: str | None = None) -> Study:
     if filename is not None:
         if not isinstance(filename, (str, os.PathLike)):
             raise ScenarioError(f"study: expected a file name, got {type(filename).__name__}")
-        where, path = str(filename), Path(filename)
-        if path.is_dir():
-            raise ScenarioError(f"{where}: is a directory, not a study file")
-        if not path.exists():
-            raise ScenarioError(f"{where}: no such study file")
-        try:
-            data = path.read_text(encoding="utf-8")
-        except UnicodeDecodeError:
-            raise ScenarioError(f"{where}: not a text (UTF-8) file") from None
-        except OSError as e:
-            raise ScenarioError(f"{where}: cannot be read: {e.strerror or e}") from None
-        folder = path.parent
+        where = str(filename)
+        data = read_text_file(filename, "study")
+        folder = Path(filename).parent
     else:
         if not isinstance(data, str):
             raise ScenarioError(f"data: expected YAML text (str), got {type(data).__name__}")
