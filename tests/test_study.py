@@ -390,3 +390,17 @@ def test_ctrl_c_stops_a_study_from_the_command_line(tmp_path):
     kinds = [json.loads(p.read_text())["stop_kind"] for p in (out / "cases").glob("*/summary.json")]
     assert kinds.count("interrupted") == 2, kinds
     assert not list(out.rglob(".*.tmp"))
+
+
+@pytest.mark.parametrize(
+    "name, count, t_final",
+    [("sigma_study.yaml", 9, 20.0), ("robustness.yaml", 64, 50.0)],
+)
+def test_the_example_studies_give_their_cases(name, count, t_final):
+    from support import EXAMPLES
+
+    cases = study_cases(load_study(EXAMPLES / name))
+    assert len(cases) == count and len({c.case_id for c in cases}) == count
+    assert all(
+        c.scenario.t_final == t_final and c.scenario.trigger.mode == "periodic" for c in cases
+    )
