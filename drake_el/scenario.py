@@ -12,252 +12,44 @@ Note: this module must not use ``from __future__ import annotations``:
 
 import copy
 import dataclasses
-import functools
 import math
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from drake_el.scenario_error import ScenarioError  # defined apart: robot_files raises it too
+from drake_el.scenario_types import (  # noqa: F401 (the dataclasses, re-exported)
+    HALF_PI,
+    INTEGRATORS,
+    LETTER_ACTUAL_MASSES,
+    LETTER_DISTURBANCES,
+    ROBOT_ACTUATIONS,
+    SWITCHING_KINDS,
+    TRIGGER_MODES,
+    ArmParameters,
+    ControllerConfig,
+    FollowerConfig,
+    GraphConfig,
+    LeaderConfig,
+    ObserverConfig,
+    RobotFile,
+    Scenario,
+    SimulationConfig,
+    Sinusoid,
+    TriggerConfig,
+    letter_followers,
+)
 from drake_el.text import number
-
-HALF_PI = math.pi / 2
-
-
-@dataclass
-class Sinusoid:
-    """One term ``amplitude * sin(frequency * t + phase)``."""
-
-    amplitude: float = 0.0
-    frequency: float = 0.0
-    phase: float = 0.0
-
-
-@dataclass
-class LeaderConfig:
-    """Leader trajectory, per joint: amplitude*sin(frequency*t + phase) + offset.
-
-    The letter's leader is q0 = (sin t, cos t).
-    """
-
-    amplitude: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    frequency: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    phase: list[float] = field(default_factory=lambda: [0.0, HALF_PI])
-    offset: list[float] = field(default_factory=lambda: [0.0, 0.0])
-
-
-@dataclass
-class GraphConfig:
-    """Directed graph among followers and the leader's pinning gains.
-
-    ``adjacency[i][j] > 0`` means follower i+1 receives from follower j+1
-    (a_ij of the letter); ``pinning[i] = b_i``. The default is our reading of
-    Fig. 2 (the figure is lost): a ring 1->2->3->4->1, leader pins 1 and 3.
-    """
-
-    adjacency: list[list[float]] = field(
-        default_factory=lambda: [
-            [0.0, 0.0, 0.0, 1.0],
-            [1.0, 0.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0],
-        ]
-    )
-    pinning: list[float] = field(default_factory=lambda: [1.0, 0.0, 1.0, 0.0])
-
-
-ROBOT_ACTUATIONS = ("as_in_file", "all")
-
-
-@dataclass
-class RobotFile:
-    """A robot loaded from a model file with pydrake's Parser (see
-    :mod:`drake_el.robot_files` and docs/model-files.md).
-
-    ``file``: a URDF, SDFormat or other file Drake's Parser reads, as a path
-    (relative to the scenario file) or a ``package://drake/...`` URL.
-    ``model``: the model instance that is the robot, when the file holds
-    several (the others must not move); empty: the file's models.
-    ``actuate``: ``as_in_file`` (the file's actuators must drive every
-    joint, in joint order) or ``all`` (an actuator on every joint).
-    ``mass_scale``: multiplies every link's mass and rotational inertia
-    (URDF and SDFormat; e.g. an actual arm 10 % heavier than its nominal).
-    """
-
-    file: str = ""
-    model: str = ""
-    actuate: str = "as_in_file"
-    mass_scale: float = 1.0
-
-
-@dataclass
-class ArmParameters:
-    """A planar arm of uniform rods (centre of mass at mid-length, inertia
-    m l^2 / 12 about it), moving in the vertical plane; one link per entry
-    of ``masses`` and ``lengths`` (the letter's arms have two).
-
-    With ``robot`` the arm is the robot of that model file instead
-    (``masses`` and ``lengths`` do not apply; ``gravity`` does, along -z of
-    the file's world frame)."""
-
-    masses: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    lengths: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    gravity: float = 9.81
-    robot: RobotFile | None = None
-
-
-def _s(a: float, w: float, p: float = 0.0) -> Sinusoid:
-    return Sinusoid(amplitude=a, frequency=w, phase=p)
-
-
-# The letter's disturbances tau*_i (cos(w t) written as sin(w t + pi/2)).
-LETTER_DISTURBANCES = [
-    [[_s(0.1, 0.3), _s(0.04, 0.6, HALF_PI)], [_s(0.2, 0.5), _s(0.2, 0.3, 0.5)]],
-    [[_s(0.2, 0.5, HALF_PI)], [_s(0.05, 0.53, HALF_PI), _s(0.1, 0.1, HALF_PI)]],
-    [[_s(0.75, 0.5, 0.12)], [_s(0.1, 0.1, HALF_PI)]],
-    [[_s(0.3, 0.1, HALF_PI), _s(0.4, 0.45, 0.7)], [_s(0.2, 0.5), _s(0.4, 0.5, HALF_PI)]],
-]
-# Our choice of actual masses (the letter gives none); lengths are nominal.
-LETTER_ACTUAL_MASSES = [[1.2, 1.1], [0.9, 1.2], [1.1, 0.9], [1.3, 1.25]]
-
-
-@dataclass
-class FollowerConfig:
-    """One follower: its nominal model (used by observer and controller),
-    its actual arm (simulated), initial state and external disturbance
-    (one list of sinusoids per joint, summed)."""
-
-    nominal: ArmParameters = field(default_factory=ArmParameters)
-    actual: ArmParameters = field(default_factory=ArmParameters)
-    q0: list[float] = field(default_factory=lambda: [-1.1, 1.1])
-    v0: list[float] = field(default_factory=lambda: [-0.8, 0.8])
-    disturbance: list[list[Sinusoid]] = field(default_factory=lambda: [[], []])
-
-
-def letter_followers() -> list[FollowerConfig]:
-    """The letter's four followers, with our choice of actual masses."""
-    return [
-        FollowerConfig(
-            actual=ArmParameters(masses=list(m)),
-            disturbance=copy.deepcopy(d),
-        )
-        for m, d in zip(LETTER_ACTUAL_MASSES, LETTER_DISTURBANCES)
-    ]
-
-
-@dataclass
-class ObserverConfig:
-    """HODO of eq. (5). ``gains`` are scalars K_ij = gains[j-1] * I; when
-    ``gain_matrices`` is not empty it gives the n x n matrices instead.
-    ``period`` > 0 is the zero-order-hold update period (forward Euler);
-    ``period: 0`` gives the continuous-time observer."""
-
-    order: int = 3
-    gains: list[float] = field(default_factory=lambda: [20.0, 100.0, 50.0])
-    gain_matrices: list[list[list[float]]] = field(default_factory=list)
-    period: float = 0.001
-
-
-SWITCHING_KINDS = ("sign", "saturation")
-TRIGGER_MODES = ("witness", "periodic", "continuous")
-INTEGRATORS = ("runge_kutta3", "runge_kutta5", "runge_kutta2", "radau3")
-
-
-@dataclass
-class ControllerConfig:
-    """Sliding-mode controller, eqs. (8) and (11). ``switching`` is ``sign``
-    (the letter) or ``saturation`` (sat(s / boundary_layer))."""
-
-    kappa: float = 0.1
-    k1: float = 0.9
-    k2: float = 1.2
-    switching: str = "sign"
-    boundary_layer: float = 0.05
-
-
-@dataclass
-class TriggerConfig:
-    """Event trigger, eqs. (9)-(10).
-
-    mode: ``witness`` (the letter: h_i is a witness function), ``periodic``
-    (h_i checked every ``period``), ``continuous`` (no holding; baseline).
-    ``min_interval``: no event sooner than that after the previous one (time
-    regularization; 0 is the letter as written). Zeno detection stops a run
-    when ``zeno_events`` events of one follower fall within ``zeno_window``
-    seconds.
-    """
-
-    mode: str = "witness"
-    sigma: float = 0.3
-    a: float = 1.0
-    c: float = 0.5
-    min_interval: float = 0.001
-    period: float = 0.001
-    zeno_events: int = 20
-    zeno_window: float = 0.001
-
-
-@dataclass
-class SimulationConfig:
-    """Integrator settings. ``accuracy`` is also the witness isolation
-    accuracy; ``log_period`` the sampling period of the logged signals.
-    A run stops as diverged when |q| or |v| exceeds ``divergence_bound``,
-    and as stalled when the simulator takes more than
-    ``max_steps_per_second`` steps per simulated second (over 1000 of its
-    steps; the integrator's substeps are not counted):
-    a chattering discontinuous law (sign in continuous mode) would otherwise
-    run for hours."""
-
-    accuracy: float = 1.0e-6
-    max_step: float = 0.001
-    log_period: float = 0.01
-    integrator: str = "runge_kutta3"
-    divergence_bound: float = 1.0e3
-    max_steps_per_second: float = 1.0e5
-
-
-@dataclass
-class Scenario:
-    """A whole run. Every key is optional; the defaults are the letter's."""
-
-    t_final: float = 100.0
-    leader: LeaderConfig = field(default_factory=LeaderConfig)
-    graph: GraphConfig = field(default_factory=GraphConfig)
-    followers: list[FollowerConfig] = field(default_factory=letter_followers)
-    observer: ObserverConfig = field(default_factory=ObserverConfig)
-    controller: ControllerConfig = field(default_factory=ControllerConfig)
-    trigger: TriggerConfig = field(default_factory=TriggerConfig)
-    simulation: SimulationConfig = field(default_factory=SimulationConfig)
-
-    @property
-    def num_followers(self) -> int:
-        return len(self.followers)
-
-    @property
-    def num_joints(self) -> int:
-        return len(self.leader.amplitude)
-
+from drake_el.yaml_rules import HugeYamlInt, parse, read_text_file  # noqa: F401 (read_text_file re-exported)
 
 # ---------------------------------------------------------------- validation
-
-
-class _HugeYamlInt:
-    """A YAML integer beyond Python's int/str conversion limit (4300 digits),
-    which PyYAML cannot build: refused by :func:`_check_structure`."""
-
-    def __init__(self, digits: int):
-        self.digits = digits
-
-    def __repr__(self) -> str:
-        return f"an integer of {self.digits} digits"
 
 
 def _refuse_huge(key: str, value) -> None:
     """An int too large for a float (math.isfinite and float() raise
     OverflowError on it) is refused as not finite."""
-    if isinstance(value, _HugeYamlInt):
+    if isinstance(value, HugeYamlInt):
         raise ScenarioError(f"{key}: too large, got {value!r}")
     if isinstance(value, int) and not isinstance(value, bool):
         try:
@@ -382,7 +174,7 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"{name}: expected a number, got {number(value, None)}")
     elif tp is int:
-        if isinstance(value, _HugeYamlInt):
+        if isinstance(value, HugeYamlInt):
             _refuse_huge(name, value)
         if isinstance(value, bool) or not isinstance(value, int):
             raise ScenarioError(f"{name}: expected an integer, got {number(value, None)}")
@@ -724,154 +516,17 @@ def load_scenario(
     return validate(scenario)
 
 
-def _yaml_versions_disagree(text: str) -> bool:
-    """Whether YAML 1.2 reads an integer that PyYAML (YAML 1.1) resolved
-    from ``text`` otherwise: digit separators (1_000), base 60 (1:30),
-    binary (0b11), a signed hexadecimal (-0x1F), or a leading 0 before two
-    or more digits (010 is octal 8; 07 and 00 read alike)."""
-    signed = text[:1] in ("+", "-")
-    digits = text[1:] if signed else text
-    if "_" in digits or ":" in digits or digits.startswith("0b"):
-        return True
-    if digits.startswith("0x"):
-        return signed
-    return digits.startswith("0") and len(digits.lstrip("0")) >= 2
-
-
-@functools.cache
-def _yaml12_float_loader():
-    """PyYAML's SafeLoader with YAML 1.2's float syntax: PyYAML (YAML 1.1)
-    reads ``1e-7`` as a string, Drake's loader as a number; this walk must
-    agree with Drake's. It refuses what the two YAML versions read
-    differently (integers such as 010 or 1:30, floats with '_') and aliases.
-    Built once (a class)."""
-    import re
-
-    import yaml
-
-    class _NotAccepted(yaml.MarkedYAMLError):
-        """Valid YAML that drake_el refuses."""
-
-    class Loader(yaml.SafeLoader):
-        def construct_mapping(self, node, deep=False):
-            seen = set()
-            for key_node, _ in node.value:
-                if not isinstance(key_node, yaml.ScalarNode):  # ? [1, 2]: a list as a key
-                    raise _NotAccepted(
-                        None,
-                        None,
-                        "a list or mapping as a key; keys are names",
-                        key_node.start_mark,
-                    )
-                key = self.construct_object(key_node, deep=deep)
-                if key in seen:
-                    line = key_node.start_mark.line + 1
-                    raise yaml.constructor.ConstructorError(
-                        None, None, f"duplicate key {key!r} (line {line})", key_node.start_mark
-                    )
-                seen.add(key)
-            return super().construct_mapping(node, deep=deep)
-
-        def compose_node(self, parent, index):
-            # An alias repeats a node; nested aliases make a few hundred bytes
-            # expand to millions of values ("billion laughs"): refused.
-            if self.check_event(yaml.AliasEvent):
-                event = self.peek_event()
-                raise _NotAccepted(
-                    None,
-                    None,
-                    f"an alias (*{event.anchor}) is not accepted; write the values out",
-                    event.start_mark,
-                )
-            return super().compose_node(parent, index)
-
-        def construct_yaml_int(self, node):
-            if _yaml_versions_disagree(node.value):
-                # PyYAML (and so Drake's loader) reads YAML 1.1's integers:
-                # 010 as 8, 1:30 as 90, 0b11 as 3, 1_000 as 1000; YAML 1.2
-                # reads 010 as 10 and the others as strings.
-                raise _NotAccepted(
-                    None,
-                    None,
-                    f"{node.value!r} is an integer that YAML 1.1 and 1.2 read differently "
-                    "(a leading 0, base 60, 0b, a signed 0x or '_'); write it in plain decimal",
-                    node.start_mark,
-                )
-            try:
-                return super().construct_yaml_int(node)
-            except ValueError:  # beyond Python's int/str conversion limit
-                return _HugeYamlInt(sum(c.isdigit() for c in node.value))
-
-    Loader.add_constructor("tag:yaml.org,2002:int", Loader.construct_yaml_int)
-    Loader.NotAccepted = _NotAccepted
-    Loader.yaml_implicit_resolvers = {
-        k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
-        for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
-    }
-    Loader.add_implicit_resolver(
-        "tag:yaml.org,2002:float",
-        re.compile(
-            r"""^(?:[-+]?[0-9]+\.[0-9]*(?:[eE][-+]?[0-9]+)?
-            |[-+]?[0-9]+(?:[eE][-+]?[0-9]+)
-            |[-+]?\.[0-9]+(?:[eE][-+]?[0-9]+)?
-            |[-+]?\.(?:inf|Inf|INF)
-            |\.(?:nan|NaN|NAN))$""",
-            re.X,
-        ),
-        list("-+0123456789."),
-    )
-    return Loader
-
-
-def _yaml_problem(e) -> str:
-    """A PyYAML error as 'line L, column C: problem' (its own text quotes
-    the source with a caret on further lines)."""
-    mark = getattr(e, "problem_mark", None)
-    problem = getattr(e, "problem", None)
-    if mark is None or not problem:
-        return " ".join(str(e).split())
-    context = getattr(e, "context", None)
-    where = f"line {mark.line + 1}, column {mark.column + 1}"
-    return f"{where}: {problem}" + (f" ({context})" if context else "")
-
-
-def read_text_file(filename, what: str) -> str:
-    """The UTF-8 text of ``filename`` (a ``what`` file: "scenario",
-    "study"), or ScenarioError naming it: a folder, a missing file, not
-    text, unreadable. Not is_file(): /dev/stdin, /dev/null and a FIFO
-    (bash's <(...)) are read like a file."""
-    where, path = str(filename), Path(filename)
-    if path.is_dir():
-        raise ScenarioError(f"{where}: is a directory, not a {what} file")
-    if not path.exists():
-        raise ScenarioError(f"{where}: no such {what} file")
-    try:
-        return path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{where}: not a text (UTF-8) file") from None
-    except OSError as e:
-        raise ScenarioError(f"{where}: cannot be read: {e.strerror or e}") from None
-
-
 def read_yaml(where: str, text: str, schema=None):
     """The raw YAML document of ``text`` (None when it is empty), read with
-    the scenario files' rules: YAML 1.2 numbers, no aliases, no key twice,
-    no integer that YAML 1.1 and 1.2 read differently. With ``schema`` (a
-    dataclass), a wrong type or an unknown key is refused with its dotted
-    key (yaml_load_typed's messages lack it). ``where`` names the file in
-    the ScenarioError."""
-    import yaml
-
+    the scenario files' rules (:func:`drake_el.yaml_rules.parse`). With
+    ``schema`` (a dataclass), a wrong type or an unknown key is refused with
+    its dotted key (yaml_load_typed's messages lack it). ``where`` names the
+    file in the ScenarioError."""
+    raw = parse(where, text)
+    if raw is None or schema is None:
+        return raw
     try:
-        raw = yaml.load(text, Loader=_yaml12_float_loader())
-        if raw is None:
-            return None
-        if schema is not None:
-            _check_structure(schema, raw, "", from_yaml=True)
-    except yaml.YAMLError as e:
-        if isinstance(e, _yaml12_float_loader().NotAccepted):
-            raise ScenarioError(f"{where}: {_yaml_problem(e)}") from None
-        raise ScenarioError(f"{where}: not valid YAML: {_yaml_problem(e)}") from None
+        _check_structure(schema, raw, "", from_yaml=True)
     except RecursionError:
         raise ScenarioError(
             f"{where}: not a scenario: its lists or mappings nest too deeply"

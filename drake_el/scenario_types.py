@@ -1,0 +1,230 @@
+"""The scenario's keys as typed dataclasses, with the letter's defaults.
+
+The defaults are the letter's simulation (Sec. "Simulation"), completed with
+the choices recorded in docs/modelling-choices.md where the letter is silent
+(Fig. 2's graph, the arms' parameters). drake_el.scenario validates and
+loads them.
+
+Note: this module must not use ``from __future__ import annotations``:
+``yaml_load_typed`` reads the field types at run time.
+"""
+
+import copy
+import math
+from dataclasses import dataclass, field
+
+HALF_PI = math.pi / 2
+
+
+@dataclass
+class Sinusoid:
+    """One term ``amplitude * sin(frequency * t + phase)``."""
+
+    amplitude: float = 0.0
+    frequency: float = 0.0
+    phase: float = 0.0
+
+
+@dataclass
+class LeaderConfig:
+    """Leader trajectory, per joint: amplitude*sin(frequency*t + phase) + offset.
+
+    The letter's leader is q0 = (sin t, cos t).
+    """
+
+    amplitude: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    frequency: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    phase: list[float] = field(default_factory=lambda: [0.0, HALF_PI])
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0])
+
+
+@dataclass
+class GraphConfig:
+    """Directed graph among followers and the leader's pinning gains.
+
+    ``adjacency[i][j] > 0`` means follower i+1 receives from follower j+1
+    (a_ij of the letter); ``pinning[i] = b_i``. The default is our reading of
+    Fig. 2 (the figure is lost): a ring 1->2->3->4->1, leader pins 1 and 3.
+    """
+
+    adjacency: list[list[float]] = field(
+        default_factory=lambda: [
+            [0.0, 0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+        ]
+    )
+    pinning: list[float] = field(default_factory=lambda: [1.0, 0.0, 1.0, 0.0])
+
+
+ROBOT_ACTUATIONS = ("as_in_file", "all")
+
+
+@dataclass
+class RobotFile:
+    """A robot loaded from a model file with pydrake's Parser (see
+    :mod:`drake_el.robot_files` and docs/model-files.md).
+
+    ``file``: a URDF, SDFormat or other file Drake's Parser reads, as a path
+    (relative to the scenario file) or a ``package://drake/...`` URL.
+    ``model``: the model instance that is the robot, when the file holds
+    several (the others must not move); empty: the file's models.
+    ``actuate``: ``as_in_file`` (the file's actuators must drive every
+    joint, in joint order) or ``all`` (an actuator on every joint).
+    ``mass_scale``: multiplies every link's mass and rotational inertia
+    (URDF and SDFormat; e.g. an actual arm 10 % heavier than its nominal).
+    """
+
+    file: str = ""
+    model: str = ""
+    actuate: str = "as_in_file"
+    mass_scale: float = 1.0
+
+
+@dataclass
+class ArmParameters:
+    """A planar arm of uniform rods (centre of mass at mid-length, inertia
+    m l^2 / 12 about it), moving in the vertical plane; one link per entry
+    of ``masses`` and ``lengths`` (the letter's arms have two).
+
+    With ``robot`` the arm is the robot of that model file instead
+    (``masses`` and ``lengths`` do not apply; ``gravity`` does, along -z of
+    the file's world frame)."""
+
+    masses: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    lengths: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    gravity: float = 9.81
+    robot: RobotFile | None = None
+
+
+def _s(a: float, w: float, p: float = 0.0) -> Sinusoid:
+    return Sinusoid(amplitude=a, frequency=w, phase=p)
+
+
+# The letter's disturbances tau*_i (cos(w t) written as sin(w t + pi/2)).
+LETTER_DISTURBANCES = [
+    [[_s(0.1, 0.3), _s(0.04, 0.6, HALF_PI)], [_s(0.2, 0.5), _s(0.2, 0.3, 0.5)]],
+    [[_s(0.2, 0.5, HALF_PI)], [_s(0.05, 0.53, HALF_PI), _s(0.1, 0.1, HALF_PI)]],
+    [[_s(0.75, 0.5, 0.12)], [_s(0.1, 0.1, HALF_PI)]],
+    [[_s(0.3, 0.1, HALF_PI), _s(0.4, 0.45, 0.7)], [_s(0.2, 0.5), _s(0.4, 0.5, HALF_PI)]],
+]
+# Our choice of actual masses (the letter gives none); lengths are nominal.
+LETTER_ACTUAL_MASSES = [[1.2, 1.1], [0.9, 1.2], [1.1, 0.9], [1.3, 1.25]]
+
+
+@dataclass
+class FollowerConfig:
+    """One follower: its nominal model (used by observer and controller),
+    its actual arm (simulated), initial state and external disturbance
+    (one list of sinusoids per joint, summed)."""
+
+    nominal: ArmParameters = field(default_factory=ArmParameters)
+    actual: ArmParameters = field(default_factory=ArmParameters)
+    q0: list[float] = field(default_factory=lambda: [-1.1, 1.1])
+    v0: list[float] = field(default_factory=lambda: [-0.8, 0.8])
+    disturbance: list[list[Sinusoid]] = field(default_factory=lambda: [[], []])
+
+
+def letter_followers() -> list[FollowerConfig]:
+    """The letter's four followers, with our choice of actual masses."""
+    return [
+        FollowerConfig(
+            actual=ArmParameters(masses=list(m)),
+            disturbance=copy.deepcopy(d),
+        )
+        for m, d in zip(LETTER_ACTUAL_MASSES, LETTER_DISTURBANCES)
+    ]
+
+
+@dataclass
+class ObserverConfig:
+    """HODO of eq. (5). ``gains`` are scalars K_ij = gains[j-1] * I; when
+    ``gain_matrices`` is not empty it gives the n x n matrices instead.
+    ``period`` > 0 is the zero-order-hold update period (forward Euler);
+    ``period: 0`` gives the continuous-time observer."""
+
+    order: int = 3
+    gains: list[float] = field(default_factory=lambda: [20.0, 100.0, 50.0])
+    gain_matrices: list[list[list[float]]] = field(default_factory=list)
+    period: float = 0.001
+
+
+SWITCHING_KINDS = ("sign", "saturation")
+TRIGGER_MODES = ("witness", "periodic", "continuous")
+INTEGRATORS = ("runge_kutta3", "runge_kutta5", "runge_kutta2", "radau3")
+
+
+@dataclass
+class ControllerConfig:
+    """Sliding-mode controller, eqs. (8) and (11). ``switching`` is ``sign``
+    (the letter) or ``saturation`` (sat(s / boundary_layer))."""
+
+    kappa: float = 0.1
+    k1: float = 0.9
+    k2: float = 1.2
+    switching: str = "sign"
+    boundary_layer: float = 0.05
+
+
+@dataclass
+class TriggerConfig:
+    """Event trigger, eqs. (9)-(10).
+
+    mode: ``witness`` (the letter: h_i is a witness function), ``periodic``
+    (h_i checked every ``period``), ``continuous`` (no holding; baseline).
+    ``min_interval``: no event sooner than that after the previous one (time
+    regularization; 0 is the letter as written). Zeno detection stops a run
+    when ``zeno_events`` events of one follower fall within ``zeno_window``
+    seconds.
+    """
+
+    mode: str = "witness"
+    sigma: float = 0.3
+    a: float = 1.0
+    c: float = 0.5
+    min_interval: float = 0.001
+    period: float = 0.001
+    zeno_events: int = 20
+    zeno_window: float = 0.001
+
+
+@dataclass
+class SimulationConfig:
+    """Integrator settings. ``accuracy`` is also the witness isolation
+    accuracy; ``log_period`` the sampling period of the logged signals.
+    A run stops as diverged when |q| or |v| exceeds ``divergence_bound``,
+    and as stalled when the simulator takes more than
+    ``max_steps_per_second`` steps per simulated second (over 1000 of its
+    steps; the integrator's substeps are not counted):
+    a chattering discontinuous law (sign in continuous mode) would otherwise
+    run for hours."""
+
+    accuracy: float = 1.0e-6
+    max_step: float = 0.001
+    log_period: float = 0.01
+    integrator: str = "runge_kutta3"
+    divergence_bound: float = 1.0e3
+    max_steps_per_second: float = 1.0e5
+
+
+@dataclass
+class Scenario:
+    """A whole run. Every key is optional; the defaults are the letter's."""
+
+    t_final: float = 100.0
+    leader: LeaderConfig = field(default_factory=LeaderConfig)
+    graph: GraphConfig = field(default_factory=GraphConfig)
+    followers: list[FollowerConfig] = field(default_factory=letter_followers)
+    observer: ObserverConfig = field(default_factory=ObserverConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    trigger: TriggerConfig = field(default_factory=TriggerConfig)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+
+    @property
+    def num_followers(self) -> int:
+        return len(self.followers)
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.leader.amplitude)
