@@ -18,7 +18,13 @@ from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 
 from drake_el import arms, laws
 from drake_el.graph import CommunicationGraph
-from drake_el.scenario import Scenario, ScenarioError, observer_gains, validate
+from drake_el.scenario import (
+    Scenario,
+    ScenarioError,
+    dynamic_parameters,
+    observer_gains,
+    validate,
+)
 from drake_el.systems.controller import EventTriggeredSlidingModeController
 from drake_el.systems.graph_mux import GraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
@@ -171,6 +177,11 @@ def build_diagram(
                 label=name,
                 trigger_law=trigger_law,
                 unrestricted_update_at_every_check=zoh_at_every_check,
+                dynamic=(
+                    dynamic_parameters(scenario.trigger, i)
+                    if scenario.trigger.mode == "dynamic"
+                    else None
+                ),
             ),
         )
         disturbance = builder.AddSystem(
@@ -228,6 +239,12 @@ def build_diagram(
             logger = LogVectorOutput(controller.get_trigger_output_port(), builder, 0.0)
             logger.set_name(f"{name}/trigger_logger")
             loggers["trigger"] = logger
+        if controller.dynamic is not None:
+            eta = controller.get_eta_output_port()
+            # eta_i of the dynamic rule, on the signals' grid.
+            logger = LogVectorOutput(eta, builder, log_period)
+            logger.set_name(f"{name}/eta_logger")
+            loggers["eta"] = logger
         for key, port in signals.items():
             builder.ExportOutput(port, f"{name}/{key}")
         followers.append(

@@ -332,6 +332,68 @@ def decay_term(t: float, p: TriggerParameters) -> float:
     return p.a * math.exp(-p.c * t)
 
 
+# -- Dynamic triggering (Girard, IEEE TAC 2015, "Dynamic triggering mechanisms
+# for event-triggered control"), in drake_el's sign convention: h_i of eq. (10)
+# is negative while the static threshold holds and an event of the static
+# rule comes where h_i reaches 0, so the static rule's slack is r_i = -h_i.
+
+
+@dataclass(frozen=True)
+class DynamicTriggerParameters:
+    """Constants of the dynamic rule of one follower: ``rate`` lambda_i > 0,
+    ``theta`` theta_i > 0, ``eta0`` eta_i(0) >= 0 (see
+    :func:`dynamic_trigger_rate`)."""
+
+    rate: float
+    theta: float
+    eta0: float
+
+
+def dynamic_trigger_rate(eta: float, h: float, rate: float) -> float:
+    """The derivative of the dynamic variable eta_i:
+
+        d/dt eta_i = -lambda_i eta_i + r_i,   r_i = -h_i(t),
+
+    with h_i the static trigger function (eq. (10), or a user's law) and
+    r_i its slack (>= 0 while the static threshold holds).
+
+    Args:
+        eta: eta_i(t).
+        h: h_i(t).
+        rate: lambda_i > 0.
+
+    Returns:
+        d/dt eta_i.
+    """
+    return -rate * eta - h
+
+
+def dynamic_trigger_function(eta: float, h: float, theta: float) -> float:
+    """The dynamic rule's trigger function:
+
+        w_i(t) = theta_i h_i(t) - eta_i(t),
+
+    an event when w_i reaches 0 from below, i.e. when
+    eta_i + theta_i r_i <= 0 with r_i = -h_i (Girard's condition). Since
+    eta_i >= 0, w_i >= 0 implies h_i >= 0: the static rule's event comes
+    first (from the same state, the dynamic rule's next event comes no
+    sooner); theta_i -> infinity gives back the static rule h_i >= 0. Before
+    the event w_i < 0, so r_i > -eta_i / theta_i and d/dt eta_i >
+    -(lambda_i + 1 / theta_i) eta_i: eta_i stays >= 0 (eta_i(t) >=
+    eta_i(t_k) e^{-(lambda_i + 1/theta_i)(t - t_k)}) while w_i is monitored
+    continuously.
+
+    Args:
+        eta: eta_i(t) >= 0.
+        h: h_i(t).
+        theta: theta_i > 0.
+
+    Returns:
+        w_i(t).
+    """
+    return theta * h - eta
+
+
 # Rounding slack, in periods, for times meant to lie on a grid k * period.
 GRID_SLACK = 1e-9
 

@@ -21,7 +21,10 @@ STEPS_PER_MAX_STEP = 1.5
 # Wall seconds per follower and simulated second, measured by
 # `python benchmarks/run.py` (cases periodic_1ms and witness_1ms: 74.7 s and
 # 102.7 s for the letter's 100 s with four followers on a 2-core x86_64).
-WALL_PER_FOLLOWER_SECOND = {"periodic": 0.19, "witness": 0.26, "continuous": 0.26}
+# Dynamic mode: about twice witness mode's (eta_i's derivative is a Python
+# callback at every stage of the integrator; 0.3 s of the letter's scenario
+# with saturation took 13.5 s against 6.7 s).
+WALL_PER_FOLLOWER_SECOND = {"periodic": 0.19, "witness": 0.26, "continuous": 0.26, "dynamic": 0.55}
 # Runs expected to take longer than this (wall seconds) are announced.
 LONG_RUN_S = 600.0
 

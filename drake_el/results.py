@@ -268,6 +268,8 @@ def write_trajectories(path: Path, result: Result) -> None:
         tau_hat=result.tau_hat,
         q_leader=result.q_leader,
         v_leader=result.v_leader,
+        # eta (K, N): eta_i of the dynamic rule, in dynamic mode only.
+        **({} if result.eta is None else {"eta": result.eta}),
     )
     atomic_write_bytes(path, buf.getvalue())
 
@@ -442,6 +444,7 @@ def read_run(folder: Path) -> Result:
     try:
         with np.load(npz_path, allow_pickle=False) as npz:
             arrays = {k: np.asarray(npz[k], dtype=float) for k in TRAJECTORY_ARRAYS}
+            eta = np.asarray(npz["eta"], dtype=float) if "eta" in npz.files else None
     except KeyError as e:
         raise ScenarioError(f"{npz_path}: has no array {e}") from None
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
@@ -455,6 +458,8 @@ def read_run(folder: Path) -> Result:
                 f"{npz_path}: {key} has shape {arrays[key].shape}, expected {shape} "
                 f"({K} samples, {N} followers, {n} joints)"
             )
+    if eta is not None and eta.shape != (K, N):
+        raise ScenarioError(f"{npz_path}: eta has shape {eta.shape}, expected {(K, N)}")
     robot = data.get("robot", PLANAR_ARM)
     law = data.get("trigger", {}).get("law") if isinstance(data.get("trigger"), dict) else None
     return Result(
@@ -467,5 +472,6 @@ def read_run(folder: Path) -> Result:
         wall_time_s=float(data.get("wall_time_s") or 0.0),
         robot=robot if isinstance(robot, str) else str(robot),
         trigger_law=law if isinstance(law, str) else LETTER_TRIGGER_LAW,
+        eta=eta,
         **arrays,
     )

@@ -161,7 +161,7 @@ class ObserverConfig:
 
 
 SWITCHING_KINDS = ("sign", "saturation")
-TRIGGER_MODES = ("witness", "periodic", "continuous")
+TRIGGER_MODES = ("witness", "periodic", "continuous", "dynamic")
 INTEGRATORS = ("runge_kutta3", "runge_kutta5", "runge_kutta2", "radau3")
 
 
@@ -187,6 +187,15 @@ class TriggerConfig:
     regularization; 0 is the letter as written). Zeno detection stops a run
     when ``zeno_events`` events of one follower fall within ``zeno_window``
     seconds.
+
+    ``dynamic`` is the witness mode with the dynamic rule of Girard (IEEE
+    TAC 2015) in place of h_i >= 0: each follower integrates eta_i,
+    d/dt eta_i = -lambda_i eta_i - h_i (eta_i(0) = eta0_i), and an event
+    comes when theta_i h_i - eta_i reaches 0 (see
+    :func:`drake_el.laws.dynamic_trigger_function`); the periodic checks,
+    ``min_interval`` and Zeno detection work as in witness mode. ``rate``
+    (lambda_i > 0), ``theta`` (> 0) and ``eta0`` (>= 0) are lists of one
+    value (every follower) or one per follower; other modes ignore them.
     """
 
     mode: str = "witness"
@@ -197,6 +206,9 @@ class TriggerConfig:
     period: float = 0.001
     zeno_events: int = 20
     zeno_window: float = 0.001
+    rate: list[float] = field(default_factory=lambda: [1.0])
+    theta: list[float] = field(default_factory=lambda: [1.0])
+    eta0: list[float] = field(default_factory=lambda: [1.0])
 
 
 @dataclass
@@ -520,7 +532,41 @@ def validate_trigger(trg: TriggerConfig, key: str = "trigger") -> TriggerConfig:
             f"[2, {MAX_ZENO_EVENTS}]"
         )
     _finite(f"{key}.zeno_window", trg.zeno_window, low=0.0, low_open=True)
+    for name, bounds in DYNAMIC_BOUNDS.items():
+        values = getattr(trg, name)
+        if not values:
+            raise ScenarioError(f"{key}.{name}: expected 1 value or one per follower, got none")
+        _vector(f"{key}.{name}", values, **bounds)
     return trg
+
+
+# The dynamic rule's constants (TriggerConfig.rate, theta, eta0).
+DYNAMIC_BOUNDS = {
+    "rate": {"low": 0.0, "low_open": True},
+    "theta": {"low": 0.0, "low_open": True},
+    "eta0": {"low": 0.0},
+}
+
+
+def validate_dynamic_sizes(trg: TriggerConfig, num_followers: int, key: str = "trigger") -> None:
+    """Each of ``rate``, ``theta``, ``eta0`` has 1 value or ``num_followers``."""
+    for name in DYNAMIC_BOUNDS:
+        got = len(getattr(trg, name))
+        if got not in (1, num_followers):
+            raise ScenarioError(
+                f"{key}.{name}: expected 1 value or one per follower ({num_followers}), got {got}"
+            )
+
+
+def dynamic_parameters(trg: TriggerConfig, i: int):
+    """Follower ``i``'s (0-based) constants of the dynamic rule, as
+    :class:`drake_el.laws.DynamicTriggerParameters`."""
+    from drake_el.laws import DynamicTriggerParameters
+
+    def pick(values):
+        return float(values[0] if len(values) == 1 else values[i])
+
+    return DynamicTriggerParameters(rate=pick(trg.rate), theta=pick(trg.theta), eta0=pick(trg.eta0))
 
 
 def validate_observer_period(period, key: str = "observer.period") -> float:
@@ -623,6 +669,7 @@ def validate(scenario: Scenario) -> Scenario:
 
     validate_controller(scenario.controller)
     validate_trigger(scenario.trigger)
+    validate_dynamic_sizes(scenario.trigger, N)
 
     sim = scenario.simulation
     _finite("simulation.accuracy", sim.accuracy, low=0.0, high=0.1, low_open=True)

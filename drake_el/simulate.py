@@ -55,7 +55,9 @@ class Result:
     """Everything a run produced. Arrays are sampled every log_period:
     ``t`` (K,), ``q``, ``v``, ``u``, ``tau``, ``tau_hat`` (K, N, n),
     ``q_leader``, ``v_leader`` (K, n). ``events[i]`` holds follower i+1's
-    triggering instants t_k, k >= 1 (the sample at t = 0 is not an event)."""
+    triggering instants t_k, k >= 1 (the sample at t = 0 is not an event).
+    ``eta`` (K, N) is eta_i of the dynamic rule in dynamic mode, and None
+    in the other modes (they have no eta_i)."""
 
     scenario: Scenario
     t: np.ndarray
@@ -75,6 +77,7 @@ class Result:
     stop_kind: str = "finished"  # finished | zeno | divergence | stalled | interrupted | error
     trigger_law: str = LETTER_TRIGGER_LAW  # or the module.name of a user's law
     robot: str = PLANAR_ARM  # or a user's arm_factory, or model files (robot_name)
+    eta: np.ndarray | None = None  # (K, N) in dynamic mode
 
     @property
     def num_followers(self) -> int:
@@ -148,7 +151,9 @@ def _collect(built: BuiltDiagram, context) -> dict:
     logs = [p.loggers["signals"].FindLog(context) for p in parts]
     # Every logger publishes on the same grid; a run stopped mid-step may
     # leave one logger a sample ahead: keep the common samples.
-    K = min([leader_log.num_samples()] + [log.num_samples() for log in logs])
+    # eta_i of the dynamic rule: a logger of its own, on the same grid.
+    eta_logs = [p.loggers["eta"].FindLog(context) for p in parts if "eta" in p.loggers]
+    K = min([leader_log.num_samples()] + [log.num_samples() for log in logs + eta_logs])
     t = leader_log.sample_times()[:K].copy()
     rows = log_rows("follower", n)
     leader_rows = log_rows("leader", n)
@@ -166,7 +171,11 @@ def _collect(built: BuiltDiagram, context) -> dict:
         else:
             events.append(np.zeros(0))
     state = stack("state")
+    extra = {}
+    if eta_logs:
+        extra["eta"] = np.stack([log.data()[0, :K] for log in eta_logs], axis=1)
     return dict(
+        **extra,
         t=t,
         q=state[:, :, :n],
         v=state[:, :, n:],
@@ -188,6 +197,7 @@ def _log_final_sample(built: BuiltDiagram, context) -> None:
     t = context.get_time()
     slack = laws.GRID_SLACK * min(built.scenario.simulation.log_period, t)
     loggers = [built.leader_loggers["signals"], *(p.loggers["signals"] for p in built.followers)]
+    loggers += [p.loggers["eta"] for p in built.followers if "eta" in p.loggers]
     for logger in loggers:
         log = logger.FindLog(context)
         if log.num_samples() == 0 or log.sample_times()[-1] < t - slack:

@@ -798,9 +798,17 @@ def _declared_ports(system) -> tuple[list[str], list[str]]:
         lambda: make_observer(period=0.0)[0],
         lambda: make_controller()[0],
         lambda: make_controller(mode="continuous")[0],
+        lambda: make_controller(mode="dynamic")[0],
         lambda: LumpedDisturbanceMonitor(MODEL),
     ],
-    ids=["observer", "continuous_observer", "controller", "continuous_controller", "monitor"],
+    ids=[
+        "observer",
+        "continuous_observer",
+        "controller",
+        "continuous_controller",
+        "dynamic_controller",
+        "monitor",
+    ],
 )
 def test_port_diagrams_list_the_declared_ports_in_order(make):
     system = make()

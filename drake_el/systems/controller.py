@@ -109,6 +109,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         - trigger
         - current_terms
         - trigger_function
+        - eta
 
     Inputs: x_i = [q_i; v_i]; [x_i1r; x_i2r] of eq. (7); tau-hat_i.
     ``control`` is u_i; ``trigger`` is [t_k, number of events, time of the
@@ -116,6 +117,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
     ``current_terms`` is [the terms of eq. (9) now;
     s_i]; ``trigger_function`` is h_i(t) of eq. (10). The last two are for
     logging and tests: the check and the witness compute h_i themselves.
+    ``eta`` is eta_i, the dynamic rule's continuous state, in dynamic mode
+    (size 1), and empty (size 0) in the other modes.
     ``label`` (the follower's name) appears in error messages.
     ``unrestricted_update_at_every_check``: True promises that the diagram
     applies an unrestricted update at every check time (see
@@ -150,7 +153,18 @@ class EventTriggeredSlidingModeController(LeafSystem):
                      the blackout, a zero-order-hold update of tau-hat) is
                      taken by a periodic check every ``trigger.period``;
       ``periodic``   h_i is checked every ``trigger.period`` only;
-      ``continuous`` nothing is held: u_i uses the current values.
+      ``continuous`` nothing is held: u_i uses the current values;
+      ``dynamic``    the witness mode with the dynamic rule (Girard, IEEE
+                     TAC 2015) as its guard: one continuous state eta_i,
+                     d/dt eta_i = -lambda_i eta_i - h_i(t) (the static
+                     rule's slack r_i = -h_i), eta_i(0) = eta0_i, and an
+                     event where w_i = theta_i h_i - eta_i reaches 0 (from
+                     below, for the witness; w_i >= 0 at a periodic check).
+                     eta_i >= 0 makes w_i >= 0 imply h_i >= 0: no event
+                     sooner than the static rule's from the same state.
+                     eta_i is not reset at events (it keeps integrating).
+                     See :func:`drake_el.laws.dynamic_trigger_rate` and
+                     :func:`drake_el.laws.dynamic_trigger_function`.
     The initial sample (at initialization, t_0) is taken again by the first
     check after it when that check comes at t_0 (t_0 on the check grid, as
     t = 0 is), after the observers' updates due then, so that it holds the
@@ -169,8 +183,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
         # update (every observer update), so the other modes must not have
         # the override at all. A subclass (a user's or a test's) gets the
         # same treatment through a subclass of its own.
-        if getattr(kwargs.get("trigger"), "mode", None) == "witness":
-            cls = _with_witness_functions(cls)
+        mode = getattr(kwargs.get("trigger"), "mode", None)
+        if mode in ("witness", "dynamic"):
+            cls = _with_witness_functions(cls, dynamic=mode == "dynamic")
         return super().__new__(cls)
 
     def __init__(
@@ -184,6 +199,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         trigger_law: laws.TriggerLaw | None = None,
         unrestricted_update_at_every_check: bool = False,
         fast_path: bool = True,
+        dynamic: laws.DynamicTriggerParameters | None = None,
     ):
         """Builds the controller of one follower; every argument by keyword.
 
@@ -204,6 +220,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 floats (laws.held_terms_2 and the other two-joint variants)
                 for the closed-form two-joint model and eq. (10); False
                 keeps the generic NumPy functions (any n; for comparison).
+            dynamic: This follower's lambda_i, theta_i, eta0_i in dynamic
+                mode (:func:`drake_el.scenario.dynamic_parameters`); None
+                takes them from ``trigger`` when it gives one value of each.
 
         Raises:
             ValueError: An argument is refused (a ScenarioError, itself a
@@ -242,6 +261,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 "a trigger law would have no effect"
             )
         self._trigger_law = _checked_trigger_law(trigger_law, label)
+        self._dynamic = _checked_dynamic(trigger, dynamic)
         n = checked_model(model).num_joints
         self._n = n
         self._model = model
@@ -289,6 +309,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._u_index = self.DeclareDiscreteState(n)
         self._trigger_index = self.DeclareDiscreteState(3)
         self._recent_index = self.DeclareDiscreteState(np.full(self._zeno_events, -np.inf))
+        if self._dynamic is not None:
+            # eta_i: continuous state, integrated by the simulator.
+            # Its default value is eta0_i (eta_i(0)).
+            self.DeclareContinuousState(BasicVector([self._dynamic.eta0]))
 
         if self._mode == "continuous":
             self._control_output = self.DeclareVectorOutputPort(
@@ -314,6 +338,13 @@ class EventTriggeredSlidingModeController(LeafSystem):
             prerequisites_of_calc=inputs | {self.xd_ticket(), self.time_ticket()},
         )
 
+        self._eta_output = self.DeclareVectorOutputPort(
+            "eta",
+            0 if self._dynamic is None else 1,
+            self._calc_eta,
+            prerequisites_of_calc={self.xc_ticket()},
+        )
+
         if self._mode != "continuous":
             # A forced unrestricted update re-samples now, as an event does
             # (CalcForcedUnrestrictedUpdate runs it without a simulator).
@@ -321,7 +352,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
         self._witnesses = []  # kept on self: Drake holds no reference to them
         self._check_period = float(trigger.period)
-        if self._mode == "witness":
+        if self._mode in ("witness", "dynamic"):
             self._witnesses.append(
                 self.MakeWitnessFunction(
                     "h_i",
@@ -330,7 +361,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
                     UnrestrictedUpdateEvent(self._on_witness),
                 )
             )
-        if self._mode in ("witness", "periodic"):
+        if self._mode in ("witness", "periodic", "dynamic"):
             # Periodic mode: the only check. Witness mode: h_i can also become
             # non-negative by a jump no witness sees at the start of a step
             # (the end of the blackout, a zero-order-hold update of tau-hat);
@@ -360,6 +391,15 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
     def get_trigger_function_output_port(self):
         return self._h_output
+
+    def get_eta_output_port(self):
+        """eta_i (dynamic mode; empty in the others)."""
+        return self._eta_output
+
+    @property
+    def dynamic(self) -> laws.DynamicTriggerParameters | None:
+        """lambda_i, theta_i, eta0_i in dynamic mode, else None."""
+        return self._dynamic
 
     @property
     def mode(self) -> str:
@@ -514,8 +554,29 @@ class EventTriggeredSlidingModeController(LeafSystem):
         old = context.get_discrete_state()
         if self._witness_silent(t, old.get_value(self._trigger_index)):
             # Below h_i's lowest value (all errors zero, s_i = 0): no crossing.
-            return -laws.decay_term(t, self.params) - 1e-12
-        return self._h_now(context, t, old.get_value(self._held_index))[0]
+            floor = -laws.decay_term(t, self.params) - 1e-12
+            if self._dynamic is None:
+                return floor
+            return self._dynamic.theta * floor - abs(self._eta(context))
+        h = self._h_now(context, t, old.get_value(self._held_index))[0]
+        if self._dynamic is None:
+            return h
+        return laws.dynamic_trigger_function(self._eta(context), h, self._dynamic.theta)
+
+    def _eta(self, context) -> float:
+        return context.get_continuous_state_vector().GetAtIndex(0)
+
+    def _calc_eta(self, context, output: BasicVector):
+        if self._dynamic is not None:
+            output.SetAtIndex(0, self._eta(context))
+
+    def _calc_eta_derivative(self, context, derivatives):
+        """d/dt eta_i = -lambda_i eta_i - h_i (dynamic mode)."""
+        t = context.get_time()
+        held = context.get_discrete_state(self._held_index).value()
+        h = self._h_now(context, t, held)[0]
+        rate = laws.dynamic_trigger_rate(self._eta(context), h, self._dynamic.rate)
+        derivatives.get_mutable_vector().SetAtIndex(0, rate)
 
     def _h_now(self, context, t: float, held: np.ndarray) -> tuple[float, np.ndarray]:
         """(h_i(t) of eq. (10), the current terms) from the inputs and the
@@ -558,6 +619,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         if t > t_last and not self._in_blackout(t, t_last):
             held = discrete_state.get_mutable_value(self._held_index)
             h, current = self._h_now(context, t, held)
+            if self._dynamic is not None:
+                h = laws.dynamic_trigger_function(self._eta(context), h, self._dynamic.theta)
             if h >= 0:
                 self._sample(
                     context, discrete_state, True, current, t=t, trigger=trigger, held=held
@@ -603,22 +666,77 @@ class _WitnessFunctions:
         return self._witnesses
 
 
-_WITNESS_VARIANTS: dict[type, type] = {}
+class _DynamicRule(_WitnessFunctions):
+    """DoCalcTimeDerivatives for the dynamic mode (eta_i), as a mix-in of
+    its own for the reason of EventTriggeredSlidingModeController.__new__:
+    the other modes have no continuous state and no override."""
+
+    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
+        self._calc_eta_derivative(context, derivatives)
 
 
-def _with_witness_functions(cls: type) -> type:
-    """``cls`` with the override of DoGetWitnessFunctions (one subclass per
-    class, made once)."""
-    if issubclass(cls, _WitnessFunctions):
+_WITNESS_VARIANTS: dict[tuple[type, bool], type] = {}
+
+
+def _with_witness_functions(cls: type, dynamic: bool = False) -> type:
+    """``cls`` with the override of DoGetWitnessFunctions, and with
+    DoCalcTimeDerivatives if ``dynamic`` (one subclass per class and kind,
+    made once)."""
+    mixin = _DynamicRule if dynamic else _WitnessFunctions
+    if issubclass(cls, mixin) and dynamic == issubclass(cls, _DynamicRule):
         return cls
-    if cls not in _WITNESS_VARIANTS:
-        _WITNESS_VARIANTS[cls] = type(
-            cls.__name__,
-            (_WitnessFunctions, cls),
+    base = _plain_class(cls) if issubclass(cls, _WitnessFunctions) else cls
+    key = (base, dynamic)
+    if key not in _WITNESS_VARIANTS:
+        _WITNESS_VARIANTS[key] = type(
+            base.__name__,
+            (mixin, base),
             {
-                "__doc__": cls.__doc__,
-                "__module__": cls.__module__,
-                "__qualname__": cls.__qualname__,
+                "__doc__": base.__doc__,
+                "__module__": base.__module__,
+                "__qualname__": base.__qualname__,
             },
         )
-    return _WITNESS_VARIANTS[cls]
+    return _WITNESS_VARIANTS[key]
+
+
+def _plain_class(cls: type) -> type:
+    """The class a witness variant was made from (``cls`` itself if none)."""
+    for (base, _), variant in _WITNESS_VARIANTS.items():
+        if variant is cls:
+            return base
+    return cls
+
+
+def _checked_dynamic(
+    trigger: TriggerConfig, dynamic: laws.DynamicTriggerParameters | None
+) -> laws.DynamicTriggerParameters | None:
+    """The dynamic rule's constants in dynamic mode (None otherwise)."""
+    from drake_el.scenario import DYNAMIC_BOUNDS, dynamic_parameters
+
+    if trigger.mode != "dynamic":
+        if dynamic is not None:
+            raise ScenarioError(
+                f"dynamic: trigger.mode is {trigger.mode}, not dynamic: the constants of the "
+                "dynamic rule would have no effect"
+            )
+        return None
+    if dynamic is None:
+        sizes = {len(getattr(trigger, name)) for name in DYNAMIC_BOUNDS}
+        if sizes != {1}:
+            raise ScenarioError(
+                "dynamic: trigger.rate, theta, eta0 give one value per follower: pass this "
+                "follower's (drake_el.scenario.dynamic_parameters)"
+            )
+        return dynamic_parameters(trigger, 0)
+    if not isinstance(dynamic, laws.DynamicTriggerParameters):
+        raise ScenarioError(
+            f"dynamic: expected a laws.DynamicTriggerParameters, got {shown(dynamic)}"
+        )
+    for name, bounds in DYNAMIC_BOUNDS.items():
+        value = getattr(dynamic, name)
+        ok = isinstance(value, (int, float)) and math.isfinite(value)
+        ok = ok and (value > bounds["low"] if bounds.get("low_open") else value >= bounds["low"])
+        if not ok:
+            raise ScenarioError(f"dynamic.{name}: {shown(value)} is outside the allowed range")
+    return dynamic

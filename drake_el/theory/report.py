@@ -54,6 +54,11 @@ def departures_from_letter(scenario: Scenario) -> list[str]:
         )
     elif trg.mode == "continuous":
         out.append("trigger.mode = continuous: no holding (continuous-communication baseline).")
+    elif trg.mode == "dynamic":
+        out.append(
+            "trigger.mode = dynamic: an event when theta_i h_i >= eta_i (Girard's dynamic "
+            "rule), not when h_i >= 0."
+        )
     if ctl.switching == "saturation":
         out.append(
             f"controller.switching = saturation: sat(s / {number(ctl.boundary_layer)}) in "
@@ -441,6 +446,15 @@ def format_report(report: dict) -> str:
     L += ["", "Trigger parameters of eq. (10): " + ", ".join(parts) + "."]
     if "note" in tp.get("c", {}):
         L.append("  " + tp["c"]["note"])
+    dyn = tp.get("dynamic")
+    if dyn:
+        parts = [
+            f"{k} = {', '.join(number(v) for v in dyn[k]['value'])} "
+            + ("(ok)" if dyn[k]["holds"] else f"(outside {dyn[k]['range']})")
+            for k in ("rate", "theta", "eta0")
+        ]
+        L.append("Dynamic rule (beyond the static one): " + ", ".join(parts) + ".")
+        L.append("  " + dyn["note"])
 
     t3 = report["theorem3"]
     L += [

@@ -372,7 +372,57 @@ def trigger_parameters_report(scenario: Scenario) -> dict:
         rows["c"]["note"] = (
             "c = 0 gives the constant threshold a: a study variant, outside the letter's 0 < c < 1."
         )
-    return plain({**rows, "holds": all(r["holds"] for r in rows.values())})
+    report = {**rows, "holds": all(r["holds"] for r in rows.values())}
+    if trg.mode == "dynamic":
+        report["dynamic"] = dynamic_rule_report(scenario)
+        report["holds"] = report["holds"] and report["dynamic"]["holds"]
+    return plain(report)
+
+
+def dynamic_rule_report(scenario: Scenario) -> dict:
+    """The conditions the dynamic rule (trigger.mode: dynamic; Girard, IEEE
+    TAC 2015) needs beyond the static one: lambda_i > 0, theta_i > 0,
+    eta0_i >= 0 for every follower, and whether eta_i >= 0 is guaranteed
+    (w_i = theta_i h_i - eta_i monitored continuously: min_interval 0).
+
+    Args:
+        scenario: The scenario (validated, trigger.mode dynamic).
+
+    Returns:
+        Rows ``rate``, ``theta``, ``eta0`` (``value``: the list given,
+        ``range``, ``holds``), ``eta_nonnegative_guaranteed``, ``holds`` and
+        ``note``.
+    """
+    trg = scenario.trigger
+    rows = {
+        "rate": {"value": list(trg.rate), "range": "lambda_i > 0", "holds": min(trg.rate) > 0},
+        "theta": {"value": list(trg.theta), "range": "theta_i > 0", "holds": min(trg.theta) > 0},
+        "eta0": {"value": list(trg.eta0), "range": "eta0_i >= 0", "holds": min(trg.eta0) >= 0},
+    }
+    continuous = trg.min_interval == 0
+    note = (
+        "d/dt eta_i = -lambda_i eta_i - h_i, event when theta_i h_i >= eta_i. While "
+        "theta_i h_i < eta_i, d/dt eta_i > -(lambda_i + 1/theta_i) eta_i, so eta_i >= 0 "
+        "and the dynamic event implies the static one: from the same state each "
+        "inter-event time is no shorter than the static rule's (Girard), and a lower bound "
+        "of the static rule's inter-event times carries over; theta_i -> infinity gives the "
+        "static rule back. "
+        + (
+            "min_interval = 0: w_i is monitored continuously and eta_i >= 0 holds "
+            "(to the witness isolation accuracy)."
+            if continuous
+            else f"min_interval = {number(trg.min_interval)} s: in the blackout w_i may pass 0 "
+            "unseen, and eta_i may then dip below 0 until the next event."
+        )
+    )
+    return plain(
+        {
+            **rows,
+            "eta_nonnegative_guaranteed": continuous,
+            "holds": all(r["holds"] for r in rows.values()),
+            "note": note,
+        }
+    )
 
 
 def theorem3_report(scenario: Scenario) -> dict:

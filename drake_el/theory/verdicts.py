@@ -143,6 +143,15 @@ def _trigger_failures(tp) -> list[str]:
                 f"Trigger parameters: {name} = {number(_entry(row, 'value', *_NUMBER))} is "
                 f"outside {_entry(row, 'range', str)}"
             )
+    if "dynamic" in tp:
+        dyn = _entry(tp, "dynamic", dict)
+        for name in ("rate", "theta", "eta0"):
+            row = _entry(dyn, name, dict)
+            if not _flag(row, "holds"):
+                out.append(
+                    f"Trigger parameters: dynamic rule {name} is outside "
+                    f"{_entry(row, 'range', str)}"
+                )
     return out
 
 
