@@ -105,6 +105,11 @@ def _trigger_note(scenario) -> str:
         trig = f"trigger: {trg.mode} (σ = {trg.sigma:g}, a = {trg.a:g}, c = {trg.c:g})"
         if trg.mode == "periodic":
             trig += f", period {trg.period:g} s"
+        if trg.mode == "dynamic":
+            lists = [
+                ", ".join(f"{v:g}" for v in getattr(trg, k)) for k in ("rate", "theta", "eta0")
+            ]
+            trig += f", λ = {lists[0]}, θ = {lists[1]}, η0 = {lists[2]}"
         trig += f", min_interval {trg.min_interval:g} s"
     sw = f"switching {ctl.switching}"
     if ctl.switching == "saturation":
@@ -435,17 +440,21 @@ def triggers_figure(result) -> Figure:
     """Fig. 5: (a) a row per follower with a tick at each triggering instant
     over [0, t_final] (dense stretches shade darker), (b) the cumulative
     number of events, (c) the inter-event times t_k - t_{k-1} against t_k
-    (log scale when they span a decade or more)."""
+    (log scale when they span a decade or more); in dynamic mode (d) eta_i
+    of the dynamic rule against t."""
     r = result
     N = max(r.q.shape[1] if r.q.ndim == 3 else 0, len(r.events))
     t_end = _t_end(r)
-    fig = Figure(figsize=(9.0, 8.6))
-    ax_ev, ax_cum, ax_dt = fig.subplots(
-        3,
+    eta = getattr(r, "eta", None)
+    ratios = [max(N, 1) * 0.45 + 0.5, 1.6, 2.1] + ([1.6] if eta is not None else [])
+    fig = Figure(figsize=(9.0, 8.6 + (2.0 if eta is not None else 0.0)))
+    axes = fig.subplots(
+        len(ratios),
         1,
         sharex=True,
-        gridspec_kw=dict(height_ratios=[max(N, 1) * 0.45 + 0.5, 1.6, 2.1]),
+        gridspec_kw=dict(height_ratios=ratios),
     )
+    ax_ev, ax_cum, ax_dt = axes[:3]
     colors = _colors(N)
     continuous = r.scenario.trigger.mode == "continuous"
     events = [
@@ -565,12 +574,33 @@ def triggers_figure(result) -> Figure:
             for i in range(N)
         ]
         ax_dt.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
-    ax_dt.set_xlabel("time [s]")
     ax_dt.set_ylabel(r"inter-event time $t_k^i - t_{k-1}^i$ [s]")
     ax_dt.set_title("Inter-event times", fontsize=10)
     _log_grid(ax_dt)
     _mark_stop(ax_dt, r)
-    _set_time_axis(ax_dt, t_end)
+    ax_last = ax_dt
+    if eta is not None:
+        ax_eta = axes[3]
+        for i in range(min(N, eta.shape[1] if eta.ndim == 2 else 0)):
+            ax_eta.plot(
+                r.t[: eta.shape[0]],
+                eta[:, i],
+                color=colors[i],
+                ls=_LINESTYLES[i % len(_LINESTYLES)],
+                lw=1.0,
+                label=f"follower {i + 1}",
+            )
+        ax_eta.set_ylabel(r"$\eta_i$ [-]")
+        ax_eta.set_title(
+            r"Dynamic rule: $\eta_i$ (event when $\theta_i h_i \geq \eta_i$)", fontsize=10
+        )
+        ax_eta.grid(True, alpha=0.3)
+        if N:
+            ax_eta.legend(loc="upper right", fontsize=7, framealpha=0.85)
+        _mark_stop(ax_eta, r)
+        ax_last = ax_eta
+    ax_last.set_xlabel("time [s]")
+    _set_time_axis(ax_last, t_end)
     note = (
         f"{_trigger_note(r.scenario)}; {_controller_note(r.scenario)}; "
         f"{_observer_note(r.scenario)}. Events are t_k, k ≥ 1 (t_0 = 0 is not an event)."

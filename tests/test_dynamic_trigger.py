@@ -204,3 +204,16 @@ def test_check_states_the_dynamic_rule_conditions():
     s = replace(s, **{"trigger.min_interval": 0.001})
     assert not theory_report(s)["trigger_parameters"]["dynamic"]["eta_nonnegative_guaranteed"]
     assert "dynamic" not in theory_report(Scenario())["trigger_parameters"]
+
+
+@pytest.mark.slow
+def test_eta_is_written_to_trajectories_and_drawn(dynamic_run, tmp_path):
+    from drake_el import plots, results
+
+    results.write_trajectories(tmp_path / "trajectories.npz", dynamic_run)
+    with np.load(tmp_path / "trajectories.npz") as npz:
+        np.testing.assert_array_equal(npz["eta"], dynamic_run.eta)
+    fig = plots.triggers_figure(dynamic_run)
+    assert len(fig.axes) == 4
+    assert "eta" in fig.axes[3].get_ylabel() and fig.axes[3].get_xlabel() == "time [s]"
+    assert len(fig.axes[3].get_lines()) == dynamic_run.num_followers
