@@ -632,3 +632,44 @@ def observer_error_matrix(gains: Sequence[np.ndarray]) -> np.ndarray:
         if j + 1 < m:
             A[j * n : (j + 1) * n, (j + 1) * n : (j + 2) * n] = np.eye(n)
     return A
+
+
+@dataclass(frozen=True)
+class StatefulTriggerLaw:
+    """A trigger law with an internal state x (continuous state of the
+    controller, in the Context, integrated by the simulator), for
+    ``run(..., trigger_law=StatefulTriggerLaw(...))`` in witness or periodic
+    mode:
+
+        d/dt x = derivative(held, current, s, t, params, x),   x(0) = initial,
+        an event where event(held, current, s, t, params, x) reaches 0
+        (from below for the witness; >= 0 at a periodic check).
+
+    The arguments are those of :func:`trigger_function` and x (a read-only
+    array of ``size`` floats); ``derivative`` returns ``size`` floats,
+    ``event`` one. x is not reset at events. Both must be pure functions of
+    their arguments (witness isolation calls them at times out of order).
+    :func:`dynamic_trigger_law` gives the built-in dynamic mode this way.
+    """
+
+    size: int
+    initial: Sequence[float]
+    derivative: Callable[..., Sequence[float]]
+    event: Callable[..., float]
+
+
+def dynamic_trigger_law(
+    p: DynamicTriggerParameters, law: Callable | None = None
+) -> StatefulTriggerLaw:
+    """The dynamic rule (trigger.mode: dynamic) as a :class:`StatefulTriggerLaw`
+    on the static law ``law`` (default: eq. (10)): x = [eta_i],
+    d/dt eta_i = -lambda_i eta_i - h_i, event w_i = theta_i h_i - eta_i."""
+    h_of = trigger_function if law is None else law
+
+    def derivative(held, current, s, t, params, x):
+        return [dynamic_trigger_rate(float(x[0]), h_of(held, current, s, t, params), p.rate)]
+
+    def event(held, current, s, t, params, x):
+        return dynamic_trigger_function(float(x[0]), h_of(held, current, s, t, params), p.theta)
+
+    return StatefulTriggerLaw(size=1, initial=[p.eta0], derivative=derivative, event=event)

@@ -217,3 +217,64 @@ def test_eta_is_written_to_trajectories_and_drawn(dynamic_run, tmp_path):
     assert len(fig.axes) == 4
     assert "eta" in fig.axes[3].get_ylabel() and fig.axes[3].get_xlabel() == "time [s]"
     assert len(fig.axes[3].get_lines()) == dynamic_run.num_followers
+
+
+# ------------------------------------------------------ stateful trigger laws
+
+
+def test_a_stateful_law_is_continuous_state_with_its_derivative_and_event():
+    law = laws.dynamic_trigger_law(laws.DynamicTriggerParameters(rate=2.0, theta=0.5, eta0=0.8))
+    ctl = EventTriggeredSlidingModeController(
+        model=MODEL,
+        controller=ControllerConfig(),
+        trigger=TriggerConfig(min_interval=0.0),
+        trigger_gain=18.0,
+        trigger_law=law,
+    )
+    built_in, ref = make_dynamic_controller(rate=2.0, theta=0.5, eta0=0.8)
+    ctx = ctl.CreateDefaultContext()
+    for c, system in ((ctx, ctl), (ref, built_in)):
+        system.get_state_input_port().FixValue(c, X)
+        system.get_local_differences_input_port().FixValue(c, LOCAL)
+        system.get_disturbance_estimate_input_port().FixValue(c, TAU_HAT)
+        c.SetTime(0.25)
+        held = c.get_mutable_discrete_state(system.discrete_state_index("held"))
+        held.SetFromVector(held.value() + 0.01)
+    assert ctx.get_continuous_state_vector().CopyToVector().tolist() == [0.8]
+    d1, d2 = ctl.AllocateTimeDerivatives(), built_in.AllocateTimeDerivatives()
+    ctl.CalcTimeDerivatives(ctx, d1)
+    built_in.CalcTimeDerivatives(ref, d2)
+    assert d1.get_vector().GetAtIndex(0) == pytest.approx(d2.get_vector().GetAtIndex(0), rel=1e-9)
+    assert ctl._guard(ctx) == pytest.approx(built_in._guard(ref), rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "change, fragment",
+    [
+        ({"size": 0}, "trigger_law.size"),
+        ({"initial": [1.0, 2.0]}, "trigger_law.initial"),
+        ({"event": lambda held, current, s, t: 0.0}, "trigger_law.event"),
+    ],
+)
+def test_bad_stateful_laws_are_refused(change, fragment):
+    law = laws.dynamic_trigger_law(laws.DynamicTriggerParameters(1.0, 1.0, 1.0))
+    with pytest.raises(ScenarioError, match=fragment.replace(".", r"\.")):
+        EventTriggeredSlidingModeController(
+            model=MODEL,
+            controller=ControllerConfig(),
+            trigger=TriggerConfig(),
+            trigger_gain=18.0,
+            trigger_law=dataclasses.replace(law, **change),
+        )
+
+
+@pytest.mark.slow
+def test_the_dynamic_mode_through_the_stateful_law_api_gives_the_same_events():
+    base = short("witness", t_final=0.05)
+    law = laws.dynamic_trigger_law(dynamic_parameters(base.trigger, 0))
+    through_api = run(base, trigger_law=law)
+    built_in = run(short("dynamic", t_final=0.05))
+    tol = base.simulation.accuracy
+    for a, b in zip(through_api.events, built_in.events):
+        assert a.size == b.size and a.size > 0
+        np.testing.assert_allclose(a, b, atol=tol, rtol=0)

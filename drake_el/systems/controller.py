@@ -134,7 +134,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
     not a finite number, stops the run with
     :class:`drake_el.errors.TriggerLawError`. It must be a pure function of
     its arguments: one law serves every follower, and witness isolation
-    calls it at times out of order, so a law cannot keep state of its own.
+    calls it at times out of order, so a law cannot keep state of its own;
+    a law with a state is a :class:`drake_el.laws.StatefulTriggerLaw`
+    (witness or periodic mode): its state is continuous state of this
+    system (the ``eta`` output), its ``derivative`` integrated by the
+    simulator and its ``event`` the trigger function.
 
     Discrete state (zero-order hold), four groups:
       ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
@@ -184,8 +188,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
         # the override at all. A subclass (a user's or a test's) gets the
         # same treatment through a subclass of its own.
         mode = getattr(kwargs.get("trigger"), "mode", None)
+        stateful = isinstance(kwargs.get("trigger_law"), laws.StatefulTriggerLaw)
         if mode in ("witness", "dynamic"):
-            cls = _with_witness_functions(cls, dynamic=mode == "dynamic")
+            cls = _with_witness_functions(cls, dynamic=mode == "dynamic" or stateful)
+        elif stateful and mode == "periodic":
+            cls = _with_witness_functions(cls, dynamic=True, witness=False)
         return super().__new__(cls)
 
     def __init__(
@@ -260,6 +267,15 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 "trigger_law: trigger.mode is continuous (nothing is held, no event): "
                 "a trigger law would have no effect"
             )
+        self._stateful = None
+        if isinstance(trigger_law, laws.StatefulTriggerLaw):
+            if trigger.mode not in ("witness", "periodic"):
+                raise ScenarioError(
+                    f"trigger_law: a StatefulTriggerLaw needs trigger.mode witness or periodic, "
+                    f"not {trigger.mode}"
+                )
+            self._stateful = _checked_stateful_law(trigger_law, label)
+            trigger_law = None
         self._trigger_law = _checked_trigger_law(trigger_law, label)
         self._dynamic = _checked_dynamic(trigger, dynamic)
         n = checked_model(model).num_joints
@@ -282,6 +298,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
             fast_path
             and isinstance(model, arms.TwoLinkNominalModel)
             and self._trigger_law is laws.trigger_function
+            and self._stateful is None
         )
         # Eq. (11) as one matrix applied to the held terms.
         self._control_gain = laws.control_gain_matrix(
@@ -313,6 +330,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
             # eta_i: continuous state, integrated by the simulator.
             # Its default value is eta0_i (eta_i(0)).
             self.DeclareContinuousState(BasicVector([self._dynamic.eta0]))
+        elif self._stateful is not None:
+            self.DeclareContinuousState(BasicVector(self._stateful.initial))
 
         if self._mode == "continuous":
             self._control_output = self.DeclareVectorOutputPort(
@@ -340,7 +359,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
         self._eta_output = self.DeclareVectorOutputPort(
             "eta",
-            0 if self._dynamic is None else 1,
+            self._state_size(),
             self._calc_eta,
             prerequisites_of_calc={self.xc_ticket()},
         )
@@ -556,24 +575,49 @@ class EventTriggeredSlidingModeController(LeafSystem):
             # Below h_i's lowest value (all errors zero, s_i = 0): no crossing.
             floor = -laws.decay_term(t, self.params) - 1e-12
             if self._dynamic is None:
-                return floor
+                return floor  # (a stateful law's value too: any negative value)
             return self._dynamic.theta * floor - abs(self._eta(context))
-        h = self._h_now(context, t, old.get_value(self._held_index))[0]
+        return self._rule_now(context, t, old.get_value(self._held_index))[0]
+
+    def _rule_now(self, context, t: float, held: np.ndarray) -> tuple[float, np.ndarray]:
+        """(the trigger function the rule compares with 0, the current
+        terms): h_i, w_i = theta_i h_i - eta_i in dynamic mode, or a
+        stateful law's event value."""
+        if self._stateful is not None:
+            current, s = self._terms_now(context)
+            x = self._internal_state(context)
+            return self._stateful.event(held, current, s, t, self.params, x), current
+        h, current = self._h_now(context, t, held)
         if self._dynamic is None:
-            return h
-        return laws.dynamic_trigger_function(self._eta(context), h, self._dynamic.theta)
+            return h, current
+        return laws.dynamic_trigger_function(self._eta(context), h, self._dynamic.theta), current
+
+    def _state_size(self) -> int:
+        if self._dynamic is not None:
+            return 1
+        return 0 if self._stateful is None else self._stateful.size
 
     def _eta(self, context) -> float:
         return context.get_continuous_state_vector().GetAtIndex(0)
 
+    def _internal_state(self, context) -> np.ndarray:
+        return context.get_continuous_state_vector().CopyToVector()
+
     def _calc_eta(self, context, output: BasicVector):
-        if self._dynamic is not None:
-            output.SetAtIndex(0, self._eta(context))
+        if self._state_size():
+            output.SetFromVector(self._internal_state(context))
 
     def _calc_eta_derivative(self, context, derivatives):
-        """d/dt eta_i = -lambda_i eta_i - h_i (dynamic mode)."""
+        """d/dt eta_i = -lambda_i eta_i - h_i (dynamic mode), or a stateful
+        law's derivative."""
         t = context.get_time()
         held = context.get_discrete_state(self._held_index).value()
+        if self._stateful is not None:
+            current, s = self._terms_now(context)
+            x = self._internal_state(context)
+            dx = self._stateful.derivative(held, current, s, t, self.params, x)
+            derivatives.get_mutable_vector().SetFromVector(dx)
+            return
         h = self._h_now(context, t, held)[0]
         rate = laws.dynamic_trigger_rate(self._eta(context), h, self._dynamic.rate)
         derivatives.get_mutable_vector().SetAtIndex(0, rate)
@@ -618,9 +662,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         # (eq. (10) is negative there; a user's law need not be).
         if t > t_last and not self._in_blackout(t, t_last):
             held = discrete_state.get_mutable_value(self._held_index)
-            h, current = self._h_now(context, t, held)
-            if self._dynamic is not None:
-                h = laws.dynamic_trigger_function(self._eta(context), h, self._dynamic.theta)
+            h, current = self._rule_now(context, t, held)
             if h >= 0:
                 self._sample(
                     context, discrete_state, True, current, t=t, trigger=trigger, held=held
@@ -636,6 +678,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
         output.SetFromVector(self._control_gain @ current)
 
     def _calc_trigger_function(self, context, output: BasicVector):
+        if self._stateful is not None:  # the law's event value
+            t = context.get_time()
+            held = context.get_discrete_state(self._held_index).value()
+            output.SetFromVector([self._rule_now(context, t, held)[0]])
+            return
         output.SetFromVector([self._compute_h(context)])
 
 
@@ -675,18 +722,27 @@ class _DynamicRule(_WitnessFunctions):
         self._calc_eta_derivative(context, derivatives)
 
 
-_WITNESS_VARIANTS: dict[tuple[type, bool], type] = {}
+class _StatefulPeriodic:
+    """DoCalcTimeDerivatives for a stateful law in periodic mode (no witness)."""
+
+    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
+        self._calc_eta_derivative(context, derivatives)
 
 
-def _with_witness_functions(cls: type, dynamic: bool = False) -> type:
-    """``cls`` with the override of DoGetWitnessFunctions, and with
-    DoCalcTimeDerivatives if ``dynamic`` (one subclass per class and kind,
-    made once)."""
-    mixin = _DynamicRule if dynamic else _WitnessFunctions
-    if issubclass(cls, mixin) and dynamic == issubclass(cls, _DynamicRule):
-        return cls
-    base = _plain_class(cls) if issubclass(cls, _WitnessFunctions) else cls
-    key = (base, dynamic)
+_WITNESS_VARIANTS: dict[tuple[type, bool, bool], type] = {}
+
+
+def _with_witness_functions(cls: type, dynamic: bool = False, witness: bool = True) -> type:
+    """``cls`` with the override of DoGetWitnessFunctions if ``witness``,
+    and with DoCalcTimeDerivatives if ``dynamic`` (one subclass per class
+    and kind, made once)."""
+    mixin = {
+        (True, True): _DynamicRule,
+        (True, False): _WitnessFunctions,
+        (False, True): _StatefulPeriodic,
+    }[witness, dynamic]
+    base = _plain_class(cls)
+    key = (base, witness, dynamic)
     if key not in _WITNESS_VARIANTS:
         _WITNESS_VARIANTS[key] = type(
             base.__name__,
@@ -702,10 +758,75 @@ def _with_witness_functions(cls: type, dynamic: bool = False) -> type:
 
 def _plain_class(cls: type) -> type:
     """The class a witness variant was made from (``cls`` itself if none)."""
-    for (base, _), variant in _WITNESS_VARIANTS.items():
+    for (base, *_), variant in _WITNESS_VARIANTS.items():
         if variant is cls:
             return base
     return cls
+
+
+def _checked_stateful_law(law: laws.StatefulTriggerLaw, label: str) -> laws.StatefulTriggerLaw:
+    """``law`` with its size and initial value checked, and its functions
+    wrapped as :func:`_checked_trigger_law` wraps a law (read-only arrays;
+    an exception or a value of the wrong shape, or not finite, stops the
+    run with a :class:`TriggerLawError`)."""
+    size = law.size
+    if isinstance(size, bool) or not isinstance(size, numbers.Integral) or not 1 <= size <= 1000:
+        raise ScenarioError(
+            f"trigger_law.size: expected an integer in [1, 1000], got {shown(size)}"
+        )
+    try:
+        initial = np.array(law.initial, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        initial = None
+    if initial is None or initial.size != size or not np.all(np.isfinite(initial)):
+        raise ScenarioError(
+            f"trigger_law.initial: expected {size} finite numbers, got {shown(law.initial)}"
+        )
+    for name in ("derivative", "event"):
+        fn = getattr(law, name)
+        if not callable(fn):
+            raise ScenarioError(f"trigger_law.{name}: expected a function, got {shown(fn)}")
+        check_call_signature(
+            fn, 6, f"trigger_law.{name}", f"{name}(held, current, s, t, params, x)"
+        )
+
+    def wrapped(name, fn, convert):
+        shown_name = callable_name(fn)
+
+        def call(held, current, s, t, params, x):
+            try:
+                out = fn(
+                    _read_only(held), _read_only(current), _read_only(s), t, params, _read_only(x)
+                )
+            except Exception as e:
+                msg = " ".join(str(e).split())
+                raise TriggerLawError(
+                    f"{label}: the trigger law's {name} {shown_name} raised "
+                    f"{type(e).__name__} at t = {t:.6g} s: {msg}"
+                ) from e
+            value = convert(out)
+            if value is None:
+                raise TriggerLawError(
+                    f"{label}: the trigger law's {name} {shown_name} returned {shown(out)} at "
+                    f"t = {t:.6g} s; expected {'a finite number' if name == 'event' else f'{size} finite numbers'}"
+                )
+            return value
+
+        return call
+
+    def as_rates(out):
+        try:
+            dx = np.array(out, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            return None
+        return dx if dx.size == size and np.all(np.isfinite(dx)) else None
+
+    return laws.StatefulTriggerLaw(
+        size=int(size),
+        initial=initial,
+        derivative=wrapped("derivative", law.derivative, as_rates),
+        event=wrapped("event", law.event, _finite_value),
+    )
 
 
 def _checked_dynamic(
