@@ -34,6 +34,14 @@ class Variant:
     note: str = ""
 
 
+# The dynamic variants' rule: lambda_i = 1 /s, theta_i = 1, eta_i(0) = 1.
+DYNAMIC_RULE = {
+    "trigger.mode": "dynamic",
+    "trigger.rate": [1.0],
+    "trigger.theta": [1.0],
+    "trigger.eta0": [1.0],
+}
+
 VARIANTS = (
     Variant(
         "letter",
@@ -82,6 +90,21 @@ VARIANTS = (
         {"trigger.mode": "continuous", "controller.switching": "saturation"},
         "sign with continuous evaluation chatters at the integrator's resolution; "
         "the baseline uses the boundary layer",
+    ),
+    # Girard's dynamic rule with lambda = 1 /s (eta_i forgets the slack of eq.
+    # (10) over about a second), theta = 1 and eta0 = 1 (= a, the threshold's
+    # initial scale): an event when h_i >= eta_i rather than h_i >= 0.
+    Variant(
+        "dynamic_sign",
+        "7. dynamic triggering (lambda = 1, theta = 1, eta0 = 1; sign, min_interval 0)",
+        {**DYNAMIC_RULE, "controller.switching": "sign", "trigger.min_interval": 0.0},
+        "Girard's dynamic rule (trigger.mode: dynamic) on the letter's trigger as written",
+    ),
+    Variant(
+        "dynamic_saturation",
+        "8. dynamic triggering (lambda = 1, theta = 1, eta0 = 1; saturation, min_interval 0)",
+        {**DYNAMIC_RULE, "controller.switching": "saturation", "trigger.min_interval": 0.0},
+        "Girard's dynamic rule on variant 3",
     ),
 )
 

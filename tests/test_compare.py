@@ -121,7 +121,8 @@ def test_a_stopped_variant_says_over_which_span_its_errors_are(study):
     assert "RMS observer error, 2nd half" in (out / "compare.md").read_text()
     # The study itself finished; the variants that stopped are listed.
     assert data["complete"] is True
-    assert [v["key"] for v in data["stopped_variants"]] == ["letter"]
+    # The dynamic rule on the letter's trigger as written (sign) stops too.
+    assert [v["key"] for v in data["stopped_variants"]] == ["letter", "dynamic_sign"]
     assert data["stopped_variants"][0]["stop_kind"] == "zeno"
     # Each variant's folder records the horizon asked for.
     sub = json.loads((out / "variants" / "letter" / "summary.json").read_text())
@@ -155,3 +156,12 @@ def test_event_counts_equal_the_rows_of_events_csv(study):
         assert len(csv_rows) == sum(row["events_per_follower"])
         summary = json.loads((out / "variants" / row["key"] / "summary.json").read_text())
         assert summary["events_per_follower"] == row["events_per_follower"]
+
+
+def test_dynamic_variants_fire_no_more_than_their_static_ones(study):
+    _, data = study
+    rows = rows_by_key(data)
+    assert rows["dynamic_sign"]["ended"].startswith("stopped by Zeno detection")
+    assert rows["dynamic_saturation"]["complete"]
+    dyn, static = rows["dynamic_saturation"], rows["saturation"]
+    assert sum(dyn["events_per_follower"]) < sum(static["events_per_follower"])
