@@ -14,6 +14,13 @@ and u_i of eq. (11); at t = 0 the initial sample is taken again, with it,
 and is not an event), then the arms (eq. (1), actual parameters) are
 integrated over [t_k, t_k + T] by one RK4 step with u_i held. All N followers
 are advanced together (arrays of shape (N, n)).
+
+With ``dynamic=(rate, theta, eta0)`` the check is the dynamic rule (Girard,
+IEEE TAC 2015) in place of h_i >= 0: each follower integrates
+d/dt eta_i = -lambda_i eta_i - h_i(t) by the same RK4 step as its arm (h_i at
+each stage's state, with the held terms and tau-hat of that interval) and an
+event comes when theta_i h_i - eta_i >= 0 at a check (drake_el's
+``laws.dynamic_trigger_law`` given as trigger_law in periodic mode).
 """
 
 import argparse
@@ -72,13 +79,15 @@ def k_m_lower(arms) -> float:
     return float(np.min(lows))
 
 
-def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
+def simulate_sampled(scenario: Scenario, t_final: float | None = None, dynamic=None) -> dict:
     """Simulates the closed loop on the grid t_k = k T up to t_final.
 
     Returns t (K+1,), q, v (K+1, N, n); tau_hat, u and the true lumped
     disturbance tau (eq. (3)) as they are at t_k before that instant's
     updates (as drake_el logs them); events: N arrays of event times (t = 0,
-    the initial sample, is not an event)."""
+    the initial sample, is not an event). ``dynamic``: (lambda, theta,
+    eta0), scalars or (N,) arrays, for the dynamic rule (see the module
+    docstring); eta (K+1, N) is then returned too."""
     sc = scenario
     T = float(sc.trigger.period)
     if sc.observer.period != T:
@@ -156,6 +165,18 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
         out[:, 3, 0], out[:, 3, 1] = -b1, -b2
         return out, s, tau_hat, (m11, m12, m22, b1, b2)
 
+    def trigger_h(t, q, v, z, held):
+        """h_i of eq. (10), (N,), at time t for the state (q, v, z)."""
+        cur, s, *_ = current_terms(t, q, v, z)
+        e = np.sqrt(((held - cur) ** 2).sum(axis=2))
+        return (
+            gain * (e @ weights) - 0.5 * sigma * np.sqrt((s * s).sum(axis=1)) - a * math.exp(-c * t)
+        )
+
+    if dynamic is not None:
+        lam, theta, eta = (np.broadcast_to(np.asarray(x, dtype=float), (N,)) for x in dynamic)
+        eta = eta.copy()
+        ETA = np.empty((steps + 1, N))
     q = np.array([f.q0 for f in sc.followers], dtype=float)
     v = np.array([f.v0 for f in sc.followers], dtype=float)
     z = -(v @ KT).reshape(N, m, n)  # z_j(0) = -K_j v(0): all estimates zero
@@ -169,6 +190,8 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
         t = k * T
         cur, s, tau_hat, (m11, m12, m22, b1, b2) = current_terms(t, q, v, z)
         Q[k], V[k], TH[k], U[k] = q, v, tau_hat, u
+        if dynamic is not None:
+            ETA[k] = eta
         if k == steps:
             break
         # HODO, eq. (5), forward Euler with the held u:
@@ -188,7 +211,8 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
         h = gain * (e @ weights) - 0.5 * sigma * np.sqrt((s * s).sum(axis=1)) - a * math.exp(-c * t)
         # Never at t_k itself (drake_el's rule): with blackout 0, k = 0 is
         # the initial sample's instant.
-        fire = (h >= 0) & (k >= k_last + blackout) & (k > k_last)
+        w = h if dynamic is None else theta * h - eta  # the dynamic rule's w_i
+        fire = (w >= 0) & (k >= k_last + blackout) & (k > k_last)
         if k == 0:
             # The initial sample again, with the estimate of the update just
             # made (drake_el's check at the initial sample's instant): not an
@@ -206,13 +230,29 @@ def simulate_sampled(scenario: Scenario, t_final: float | None = None) -> dict:
         a2 = accel(q + T / 2 * v, v + T / 2 * a1, fh)
         a3 = accel(q + T / 2 * (v + T / 2 * a1), v + T / 2 * a2, fh)
         a4 = accel(q + T * (v + T / 2 * a2), v + T * a3, f1)
+        if dynamic is not None:
+            # d/dt eta = -lambda eta - h, RK4 on the arms' stages (z, held fixed).
+            stages = (
+                (t, q, v),
+                (t + T / 2, q + T / 2 * v, v + T / 2 * a1),
+                (t + T / 2, q + T / 2 * (v + T / 2 * a1), v + T / 2 * a2),
+                (t + T, q + T * (v + T / 2 * a2), v + T * a3),
+            )
+            r, e_stage = [], eta
+            for j, (ts, qs, vs) in enumerate(stages):
+                if j:
+                    e_stage = eta + (T if j == 3 else T / 2) * r[-1]
+                r.append(-lam * e_stage - trigger_h(ts, qs, vs, z, held))
+            eta = eta + T / 6 * (r[0] + 2 * r[1] + 2 * r[2] + r[3])
         q = q + T * v + T * T / 6 * (a1 + a2 + a3)
         v = v + T / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
     t_grid = np.arange(steps + 1) * T
     # True lumped disturbance, eq. (3): tau = qdd - (f + g u).
     m11, m12, m22, b1, b2 = mass_and_bias(nom, Q, V)
     tau = accel(Q, V, U + tau_star(t_grid)) - solve2(m11, m12, m22, U[..., 0] - b1, U[..., 1] - b2)
+    extra = {} if dynamic is None else {"eta": ETA}
     return dict(
+        **extra,
         t=t_grid,
         q=Q,
         v=V,

@@ -278,3 +278,33 @@ def test_the_dynamic_mode_through_the_stateful_law_api_gives_the_same_events():
     for a, b in zip(through_api.events, built_in.events):
         assert a.size == b.size and a.size > 0
         np.testing.assert_allclose(a, b, atol=tol, rtol=0)
+
+
+# ------------------------------------------- periodic checks: a NumPy loop
+
+
+@pytest.mark.slow
+def test_periodic_dynamic_rule_matches_an_independent_numpy_loop():
+    """The dynamic rule checked every 1 ms (trigger_law = the rule as a
+    StatefulTriggerLaw, periodic mode) against benchmarks/numpy_bar.py's
+    loop with the same rule, event for event."""
+    from support import BENCHMARKS, load_module
+
+    bar = load_module(BENCHMARKS / "numpy_bar.py")
+    scenario = short("periodic", t_final=0.3, **{"trigger.min_interval": 0.001})
+    p = laws.DynamicTriggerParameters(rate=1.0, theta=1.0, eta0=1.0)
+    ref = run(scenario, trigger_law=laws.dynamic_trigger_law(p))
+    assert ref.complete, ref.reason
+    out = bar.simulate_sampled(scenario, 0.3, dynamic=(p.rate, p.theta, p.eta0))
+    static = bar.simulate_sampled(scenario, 0.3)
+    T = scenario.trigger.period
+    for i, (mine, theirs) in enumerate(zip(out["events"], ref.events)):
+        a = set(np.round(mine / T).astype(int).tolist())
+        b = set(np.round(theirs / T).astype(int).tolist())
+        # As in tests/test_numpy_bar.py: a check within rounding of 0 may flip.
+        assert len(a ^ b) <= 2, f"follower {i + 1}: events in one model only at k = {sorted(a ^ b)}"
+        assert len(mine) > 5
+        assert len(mine) <= len(static["events"][i])  # the dynamic rule fires less
+    assert out["eta"].min() >= 0.0
+    idx = np.round(ref.t / T).astype(int)
+    np.testing.assert_allclose(out["q"][idx], ref.q, atol=1e-7, rtol=0)
