@@ -91,6 +91,11 @@ def choices_text(
                 f"trigger.mode = periodic: h_i is checked every {number(scenario.trigger.period)} s, "
                 "where the letter monitors it continuously"
             )
+        if mode == "dynamic":
+            out.append(
+                "trigger.mode = dynamic: an event when theta_i h_i >= eta_i (Girard's dynamic "
+                "rule, eta_i integrated with the arms), where the letter's is h_i >= 0"
+            )
         if trigger_law is not None:
             out.append(f"the trigger law is {trigger_law}, not eq. (10)")
         if scenario.trigger.min_interval > 0:
@@ -103,7 +108,7 @@ def choices_text(
             # until the next check.
             ratio = scenario.trigger.min_interval / scenario.trigger.period
             on_grid = abs(ratio - round(ratio)) <= laws.GRID_SLACK * max(1.0, ratio)
-            if mode == "witness" or not on_grid:
+            if mode in ("witness", "dynamic") or not on_grid:
                 out.append(
                     "the blackout after an event ends at the first check at or after "
                     f"t_k + min_interval, up to trigger.period = {number(scenario.trigger.period)} s "

@@ -54,8 +54,8 @@ def log_memory_estimate(scenario: Scenario, t_final: float) -> int:
         The estimate in bytes: the signal logs (every
         ``simulation.log_period``: t, the leader's q0, v0 and each
         follower's q, v, u, tau, tau-hat) and, outside continuous mode, the
-        trigger logs (a sample per simulator step and follower), times
-        LOG_COPIES.
+        trigger logs (a sample per simulator step and follower) and, in
+        dynamic mode, eta_i's log, times LOG_COPIES.
     """
     n, N = scenario.num_joints, scenario.num_followers
     samples = t_final / scenario.simulation.log_period + 2
@@ -63,6 +63,8 @@ def log_memory_estimate(scenario: Scenario, t_final: float) -> int:
     if scenario.trigger.mode != "continuous":
         steps = STEPS_PER_MAX_STEP * t_final / scenario.simulation.max_step + 2
         floats += steps * N * 3  # time, event count, h_i
+    if scenario.trigger.mode == "dynamic":
+        floats += samples * (1 + N)  # eta_i's log: t and eta_i
     return int(LOG_COPIES * BYTES_PER_FLOAT * floats)
 
 
