@@ -213,6 +213,9 @@ def test_eta_is_written_to_trajectories_and_drawn(dynamic_run, tmp_path):
     results.write_trajectories(tmp_path / "trajectories.npz", dynamic_run)
     with np.load(tmp_path / "trajectories.npz") as npz:
         np.testing.assert_array_equal(npz["eta"], dynamic_run.eta)
+    results.write_run(tmp_path / "run", dynamic_run, figures=False, replay=False)
+    back = results.read_run(tmp_path / "run")
+    np.testing.assert_array_equal(back.eta, dynamic_run.eta)
     fig = plots.triggers_figure(dynamic_run)
     assert len(fig.axes) == 4
     assert "eta" in fig.axes[3].get_ylabel() and fig.axes[3].get_xlabel() == "time [s]"
