@@ -21,7 +21,10 @@ STEPS_PER_MAX_STEP = 1.5
 # Wall seconds per follower and simulated second, measured by
 # `python benchmarks/run.py` (cases periodic_1ms and witness_1ms: 74.7 s and
 # 102.7 s for the letter's 100 s with four followers on a 2-core x86_64).
-WALL_PER_FOLLOWER_SECOND = {"periodic": 0.19, "witness": 0.26, "continuous": 0.26}
+# Dynamic mode: about twice witness mode's (eta_i's derivative is a Python
+# callback at every stage of the integrator; 0.3 s of the letter's scenario
+# with saturation took 13.5 s against 6.7 s).
+WALL_PER_FOLLOWER_SECOND = {"periodic": 0.19, "witness": 0.26, "continuous": 0.26, "dynamic": 0.55}
 # Runs expected to take longer than this (wall seconds) are announced.
 LONG_RUN_S = 600.0
 
@@ -51,8 +54,8 @@ def log_memory_estimate(scenario: Scenario, t_final: float) -> int:
         The estimate in bytes: the signal logs (every
         ``simulation.log_period``: t, the leader's q0, v0 and each
         follower's q, v, u, tau, tau-hat) and, outside continuous mode, the
-        trigger logs (a sample per simulator step and follower), times
-        LOG_COPIES.
+        trigger logs (a sample per simulator step and follower) and, in
+        dynamic mode, eta_i's log, times LOG_COPIES.
     """
     n, N = scenario.num_joints, scenario.num_followers
     samples = t_final / scenario.simulation.log_period + 2
@@ -60,6 +63,8 @@ def log_memory_estimate(scenario: Scenario, t_final: float) -> int:
     if scenario.trigger.mode != "continuous":
         steps = STEPS_PER_MAX_STEP * t_final / scenario.simulation.max_step + 2
         floats += steps * N * 3  # time, event count, h_i
+    if scenario.trigger.mode == "dynamic":
+        floats += samples * (1 + N)  # eta_i's log: t and eta_i
     return int(LOG_COPIES * BYTES_PER_FLOAT * floats)
 
 

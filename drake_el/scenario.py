@@ -312,7 +312,41 @@ def validate_trigger(trg: TriggerConfig, key: str = "trigger") -> TriggerConfig:
             f"[2, {MAX_ZENO_EVENTS}]"
         )
     _finite(f"{key}.zeno_window", trg.zeno_window, low=0.0, low_open=True)
+    for name, bounds in DYNAMIC_BOUNDS.items():
+        values = getattr(trg, name)
+        if not values:
+            raise ScenarioError(f"{key}.{name}: expected 1 value or one per follower, got none")
+        _vector(f"{key}.{name}", values, **bounds)
     return trg
+
+
+# The dynamic rule's constants (TriggerConfig.rate, theta, eta0).
+DYNAMIC_BOUNDS = {
+    "rate": {"low": 0.0, "low_open": True},
+    "theta": {"low": 0.0, "low_open": True},
+    "eta0": {"low": 0.0},
+}
+
+
+def validate_dynamic_sizes(trg: TriggerConfig, num_followers: int, key: str = "trigger") -> None:
+    """Each of ``rate``, ``theta``, ``eta0`` has 1 value or ``num_followers``."""
+    for name in DYNAMIC_BOUNDS:
+        got = len(getattr(trg, name))
+        if got not in (1, num_followers):
+            raise ScenarioError(
+                f"{key}.{name}: expected 1 value or one per follower ({num_followers}), got {got}"
+            )
+
+
+def dynamic_parameters(trg: TriggerConfig, i: int):
+    """Follower ``i``'s (0-based) constants of the dynamic rule, as
+    :class:`drake_el.laws.DynamicTriggerParameters`."""
+    from drake_el.laws import DynamicTriggerParameters
+
+    def pick(values):
+        return float(values[0] if len(values) == 1 else values[i])
+
+    return DynamicTriggerParameters(rate=pick(trg.rate), theta=pick(trg.theta), eta0=pick(trg.eta0))
 
 
 def validate_observer_period(period, key: str = "observer.period") -> float:
@@ -415,6 +449,7 @@ def validate(scenario: Scenario) -> Scenario:
 
     validate_controller(scenario.controller)
     validate_trigger(scenario.trigger)
+    validate_dynamic_sizes(scenario.trigger, N)
 
     sim = scenario.simulation
     _finite("simulation.accuracy", sim.accuracy, low=0.0, high=0.1, low_open=True)

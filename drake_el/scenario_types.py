@@ -151,7 +151,7 @@ class ObserverConfig:
 
 
 SWITCHING_KINDS = ("sign", "saturation")
-TRIGGER_MODES = ("witness", "periodic", "continuous")
+TRIGGER_MODES = ("witness", "periodic", "continuous", "dynamic")
 INTEGRATORS = ("runge_kutta3", "runge_kutta5", "runge_kutta2", "radau3")
 
 
@@ -177,6 +177,15 @@ class TriggerConfig:
     regularization; 0 is the letter as written). Zeno detection stops a run
     when ``zeno_events`` events of one follower fall within ``zeno_window``
     seconds.
+
+    ``dynamic`` is the witness mode with the dynamic rule of Girard (IEEE
+    TAC 2015) in place of h_i >= 0: each follower integrates eta_i,
+    d/dt eta_i = -lambda_i eta_i - h_i (eta_i(0) = eta0_i), and an event
+    comes when theta_i h_i - eta_i reaches 0 (see
+    :func:`drake_el.laws.dynamic_trigger_function`); the periodic checks,
+    ``min_interval`` and Zeno detection work as in witness mode. ``rate``
+    (lambda_i > 0), ``theta`` (> 0) and ``eta0`` (>= 0) are lists of one
+    value (every follower) or one per follower; other modes ignore them.
     """
 
     mode: str = "witness"
@@ -187,6 +196,9 @@ class TriggerConfig:
     period: float = 0.001
     zeno_events: int = 20
     zeno_window: float = 0.001
+    rate: list[float] = field(default_factory=lambda: [1.0])
+    theta: list[float] = field(default_factory=lambda: [1.0])
+    eta0: list[float] = field(default_factory=lambda: [1.0])
 
 
 @dataclass
