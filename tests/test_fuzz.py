@@ -105,10 +105,10 @@ def _delete(doc, path):
 
 @st.composite
 def scenario_documents(draw):
-    """YAML text: the letter's scenario mutated at one to three keys (a
+    """YAML text: the letter's scenario mutated at up to three keys (a
     wrong value, a key removed, an unknown key), or its text damaged."""
     doc = copy.deepcopy(LETTER)
-    for _ in range(draw(st.integers(1, 3))):
+    for _ in range(draw(st.integers(0, 3))):  # 0: the letter itself, damaged or not
         path = draw(st.sampled_from(LETTER_PATHS))
         kind = draw(st.sampled_from(["value", "value", "delete", "extra"]))
         try:
