@@ -83,6 +83,7 @@ def main(argv=None) -> dict:
             {"letter": letter},
         ),
         "cli": (fuzz.test_command_line_flags_run_or_exit_2_in_one_line, {}),
+        "folders": (fuzz.test_starting_a_run_removes_only_files_drake_el_writes, {}),
     }
     failures = {}
     t0 = time.perf_counter()
@@ -92,6 +93,8 @@ def main(argv=None) -> dict:
             if name == "cli":
                 capture = _Capture()
                 kwargs = {"capsys": capture, "tmp_path_factory": _TmpFactory(Path(tmp))}
+            if name == "folders":
+                kwargs = {"tmp_path_factory": _TmpFactory(Path(tmp))}
             try:
                 hypothesis.seed(seed)(test)(**kwargs)
             except Exception as e:  # a broken promise: hypothesis shrank it to this

@@ -379,3 +379,102 @@ def test_the_fuzz_sample_saw_both_outcomes():
             assert OUTCOMES[target]["refused"] > 0
             assert sum(v for k, v in OUTCOMES[target].items() if k != "refused") > 0
     assert math.isfinite(sum(sum(c.values()) for c in OUTCOMES.values()))
+
+
+folder_names = st.one_of(
+    st.sampled_from(
+        [
+            "summary.json",
+            "events.csv",
+            "trajectories.npz",
+            "replay.html",
+            "report.md",
+            "notes.txt",
+            "summary.json.bak",
+            ".summary.json.x.tmp",
+            "order1",
+            "order12",
+            "variants",
+            "cases",
+            "study.json",
+            "runs.csv",
+            "my data",
+            "\u00e9t\u00e9.png",
+            ".hidden",
+        ]
+    ),
+    st.text(alphabet="abcdefghij.-_0123456789", min_size=1, max_size=10),
+)
+
+
+@st.composite
+def folder_contents(draw):
+    """Relative paths of files and folders a user may have put in a results
+    folder, some with the names drake_el writes, some inside its run
+    subfolders (order<m>/, variants/<key>/), some symbolic links."""
+    entries = []
+    for _ in range(draw(st.integers(1, 12))):
+        depth = draw(st.sampled_from([(), ("order1",), ("variants", "letter"), ("misc",)]))
+        kind = draw(st.sampled_from(["file", "file", "folder", "link"]))
+        entries.append(((*depth, draw(folder_names)), kind))
+    return entries
+
+
+@FUZZ
+@given(entries=folder_contents())
+def test_starting_a_run_removes_only_files_drake_el_writes(entries, tmp_path_factory):
+    """mark_started cleans a reused folder: whatever else it holds (files of
+    other names, folders of our files' names, links, hidden files) stays."""
+    from drake_el.results import (
+        ONE_RUN,
+        PROGRAM_FILES,
+        RUN_SUBFOLDER,
+        check_output_folder,
+        mark_started,
+    )
+
+    out = tmp_path_factory.mktemp("folder")
+    outside = tmp_path_factory.mktemp("outside") / "target.txt"
+    outside.write_text("not ours")
+    made = {}
+    for parts, kind in entries:
+        path = out.joinpath(*parts)
+        if (
+            path.exists()
+            or path.is_symlink()
+            or any(p.is_file() or p.is_symlink() for p in [*path.parents][: len(parts) - 1])
+        ):
+            continue
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if kind == "folder":
+            path.mkdir()
+        elif kind == "link":
+            path.symlink_to(outside)
+        else:
+            path.write_text("a user's")
+        made[path] = kind
+    try:  # as every command does: the folder checked, then started
+        check_output_folder(out, ONE_RUN)
+    except ScenarioError as e:
+        assert_one_line(e)
+        assert all(p.exists() or p.is_symlink() for p in made)  # refused: left as it was
+        record("folders", "refused")
+        return
+    mark_started(out, "run")
+
+    def ours(path):
+        rel = path.relative_to(out)
+        parent = rel.parent.as_posix()
+        in_run_folder = parent == "." or RUN_SUBFOLDER.fullmatch(parent) is not None
+        # drake_el's names, and its temporary files (.<name>.<random>.tmp,
+        # left by a killed process)
+        name = rel.name
+        temporary = any(name.startswith(f".{p}.") and name.endswith(".tmp") for p in PROGRAM_FILES)
+        return made[path] == "file" and in_run_folder and (name in PROGRAM_FILES or temporary)
+
+    for path, kind in made.items():
+        if ours(path) or (kind == "link" and path.name in PROGRAM_FILES):
+            continue  # a file of ours (or a link where ours goes: removed, its target kept)
+        assert path.exists() or path.is_symlink(), path
+    assert outside.read_text() == "not ours"
+    record("folders", "kept")
