@@ -113,9 +113,12 @@ class FloorController(Diagram):
         replay=None,
         trigger_law=None,
         unrestricted_update_at_every_check=False,
+        dynamic=None,
     ):
         super().__init__()
         assert trigger_law is None, "the floor has no trigger function"
+        assert dynamic is None, "the floor has no dynamic trigger"
+        self.dynamic = None  # the builder logs eta only for a dynamic controller
         # (No witness in the floor: the builder's promise has nothing to save.)
         del unrestricted_update_at_every_check
         n = model.num_joints
