@@ -184,7 +184,7 @@ def short_replay(short_run, tmp_path_factory) -> Path:
 
 # Loads in the page's markup or style: <script src>, <link href>, <img
 # src>, CSS url(...). (Meshcat's script holds URLs it uses only inside a
-# WebXR session, a link and controller models; the Chromium test checks
+# WebXR (virtual reality) mode, a link and controller models; the Chromium test checks
 # that opening the page requests nothing.)
 MARKUP_LOAD = re.compile(r"<[a-z]+\s[^<>]*\b(?:src|href|data|poster)\s*=", re.IGNORECASE)
 STYLE_LOAD = re.compile(r"url\(\s*[\"']?\s*(?:https?:)?//", re.IGNORECASE)
