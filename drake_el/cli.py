@@ -110,6 +110,18 @@ def build_parser() -> argparse.ArgumentParser:
             "default: a local cluster of worker processes",
         )
 
+    def batch_args(sp, what="runs"):
+        """--jobs and --scheduler of the commands that run batches on Dask."""
+        default = "one per run, up to 2 x cores" if what == "runs" else "one per core"
+        sp.add_argument(
+            "--jobs",
+            type=job_count,
+            default=None,
+            help=f"worker processes of the local cluster (default: {default}); with "
+            f"--scheduler, the most {what} in flight",
+        )
+        scheduler_arg(sp)
+
     sp = sub.add_parser("simulate", help="simulate one scenario into a results folder")
     scenario_arg(sp)
     output_arg(sp)
@@ -120,14 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     output_arg(sp)
     t_final_arg(sp)
     sp.add_argument("--scenario", default=None, help="base scenario YAML (default: the letter's)")
-    sp.add_argument(
-        "--jobs",
-        type=job_count,
-        default=None,
-        help="worker processes (default: one per run, up to 2 x cores); with --scheduler, "
-        "the most runs in flight",
-    )
-    scheduler_arg(sp)
+    batch_args(sp)
 
     sp = sub.add_parser("diagram", help="export the diagram as Graphviz")
     scenario_arg(sp)
@@ -147,27 +152,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("study", help="study YAML (see README, Studies)")
     output_arg(sp)
     t_final_arg(sp)
-    scheduler_arg(sp)
-    sp.add_argument(
-        "--jobs",
-        type=job_count,
-        default=None,
-        help="worker processes of the local cluster (default: one per core); with "
-        "--scheduler, the most cases in flight",
-    )
+    batch_args(sp, "cases")
 
     sp = sub.add_parser("compare", help="the trigger variants on one scenario")
     scenario_arg(sp)
     output_arg(sp)
     t_final_arg(sp)
-    sp.add_argument(
-        "--jobs",
-        type=job_count,
-        default=None,
-        help="worker processes (default: one per run, up to 2 x cores); with --scheduler, "
-        "the most runs in flight",
-    )
-    scheduler_arg(sp)
+    batch_args(sp)
 
     sp = sub.add_parser(
         "replay",
