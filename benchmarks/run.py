@@ -38,15 +38,15 @@ CASES = {
     # reproduce's floor: the floor diagram for each of its three HODO orders
     # (periodic stand-ins), two processes at a time as reproduce's two workers.
     "reproduce_floor": dict(kind="reproduce_floor", t=100.0),
-    # Scaling, periodic checks (1 ms), 2 s: at N = 256 20 s would take about
-    # half an hour on this project's machine; every N runs the same horizon.
-    "ring_periodic_N4": dict(kind="ring", N=4, t=2.0, mode="periodic"),
-    "ring_periodic_N16": dict(kind="ring", N=16, t=2.0, mode="periodic"),
-    "ring_periodic_N64": dict(kind="ring", N=64, t=2.0, mode="periodic"),
-    "ring_periodic_N256": dict(kind="ring", N=256, t=2.0, mode="periodic"),
+    # Scaling, periodic checks (1 ms), 20 s, every N the same horizon.
+    "ring_periodic_N4": dict(kind="ring", N=4, t=20.0, mode="periodic"),
+    "ring_periodic_N16": dict(kind="ring", N=16, t=20.0, mode="periodic"),
+    "ring_periodic_N64": dict(kind="ring", N=64, t=20.0, mode="periodic"),
+    "ring_periodic_N256": dict(kind="ring", N=256, t=20.0, mode="periodic"),
     # The floor on the same rings: how Drake alone scales with N. The arms
     # are driven by drake_el's own u_i(t), replayed open loop (so 2 s only):
-    # they take drake_el's trajectories and steps.
+    # they take drake_el's trajectories and steps. Compared per follower and
+    # step, the floor's growth with N is set beside drake_el's 20 s rings.
     "ring_floor_N4": dict(kind="drake_floor", N=4, t=2.0),
     "ring_floor_N16": dict(kind="drake_floor", N=16, t=2.0),
     "ring_floor_N64": dict(kind="drake_floor", N=64, t=2.0),
@@ -154,6 +154,8 @@ def _order_floor(args) -> dict:
 
 
 def run_case(name: str, quick: bool) -> dict:
+    """Runs one case in this process; its JSON row, with the CPU time and the
+    load average at the end added by ``measured_case``."""
     from drake_el.scenario import load_scenario, replace
     from drake_el.simulate import run
 
@@ -241,6 +243,25 @@ def run_case(name: str, quick: bool) -> dict:
     return out
 
 
+def cpu_seconds() -> float:
+    """User + system CPU time of this process and its waited-for children."""
+    return sum(
+        resource.getrusage(who).ru_utime + resource.getrusage(who).ru_stime
+        for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+    )
+
+
+def measured_case(name: str, quick: bool) -> dict:
+    """``run_case`` with the process's CPU time (set-up included, so it is
+    larger than the wall time of the timed part) and the load average (1 min)
+    before and after: rows taken under different loads are not comparable."""
+    load_before = os.getloadavg()[0]
+    out = run_case(name, quick)
+    out["cpu_s"] = cpu_seconds()
+    out["load"] = [round(load_before, 2), round(os.getloadavg()[0], 2)]
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description="drake_el speed benchmark")
     parser.add_argument("--quick", action="store_true", help="0.5 s horizons")
@@ -248,7 +269,7 @@ def main(argv=None) -> int:
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
-        print(json.dumps(run_case(args.case[0], args.quick)))
+        print(json.dumps(measured_case(args.case[0], args.quick)))
         return 0
     rows = []
     for name in args.case or list(CASES):
@@ -268,12 +289,15 @@ def main(argv=None) -> int:
         f"Python {platform.python_version()}; date {time.strftime('%Y-%m-%d')}"
     )
     print(
-        "| case | sim [s] | wall [s] | steps | events | Python calls / sim s | peak RSS [MiB] | target |"
+        "| case | sim [s] | wall [s] | CPU [s] | load | steps | events | Python calls / sim s "
+        "| peak RSS [MiB] | target |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
+        load = "-".join(f"{x:.1f}" for x in r["load"])
         print(
-            f"| {r['case']} | {r['t_sim']:g} | {r['wall_s']:.1f} | {r.get('steps', '')} | "
+            f"| {r['case']} | {r['t_sim']:g} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {load} | "
+            f"{r.get('steps', '')} | "
             f"{r['events']} | {r.get('python_calls_per_sim_s', 0):.0f} | {r['peak_rss_mib']:.0f} | "
             f"{TARGETS.get(r['case'], '')} |"
         )
