@@ -97,7 +97,7 @@ CALLBACKS = {
         "_initialize",
     ],
     # Witness mode only (see EventTriggeredSlidingModeController.__new__).
-    "drake_el.systems.controller._WitnessFunctions": ["DoGetWitnessFunctions"],
+    "drake_el.systems.witness_variants._WitnessFunctions": ["DoGetWitnessFunctions"],
     "drake_el.systems.observer.HighOrderDisturbanceObserver": [
         "_zoh_update",
         "_calc_estimate",

@@ -1,7 +1,6 @@
 """The event-triggered distributed sliding-mode controller, eqs. (8)-(11)."""
 
 import math
-import numbers
 
 import numpy as np
 from pydrake.systems.framework import (
@@ -13,16 +12,14 @@ from pydrake.systems.framework import (
 )
 
 from drake_el import arms, laws
-from drake_el.errors import TriggerLawError, ZenoError
-from drake_el.names import callable_name, check_call_signature
+from drake_el.errors import ZenoError
 from drake_el.scenario import (
     ControllerConfig,
-    ScenarioError,
     TriggerConfig,
-    validate_controller,
-    validate_trigger,
 )
 from drake_el.systems.arguments import checked_model, shown
+from drake_el.systems.controller_checks import checked_arguments
+from drake_el.systems.witness_variants import with_witness_functions
 
 
 def zeno_detection_possible(trigger: TriggerConfig) -> bool:
@@ -38,60 +35,6 @@ def zeno_detection_possible(trigger: TriggerConfig) -> bool:
         spacing = max(spacing, float(trigger.period))
     # The blackout ends up to 1e-9 periods early (see blackout_end): margin.
     return (int(trigger.zeno_events) - 1) * spacing * (1.0 - 1e-6) < float(trigger.zeno_window)
-
-
-def _read_only(array: np.ndarray) -> np.ndarray:
-    view = array.view()
-    view.flags.writeable = False
-    return view
-
-
-def _checked_trigger_law(law, label: str) -> laws.TriggerLaw:
-    """Eq. (10) itself when ``law`` is None; otherwise ``law`` called on
-    read-only views of its arrays (it cannot change the sample), and wrapped
-    so that an exception or a value that is not a finite number stops the
-    run with a :class:`TriggerLawError` naming the follower, the law and the
-    time."""
-    if law is None or law is laws.trigger_function:
-        return laws.trigger_function
-    if not callable(law):
-        raise ScenarioError(
-            f"trigger_law: expected a function h(held, current, s, t, params), got {shown(law)}"
-        )
-    check_call_signature(law, 5, "trigger_law", "h(held, current, s, t, params)")
-    name = callable_name(law)
-
-    def checked(held, current, s, t, params):
-        try:
-            h = law(_read_only(held), _read_only(current), _read_only(s), t, params)
-        except Exception as e:
-            msg = " ".join(str(e).split())
-            raise TriggerLawError(
-                f"{label}: the trigger law {name} raised {type(e).__name__} at t = {t:.6g} s: {msg}"
-            ) from e
-        value = _finite_value(h)
-        if value is None:
-            raise TriggerLawError(
-                f"{label}: the trigger law {name} returned {shown(h)} at t = {t:.6g} s; "
-                "expected a finite number"
-            )
-        return value
-
-    return checked
-
-
-def _finite_value(h) -> float | None:
-    """``h`` as a float when it is one finite real number (a Python or
-    numpy scalar, or a 0-d array), else None."""
-    if isinstance(h, np.ndarray) and h.ndim == 0:
-        h = h[()]
-    if isinstance(h, (bool, np.bool_)) or not isinstance(h, (int, float, np.floating, np.integer)):
-        return None
-    try:
-        value = float(h)
-    except OverflowError:
-        return None
-    return value if math.isfinite(value) else None
 
 
 class EventTriggeredSlidingModeController(LeafSystem):
@@ -190,9 +133,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
         mode = getattr(kwargs.get("trigger"), "mode", None)
         stateful = isinstance(kwargs.get("trigger_law"), laws.StatefulTriggerLaw)
         if mode in ("witness", "dynamic"):
-            cls = _with_witness_functions(cls, dynamic=mode == "dynamic" or stateful)
+            cls = with_witness_functions(cls, dynamic=mode == "dynamic" or stateful)
         elif stateful and mode == "periodic":
-            cls = _with_witness_functions(cls, dynamic=True, witness=False)
+            cls = with_witness_functions(cls, dynamic=True, witness=False)
         return super().__new__(cls)
 
     def __init__(
@@ -237,47 +180,16 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 and the trigger law).
         """
         super().__init__()
-        # The scenario's own checks (one place), for a controller built by hand.
-        validate_controller(controller)
-        validate_trigger(trigger)
-        try:
-            gain_ok = (
-                not isinstance(trigger_gain, (bool, np.bool_))
-                and isinstance(trigger_gain, numbers.Real)
-                and math.isfinite(float(trigger_gain))
-                and trigger_gain > 0
-            )
-        except OverflowError:  # an int beyond floats
-            gain_ok = False
-        if not gain_ok:
-            raise ValueError(
-                f"trigger_gain: ||WH|| / k_m must be finite and > 0, got {shown(trigger_gain)}"
-            )
-        if not isinstance(label, str) or not label:  # as arguments.checked_name
-            raise ScenarioError(f"label: expected a non-empty string, got {shown(label)}")
-        if not isinstance(fast_path, bool):
-            raise ScenarioError(f"fast_path: expected True or False, got {shown(fast_path)}")
-        if not isinstance(unrestricted_update_at_every_check, bool):
-            raise ScenarioError(
-                "unrestricted_update_at_every_check: expected True or False, "
-                f"got {shown(unrestricted_update_at_every_check)}"
-            )
-        if trigger_law is not None and trigger.mode == "continuous":
-            raise ScenarioError(
-                "trigger_law: trigger.mode is continuous (nothing is held, no event): "
-                "a trigger law would have no effect"
-            )
-        self._stateful = None
-        if isinstance(trigger_law, laws.StatefulTriggerLaw):
-            if trigger.mode not in ("witness", "periodic"):
-                raise ScenarioError(
-                    f"trigger_law: a StatefulTriggerLaw needs trigger.mode witness or periodic, "
-                    f"not {trigger.mode}"
-                )
-            self._stateful = _checked_stateful_law(trigger_law, label)
-            trigger_law = None
-        self._trigger_law = _checked_trigger_law(trigger_law, label)
-        self._dynamic = _checked_dynamic(trigger, dynamic)
+        self._stateful, self._trigger_law, self._dynamic = checked_arguments(
+            controller=controller,
+            trigger=trigger,
+            trigger_gain=trigger_gain,
+            label=label,
+            trigger_law=trigger_law,
+            unrestricted_update_at_every_check=unrestricted_update_at_every_check,
+            fast_path=fast_path,
+            dynamic=dynamic,
+        )
         n = checked_model(model).num_joints
         self._n = n
         self._model = model
@@ -684,180 +596,3 @@ class EventTriggeredSlidingModeController(LeafSystem):
             output.SetFromVector([self._rule_now(context, t, held)[0]])
             return
         output.SetFromVector([self._compute_h(context)])
-
-
-class _WitnessFunctions:
-    """DoGetWitnessFunctions for the witness mode (see
-    EventTriggeredSlidingModeController.__new__)."""
-
-    def DoGetWitnessFunctions(self, context):  # noqa: N802 (Drake's name)
-        """The witness h_i; none while it is silent (the blackout), if
-        ``unrestricted_update_at_every_check`` was promised.
-
-        Drake's Simulator asks for the active witnesses again only after an
-        unrestricted update is applied. The blackout ends at a periodic
-        check, a discrete update: without an unrestricted update at that
-        instant a witness left out would stay out (events missed), so by
-        default the witness is always declared and its guard is silent in
-        the blackout. In drake_el's diagram with the discrete HODO and
-        trigger.period = observer.period, the observers' zero-order holds
-        are unrestricted updates at every check time (handled before the
-        checks; Drake asks after both), and the builder makes the promise:
-        a silent witness is then not evaluated at all, at the ends of steps
-        and in every other follower's isolation search. Same events, same
-        steps (tests/test_diagram.py)."""
-        if self._witness_left_out_while_silent and self._witness_silent(
-            context.get_time(), context.get_discrete_state(self._trigger_index).value()
-        ):
-            return []
-        return self._witnesses
-
-
-class _DynamicRule(_WitnessFunctions):
-    """DoCalcTimeDerivatives for the dynamic mode (eta_i), as a mix-in of
-    its own for the reason of EventTriggeredSlidingModeController.__new__:
-    the other modes have no continuous state and no override."""
-
-    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
-        self._calc_eta_derivative(context, derivatives)
-
-
-class _StatefulPeriodic:
-    """DoCalcTimeDerivatives for a stateful law in periodic mode (no witness)."""
-
-    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
-        self._calc_eta_derivative(context, derivatives)
-
-
-_WITNESS_VARIANTS: dict[tuple[type, bool, bool], type] = {}
-
-
-def _with_witness_functions(cls: type, dynamic: bool = False, witness: bool = True) -> type:
-    """``cls`` with the override of DoGetWitnessFunctions if ``witness``,
-    and with DoCalcTimeDerivatives if ``dynamic`` (one subclass per class
-    and kind, made once)."""
-    mixin = {
-        (True, True): _DynamicRule,
-        (True, False): _WitnessFunctions,
-        (False, True): _StatefulPeriodic,
-    }[witness, dynamic]
-    base = _plain_class(cls)
-    key = (base, witness, dynamic)
-    if key not in _WITNESS_VARIANTS:
-        _WITNESS_VARIANTS[key] = type(
-            base.__name__,
-            (mixin, base),
-            {
-                "__doc__": base.__doc__,
-                "__module__": base.__module__,
-                "__qualname__": base.__qualname__,
-            },
-        )
-    return _WITNESS_VARIANTS[key]
-
-
-def _plain_class(cls: type) -> type:
-    """The class a witness variant was made from (``cls`` itself if none)."""
-    for (base, *_), variant in _WITNESS_VARIANTS.items():
-        if variant is cls:
-            return base
-    return cls
-
-
-def _checked_stateful_law(law: laws.StatefulTriggerLaw, label: str) -> laws.StatefulTriggerLaw:
-    """``law`` with its size and initial value checked, and its functions
-    wrapped as :func:`_checked_trigger_law` wraps a law (read-only arrays;
-    an exception or a value of the wrong shape, or not finite, stops the
-    run with a :class:`TriggerLawError`)."""
-    size = law.size
-    if isinstance(size, bool) or not isinstance(size, numbers.Integral) or not 1 <= size <= 1000:
-        raise ScenarioError(
-            f"trigger_law.size: expected an integer in [1, 1000], got {shown(size)}"
-        )
-    try:
-        initial = np.array(law.initial, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        initial = None
-    if initial is None or initial.size != size or not np.all(np.isfinite(initial)):
-        raise ScenarioError(
-            f"trigger_law.initial: expected {size} finite numbers, got {shown(law.initial)}"
-        )
-    for name in ("derivative", "event"):
-        fn = getattr(law, name)
-        if not callable(fn):
-            raise ScenarioError(f"trigger_law.{name}: expected a function, got {shown(fn)}")
-        check_call_signature(
-            fn, 6, f"trigger_law.{name}", f"{name}(held, current, s, t, params, x)"
-        )
-
-    def wrapped(name, fn, convert):
-        shown_name = callable_name(fn)
-
-        def call(held, current, s, t, params, x):
-            try:
-                out = fn(
-                    _read_only(held), _read_only(current), _read_only(s), t, params, _read_only(x)
-                )
-            except Exception as e:
-                msg = " ".join(str(e).split())
-                raise TriggerLawError(
-                    f"{label}: the trigger law's {name} {shown_name} raised "
-                    f"{type(e).__name__} at t = {t:.6g} s: {msg}"
-                ) from e
-            value = convert(out)
-            if value is None:
-                raise TriggerLawError(
-                    f"{label}: the trigger law's {name} {shown_name} returned {shown(out)} at "
-                    f"t = {t:.6g} s; expected {'a finite number' if name == 'event' else f'{size} finite numbers'}"
-                )
-            return value
-
-        return call
-
-    def as_rates(out):
-        try:
-            dx = np.array(out, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            return None
-        return dx if dx.size == size and np.all(np.isfinite(dx)) else None
-
-    return laws.StatefulTriggerLaw(
-        size=int(size),
-        initial=initial,
-        derivative=wrapped("derivative", law.derivative, as_rates),
-        event=wrapped("event", law.event, _finite_value),
-    )
-
-
-def _checked_dynamic(
-    trigger: TriggerConfig, dynamic: laws.DynamicTriggerParameters | None
-) -> laws.DynamicTriggerParameters | None:
-    """The dynamic rule's constants in dynamic mode (None otherwise)."""
-    from drake_el.scenario import DYNAMIC_BOUNDS, dynamic_parameters
-
-    if trigger.mode != "dynamic":
-        if dynamic is not None:
-            raise ScenarioError(
-                f"dynamic: trigger.mode is {trigger.mode}, not dynamic: the constants of the "
-                "dynamic rule would have no effect"
-            )
-        return None
-    if dynamic is None:
-        sizes = {len(getattr(trigger, name)) for name in DYNAMIC_BOUNDS}
-        if sizes != {1}:
-            raise ScenarioError(
-                "dynamic: trigger.rate, theta, eta0 give one value per follower: pass this "
-                "follower's (drake_el.scenario.dynamic_parameters)"
-            )
-        return dynamic_parameters(trigger, 0)
-    if not isinstance(dynamic, laws.DynamicTriggerParameters):
-        raise ScenarioError(
-            f"dynamic: expected a laws.DynamicTriggerParameters, got {shown(dynamic)}"
-        )
-    for name, bounds in DYNAMIC_BOUNDS.items():
-        value = getattr(dynamic, name)
-        ok = isinstance(value, (int, float)) and math.isfinite(value)
-        ok = ok and (value > bounds["low"] if bounds.get("low_open") else value >= bounds["low"])
-        if not ok:
-            raise ScenarioError(f"dynamic.{name}: {shown(value)} is outside the allowed range")
-    return dynamic

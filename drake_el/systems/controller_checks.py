@@ -1,0 +1,242 @@
+"""The checks around what a user gives the controller: a trigger law in
+place of eq. (10), a stateful trigger law, the dynamic rule's constants.
+
+A law is called on read-only views of its arrays and wrapped so that an
+exception, or a value that is not a finite number (or not of its size),
+stops the run with a :class:`drake_el.errors.TriggerLawError` naming the
+follower, the law and the time.
+"""
+
+import math
+import numbers
+
+import numpy as np
+
+from drake_el import laws
+from drake_el.errors import TriggerLawError
+from drake_el.names import callable_name, check_call_signature
+from drake_el.scenario import (
+    DYNAMIC_BOUNDS,
+    ControllerConfig,
+    ScenarioError,
+    TriggerConfig,
+    dynamic_parameters,
+    validate_controller,
+    validate_trigger,
+)
+from drake_el.systems.arguments import shown
+
+
+def read_only(array: np.ndarray) -> np.ndarray:
+    """A read-only view of ``array``."""
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
+def checked_trigger_law(law, label: str) -> laws.TriggerLaw:
+    """Eq. (10) itself when ``law`` is None; otherwise ``law`` called on
+    read-only views of its arrays (it cannot change the sample), and wrapped
+    so that an exception or a value that is not a finite number stops the
+    run with a :class:`TriggerLawError` naming the follower, the law and the
+    time."""
+    if law is None or law is laws.trigger_function:
+        return laws.trigger_function
+    if not callable(law):
+        raise ScenarioError(
+            f"trigger_law: expected a function h(held, current, s, t, params), got {shown(law)}"
+        )
+    check_call_signature(law, 5, "trigger_law", "h(held, current, s, t, params)")
+    name = callable_name(law)
+
+    def checked(held, current, s, t, params):
+        try:
+            h = law(read_only(held), read_only(current), read_only(s), t, params)
+        except Exception as e:
+            msg = " ".join(str(e).split())
+            raise TriggerLawError(
+                f"{label}: the trigger law {name} raised {type(e).__name__} at t = {t:.6g} s: {msg}"
+            ) from e
+        value = finite_value(h)
+        if value is None:
+            raise TriggerLawError(
+                f"{label}: the trigger law {name} returned {shown(h)} at t = {t:.6g} s; "
+                "expected a finite number"
+            )
+        return value
+
+    return checked
+
+
+def finite_value(h) -> float | None:
+    """``h`` as a float when it is one finite real number (a Python or
+    numpy scalar, or a 0-d array), else None."""
+    if isinstance(h, np.ndarray) and h.ndim == 0:
+        h = h[()]
+    if isinstance(h, (bool, np.bool_)) or not isinstance(h, (int, float, np.floating, np.integer)):
+        return None
+    try:
+        value = float(h)
+    except OverflowError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def checked_stateful_law(law: laws.StatefulTriggerLaw, label: str) -> laws.StatefulTriggerLaw:
+    """``law`` with its size and initial value checked, and its functions
+    wrapped as :func:`checked_trigger_law` wraps a law (read-only arrays;
+    an exception or a value of the wrong shape, or not finite, stops the
+    run with a :class:`TriggerLawError`)."""
+    size = law.size
+    if isinstance(size, bool) or not isinstance(size, numbers.Integral) or not 1 <= size <= 1000:
+        raise ScenarioError(
+            f"trigger_law.size: expected an integer in [1, 1000], got {shown(size)}"
+        )
+    try:
+        initial = np.array(law.initial, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        initial = None
+    if initial is None or initial.size != size or not np.all(np.isfinite(initial)):
+        raise ScenarioError(
+            f"trigger_law.initial: expected {size} finite numbers, got {shown(law.initial)}"
+        )
+    for name in ("derivative", "event"):
+        fn = getattr(law, name)
+        if not callable(fn):
+            raise ScenarioError(f"trigger_law.{name}: expected a function, got {shown(fn)}")
+        check_call_signature(
+            fn, 6, f"trigger_law.{name}", f"{name}(held, current, s, t, params, x)"
+        )
+
+    def wrapped(name, fn, convert):
+        shown_name = callable_name(fn)
+
+        def call(held, current, s, t, params, x):
+            try:
+                out = fn(read_only(held), read_only(current), read_only(s), t, params, read_only(x))
+            except Exception as e:
+                msg = " ".join(str(e).split())
+                raise TriggerLawError(
+                    f"{label}: the trigger law's {name} {shown_name} raised "
+                    f"{type(e).__name__} at t = {t:.6g} s: {msg}"
+                ) from e
+            value = convert(out)
+            if value is None:
+                raise TriggerLawError(
+                    f"{label}: the trigger law's {name} {shown_name} returned {shown(out)} at "
+                    f"t = {t:.6g} s; expected {'a finite number' if name == 'event' else f'{size} finite numbers'}"
+                )
+            return value
+
+        return call
+
+    def as_rates(out):
+        try:
+            dx = np.array(out, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            return None
+        return dx if dx.size == size and np.all(np.isfinite(dx)) else None
+
+    return laws.StatefulTriggerLaw(
+        size=int(size),
+        initial=initial,
+        derivative=wrapped("derivative", law.derivative, as_rates),
+        event=wrapped("event", law.event, finite_value),
+    )
+
+
+def checked_dynamic(
+    trigger: TriggerConfig, dynamic: laws.DynamicTriggerParameters | None
+) -> laws.DynamicTriggerParameters | None:
+    """The dynamic rule's constants in dynamic mode (None otherwise)."""
+    if trigger.mode != "dynamic":
+        if dynamic is not None:
+            raise ScenarioError(
+                f"dynamic: trigger.mode is {trigger.mode}, not dynamic: the constants of the "
+                "dynamic rule would have no effect"
+            )
+        return None
+    if dynamic is None:
+        sizes = {len(getattr(trigger, name)) for name in DYNAMIC_BOUNDS}
+        if sizes != {1}:
+            raise ScenarioError(
+                "dynamic: trigger.rate, theta, eta0 give one value per follower: pass this "
+                "follower's (drake_el.scenario.dynamic_parameters)"
+            )
+        return dynamic_parameters(trigger, 0)
+    if not isinstance(dynamic, laws.DynamicTriggerParameters):
+        raise ScenarioError(
+            f"dynamic: expected a laws.DynamicTriggerParameters, got {shown(dynamic)}"
+        )
+    for name, bounds in DYNAMIC_BOUNDS.items():
+        value = getattr(dynamic, name)
+        ok = isinstance(value, (int, float)) and math.isfinite(value)
+        ok = ok and (value > bounds["low"] if bounds.get("low_open") else value >= bounds["low"])
+        if not ok:
+            raise ScenarioError(f"dynamic.{name}: {shown(value)} is outside the allowed range")
+    return dynamic
+
+
+def checked_arguments(
+    *,
+    controller: ControllerConfig,
+    trigger: TriggerConfig,
+    trigger_gain: float,
+    label: str,
+    trigger_law,
+    unrestricted_update_at_every_check: bool,
+    fast_path: bool,
+    dynamic: laws.DynamicTriggerParameters | None,
+) -> tuple[laws.StatefulTriggerLaw | None, laws.TriggerLaw, laws.DynamicTriggerParameters | None]:
+    """The controller's arguments checked (see
+    EventTriggeredSlidingModeController.__init__), in one place.
+
+    Returns:
+        (the stateful law, checked, or None; the trigger law, checked:
+        eq. (10) itself when none is given or the law is stateful; the
+        dynamic rule's constants in dynamic mode, else None).
+
+    Raises:
+        ValueError: An argument is refused (a ScenarioError, itself a
+            ValueError, for all but ``trigger_gain``).
+    """
+    # The scenario's own checks (one place), for a controller built by hand.
+    validate_controller(controller)
+    validate_trigger(trigger)
+    try:
+        gain_ok = (
+            not isinstance(trigger_gain, (bool, np.bool_))
+            and isinstance(trigger_gain, numbers.Real)
+            and math.isfinite(float(trigger_gain))
+            and trigger_gain > 0
+        )
+    except OverflowError:  # an int beyond floats
+        gain_ok = False
+    if not gain_ok:
+        raise ValueError(
+            f"trigger_gain: ||WH|| / k_m must be finite and > 0, got {shown(trigger_gain)}"
+        )
+    if not isinstance(label, str) or not label:  # as arguments.checked_name
+        raise ScenarioError(f"label: expected a non-empty string, got {shown(label)}")
+    if not isinstance(fast_path, bool):
+        raise ScenarioError(f"fast_path: expected True or False, got {shown(fast_path)}")
+    if not isinstance(unrestricted_update_at_every_check, bool):
+        raise ScenarioError(
+            "unrestricted_update_at_every_check: expected True or False, "
+            f"got {shown(unrestricted_update_at_every_check)}"
+        )
+    if trigger_law is not None and trigger.mode == "continuous":
+        raise ScenarioError(
+            "trigger_law: trigger.mode is continuous (nothing is held, no event): "
+            "a trigger law would have no effect"
+        )
+    stateful = None
+    if isinstance(trigger_law, laws.StatefulTriggerLaw):
+        if trigger.mode not in ("witness", "periodic"):
+            raise ScenarioError(
+                f"trigger_law: a StatefulTriggerLaw needs trigger.mode witness or periodic, "
+                f"not {trigger.mode}"
+            )
+        stateful = checked_stateful_law(trigger_law, label)
+        trigger_law = None
+    return stateful, checked_trigger_law(trigger_law, label), checked_dynamic(trigger, dynamic)
