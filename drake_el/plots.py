@@ -29,13 +29,34 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from drake_el.figure_parts import (
+    ORDER_NAMES,
+    check_index,
+    controller_note,
+    finish,
+    fmt_list,
+    follower_colors,
+    footnote,
+    inter_event,
+    log_grid,
+    log_note,
+    mark_stop,
+    max_rate,
+    no_data,
+    observer_note,
+    order_name,
+    plural,
+    scatter_inter_event,
+    set_time_axis,
+    short_reason,
+    stopped,
+    time_reached,
+    trigger_note,
+    use_log,
+)
 from drake_el.files import atomic_write_bytes
-from drake_el.laws import GRID_SLACK
 
 DPI = 150
-ORDER_NAMES = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth"}
-_FOOT_FONTSIZE = 7
-_REASON_WIDTH = 70
 _LINESTYLES = ["-", "--", "-.", ":"]
 
 
@@ -48,125 +69,6 @@ def save_figure(fig: Figure, path: str | os.PathLike) -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI)
     return atomic_write_bytes(path, buf.getvalue())
-
-
-def _order_name(m: int) -> str:
-    return ORDER_NAMES.get(m, f"{m}th")
-
-
-def _fmt_list(values) -> str:
-    return "[" + ", ".join(f"{float(v):g}" for v in values) + "]"
-
-
-def _t_end(result) -> float:
-    """The time the run reached (the x range of time plots)."""
-    t_end = getattr(result, "t_reached", float("nan"))
-    if not (isinstance(t_end, (int, float)) and np.isfinite(t_end) and t_end > 0):
-        t = np.asarray(result.t)
-        t_end = float(t[-1]) if t.size else 0.0
-    return float(t_end)
-
-
-def _set_time_axis(ax, t_end: float) -> None:
-    if t_end > 0:
-        ax.set_xlim(0.0, t_end)
-
-
-def _stopped(result) -> str:
-    """'' for a complete run, else ' (stopped at t = ... s)'."""
-    if result.complete:
-        return ""
-    return f" (stopped at t = {_t_end(result):.4g} s)"
-
-
-def _log_note(result) -> str:
-    """'logged every <log_period> s', and the final sample's time when a
-    finished run ends off that grid (simulate adds a sample at t_final)."""
-    period = result.scenario.simulation.log_period
-    note = f"logged every {period:g} s"
-    if result.t.size:
-        last = float(result.t[-1])
-        if abs(last - period * round(last / period)) > GRID_SLACK * max(period, last):
-            note += f" and at t = {last:.6g} s"
-    return note
-
-
-def _short_reason(result, width: int = _REASON_WIDTH) -> str:
-    reason = " ".join(str(result.reason).split())
-    return textwrap.shorten(reason, width=width, placeholder=" …") if reason else ""
-
-
-def _trigger_note(scenario) -> str:
-    """'trigger: <mode> ..., min_interval <x> s, switching <kind>'."""
-    trg, ctl = scenario.trigger, scenario.controller
-    if trg.mode == "continuous":
-        trig = "trigger: continuous (no holding)"
-    else:
-        trig = f"trigger: {trg.mode} (σ = {trg.sigma:g}, a = {trg.a:g}, c = {trg.c:g})"
-        if trg.mode == "periodic":
-            trig += f", period {trg.period:g} s"
-        if trg.mode == "dynamic":
-            lists = [
-                ", ".join(f"{v:g}" for v in getattr(trg, k)) for k in ("rate", "theta", "eta0")
-            ]
-            trig += f", λ = {lists[0]}, θ = {lists[1]}, η0 = {lists[2]}"
-        trig += f", min_interval {trg.min_interval:g} s"
-    sw = f"switching {ctl.switching}"
-    if ctl.switching == "saturation":
-        sw += f" (boundary layer {ctl.boundary_layer:g})"
-    return f"{trig}, {sw}"
-
-
-def _controller_note(scenario) -> str:
-    ctl = scenario.controller
-    return f"κ = {ctl.kappa:g}, k1 = {ctl.k1:g}, k2 = {ctl.k2:g}"
-
-
-def _observer_note(scenario) -> str:
-    obs = scenario.observer
-    gains = "matrices" if obs.gain_matrices else _fmt_list(obs.gains)
-    period = f"ZOH period {obs.period:g} s" if obs.period > 0 else "continuous-time"
-    return f"HODO order {obs.order}, gains {gains}, {period}"
-
-
-def _footnote(fig: Figure, text: str, width_chars: int | None = None) -> float:
-    """Writes ``text`` at the bottom left of ``fig``, wrapped to the figure
-    width; returns the fraction of the height it takes (for tight_layout)."""
-    if width_chars is None:
-        width_chars = int(fig.get_figwidth() * 19)
-    lines = textwrap.wrap(text, width=width_chars) or [""]
-    fig.text(
-        0.01,
-        0.005,
-        "\n".join(lines),
-        ha="left",
-        va="bottom",
-        fontsize=_FOOT_FONTSIZE,
-        color="0.3",
-    )
-    line_h = _FOOT_FONTSIZE * 1.35 / 72.0 / fig.get_figheight()
-    return min(0.3, len(lines) * line_h + 0.012)
-
-
-def _finish(fig: Figure, bottom: float, top: float = 1.0) -> Figure:
-    fig.tight_layout(rect=(0.0, bottom, 1.0, top))
-    return fig
-
-
-def _no_data(ax, text: str) -> None:
-    ax.text(
-        0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=10, color="0.35"
-    )
-
-
-def _colors(n: int) -> list:
-    base = [f"C{k}" for k in range(10)]
-    return [base[k % 10] for k in range(n)]
-
-
-def _check_index(name: str, value: int, size: int) -> None:
-    if not (0 <= value < size):
-        raise IndexError(f"{name} = {value} is out of range (0..{size - 1})")
 
 
 # ----------------------------------------------------------------- Fig. 3
@@ -210,25 +112,25 @@ def observer_figure(results_by_order: dict, follower: int = 0, joint: int = 0) -
     tau_s, hat_s = rf"$\tau_{sub}$", rf"$\hat\tau_{sub}$"
     if not orders:
         for ax in (ax_rms, ax_traj):
-            _no_data(ax, "no results")
+            no_data(ax, "no results")
         fig.suptitle("Disturbance observer: no results")
-        return _finish(fig, _footnote(fig, "no HODO results given"))
+        return finish(fig, footnote(fig, "no HODO results given"))
 
-    t_end = max(_t_end(results_by_order[m]) for m in orders)
+    t_end = max(time_reached(results_by_order[m]) for m in orders)
     colors = {m: c for m, c in zip(orders, ["C1", "C2", "C0", "C3", "C4", "C5", "C6"])}
     unit = "[rad/s$^2$]"
     for ax_raw, m in zip(axes[1:-1], orders):
         r = results_by_order[m]
-        _check_index("follower", follower, r.tau.shape[1] if r.tau.ndim == 3 else 0)
-        _check_index("joint", joint, r.tau.shape[2])
+        check_index("follower", follower, r.tau.shape[1] if r.tau.ndim == 3 else 0)
+        check_index("joint", joint, r.tau.shape[2])
         err = r.tau[:, follower, joint] - r.tau_hat[:, follower, joint]
-        label = f"{_order_name(m)}-order DO"
-        tail = err[r.t >= 0.5 * _t_end(r)] if err.size else err
+        label = f"{order_name(m)}-order DO"
+        tail = err[r.t >= 0.5 * time_reached(r)] if err.size else err
         if tail.size:
             label += f" (RMS, 2nd half: {np.sqrt(np.mean(tail**2)):.3g})"
-        label += _stopped(r)
+        label += stopped(r)
         ax_rms.plot(r.t, trailing_rms(r.t, err, RMS_WINDOW), color=colors[m], lw=1.2, label=label)
-        ax_raw.plot(r.t, err, color=colors[m], lw=0.6, label=f"{_order_name(m)}-order DO")
+        ax_raw.plot(r.t, err, color=colors[m], lw=0.6, label=f"{order_name(m)}-order DO")
         ax_raw.axhline(0.0, color="0.5", lw=0.6)
         ax_raw.set_ylabel(f"error {unit}", fontsize=8)
         ax_raw.legend(loc="lower right", fontsize=7.5, framealpha=0.85)
@@ -259,26 +161,26 @@ def observer_figure(results_by_order: dict, follower: int = 0, joint: int = 0) -
         color=colors[m_top],
         lw=1.0,
         ls="--",
-        label=f"{hat_s} ({_order_name(m_top)}-order DO)",
+        label=f"{hat_s} ({order_name(m_top)}-order DO)",
     )
     ax_traj.set_xlabel("time [s]")
     ax_traj.set_ylabel(f"{tau_s}, {hat_s} {unit}")
-    ax_traj.set_title(f"Trajectory of {tau_s} and its estimate{_stopped(r)}", fontsize=10)
+    ax_traj.set_title(f"Trajectory of {tau_s} and its estimate{stopped(r)}", fontsize=10)
     ax_traj.legend(loc="upper right", fontsize=8, framealpha=0.85)
     ax_traj.grid(True, alpha=0.3)
-    _set_time_axis(ax_traj, t_end)
+    set_time_axis(ax_traj, t_end)
 
     gains = "; ".join(
-        f"order {m}: gains {_fmt_list(results_by_order[m].scenario.observer.gains)}" for m in orders
+        f"order {m}: gains {fmt_list(results_by_order[m].scenario.observer.gains)}" for m in orders
     )
     sc = r.scenario
     obs = sc.observer
     period = f"ZOH period {obs.period:g} s" if obs.period > 0 else "continuous-time"
     note = (
         f"HODO eq. (5), K_ij = gain·I, {period} ({gains}). τ is the lumped disturbance of "
-        f"eq. (3), an acceleration (M⁻¹ τ̄). {_trigger_note(sc)}; {_controller_note(sc)}."
+        f"eq. (3), an acceleration (M⁻¹ τ̄). {trigger_note(sc)}; {controller_note(sc)}."
     )
-    return _finish(fig, _footnote(fig, note))
+    return finish(fig, footnote(fig, note))
 
 
 # ----------------------------------------------------------------- Fig. 4
@@ -295,8 +197,8 @@ def tracking_figure(result) -> Figure:
     # 5 in per joint up to 16 in, and never under 2.7 in (a panel's title)
     fig = Figure(figsize=(max(min(5.0 * n, 16.0), 2.7 * n) + 0.5, 6.8))
     axes = np.asarray(fig.subplots(2, n, sharex=True, squeeze=False))
-    t_end = _t_end(r)
-    colors = _colors(N)
+    t_end = time_reached(r)
+    colors = follower_colors(N)
     quantities = [
         ("position", r.q, r.q_leader, "q", "rad"),
         ("velocity", r.v, r.v_leader, r"\dot q", "rad/s"),
@@ -318,9 +220,9 @@ def tracking_figure(result) -> Figure:
             ax.grid(True, alpha=0.3)
             if row == 1:
                 ax.set_xlabel("time [s]")
-            _set_time_axis(ax, t_end)
+            set_time_axis(ax, t_end)
             if not r.t.shape[0]:
-                _no_data(ax, "no samples")
+                no_data(ax, "no samples")
     top = 0.96
     if N:
         handles = [
@@ -343,72 +245,15 @@ def tracking_figure(result) -> Figure:
             frameon=False,
         )
         top = 0.945 - 0.035 * ((N - 1) // 6)
-    fig.suptitle(f"Position and velocity tracking errors{_stopped(r)}", y=0.995)
+    fig.suptitle(f"Position and velocity tracking errors{stopped(r)}", y=0.995)
     note = (
-        f"{_trigger_note(r.scenario)}; {_controller_note(r.scenario)}; "
-        f"{_observer_note(r.scenario)}; {_log_note(r)}."
+        f"{trigger_note(r.scenario)}; {controller_note(r.scenario)}; "
+        f"{observer_note(r.scenario)}; {log_note(r)}."
     )
-    return _finish(fig, _footnote(fig, note), top=top)
+    return finish(fig, footnote(fig, note), top=top)
 
 
 # ----------------------------------------------------------------- Fig. 5
-
-
-def _inter_event(result, i: int) -> tuple[np.ndarray, np.ndarray]:
-    """(t_k, t_k - t_{k-1}) of follower i, k >= 1 (t_0 = 0)."""
-    ev = np.asarray(result.events[i], dtype=float) if i < len(result.events) else np.zeros(0)
-    dt = np.asarray(result.inter_event_times(i), dtype=float) if ev.size else np.zeros(0)
-    if dt.shape != ev.shape:  # continuous mode reports no intervals
-        return np.zeros(0), np.zeros(0)
-    return ev, dt
-
-
-def _scatter_inter_event(ax, ev: np.ndarray, dt: np.ndarray, color, **style) -> None:
-    """Inter-event times dt at the event times ev, as dots sized for their
-    number (rasterized: there may be 10^5 of them)."""
-    ax.plot(
-        ev,
-        dt,
-        ls="none",
-        marker=".",
-        ms=_marker_size(dt.size),
-        color=color,
-        rasterized=True,
-        **style,
-    )
-
-
-def _use_log(values: np.ndarray) -> bool:
-    pos = values[values > 0]
-    return pos.size > 0 and pos.max() / pos.min() >= 10.0
-
-
-def _marker_size(count: int) -> float:
-    return 4.0 if count < 300 else (2.0 if count < 5000 else 1.0)
-
-
-def _plural(count: int, word: str) -> str:
-    return f"{count} {word}" if count == 1 else f"{count} {word}s"
-
-
-def _max_rate(scenario) -> float | None:
-    """The highest event rate the trigger allows [1/s], None if unbounded."""
-    trg = scenario.trigger
-    if trg.mode == "continuous":
-        return None
-    floor = max(trg.period, trg.min_interval) if trg.mode == "periodic" else trg.min_interval
-    return 1.0 / floor if floor > 0 else None
-
-
-def _log_grid(ax) -> None:
-    ax.grid(True, which="major", alpha=0.35)
-    ax.grid(True, which="minor", axis="y", alpha=0.12)
-
-
-def _mark_stop(ax, result) -> None:
-    """A red vertical line where a run that stopped early ended."""
-    if not result.complete:
-        ax.axvline(_t_end(result), color="C3", lw=1.0, ls="-", alpha=0.8)
 
 
 EVENT_COLUMNS = 1100  # about the pixel columns of Fig. 5's time axis
@@ -444,7 +289,7 @@ def triggers_figure(result) -> Figure:
     of the dynamic rule against t."""
     r = result
     N = max(r.q.shape[1] if r.q.ndim == 3 else 0, len(r.events))
-    t_end = _t_end(r)
+    t_end = time_reached(r)
     eta = getattr(r, "eta", None)
     ratios = [max(N, 1) * 0.45 + 0.5, 1.6, 2.1] + ([1.6] if eta is not None else [])
     fig = Figure(figsize=(9.0, 8.6 + (2.0 if eta is not None else 0.0)))
@@ -455,7 +300,7 @@ def triggers_figure(result) -> Figure:
         gridspec_kw=dict(height_ratios=ratios),
     )
     ax_ev, ax_cum, ax_dt = axes[:3]
-    colors = _colors(N)
+    colors = follower_colors(N)
     continuous = r.scenario.trigger.mode == "continuous"
     events = [
         np.asarray(r.events[i], dtype=float) if i < len(r.events) else np.zeros(0) for i in range(N)
@@ -487,7 +332,7 @@ def triggers_figure(result) -> Figure:
             ax_ev.text(
                 1.008,
                 i + 1,
-                _plural(counts[i], "event") + rate,
+                plural(counts[i], "event") + rate,
                 transform=ax_ev.get_yaxis_transform(),
                 va="center",
                 ha="left",
@@ -497,12 +342,12 @@ def triggers_figure(result) -> Figure:
     else:
         ax_ev.set_yticks([])
     if continuous:
-        _no_data(ax_ev, "no events (continuous control)")
+        no_data(ax_ev, "no events (continuous control)")
     elif not any(counts):
-        _no_data(ax_ev, "no events")
-    ax_ev.set_title(f"Triggering instants over [0, {t_end:.4g} s]{_stopped(r)}")
+        no_data(ax_ev, "no events")
+    ax_ev.set_title(f"Triggering instants over [0, {t_end:.4g} s]{stopped(r)}")
     ax_ev.grid(True, axis="x", alpha=0.3)
-    _mark_stop(ax_ev, r)
+    mark_stop(ax_ev, r)
 
     # (b) cumulative number of events
     for i in range(N):
@@ -516,7 +361,7 @@ def triggers_figure(result) -> Figure:
                 ls=_LINESTYLES[i % len(_LINESTYLES)],
                 lw=1.0,
             )
-    rate = _max_rate(r.scenario)
+    rate = max_rate(r.scenario)
     if rate is not None and t_end > 0 and any(counts):
         ax_cum.plot(
             [0.0, t_end],
@@ -528,28 +373,28 @@ def triggers_figure(result) -> Figure:
         )
         ax_cum.legend(loc="upper left", fontsize=7.5, framealpha=0.85)
     if continuous:
-        _no_data(ax_cum, "no events (continuous control)")
+        no_data(ax_cum, "no events (continuous control)")
     ax_cum.set_ylabel("events so far [-]")
     ax_cum.set_title("Cumulative number of events", fontsize=10)
     ax_cum.grid(True, alpha=0.3)
-    _mark_stop(ax_cum, r)
+    mark_stop(ax_cum, r)
 
     # (c) inter-event times
     all_dt, labels = [], []
     for i in range(N):
-        ev, dt = _inter_event(r, i)
+        ev, dt = inter_event(r, i)
         if dt.size:
             lbl = (
-                f"follower {i + 1}: {_plural(ev.size, 'event')}, min {dt.min():.3g} s, "
+                f"follower {i + 1}: {plural(ev.size, 'event')}, min {dt.min():.3g} s, "
                 f"median {np.median(dt):.3g} s"
             )
-            _scatter_inter_event(ax_dt, ev, dt, colors[i], alpha=0.7)
+            scatter_inter_event(ax_dt, ev, dt, colors[i], alpha=0.7)
         else:
-            lbl = f"follower {i + 1}: {_plural(counts[i], 'event')}"
+            lbl = f"follower {i + 1}: {plural(counts[i], 'event')}"
         labels.append(lbl)
         all_dt.append(dt)
     all_dt = np.concatenate(all_dt) if all_dt else np.zeros(0)
-    if _use_log(all_dt):
+    if use_log(all_dt):
         ax_dt.set_yscale("log")
     trg = r.scenario.trigger
     if not continuous and trg.min_interval > 0 and all_dt.size:
@@ -565,9 +410,9 @@ def triggers_figure(result) -> Figure:
             bbox=dict(boxstyle="square,pad=0.1", fc="white", ec="none", alpha=0.8),
         )
     if continuous:
-        _no_data(ax_dt, "no events (continuous control)")
+        no_data(ax_dt, "no events (continuous control)")
     elif not all_dt.size:
-        _no_data(ax_dt, "no inter-event times")
+        no_data(ax_dt, "no inter-event times")
     if N:
         handles = [
             Line2D([], [], ls="none", marker="o", ms=4, color=colors[i], label=labels[i])
@@ -576,8 +421,8 @@ def triggers_figure(result) -> Figure:
         ax_dt.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
     ax_dt.set_ylabel(r"inter-event time $t_k^i - t_{k-1}^i$ [s]")
     ax_dt.set_title("Inter-event times", fontsize=10)
-    _log_grid(ax_dt)
-    _mark_stop(ax_dt, r)
+    log_grid(ax_dt)
+    mark_stop(ax_dt, r)
     ax_last = ax_dt
     if eta is not None:
         ax_eta = axes[3]
@@ -597,17 +442,17 @@ def triggers_figure(result) -> Figure:
         ax_eta.grid(True, alpha=0.3)
         if N:
             ax_eta.legend(loc="upper right", fontsize=7, framealpha=0.85)
-        _mark_stop(ax_eta, r)
+        mark_stop(ax_eta, r)
         ax_last = ax_eta
     ax_last.set_xlabel("time [s]")
-    _set_time_axis(ax_last, t_end)
+    set_time_axis(ax_last, t_end)
     note = (
-        f"{_trigger_note(r.scenario)}; {_controller_note(r.scenario)}; "
-        f"{_observer_note(r.scenario)}. Events are t_k, k ≥ 1 (t_0 = 0 is not an event)."
+        f"{trigger_note(r.scenario)}; {controller_note(r.scenario)}; "
+        f"{observer_note(r.scenario)}. Events are t_k, k ≥ 1 (t_0 = 0 is not an event)."
     )
     if not r.complete:
-        note += f" Stopped: {_short_reason(r, 120)}"
-    return _finish(fig, _footnote(fig, note))
+        note += f" Stopped: {short_reason(r, 120)}"
+    return finish(fig, footnote(fig, note))
 
 
 # ------------------------------------------------------------ comparison
@@ -627,12 +472,12 @@ def compare_figure(rows: list, follower: int | None = None) -> Figure:
         if follower is None:
             which = list(range(len(r.events)))
         else:
-            _check_index("follower", follower, len(r.events))
+            check_index("follower", follower, len(r.events))
             which = [follower]
-        data.append([(i, *_inter_event(r, i)) for i in which])
+        data.append([(i, *inter_event(r, i)) for i in which])
     all_dt = np.concatenate([dt for d in data for _, _, dt in d] or [np.zeros(0)])
-    log = _use_log(all_dt)
-    t_end = max([_t_end(r) for _, r in rows] or [0.0])
+    log = use_log(all_dt)
+    t_end = max([time_reached(r) for _, r in rows] or [0.0])
 
     for ax, (label, r), per in zip(axes, rows, data):
         continuous = r.scenario.trigger.mode == "continuous"
@@ -641,25 +486,25 @@ def compare_figure(rows: list, follower: int | None = None) -> Figure:
         if follower is None:
             title = f"{label}: events {', '.join(str(c) for c in counts)}"
         else:
-            title = f"{label}: {_plural(counts[0] if counts else 0, 'event')}"
+            title = f"{label}: {plural(counts[0] if counts else 0, 'event')}"
         if dts.size:
             title += f", min {dts.min():.3g} s, median {np.median(dts):.3g} s"
         if not r.complete:
-            title += f"  (stopped at t = {_t_end(r):.4g} s: {_short_reason(r)})"
+            title += f"  (stopped at t = {time_reached(r):.4g} s: {short_reason(r)})"
         title = "\n".join(textwrap.wrap(title, 105))
         ax.set_title(title, fontsize=9, loc="left", color="k" if r.complete else "C3")
         for i, ev, dt in per:
             if dt.size:
-                _scatter_inter_event(ax, ev, dt, f"C{i % 10}", alpha=0.6, label=f"follower {i + 1}")
+                scatter_inter_event(ax, ev, dt, f"C{i % 10}", alpha=0.6, label=f"follower {i + 1}")
         if not dts.size:
-            _no_data(ax, "no events (continuous control)" if continuous else "no events")
+            no_data(ax, "no events (continuous control)" if continuous else "no events")
         trg = r.scenario.trigger
         if not continuous and trg.min_interval > 0 and dts.size:
             ax.axhline(trg.min_interval, color="k", ls="--", lw=0.8)
         ax.text(
             0.995,
             0.96,
-            _trigger_note(r.scenario),
+            trigger_note(r.scenario),
             transform=ax.transAxes,
             ha="right",
             va="top",
@@ -667,17 +512,17 @@ def compare_figure(rows: list, follower: int | None = None) -> Figure:
             color="0.3",
             bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.8),
         )
-        _mark_stop(ax, r)
+        mark_stop(ax, r)
         ax.set_ylabel(r"$t_k - t_{k-1}$ [s]")
-        _log_grid(ax)
+        log_grid(ax)
     if log:
         axes[0].set_yscale("log")
         pos = all_dt[all_dt > 0]
         axes[0].set_ylim(pos.min() / 2.0, pos.max() * 4.0)
     if not rows:
-        _no_data(axes[0], "no variants")
+        no_data(axes[0], "no variants")
     axes[-1].set_xlabel("time [s]")
-    _set_time_axis(axes[-1], t_end)
+    set_time_axis(axes[-1], t_end)
     who = "every follower" if follower is None else f"follower {follower + 1}"
     fig.suptitle(f"Inter-event times of {who}")
     handles = {}
@@ -700,10 +545,11 @@ def compare_figure(rows: list, follower: int | None = None) -> Figure:
         "dashed line: the variant's min_interval (time regularization); red title and "
         "vertical line: the run stopped early there."
     )
-    return _finish(fig, _footnote(fig, note))
+    return finish(fig, footnote(fig, note))
 
 
 __all__ = [
+    "ORDER_NAMES",
     "compare_figure",
     "observer_figure",
     "save_figure",
