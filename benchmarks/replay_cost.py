@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_el import replay
+from drake_el import arm_kinematics, replay
 from drake_el.scenario import Scenario, letter_followers
 from drake_el.simulate import Result
 
@@ -73,9 +73,9 @@ def measure(num_followers: int, t_final: float, folder: Path) -> dict:
     t0 = time.perf_counter()
     replay.write_replay(result, path)
     seconds = time.perf_counter() - t0
-    _, qf = replay.resample(result.t, result.q, fps=replay.DEFAULT_FPS)
+    _, qf = arm_kinematics.resample(result.t, result.q, fps=replay.DEFAULT_FPS)
     frames = qf.shape[0]
-    keys = sum(len(replay.keyframes(qf[:, i])) for i in range(num_followers))
+    keys = sum(len(arm_kinematics.keyframes(qf[:, i])) for i in range(num_followers))
     return dict(
         followers=num_followers,
         t_final=t_final,

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_el import cli, replay
+from drake_el import arm_kinematics, cli, replay
 from drake_el.arms import make_planar_arm
 from drake_el.scenario import ArmParameters, load_scenario, replace
 from drake_el.simulate import PLANAR_ARM, Result, run
@@ -42,12 +42,12 @@ def assert_centred_without_overlap(bases: np.ndarray, reaches: np.ndarray) -> No
 @pytest.mark.parametrize("count", [1, 4, 5, 64])
 def test_the_grid_is_centred_near_square_and_arms_do_not_overlap(count):
     reaches = np.full(count, 2.0)
-    bases = replay.grid_layout(reaches)
+    bases = arm_kinematics.grid_layout(reaches)
     assert bases.shape == (count, 2)
     assert_centred_without_overlap(bases, reaches)
     low, high = (bases - 2.0).min(axis=0), (bases + 2.0).max(axis=0)
     np.testing.assert_allclose(low + high, 0.0, atol=1e-9)  # the discs too
-    rows, cols = replay.grid_shape(count)
+    rows, cols = arm_kinematics.grid_shape(count)
     assert rows * cols >= count and 0 <= cols - rows <= 1
     row_heights, per_row = np.unique(bases[:, 1], return_counts=True)
     assert len(row_heights) == rows and per_row.max() == cols
@@ -56,7 +56,7 @@ def test_the_grid_is_centred_near_square_and_arms_do_not_overlap(count):
 @pytest.mark.parametrize("count", [2, 5, 64])
 def test_arms_of_different_reach_do_not_overlap(count):
     reaches = np.random.default_rng(count).uniform(0.2, 5.0, count)
-    assert_centred_without_overlap(replay.grid_layout(reaches), reaches)
+    assert_centred_without_overlap(arm_kinematics.grid_layout(reaches), reaches)
 
 
 @pytest.mark.parametrize(
@@ -65,7 +65,7 @@ def test_arms_of_different_reach_do_not_overlap(count):
 )
 def test_the_layout_refuses_bad_reaches(reaches, fragment):
     with pytest.raises(ValueError, match=fragment):
-        replay.grid_layout(reaches)
+        arm_kinematics.grid_layout(reaches)
 
 
 # -------------------------------------------------------------- kinematics
@@ -83,10 +83,10 @@ def rod_joint_positions(lengths, q) -> np.ndarray:
 def test_segments_are_the_rod_arms_closed_form_kinematics(lengths):
     n = len(lengths)
     plant = make_planar_arm(ArmParameters(masses=[1.0] * n, lengths=lengths))
-    kinematics = replay.ArmKinematics(plant)
+    kinematics = arm_kinematics.ArmKinematics(plant)
     assert [len(b.segments) for b in kinematics.drawing.bodies] == [1] * n  # one rod each
     for q in np.random.default_rng(n).uniform(-3, 3, size=(5, n)):
-        ends = replay.segment_endpoints(kinematics.drawing, kinematics.body_poses(q))
+        ends = arm_kinematics.segment_endpoints(kinematics.drawing, kinematics.body_poses(q))
         joints = rod_joint_positions(lengths, q)
         np.testing.assert_allclose(ends[:, 0, :2], joints[:-1], atol=1e-12)  # starts
         np.testing.assert_allclose(ends[:, 1, :2], joints[1:], atol=1e-12)  # ends
@@ -95,9 +95,9 @@ def test_segments_are_the_rod_arms_closed_form_kinematics(lengths):
 
 def test_relative_poses_rebuild_the_world_poses():
     plant = make_planar_arm(ArmParameters(masses=[1.0] * 3, lengths=[1.0, 0.5, 0.8]))
-    kinematics = replay.ArmKinematics(plant)
+    kinematics = arm_kinematics.ArmKinematics(plant)
     X_WB = kinematics.body_poses(np.array([0.3, -1.2, 2.0]))
-    X_PB = replay.relative_poses(kinematics.drawing, X_WB)
+    X_PB = arm_kinematics.relative_poses(kinematics.drawing, X_WB)
     np.testing.assert_allclose(X_WB[0], X_PB[0])
     np.testing.assert_allclose(X_WB[1] @ X_PB[2], X_WB[2], atol=1e-12)
 
@@ -111,8 +111,8 @@ def test_a_model_files_arm_is_drawn_to_the_tip_of_its_last_link():
     finally:
         sys.path.pop(0)
     plant = acrobot_arm(ArmParameters())
-    kinematics = replay.ArmKinematics(plant)
-    ends = replay.segment_endpoints(kinematics.drawing, kinematics.body_poses(np.zeros(2)))
+    kinematics = arm_kinematics.ArmKinematics(plant)
+    ends = arm_kinematics.segment_endpoints(kinematics.drawing, kinematics.body_poses(np.zeros(2)))
     context = plant.CreateDefaultContext()
     elbow = plant.GetJointByName("elbow").frame_on_child().CalcPoseInWorld(context).translation()
     shoulder = plant.GetJointByName("shoulder").frame_on_parent().CalcPoseInWorld(context)
@@ -138,8 +138,8 @@ def test_a_link_without_a_tip_frame_ends_at_twice_its_centre_of_mass():
     )
     plant.AddJoint(RevoluteJoint("joint", plant.world_frame(), joint_on_rod, [0, 0, 1]))
     plant.Finalize()
-    kinematics = replay.ArmKinematics(plant)
-    ends = replay.segment_endpoints(kinematics.drawing, kinematics.body_poses(np.array([0.5])))
+    kinematics = arm_kinematics.ArmKinematics(plant)
+    ends = arm_kinematics.segment_endpoints(kinematics.drawing, kinematics.body_poses(np.array([0.5])))
     np.testing.assert_allclose(ends[0, 0], 0.0, atol=1e-12)
     np.testing.assert_allclose(ends[0, 1], [0.8 * np.cos(0.5), 0.8 * np.sin(0.5), 0.0], atol=1e-12)
 
@@ -151,20 +151,20 @@ def test_keyframes_reproduce_every_frame_to_within_the_tolerance():
     t = np.linspace(0, 10, 1001)
     q = np.stack((np.sin(t), 0.3 * np.cos(3 * t) + t), axis=1)
     for tolerance in (1e-3, 1e-2):
-        keys = replay.keyframes(q, tolerance=tolerance)
+        keys = arm_kinematics.keyframes(q, tolerance=tolerance)
         assert keys[0] == 0 and keys[-1] == len(t) - 1 and (np.diff(keys) > 0).all()
         assert len(keys) < len(t) / 2
         between = np.stack([np.interp(np.arange(len(t)), keys, q[keys, j]) for j in (0, 1)], 1)
         assert np.abs(between - q).max() <= tolerance
-    np.testing.assert_array_equal(replay.keyframes(q, tolerance=0.0), np.arange(len(t)))
+    np.testing.assert_array_equal(arm_kinematics.keyframes(q, tolerance=0.0), np.arange(len(t)))
     straight = np.linspace(0, 10 * np.pi, 100)[:, None]  # uniform spin: one key per quarter turn
-    assert np.abs(np.diff(straight[replay.keyframes(straight)], axis=0)).max() <= np.pi / 2
+    assert np.abs(np.diff(straight[arm_kinematics.keyframes(straight)], axis=0)).max() <= np.pi / 2
 
 
 def test_resample_interpolates_at_the_frame_times():
     t = np.array([0.0, 0.1, 0.25])
     q = np.array([[0.0], [1.0], [4.0]])
-    frames, qf = replay.resample(t, q, fps=20.0)
+    frames, qf = arm_kinematics.resample(t, q, fps=20.0)
     np.testing.assert_allclose(frames, [0.0, 0.05, 0.1, 0.15, 0.2, 0.25])
     np.testing.assert_allclose(qf[:, 0], [0.0, 0.5, 1.0, 2.0, 3.0, 4.0])
 
@@ -396,7 +396,7 @@ def test_chromium_shows_every_arm_in_its_cell_and_the_arms_move(short_run, short
         assert requests == []  # the page loads nothing from the network
         shots.append(image)
     height, width = shots[0].shape[:2]
-    rows, cols = replay.grid_shape(short_run.num_followers)
+    rows, cols = arm_kinematics.grid_shape(short_run.num_followers)
     for image in shots:
         for i in range(short_run.num_followers):
             mask = pixels_of_hue(image, replay.follower_rgb(i))
