@@ -440,10 +440,10 @@ def validate(scenario: Scenario) -> Scenario:
     else:
         _vector("observer.gains", obs.gains, obs.order)
     validate_observer_period(obs.period)
-    from drake_el import laws
+    from drake_el import observer_laws
 
     try:
-        laws.checked_observer_gains(observer_gains(scenario), n, obs.period)
+        observer_laws.checked_observer_gains(observer_gains(scenario), n, obs.period)
     except ValueError as e:
         raise ScenarioError(f"observer.{e}") from None
 

@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from drake_el import arms, choices, laws, theory
+from drake_el import arms, choices, observer_laws, theory
 from drake_el.scenario import (
     ArmParameters,
     LeaderConfig,
@@ -343,7 +343,7 @@ def test_theorem1_letter_numbers(letter_report):
 def test_validation_refuses_non_hurwitz(letter):
     with pytest.raises(ScenarioError, match="Hurwitz"):
         replace(letter, **{"observer.gains": [20.0, 100.0, -50.0]})
-    A = laws.observer_error_matrix([k * np.eye(2) for k in (20.0, 100.0, -50.0)])
+    A = observer_laws.observer_error_matrix([k * np.eye(2) for k in (20.0, 100.0, -50.0)])
     assert np.max(np.linalg.eigvals(A).real) > 0
 
 
@@ -766,7 +766,7 @@ def test_theorem1_reports_the_zero_order_hold_step(letter, letter_report):
     """Ours: the 1 ms HODO's forward-Euler error map; the continuous
     observer has none."""
     (s,) = letter_report["theorem1"]["gain_sets"]
-    A = laws.observer_error_matrix([20.0 * np.eye(2), 100.0 * np.eye(2), 50.0 * np.eye(2)])
+    A = observer_laws.observer_error_matrix([20.0 * np.eye(2), 100.0 * np.eye(2), 50.0 * np.eye(2)])
     rho = np.abs(np.linalg.eigvals(np.eye(6) + 1e-3 * A)).max()
     assert s["zoh_period"] == 0.001
     np.testing.assert_allclose(s["zoh_spectral_radius"], rho, rtol=1e-12)

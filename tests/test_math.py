@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from drake_el import arms, graph, laws
+from drake_el import arms, graph, laws, observer_laws
 from drake_el.scenario import ArmParameters
 
 RING_A = [[0, 0, 0, 1], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]
@@ -140,7 +140,7 @@ def test_control_and_trigger_function():
 
 def test_observer_error_matrix_and_rates():
     gains = [20 * np.eye(2), 100 * np.eye(2), 50 * np.eye(2)]
-    A = laws.observer_error_matrix(gains)
+    A = observer_laws.observer_error_matrix(gains)
     assert A.shape == (6, 6)
     np.testing.assert_allclose(A[0:2, 0:2], -20 * np.eye(2))
     np.testing.assert_allclose(A[0:2, 2:4], np.eye(2))
@@ -148,10 +148,10 @@ def test_observer_error_matrix_and_rates():
     assert np.max(np.linalg.eigvals(A).real) < 0
     # Eq. (5) at its initial state (every estimate 0): dz_j/dt = -K_j (f + g u).
     v = np.array([0.3, -0.1])
-    z = laws.observer_initial_state(v, gains)
-    np.testing.assert_allclose(laws.observer_estimates(z, v, gains), 0, atol=1e-14)
+    z = observer_laws.observer_initial_state(v, gains)
+    np.testing.assert_allclose(observer_laws.observer_estimates(z, v, gains), 0, atol=1e-14)
     accel = np.array([1.0, 2.0])
-    rates = laws.observer_rates(z, v, accel, gains)
+    rates = observer_laws.observer_rates(z, v, accel, gains)
     np.testing.assert_allclose(rates[:2], -20 * accel)
     np.testing.assert_allclose(rates[2:4], -100 * accel)
     np.testing.assert_allclose(rates[4:], -50 * accel)
@@ -191,11 +191,11 @@ def test_mass_bounds_closed_form_and_search_agree():
 def test_observer_rate_matrices_equal_eq5(m):
     rng = np.random.default_rng(m)
     gains = [np.diag(rng.uniform(1, 50, 2)) for _ in range(m)]
-    Az, Bv, Ba = laws.observer_rate_matrices(gains)
+    Az, Bv, Ba = observer_laws.observer_rate_matrices(gains)
     for _ in range(5):
         z, v, acc = rng.normal(size=2 * m), rng.normal(size=2), rng.normal(size=2)
         np.testing.assert_allclose(
-            Az @ z + Bv @ v + Ba @ acc, laws.observer_rates(z, v, acc, gains), atol=1e-10
+            Az @ z + Bv @ v + Ba @ acc, observer_laws.observer_rates(z, v, acc, gains), atol=1e-10
         )
 
 
@@ -203,11 +203,11 @@ def test_observer_rate_matrices_equal_eq5(m):
 def test_observer_update_matrix_is_eq5_or_its_euler_step(m, period):
     rng = np.random.default_rng(10 + m)
     gains = [np.diag(rng.uniform(1, 50, 2)) for _ in range(m)]
-    F = laws.observer_update_matrix(gains, period)
+    F = observer_laws.observer_update_matrix(gains, period)
     assert F.shape == (2 * m, 2 * m + 4)
     for _ in range(5):
         z, v, acc = rng.normal(size=2 * m), rng.normal(size=2), rng.normal(size=2)
-        rates = laws.observer_rates(z, v, acc, gains)
+        rates = observer_laws.observer_rates(z, v, acc, gains)
         expected = rates if period == 0 else z + period * rates
         np.testing.assert_allclose(F @ np.concatenate((z, v, acc)), expected, atol=1e-10)
 
@@ -217,9 +217,11 @@ def test_estimate_matrix_gives_tau_hat(m):
     rng = np.random.default_rng(20 + m)
     gains = [rng.uniform(1, 9) * np.eye(2) + 0.1 * rng.normal(size=(2, 2)) for _ in range(m)]
     z, q, v = rng.normal(size=2 * m), rng.normal(size=2), rng.normal(size=2)
-    tau_hat = laws.estimate_matrix(gains) @ np.concatenate((z, q, v))
+    tau_hat = observer_laws.estimate_matrix(gains) @ np.concatenate((z, q, v))
     np.testing.assert_allclose(tau_hat, z[:2] + gains[0] @ v, rtol=1e-12)
-    np.testing.assert_allclose(tau_hat, laws.observer_estimates(z, v, gains)[:2], rtol=1e-12)
+    np.testing.assert_allclose(
+        tau_hat, observer_laws.observer_estimates(z, v, gains)[:2], rtol=1e-12
+    )
 
 
 @pytest.mark.parametrize(

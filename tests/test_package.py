@@ -22,7 +22,7 @@ def test_import_has_no_side_effects():
 
 def test_math_modules_import_nothing_from_pydrake():
     code = (
-        "import sys, drake_el.graph, drake_el.laws; "
+        "import sys, drake_el.graph, drake_el.laws, drake_el.observer_laws, drake_el.arm_kinematics; "
         "assert not any(m.startswith('pydrake') for m in sys.modules)"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
@@ -123,6 +123,12 @@ def test_no_import_cycles():
 def test_neutral_modules_import_no_systems_and_no_theory():
     graph = import_graph()
     assert graph["drake_el.text"] == set()
-    for module in ("drake_el.laws", "drake_el.graph", "drake_el.text", "drake_el.choices"):
+    for module in (
+        "drake_el.laws",
+        "drake_el.observer_laws",
+        "drake_el.graph",
+        "drake_el.text",
+        "drake_el.choices",
+    ):
         assert not any(m.startswith("drake_el.systems") for m in graph[module]), module
     assert not any(m.startswith("drake_el.theory") for m in graph["drake_el.results"])

@@ -139,7 +139,9 @@ def test_a_link_without_a_tip_frame_ends_at_twice_its_centre_of_mass():
     plant.AddJoint(RevoluteJoint("joint", plant.world_frame(), joint_on_rod, [0, 0, 1]))
     plant.Finalize()
     kinematics = arm_kinematics.ArmKinematics(plant)
-    ends = arm_kinematics.segment_endpoints(kinematics.drawing, kinematics.body_poses(np.array([0.5])))
+    ends = arm_kinematics.segment_endpoints(
+        kinematics.drawing, kinematics.body_poses(np.array([0.5]))
+    )
     np.testing.assert_allclose(ends[0, 0], 0.0, atol=1e-12)
     np.testing.assert_allclose(ends[0, 1], [0.8 * np.cos(0.5), 0.8 * np.sin(0.5), 0.0], atol=1e-12)
 

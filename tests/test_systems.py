@@ -12,7 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Integrator, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_el import arms, laws
+from drake_el import arms, laws, observer_laws
 from drake_el.errors import TriggerLawError, ZenoError
 from drake_el.graph import CommunicationGraph
 from drake_el.scenario import (
@@ -111,7 +111,7 @@ def test_observer_output_from_state():
     obs, ctx = make_observer()
     z = np.arange(6.0)
     ctx.SetDiscreteState(0, z)
-    expected = laws.observer_estimates(z, X[2:], GAINS)
+    expected = observer_laws.observer_estimates(z, X[2:], GAINS)
     np.testing.assert_allclose(obs.get_all_estimates_output_port().Eval(ctx), expected)
     np.testing.assert_allclose(obs.get_disturbance_estimate_output_port().Eval(ctx), expected[:2])
 
@@ -121,7 +121,7 @@ def test_observer_forced_update_is_forward_euler_of_eq5():
     z = np.array([0.1, -0.2, 0.3, 0.0, 1.0, 2.0])
     ctx.SetDiscreteState(0, z)
     accel = MODEL.nominal_acceleration(X[:2], X[2:], U)
-    expected = z + 0.002 * laws.observer_rates(z, X[2:], accel, GAINS)
+    expected = z + 0.002 * observer_laws.observer_rates(z, X[2:], accel, GAINS)
     np.testing.assert_allclose(_forced_observer_update(obs, ctx), expected, rtol=1e-14)
 
 
@@ -139,7 +139,7 @@ def test_continuous_observer_derivatives():
     ctx.SetContinuousState(z)
     accel = MODEL.nominal_acceleration(X[:2], X[2:], U)
     derivs = obs.EvalTimeDerivatives(ctx).CopyToVector()
-    np.testing.assert_allclose(derivs, laws.observer_rates(z, X[2:], accel, GAINS[:2]))
+    np.testing.assert_allclose(derivs, observer_laws.observer_rates(z, X[2:], accel, GAINS[:2]))
 
 
 def test_observer_has_no_feedthrough_from_control():
@@ -694,8 +694,12 @@ def test_observer_refuses_bad_gains(gains, fragment):
 def test_observer_stability_of_the_euler_step_depends_on_the_period():
     """K = 2500: |1 - T K| is 1.5 at 1 ms, 0.75 at 0.1 ms; the continuous
     observer only needs A_i Hurwitz."""
-    np.testing.assert_allclose(laws.observer_step_spectral_radius([2500.0 * np.eye(2)], 1e-3), 1.5)
-    np.testing.assert_allclose(laws.observer_step_spectral_radius([2500.0 * np.eye(2)], 1e-4), 0.75)
+    np.testing.assert_allclose(
+        observer_laws.observer_step_spectral_radius([2500.0 * np.eye(2)], 1e-3), 1.5
+    )
+    np.testing.assert_allclose(
+        observer_laws.observer_step_spectral_radius([2500.0 * np.eye(2)], 1e-4), 0.75
+    )
     HighOrderDisturbanceObserver(MODEL, [2500.0], 1e-4)
     HighOrderDisturbanceObserver(MODEL, [2500.0], 0.0)
     with pytest.raises(ValueError, match="model: expected a nominal model"):
@@ -1030,7 +1034,7 @@ def test_constructors_refuse_bad_arguments_in_one_line(make, fragment):
 
 def test_initial_velocity_takes_any_sequence_of_real_numbers():
     """Integers, a tuple, numpy numbers: the same default state as floats."""
-    expected = laws.observer_initial_state(np.array([1.0, -2.0]), GAINS)
+    expected = observer_laws.observer_initial_state(np.array([1.0, -2.0]), GAINS)
     for v in ([1, -2], (1.0, -2.0), np.array([1, -2], dtype=np.int32), [np.float32(1), -2.0]):
         obs = HighOrderDisturbanceObserver(MODEL, GAINS, 0.001, initial_velocity=v)
         z = obs.CreateDefaultContext().get_discrete_state(0).value()

@@ -5,7 +5,7 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from drake_el import arms, laws
+from drake_el import arms, observer_laws
 from drake_el.scenario import MAX_OBSERVER_ORDER, ScenarioError, validate_observer_period
 from drake_el.systems.arguments import checked_model, shown
 
@@ -111,7 +111,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
                 f"gains: {m} gains make an order-{m} HODO; the order must be in "
                 f"[1, {MAX_OBSERVER_ORDER}]"
             )
-        self._gains = laws.checked_observer_gains(gains, n, period)
+        self._gains = observer_laws.checked_observer_gains(gains, n, period)
         m = len(self._gains)
         self._n, self._m = n, m
         if not isinstance(fast_path, bool):
@@ -119,9 +119,9 @@ class HighOrderDisturbanceObserver(LeafSystem):
         self._two_joint = fast_path and isinstance(model, arms.TwoLinkNominalModel)
         self._period = float(period)
         # [Phi Gv Ga] applied to [z; v; f + g u] in one product (eq. (5)).
-        self._affine_matrix = laws.observer_update_matrix(self._gains, self._period)
+        self._affine_matrix = observer_laws.observer_update_matrix(self._gains, self._period)
         v0 = _checked_initial_velocity(initial_velocity, n)
-        z0 = laws.observer_initial_state(v0, self._gains)
+        z0 = observer_laws.observer_initial_state(v0, self._gains)
 
         self._state_input = self.DeclareVectorInputPort("state", 2 * n)
         self._control_input = self.DeclareVectorInputPort("control", n)
@@ -182,7 +182,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
 
     def estimate_matrix(self) -> np.ndarray:
         """E with tau-hat = E @ [z; x] (x = [q; v]), eq. (5)'s first line."""
-        return laws.estimate_matrix(self._gains)
+        return observer_laws.estimate_matrix(self._gains)
 
     def _z(self, context) -> np.ndarray:
         if self._z_index is None:
@@ -206,7 +206,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
     # -- callbacks
     def _initialize(self, context, state):
         v = self._state_input.Eval(context)[self._n :]
-        z0 = laws.observer_initial_state(v, self._gains)
+        z0 = observer_laws.observer_initial_state(v, self._gains)
         if self._z_index is None:
             state.get_mutable_continuous_state().SetFromVector(z0)
         else:
@@ -223,13 +223,13 @@ class HighOrderDisturbanceObserver(LeafSystem):
     def _calc_all(self, context, output: BasicVector):
         """tau-hat_i and its first m-1 derivatives (eq. (5), first lines)."""
         v = self._state_input.Eval(context)[self._n :]
-        output.SetFromVector(laws.observer_estimates(self._z(context), v, self._gains))
+        output.SetFromVector(observer_laws.observer_estimates(self._z(context), v, self._gains))
 
     def _calc_estimate(self, context, output: BasicVector):
         """tau-hat_i = z_i1 + K_i1 x_i2 (eq. (5), first line)."""
         v = self._state_input.Eval(context)[self._n :]
         z1 = self._z(context)[: self._n]
-        output.SetFromVector(laws.observer_estimates(z1, v, self._gains[:1]))
+        output.SetFromVector(observer_laws.observer_estimates(z1, v, self._gains[:1]))
 
 
 class ContinuousHighOrderDisturbanceObserver(HighOrderDisturbanceObserver):

@@ -11,7 +11,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from drake_el import laws
+from drake_el import observer_laws
 from drake_el.files import plain
 from drake_el.scenario import (
     LeaderConfig,
@@ -67,7 +67,7 @@ def theorem1_gain_set(gains: Sequence[np.ndarray]) -> dict:
         ``alpha_max``, ``alpha_best`` and a ``note``.
     """
     gains = [np.atleast_2d(np.asarray(K, dtype=float)) for K in gains]
-    A = laws.observer_error_matrix(gains)
+    A = observer_laws.observer_error_matrix(gains)
     eig = np.linalg.eigvals(A)
     eig = eig[np.lexsort((eig.imag, eig.real))]
     hurwitz = bool(np.max(eig.real) < 0)
@@ -138,7 +138,9 @@ def theorem1_report(scenario: Scenario) -> dict:
             gain_set,
             followers=list(range(1, scenario.num_followers + 1)),
             zoh_period=period if period > 0 else None,
-            zoh_spectral_radius=laws.observer_step_spectral_radius(gains, period) if zoh else None,
+            zoh_spectral_radius=observer_laws.observer_step_spectral_radius(gains, period)
+            if zoh
+            else None,
         )
     ]
     return {
