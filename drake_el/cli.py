@@ -9,16 +9,14 @@ report it); 130 interrupted.
 """
 
 import argparse
-import contextlib
-import importlib
 import json
 import math
-import os
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
+
+from drake_el.command_folders import guarded
+from drake_el.interrupts import interrupted, load_libraries, sigterm_as_ctrl_c
 
 EXIT_OK, EXIT_CONDITION, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INTERNAL = 0, 1, 2, 3, 4
 EXIT_INTERRUPTED = 130
@@ -200,126 +198,6 @@ def _warn_checks(checks: dict) -> None:
         print(f"warning: {line}", file=sys.stderr)
 
 
-def _interrupted(error: BaseException) -> bool:
-    """True for Ctrl-C, and for an error raised because of one: a
-    KeyboardInterrupt inside a C++ module's initialisation (pybind11, as in
-    pydrake) comes out as ImportError("initialization failed") whose
-    __cause__ is the KeyboardInterrupt."""
-    seen = set()
-    while error is not None and id(error) not in seen:
-        if isinstance(error, KeyboardInterrupt):
-            return True
-        seen.add(id(error))
-        error = error.__cause__ or error.__context__
-    return False
-
-
-@contextlib.contextmanager
-def _interrupts_deferred():
-    """Holds a Ctrl-C until the block ends, then raises KeyboardInterrupt.
-    Only where Python's own handler is installed (the main thread, SIGINT
-    not ignored): otherwise the block runs as it is."""
-    if (
-        threading.current_thread() is not threading.main_thread()
-        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
-    ):
-        yield
-        return
-    received = []
-    signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    if received:
-        raise KeyboardInterrupt
-
-
-# The modules whose import loads pydrake's C++ libraries (drake_el imports
-# them lazily, where they are used).
-DRAKE_MODULES = (
-    "pydrake.common.yaml",
-    "pydrake.math",
-    "pydrake.multibody.plant",
-    "pydrake.multibody.tree",
-    "drake_el.simulate",
-)
-
-
-def _load_libraries() -> None:
-    """Imports pydrake with Ctrl-C held: a KeyboardInterrupt inside its
-    module initialisation would be an ImportError, a multi-line log from
-    pydrake, and a half-initialised pydrake."""
-    with _interrupts_deferred():
-        for name in DRAKE_MODULES:
-            importlib.import_module(name)
-
-
-def _mark_failed(outdir: Path, error: BaseException) -> None:
-    """After a failure, the results folder says so (complete: false)."""
-    from drake_el.files import write_json
-
-    reason = (
-        "interrupted (Ctrl-C or SIGTERM)"
-        if _interrupted(error)
-        else (f"failed: {type(error).__name__}: {' '.join(str(error).split())}")
-    )
-    try:
-        write_json(outdir / "summary.json", {"complete": False, "reason": reason})
-    except OSError:
-        pass
-
-
-def _file_identity(path: Path):
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return (st.st_dev, st.st_ino, st.st_mtime_ns)
-
-
-def _folder_layout(command: str):
-    """What ``command`` writes: (files at the top, {subfolder: files})."""
-    from drake_el.results import ONE_RUN
-
-    if command == "reproduce":
-        from drake_el.reproduce import folder_layout
-
-        return folder_layout((1, 2, 3))
-    if command == "compare":
-        from drake_el.compare import folder_layout
-
-        return folder_layout()
-    return ONE_RUN, {}
-
-
-def _guarded(fn):
-    """Runs a command; if it fails after starting to write its folder, marks
-    the folder incomplete. A command starts a folder with
-    results.mark_started, which replaces summary.json (a new file: atomic
-    rename); a summary.json still the same file as before the command ran
-    belongs to an earlier run, which a refused input must not touch."""
-
-    def wrapper(args):
-        out = getattr(args, "output", None)
-        summary = Path(out) / "summary.json" if out is not None else None
-        before = _file_identity(summary) if summary is not None else None
-        if out is not None:
-            from drake_el.results import check_output_folder
-
-            check_output_folder(Path(out), *_folder_layout(args.command))  # before any write
-        try:
-            return fn(args)
-        except BaseException as e:
-            if summary is not None:
-                after = _file_identity(summary)
-                if after is not None and after != before:
-                    _mark_failed(Path(out), e)
-            raise
-
-    return wrapper
-
-
 def _note_long_run(scenario, t_final: float, runs: int = 1, workers: int = 1) -> None:
     """One line on stderr before runs expected to take more than
     resources.LONG_RUN_S of wall time (the benchmark's measured cost per
@@ -353,7 +231,7 @@ def _note_slow_checks(scenario) -> None:
         )
 
 
-@_guarded
+@guarded
 def cmd_simulate(args) -> int:
     from drake_el.builder import build_diagram
     from drake_el.results import mark_started, metrics, write_run
@@ -405,7 +283,7 @@ def cmd_simulate(args) -> int:
     return EXIT_INTERRUPTED if result.stop_kind == "interrupted" else EXIT_STOPPED
 
 
-@_guarded
+@guarded
 def cmd_reproduce(args) -> int:
     from drake_el.reproduce import reproduce
     from drake_el.scenario import load_scenario
@@ -488,7 +366,7 @@ def cmd_check(args) -> int:
     return EXIT_CONDITION if failed_conditions(report) else EXIT_OK
 
 
-@_guarded
+@guarded
 def cmd_compare(args) -> int:
     from drake_el.compare import compare
     from drake_el.scenario import load_scenario
@@ -593,33 +471,6 @@ def _bad_input_errors() -> tuple:
     return (ScenarioError, GraphError)
 
 
-def _terminate_as_interrupt(signum, frame) -> None:
-    """SIGTERM (``kill``, ``timeout``, a batch scheduler) taken as Ctrl-C:
-    the same SIGINT, so that it is held, passed on and answered as Ctrl-C is
-    (partial results kept, exit code 130)."""
-    signal.raise_signal(signal.SIGINT)
-
-
-@contextlib.contextmanager
-def _sigterm_as_ctrl_c():
-    """SIGTERM taken as Ctrl-C while the block runs, then its handler as it
-    was (main() called from Python leaves no handler behind). Only from the
-    main thread, and only where Ctrl-C is Python's own: a background job
-    that ignores SIGINT keeps SIGTERM's default (it ends)."""
-    if not (
-        threading.current_thread() is threading.main_thread()
-        and signal.getsignal(signal.SIGINT) is signal.default_int_handler
-        and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
-    ):
-        yield
-        return
-    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
 def _error_line(text: str) -> None:
     """``text`` on stderr as one line: control characters of a user's input
     (a line or record separator in a flag, say) written as escapes."""
@@ -628,14 +479,14 @@ def _error_line(text: str) -> None:
 
 
 def main(argv=None) -> int:
-    with _sigterm_as_ctrl_c():
+    with sigterm_as_ctrl_c():
         return _main(argv)
 
 
 def _main(argv=None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        _load_libraries()
+        load_libraries()
         return COMMANDS[args.command](args)
     except UsageError as e:
         _error_line(str(e))
@@ -647,7 +498,7 @@ def _main(argv=None) -> int:
         _error_line(f"drake-el: {e.strerror or e}: {e.filename or ''}".rstrip(": "))
         return EXIT_BAD_INPUT
     except Exception as e:
-        if _interrupted(e):  # e.g. Ctrl-C inside a C++ module's initialisation
+        if interrupted(e):  # e.g. Ctrl-C inside a C++ module's initialisation
             print("drake-el: interrupted", file=sys.stderr)
             return EXIT_INTERRUPTED
         if isinstance(e, _bad_input_errors()):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from drake_el import cli
+from drake_el import cli, interrupts
 
 INTERRUPTED = "interrupted (Ctrl-C or SIGTERM)"
 
@@ -66,7 +66,7 @@ def test_ctrl_c_inside_an_import_while_writing_marks_the_folder(tmp_path, monkey
 def test_ctrl_c_during_the_drake_imports_is_held_until_they_end():
     done = []
     with pytest.raises(KeyboardInterrupt):
-        with cli._interrupts_deferred():
+        with interrupts.interrupts_deferred():
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.05)  # the handler runs here: it only records
             done.append(True)
@@ -350,7 +350,7 @@ def test_main_called_from_python_leaves_sigterm_as_it_was(tmp_path):
 
     assert cli.main(["diagram", "--output", str(tmp_path)]) == 0
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
-    with cli._sigterm_as_ctrl_c():
+    with interrupts.sigterm_as_ctrl_c():
         progress_probe()
-    assert seen == [cli._terminate_as_interrupt]
+    assert seen == [interrupts.terminate_as_interrupt]
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
