@@ -69,3 +69,24 @@ def test_the_study_engine_benchmark_reports_its_ratios():
     assert row["runs"] == 4 and row["parallel_efficiency"] > 0
     for key in ("direct_s", "one_worker_s", "two_workers_s", "overhead_per_case_s"):
         assert key in row
+
+
+def test_callback_costs_times_and_counts_each_callback():
+    costs = _load("callback_costs")
+    times, wall = costs.callback_times("periodic", 0.05)
+    check = "EventTriggeredSlidingModeController._on_check"
+    calls, seconds = times[check]
+    assert calls == 4 * 50  # four followers, one check per ms
+    assert 0 < seconds < wall
+    crossings = costs.crossings_per_callback("periodic", 0.02)
+    n_calls, counter = crossings[check]
+    assert n_calls == 4 * 20
+    assert counter["Eval"] == 3 * n_calls  # the controller's three inputs, once each
+    assert "Succeeded" not in counter  # callbacks return None
+
+
+def test_callback_costs_prints_its_table(capsys):
+    assert _load("callback_costs").main(["--t-final", "0.02"]) == 0
+    out = capsys.readouterr().out
+    assert "| EventTriggeredSlidingModeController._on_check | 4000 |" in out
+    assert "Drake entering an idle Python update" in out

@@ -5,7 +5,6 @@ import math
 import numpy as np
 from pydrake.systems.framework import (
     BasicVector,
-    EventStatus,
     LeafSystem,
     UnrestrictedUpdateEvent,
     WitnessFunctionDirection,
@@ -466,12 +465,12 @@ class EventTriggeredSlidingModeController(LeafSystem):
             if span < self._zeno_window:
                 raise ZenoError(self._label, t, self._zeno_events, span)
 
-    # -- callbacks
+    # -- callbacks (an update returns None, which Drake takes as succeeded:
+    # returning EventStatus.Succeeded() would cost a pybind11 call)
     def _initialize(self, context, discrete_state):
         # No check since this sample yet (-inf): the first check, if it comes
         # at this instant, takes the sample again (see _on_check).
         self._sample(context, discrete_state, count_event=False, t_check=-np.inf)
-        return EventStatus.Succeeded()
 
     def _guard(self, context) -> float:
         """The witness value: h_i, or its (negative) threshold in the closed
@@ -545,7 +544,6 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
     def _on_forced(self, context, state):
         self._sample(context, state.get_mutable_discrete_state(), count_event=True)
-        return EventStatus.Succeeded()
 
     def _on_witness(self, context, event, state):
         self._sample(context, state.get_mutable_discrete_state(), count_event=True)
@@ -569,7 +567,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
             # before the timed ones. Take the initial sample again, with the
             # estimate that update gives, as an event would: not an event.
             self._sample(context, discrete_state, False, t=t, trigger=trigger)
-            return EventStatus.Succeeded()
+            return
         # Never at t_k itself: a re-sample there would repeat the sample
         # (eq. (10) is negative there; a user's law need not be).
         if t > t_last and not self._in_blackout(t, t_last):
@@ -579,10 +577,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 self._sample(
                     context, discrete_state, True, current, t=t, trigger=trigger, held=held
                 )
-                return EventStatus.Succeeded()
+                return
         # The check ran (see _witness_silent).
         trigger[2] = t
-        return EventStatus.Succeeded()
 
     def _calc_continuous_control(self, context, output: BasicVector):
         """Eq. (11) on the current terms (continuous mode: nothing held)."""

@@ -3,7 +3,7 @@
 from collections.abc import Sequence
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_el import arms, observer_laws
 from drake_el.scenario import MAX_OBSERVER_ORDER, ScenarioError, validate_observer_period
@@ -203,7 +203,8 @@ class HighOrderDisturbanceObserver(LeafSystem):
         accel = self._model.nominal_acceleration(x[:n], x[n:], u)
         return self._affine_matrix @ np.concatenate((z, x[n:], accel))
 
-    # -- callbacks
+    # -- callbacks (an update returns None, which Drake takes as succeeded:
+    # returning EventStatus.Succeeded() would cost a pybind11 call)
     def _initialize(self, context, state):
         v = self._state_input.Eval(context)[self._n :]
         z0 = observer_laws.observer_initial_state(v, self._gains)
@@ -218,7 +219,6 @@ class HighOrderDisturbanceObserver(LeafSystem):
         and written in place, through one array."""
         z = state.get_mutable_discrete_state(self._z_index).get_mutable_value()
         z[:] = self._affine_map(context, z)
-        return EventStatus.Succeeded()
 
     def _calc_all(self, context, output: BasicVector):
         """tau-hat_i and its first m-1 derivatives (eq. (5), first lines)."""
