@@ -234,6 +234,7 @@ def _note_slow_checks(scenario) -> None:
 @guarded
 def cmd_simulate(args) -> int:
     from drake_el.builder import build_diagram
+    from drake_el.files import lock_folder
     from drake_el.results import mark_started, metrics, write_run
     from drake_el.scenario import load_scenario
     from drake_el.simulate import run
@@ -248,6 +249,7 @@ def cmd_simulate(args) -> int:
     _note_long_run(scenario, t_final)
     checks = theory_report(scenario)
     _warn_checks(checks)
+    lock_folder(args.output)
     mark_started(args.output, "simulate")
     bar = _progress_bar(t_final, "simulate")
 

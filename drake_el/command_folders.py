@@ -5,6 +5,7 @@ command fails or is interrupted after it started writing."""
 import os
 from pathlib import Path
 
+from drake_el.files import holds_folder_locks, lock_folder
 from drake_el.interrupts import interrupted
 
 
@@ -53,6 +54,7 @@ def guarded(fn):
     rename); a summary.json still the same file as before the command ran
     belongs to an earlier run, which a refused input must not touch."""
 
+    @holds_folder_locks
     def wrapper(args):
         out = getattr(args, "output", None)
         summary = Path(out) / "summary.json" if out is not None else None
@@ -61,6 +63,8 @@ def guarded(fn):
             from drake_el.results import check_output_folder
 
             check_output_folder(Path(out), *folder_layout(args.command))  # before any write
+            if Path(out).is_dir():  # else the command locks the folder it creates
+                lock_folder(out)
         try:
             return fn(args)
         except BaseException as e:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_el.choices import choices_text
-from drake_el.files import atomic_write_text, write_json
+from drake_el.files import atomic_write_text, holds_folder_locks, lock_folder, write_json
 from drake_el.resources import check_memory
 from drake_el.results import (
     REPLAY_FILES,
@@ -165,6 +165,7 @@ def _failed_row(v: Variant, failure: str) -> dict:
     )
 
 
+@holds_folder_locks
 def compare(
     outdir: Path,
     base: Scenario,
@@ -206,6 +207,7 @@ def compare(
     scenarios = {v.key: variant_scenario(base, v) for v in variants}
     for s in scenarios.values():
         check_memory(s, t_final or s.t_final)
+    lock_folder(outdir, "outdir")  # one writer at a time
     mark_started(outdir, "compare")
     folders = {v.key: outdir / "variants" / v.key for v in variants}
     for folder in folders.values():

@@ -68,3 +68,70 @@ def plain(x):
 def write_json(path: str | os.PathLike, data) -> Path:
     """``data`` as indented JSON, atomically."""
     return atomic_write_text(path, json.dumps(plain(data), indent=2) + "\n")
+
+
+# One writer per results folder: see lock_folder.
+LOCK_NAME = ".drake_el.lock"
+_LOCK_SCOPES: list[list[tuple[Path, int]]] = []
+
+
+def holds_folder_locks(fn):
+    """Decorates a function that writes results folders: the folders it
+    locks with :func:`lock_folder` stay locked until it returns or raises
+    (and no longer than its process lives, however it ends)."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        _LOCK_SCOPES.append([])
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            for _, fd in _LOCK_SCOPES.pop():
+                os.close(fd)  # closing the descriptor releases its flock
+
+    return wrapper
+
+
+def lock_folder(folder: str | os.PathLike, key: str = "--output") -> None:
+    """Takes the folder for this process before it writes there: an
+    exclusive ``flock`` on ``folder``/.drake_el.lock (created, with this
+    process's id in it), held until the :func:`holds_folder_locks` function
+    running returns. A folder this process holds already is not locked
+    twice. The lock file stays; it holds no result.
+
+    Raises:
+        ScenarioError: another process holds the folder (a second study,
+            reproduce or compare writing it), or the lock file cannot be
+            opened (``key`` names the argument).
+        RuntimeError: no holds_folder_locks function is running.
+    """
+    import fcntl
+
+    from drake_el.scenario_error import ScenarioError
+
+    if not _LOCK_SCOPES:
+        raise RuntimeError("lock_folder: call it inside a @holds_folder_locks function")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    real = folder.resolve()
+    if any(held == real for scope in _LOCK_SCOPES for held, _ in scope):
+        return
+    path = folder / LOCK_NAME
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666)
+    except OSError as e:
+        raise ScenarioError(f"{key}: cannot lock {folder}: {path}: {e.strerror}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+        os.close(fd)
+        who = f" (process {holder})" if holder.isdigit() else ""
+        raise ScenarioError(
+            f"{key}: {folder} is being written by another drake-el run{who}; "
+            "wait for it to end or choose another folder"
+        ) from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    _LOCK_SCOPES[-1].append((real, fd))

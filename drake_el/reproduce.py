@@ -12,7 +12,7 @@ from pathlib import Path
 
 from drake_el.choices import choices_text
 from drake_el.claims import claims_report
-from drake_el.files import atomic_write_text, write_json
+from drake_el.files import atomic_write_text, holds_folder_locks, lock_folder, write_json
 from drake_el.resources import check_memory
 from drake_el.results import (
     DIAGRAM_FILES,
@@ -73,6 +73,7 @@ ZENO_PROBE = "zeno_probe"
 ZENO_PROBE_T = 1.0  # s: the probe of the letter's trigger as written
 
 
+@holds_folder_locks
 def reproduce(
     outdir: Path,
     *,
@@ -124,6 +125,7 @@ def reproduce(
     scenarios = {m: order_scenario(base, m) for m in orders}  # bad input before any file
     check_memory(scenarios[max(orders)], t_final or base.t_final)
     check_output_folder(outdir, *folder_layout(orders), "outdir")
+    lock_folder(outdir, "outdir")  # one writer at a time
     mark_started(outdir, "reproduce")
     main_order = max(orders)
     folders = {f"order{m}": outdir / f"order{m}" for m in orders}

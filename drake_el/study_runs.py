@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from drake_el.files import write_json
+from drake_el.files import holds_folder_locks, lock_folder, write_json
 from drake_el.resources import check_memory
 from drake_el.results import RUN_STARTED, machine_description, mark_started, write_run
 from drake_el.runner import Case, Outcome, checked_jobs, checked_scheduler, run_cases
@@ -87,6 +87,7 @@ def check_study_folder(outdir: Path) -> None:
         )
 
 
+@holds_folder_locks
 def run_study(
     study: Study | str | Path,
     outdir: str | Path,
@@ -139,7 +140,7 @@ def run_study(
             raise ScenarioError(f"case {c.case_id} ({shown(c.varied)}): {e}") from None
     outdir = Path(outdir)
     check_study_folder(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
+    lock_folder(outdir, "--output")  # one study writing it at a time
     header = {
         "study": study.source,
         "seed": study.settings.random.seed,

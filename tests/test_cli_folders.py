@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from drake_el import cli
+from drake_el.files import LOCK_NAME
 from drake_el.results import PROGRAM_FILES, RUN_SUBFOLDER
 
 
@@ -71,9 +72,12 @@ def tree(folder: Path) -> set[str]:
 
 def assert_only_program_files(folder: Path) -> None:
     """Every file a command wrote has a name of the one list that
-    mark_started cleans up, in the folder or a run subfolder."""
+    mark_started cleans up, in the folder or a run subfolder, but the lock
+    file at the top (which is never removed: see files.lock_folder)."""
     for rel in tree(folder):
         subfolder, _, name = rel.rpartition("/")
+        if rel == LOCK_NAME:
+            continue
         assert name in PROGRAM_FILES, rel
         assert not subfolder or RUN_SUBFOLDER.fullmatch(subfolder), rel
 
@@ -107,7 +111,7 @@ def test_a_reused_folder_holds_only_the_new_runs_files(tmp_path):
     assert cli.main(argv) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is True
-    assert tree(out) == {"summary.json", *summary["files"]} | set(USERS)
+    assert tree(out) == {"summary.json", LOCK_NAME, *summary["files"]} | set(USERS)
     for rel in ("trajectories.npz", "events.csv", "diagram.dot"):
         assert (out / rel).read_bytes() != b"earlier\n"  # written by this run
     for rel in USERS:
