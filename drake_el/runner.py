@@ -34,6 +34,7 @@ import multiprocessing.resource_tracker
 import os
 import queue
 import signal
+import sys
 import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -222,6 +223,7 @@ def dask_client(*, scheduler: str | None = None, workers: int = 1) -> Iterator[o
                 f"scheduler: cannot reach {scheduler}: {' '.join(str(e).split())[:200]}"
             ) from None
         with client:
+            _note_retries(client, scheduler)
             yield client
         return
     with _signals_held(), dask.config.set({"distributed.scheduler.allowed-failures": 0}):
@@ -239,6 +241,31 @@ def dask_client(*, scheduler: str | None = None, workers: int = 1) -> Iterator[o
             yield client
     finally:
         cluster.close()
+
+
+def _allowed_failures() -> int:
+    import dask
+
+    return int(dask.config.get("distributed.scheduler.allowed-failures"))
+
+
+def _note_retries(client, scheduler: str) -> None:
+    """One line on stderr when the scheduler at ``scheduler`` retries a
+    task whose worker died (its ``allowed-failures`` is not 0): a case that
+    kills its worker then runs again, up to that many times more, before it
+    counts as failed. The local cluster is started with 0."""
+    try:
+        retries = client.run_on_scheduler(_allowed_failures)
+    except Exception:  # an old or restricted scheduler: nothing to say
+        return
+    if isinstance(retries, int) and retries > 0:
+        print(
+            f"drake-el: the scheduler at {scheduler} retries a case whose worker dies "
+            f"(allowed-failures = {retries}): such a case runs up to {retries + 1} times "
+            "before it counts as failed; start it with "
+            "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=0 to fail it at once",
+            file=sys.stderr,
+        )
 
 
 def _slots(client, jobs: int | None) -> int:

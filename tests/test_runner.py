@@ -124,3 +124,24 @@ def test_a_scheduler_address_gets_tcp_when_it_has_no_protocol():
 def test_default_workers(cases, workers, monkeypatch):
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
     assert default_workers(cases) == workers
+
+
+@pytest.mark.parametrize("allowed_failures", [0, 3])
+def test_a_scheduler_that_retries_dead_workers_cases_is_pointed_out(capsys, allowed_failures):
+    import dask
+    from distributed import Client, LocalCluster
+
+    from drake_el.runner import _note_retries
+
+    config = {"distributed.scheduler.allowed-failures": allowed_failures}
+    with dask.config.set(config), LocalCluster(
+        n_workers=0, processes=False, dashboard_address=None
+    ) as cluster, Client(cluster) as client:
+        _note_retries(client, "tcp://example:8786")
+    err = capsys.readouterr().err
+    if allowed_failures:
+        assert err.count("\n") == 1
+        assert err.startswith("drake-el: the scheduler at tcp://example:8786 retries a case")
+        assert "allowed-failures = 3" in err and "up to 4 times" in err
+    else:
+        assert err == ""

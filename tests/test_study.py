@@ -320,6 +320,7 @@ def test_a_real_scheduler_and_worker_through_the_command_line(tmp_path):
         assert proc.returncode == 0, proc.stderr
         state = json.loads((tmp_path / "out" / "study.json").read_text())
         assert state["complete"] is True and state["engine"] == address
+        assert "retries" not in proc.stderr  # started with allowed-failures 0
         import pandas as pd
 
         df = pd.read_csv(tmp_path / "out" / "runs.csv")
