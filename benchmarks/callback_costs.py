@@ -31,7 +31,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from run import CALLBACKS  # noqa: E402 (benchmarks/ is not a package)
+from run import CALLBACKS, ring_scenario  # noqa: E402 (benchmarks/ is not a package)
 
 WARM_UP = 0.5  # s simulated before anything is measured
 
@@ -68,18 +68,21 @@ class _Patched:
             setattr(cls, name, f)
 
 
-def _build(mode: str):
+def _build(mode: str, ring: int | None = None):
+    """The letter's scenario (``ring`` None) or benchmarks/run.py's ring of
+    ``ring`` followers, in trigger mode ``mode``, initialized."""
     from drake_el.builder import build_diagram
     from drake_el.scenario import load_scenario, replace
     from drake_el.simulate import make_simulator
 
-    built = build_diagram(replace(load_scenario(), **{"trigger.mode": mode}))
+    base = load_scenario() if ring is None else ring_scenario(ring)
+    built = build_diagram(replace(base, **{"trigger.mode": mode}))
     simulator = make_simulator(built)
     simulator.Initialize()
     return built, simulator
 
 
-def callback_times(mode: str, t_final: float) -> tuple[dict, float]:
+def callback_times(mode: str, t_final: float, ring: int | None = None) -> tuple[dict, float]:
     """{callback: (calls, inclusive seconds)} over [WARM_UP, WARM_UP + t_final]
     and the wall time of that stretch."""
     totals = collections.defaultdict(lambda: [0, 0.0])
@@ -102,7 +105,7 @@ def callback_times(mode: str, t_final: float) -> tuple[dict, float]:
         return timed
 
     with _Patched(wrap):
-        _, simulator = _build(mode)
+        _, simulator = _build(mode, ring)
         simulator.AdvanceTo(WARM_UP)
         active[0] = True
         t0 = clock()
@@ -111,7 +114,7 @@ def callback_times(mode: str, t_final: float) -> tuple[dict, float]:
     return {k: tuple(v) for k, v in totals.items() if v[0]}, wall
 
 
-def crossings_per_callback(mode: str, t_final: float) -> dict:
+def crossings_per_callback(mode: str, t_final: float, ring: int | None = None) -> dict:
     """{callback: Counter(pybind11 function name -> calls)}, and the calls of
     each callback, over t_final simulated seconds after the warm-up."""
     stack: list[str] = []
@@ -136,7 +139,7 @@ def crossings_per_callback(mode: str, t_final: float) -> dict:
                 counts[stack[-1]][name.removeprefix("PyCapsule.")] += 1
 
     with _Patched(wrap):
-        _, simulator = _build(mode)
+        _, simulator = _build(mode, ring)
         simulator.AdvanceTo(WARM_UP)
         calls.clear()
         sys.setprofile(hook)
@@ -147,12 +150,12 @@ def crossings_per_callback(mode: str, t_final: float) -> dict:
     return {label: (calls[label], counts[label]) for label in calls}
 
 
-def crossing_costs(mode: str) -> dict:
+def crossing_costs(mode: str, ring: int | None = None) -> dict:
     """Seconds per call of the pybind11 calls the callbacks make, timed on
     the live context of follower 1's controller and observer (cached)."""
     from pydrake.systems.framework import EventStatus
 
-    built, simulator = _build(mode)
+    built, simulator = _build(mode, ring)
     simulator.AdvanceTo(WARM_UP)
     part = built.followers[0]
     controller, observer = part.controller, part.observer
@@ -244,16 +247,22 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--t-final", type=float, default=2.0, help="simulated seconds measured")
     parser.add_argument("--mode", default="periodic", choices=("periodic", "witness"))
+    parser.add_argument(
+        "--ring", type=int, default=None, help="a directed ring of N followers (run.py's rings)"
+    )
     args = parser.parse_args(argv)
     if not 0 < args.t_final <= 100:
         parser.error("--t-final: expected a number in (0, 100]")
 
-    times, wall = callback_times(args.mode, args.t_final)
-    crossings = crossings_per_callback(args.mode, min(args.t_final, 0.5))
-    costs = crossing_costs(args.mode)
+    if args.ring is not None and not 2 <= args.ring <= 1024:
+        parser.error("--ring: expected a number of followers in [2, 1024]")
+    times, wall = callback_times(args.mode, args.t_final, args.ring)
+    crossings = crossings_per_callback(args.mode, min(args.t_final, 0.5), args.ring)
+    costs = crossing_costs(args.mode, args.ring)
     entry = python_entry_cost()
 
-    print(f"letter, {args.mode} mode, {args.t_final:g} s after {WARM_UP:g} s: {wall:.2f} s wall")
+    what = "letter" if args.ring is None else f"ring of {args.ring}"
+    print(f"{what}, {args.mode} mode, {args.t_final:g} s after {WARM_UP:g} s: {wall:.2f} s wall")
     print("\ncost of one call, in a loop (pybind11 calls on cached values; then the work")
     print("behind a check and an observer update):")
     for name, seconds in costs.items():

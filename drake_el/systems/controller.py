@@ -461,7 +461,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         if count_event and self._zeno_possible:
             recent = discrete.get_mutable_value(self._recent_index)
             span = t - float(recent[1])
-            recent[:] = np.append(recent[1:], t)
+            recent[:-1] = recent[1:]  # in place: np.append would allocate twice
+            recent[-1] = t
             if span < self._zeno_window:
                 raise ZenoError(self._label, t, self._zeno_events, span)
 
