@@ -45,3 +45,21 @@ def test_readme_links_to_docs_exist():
     for page in (root / "docs").glob("*.md"):
         for link in re.findall(r"\]\(([^)#\s:]+\.(?:md|png|py))", page.read_text()):
             assert (page.parent / link).exists() or link.endswith("replay.png"), (page.name, link)
+
+
+def test_the_layout_names_modules_that_exist_and_where_eq_10_is():
+    layout = README.split("## Layout", 1)[1].split("```")[1]
+    root = Path(__file__).resolve().parent.parent
+    named = []
+    for line in layout.splitlines():
+        first = line.split()[0] if line.split() else ""
+        top = first if line == line.lstrip() and first.endswith("/") else "drake_el/"
+        named += [root / top / name for name in re.findall(r"[\w/]+\.py", line)]
+    assert len(named) > 20, named
+    for path in named:
+        assert path.is_file(), path
+    # A newcomer looks for the trigger function of eq. (10) here.
+    from drake_el import laws
+
+    assert "eq. (10) = laws.trigger_function" in layout
+    assert "eq. (10)" in laws.trigger_function.__doc__

@@ -134,9 +134,11 @@ def test_a_scheduler_that_retries_dead_workers_cases_is_pointed_out(capsys, allo
     from drake_el.runner import _note_retries
 
     config = {"distributed.scheduler.allowed-failures": allowed_failures}
-    with dask.config.set(config), LocalCluster(
-        n_workers=0, processes=False, dashboard_address=None
-    ) as cluster, Client(cluster) as client:
+    with (
+        dask.config.set(config),
+        LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
         _note_retries(client, "tcp://example:8786")
     err = capsys.readouterr().err
     if allowed_failures:
