@@ -42,9 +42,32 @@ def test_letter_yaml_spells_out_every_key():
     assert list(missing(Scenario, raw, "")) == []
 
 
-@pytest.mark.parametrize("name", ["letter", "saturation", "periodic", "ring8", "three_link"])
+STUDY_FILES = {"sigma_study.yaml", "robustness.yaml"}
+
+
+@pytest.mark.parametrize(
+    "name", sorted(p.name for p in EXAMPLES.glob("*.yaml") if p.name not in STUDY_FILES)
+)
 def test_shipped_scenarios_load(name):
-    load_scenario(EXAMPLES / f"{name}.yaml")
+    load_scenario(EXAMPLES / name)
+
+
+def test_the_shipped_study_files_load():
+    from drake_el.study import load_study
+
+    assert {p.name for p in EXAMPLES.glob("*.yaml")} >= STUDY_FILES
+    for name in STUDY_FILES:
+        load_study(EXAMPLES / name)
+
+
+def test_the_dynamic_example_runs_the_dynamic_rule():
+    from drake_el.simulate import run
+
+    scenario = load_scenario(EXAMPLES / "dynamic.yaml")
+    assert scenario.trigger.mode == "dynamic" and scenario.controller.switching == "saturation"
+    result = run(scenario, t_final=0.05)
+    assert result.complete and result.eta is not None and result.eta.shape[1] == 4
+    assert all(len(e) > 0 for e in result.events)
 
 
 @pytest.mark.parametrize(
