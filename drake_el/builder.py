@@ -239,9 +239,10 @@ def build_diagram(
             logger = LogVectorOutput(controller.get_trigger_output_port(), builder, 0.0)
             logger.set_name(f"{name}/trigger_logger")
             loggers["trigger"] = logger
-        if controller.dynamic is not None:
+        if controller.trigger_state_size:
             eta = controller.get_eta_output_port()
-            # eta_i of the dynamic rule, on the signals' grid.
+            # eta_i of the dynamic rule, or a StatefulTriggerLaw's state, on
+            # the signals' grid.
             logger = LogVectorOutput(eta, builder, log_period)
             logger.set_name(f"{name}/eta_logger")
             loggers["eta"] = logger

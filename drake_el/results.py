@@ -268,8 +268,10 @@ def write_trajectories(path: Path, result: Result) -> None:
         tau_hat=result.tau_hat,
         q_leader=result.q_leader,
         v_leader=result.v_leader,
-        # eta (K, N): eta_i of the dynamic rule, in dynamic mode only.
+        # eta (K, N): eta_i of the dynamic rule, in dynamic mode only;
+        # trigger_state (K, N, S): a StatefulTriggerLaw's x, with one only.
         **({} if result.eta is None else {"eta": result.eta}),
+        **({} if result.trigger_state is None else {"trigger_state": result.trigger_state}),
     )
     atomic_write_bytes(path, buf.getvalue())
 
@@ -445,6 +447,11 @@ def read_run(folder: Path) -> Result:
         with np.load(npz_path, allow_pickle=False) as npz:
             arrays = {k: np.asarray(npz[k], dtype=float) for k in TRAJECTORY_ARRAYS}
             eta = np.asarray(npz["eta"], dtype=float) if "eta" in npz.files else None
+            trigger_state = (
+                np.asarray(npz["trigger_state"], dtype=float)
+                if "trigger_state" in npz.files
+                else None
+            )
     except KeyError as e:
         raise ScenarioError(f"{npz_path}: has no array {e}") from None
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
@@ -460,6 +467,10 @@ def read_run(folder: Path) -> Result:
             )
     if eta is not None and eta.shape != (K, N):
         raise ScenarioError(f"{npz_path}: eta has shape {eta.shape}, expected {(K, N)}")
+    if trigger_state is not None and (trigger_state.ndim != 3 or trigger_state.shape[:2] != (K, N)):
+        raise ScenarioError(
+            f"{npz_path}: trigger_state has shape {trigger_state.shape}, expected {(K, N)} + (size,)"
+        )
     robot = data.get("robot", PLANAR_ARM)
     law = data.get("trigger", {}).get("law") if isinstance(data.get("trigger"), dict) else None
     return Result(
@@ -473,5 +484,6 @@ def read_run(folder: Path) -> Result:
         robot=robot if isinstance(robot, str) else str(robot),
         trigger_law=law if isinstance(law, str) else LETTER_TRIGGER_LAW,
         eta=eta,
+        trigger_state=trigger_state,
         **arrays,
     )

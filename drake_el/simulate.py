@@ -57,7 +57,9 @@ class Result:
     ``q_leader``, ``v_leader`` (K, n). ``events[i]`` holds follower i+1's
     triggering instants t_k, k >= 1 (the sample at t = 0 is not an event).
     ``eta`` (K, N) is eta_i of the dynamic rule in dynamic mode, and None
-    in the other modes (they have no eta_i)."""
+    in the other modes (they have no eta_i). ``trigger_state`` (K, N, S) is
+    the state x of a :class:`drake_el.laws.StatefulTriggerLaw` of size S
+    (``run(..., trigger_law=law)``), and None without one."""
 
     scenario: Scenario
     t: np.ndarray
@@ -78,6 +80,7 @@ class Result:
     trigger_law: str = LETTER_TRIGGER_LAW  # or the module.name of a user's law
     robot: str = PLANAR_ARM  # or a user's arm_factory, or model files (robot_name)
     eta: np.ndarray | None = None  # (K, N) in dynamic mode
+    trigger_state: np.ndarray | None = None  # (K, N, S) with a StatefulTriggerLaw
 
     @property
     def num_followers(self) -> int:
@@ -151,7 +154,7 @@ def _collect(built: BuiltDiagram, context) -> dict:
     logs = [p.loggers["signals"].FindLog(context) for p in parts]
     # Every logger publishes on the same grid; a run stopped mid-step may
     # leave one logger a sample ahead: keep the common samples.
-    # eta_i of the dynamic rule: a logger of its own, on the same grid.
+    # eta_i of the dynamic rule (or a stateful law's x): a logger of its own, on the same grid.
     eta_logs = [p.loggers["eta"].FindLog(context) for p in parts if "eta" in p.loggers]
     K = min([leader_log.num_samples()] + [log.num_samples() for log in logs + eta_logs])
     t = leader_log.sample_times()[:K].copy()
@@ -172,8 +175,10 @@ def _collect(built: BuiltDiagram, context) -> dict:
             events.append(np.zeros(0))
     state = stack("state")
     extra = {}
-    if eta_logs:
+    if eta_logs and built.scenario.trigger.mode == "dynamic":
         extra["eta"] = np.stack([log.data()[0, :K] for log in eta_logs], axis=1)
+    elif eta_logs:  # a StatefulTriggerLaw's state x, (K, N, S)
+        extra["trigger_state"] = np.stack([log.data()[:, :K].T for log in eta_logs], axis=1)
     return dict(
         **extra,
         t=t,

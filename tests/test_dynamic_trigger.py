@@ -283,6 +283,33 @@ def test_the_dynamic_mode_through_the_stateful_law_api_gives_the_same_events():
         np.testing.assert_allclose(a, b, atol=tol, rtol=0)
 
 
+def test_a_stateful_laws_state_is_logged_written_and_read_back(tmp_path):
+    from drake_el import results
+
+    def ramp(held, current, s, t, params, x):
+        return [1.0, -2.0]  # x(t) = x(0) + (t, -2 t): integrated exactly
+
+    law = laws.StatefulTriggerLaw(
+        size=2,
+        initial=[0.5, 3.0],
+        derivative=ramp,
+        event=lambda held, current, s, t, params, x: laws.trigger_function(
+            held, current, s, t, params
+        ),
+    )
+    result = run(short("periodic", t_final=0.05), trigger_law=law)
+    assert result.complete and result.eta is None
+    K, N = result.t.size, result.num_followers
+    assert result.trigger_state.shape == (K, N, 2)
+    expected = np.stack((0.5 + result.t, 3.0 - 2.0 * result.t), axis=1)  # (K, 2)
+    for i in range(N):
+        np.testing.assert_allclose(result.trigger_state[:, i, :], expected, atol=1e-9)
+    results.write_run(tmp_path / "run", result, figures=False, replay=False)
+    back = results.read_run(tmp_path / "run")
+    np.testing.assert_array_equal(back.trigger_state, result.trigger_state)
+    assert run(short("periodic", t_final=0.01)).trigger_state is None  # no law, no state
+
+
 # ------------------------------------------- periodic checks: a NumPy loop
 
 

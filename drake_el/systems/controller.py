@@ -335,6 +335,12 @@ class EventTriggeredSlidingModeController(LeafSystem):
     def mode(self) -> str:
         return self._mode
 
+    @property
+    def trigger_state_size(self) -> int:
+        """The size of the trigger's continuous state (the ``eta`` output):
+        1 in dynamic mode (eta_i), a StatefulTriggerLaw's ``size``, else 0."""
+        return self._state_size()
+
     def discrete_state_index(self, group: str) -> int:
         """The index of a discrete-state group: "held", "u", "trigger" or
         "recent" (see the class docstring)."""
