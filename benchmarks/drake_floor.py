@@ -118,7 +118,8 @@ class FloorController(Diagram):
         super().__init__()
         assert trigger_law is None, "the floor has no trigger function"
         assert dynamic is None, "the floor has no dynamic trigger"
-        self.dynamic = None  # the builder logs eta only for a dynamic controller
+        self.dynamic = None  # no dynamic trigger ...
+        self.trigger_state_size = 0  # ... and no trigger state: the builder logs no eta
         # (No witness in the floor: the builder's promise has nothing to save.)
         del unrestricted_update_at_every_check
         n = model.num_joints
