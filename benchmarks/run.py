@@ -16,6 +16,7 @@ import json
 import os
 import platform
 import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -153,14 +154,16 @@ def _order_floor(args) -> dict:
     return dict(steps=data["steps"], python_calls=data["python_calls"])
 
 
-def run_case(name: str, quick: bool) -> dict:
-    """Runs one case in this process; its JSON row, with the CPU time and the
-    load average at the end added by ``measured_case``."""
+def run_case(name: str, quick: bool, t_final: float | None = None) -> dict:
+    """Runs one case in this process (over ``t_final`` s instead of its own
+    horizon if given); its JSON row, with the CPU time and the load average
+    at the end added by ``measured_case``."""
     from drake_el.scenario import load_scenario, replace
     from drake_el.simulate import run
 
     case = CASES[name]
-    t_final = min(case["t"], 0.5) if quick else case["t"]
+    if t_final is None:
+        t_final = min(case["t"], 0.5) if quick else case["t"]
     out = dict(case=name, t_sim=t_final)
     if case["kind"] == "reproduce":
         import tempfile
@@ -243,6 +246,13 @@ def run_case(name: str, quick: bool) -> dict:
     return out
 
 
+def _median_row(rows: list[dict]) -> dict:
+    """One case's row over its rounds: the round of median wall time, with
+    the number of rounds."""
+    ordered = sorted(rows, key=lambda r: r["wall_s"])
+    return {**ordered[(len(ordered) - 1) // 2], "rounds": len(rows)}
+
+
 def cpu_seconds() -> float:
     """User + system CPU time of this process and its waited-for children."""
     return sum(
@@ -251,12 +261,12 @@ def cpu_seconds() -> float:
     )
 
 
-def measured_case(name: str, quick: bool) -> dict:
+def measured_case(name: str, quick: bool, t_final: float | None = None) -> dict:
     """``run_case`` with the process's CPU time (set-up included, so it is
     larger than the wall time of the timed part) and the load average (1 min)
     before and after: rows taken under different loads are not comparable."""
     load_before = os.getloadavg()[0]
-    out = run_case(name, quick)
+    out = run_case(name, quick, t_final)
     out["cpu_s"] = cpu_seconds()
     out["load"] = [round(load_before, 2), round(os.getloadavg()[0], 2)]
     return out
@@ -266,23 +276,40 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description="drake_el speed benchmark")
     parser.add_argument("--quick", action="store_true", help="0.5 s horizons")
     parser.add_argument("--case", choices=sorted(CASES), action="append")
+    parser.add_argument(
+        "--t-final", type=float, default=None, help="every case over T s (default: its own)"
+    )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=1,
+        help="run the cases R times, one after the other in turn (interleaved A/B): "
+        "the table gives each case's median and the ratios the median of each round's",
+    )
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.t_final is not None and not 0 < args.t_final <= 1000:
+        parser.error("--t-final: expected a number of seconds in (0, 1000]")
+    if not 1 <= args.rounds <= 100:
+        parser.error("--rounds: expected an integer in [1, 100]")
     if args.child:
-        print(json.dumps(measured_case(args.case[0], args.quick)))
+        print(json.dumps(measured_case(args.case[0], args.quick, args.t_final)))
         return 0
-    rows = []
-    for name in args.case or list(CASES):
-        cmd = [sys.executable, __file__, "--child", "--case", name] + (
-            ["--quick"] if args.quick else []
-        )
-        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-        if proc.returncode != 0:
-            print(f"{name}: failed\n{proc.stderr}", file=sys.stderr)
-            return 1
-        row = json.loads(proc.stdout.strip().splitlines()[-1])
-        rows.append(row)
-        print(json.dumps(row), flush=True)
+    names = args.case or list(CASES)
+    runs: dict[str, list[dict]] = {name: [] for name in names}
+    for _ in range(args.rounds):
+        for name in names:
+            cmd = [sys.executable, __file__, "--child", "--case", name]
+            cmd += ["--quick"] if args.quick else []
+            cmd += [] if args.t_final is None else ["--t-final", repr(args.t_final)]
+            proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+            if proc.returncode != 0:
+                print(f"{name}: failed\n{proc.stderr}", file=sys.stderr)
+                return 1
+            row = json.loads(proc.stdout.strip().splitlines()[-1])
+            runs[name].append(row)
+            print(json.dumps(row), flush=True)
+    rows = [_median_row(runs[name]) for name in names]
     print()
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, "
@@ -308,8 +335,10 @@ def main(argv=None) -> int:
             and floor in by_case
             and by_case[name]["t_sim"] == by_case[floor]["t_sim"]
         ):
-            ratio = by_case[name]["wall_s"] / by_case[floor]["wall_s"]
-            print(f"{name}: {ratio:.2f} x {floor} (target <= {target})")
+            ratios = sorted(a["wall_s"] / b["wall_s"] for a, b in zip(runs[name], runs[floor]))
+            spread = f", rounds {ratios[0]:.2f}-{ratios[-1]:.2f}" if len(ratios) > 1 else ""
+            ratio = statistics.median(ratios)
+            print(f"{name}: {ratio:.2f} x {floor} (target <= {target}{spread})")
     bar = next((r for r in rows if r["case"] == "numpy_bar"), None)
     if bar is not None:
         for r in rows:

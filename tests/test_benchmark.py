@@ -90,3 +90,19 @@ def test_callback_costs_prints_its_table(capsys):
     out = capsys.readouterr().out
     assert "| EventTriggeredSlidingModeController._on_check | 4000 |" in out
     assert "Drake entering an idle Python update" in out
+
+
+def test_benchmark_rounds_interleave_the_cases_and_give_each_rounds_ratio(capsys):
+    bench = load_module(BENCH, "bench")
+    argv = ["--t-final", "0.02", "--rounds", "2", "--case", "periodic_1ms", "--case", "drake_floor"]
+    assert bench.main(argv) == 0
+    out = capsys.readouterr().out.splitlines()
+    rows = [line for line in out if line.startswith("{")]
+    assert [r.split('"case": "')[1].split('"')[0] for r in rows] == [
+        "periodic_1ms",
+        "drake_floor",
+        "periodic_1ms",
+        "drake_floor",
+    ]  # in turn, not one case's rounds together
+    ratio = [line for line in out if line.startswith("periodic_1ms: ")]
+    assert len(ratio) == 1 and "x drake_floor (target <= 1.3, rounds " in ratio[0]
