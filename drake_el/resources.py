@@ -6,6 +6,7 @@ whose logs would not fit (:func:`check_memory`), and the command line
 announces a long one (:func:`wall_time_estimate`).
 """
 
+import math
 import os
 
 from drake_el.scenario import Scenario, ScenarioError
@@ -18,13 +19,22 @@ LOG_COPIES = 4
 # 100 s took 114,855 steps at max_step 1 ms in periodic mode and 126,658 with
 # the witness: `python benchmarks/run.py`).
 STEPS_PER_MAX_STEP = 1.5
-# Wall seconds per follower and simulated second, measured by
-# `python benchmarks/run.py` (cases periodic_1ms and witness_1ms: 74.7 s and
-# 102.7 s for the letter's 100 s with four followers on a 2-core x86_64).
+# Wall seconds per follower and simulated second at four followers, measured
+# by `python benchmarks/run.py` (cases periodic_1ms and witness_1ms: 43.2 s
+# and 61.8 s for the letter's 100 s on a 2-core x86_64; docs/performance.md).
 # Dynamic mode: about twice witness mode's (eta_i's derivative is a Python
 # callback at every stage of the integrator; 0.3 s of the letter's scenario
 # with saturation took 13.5 s against 6.7 s).
-WALL_PER_FOLLOWER_SECOND = {"periodic": 0.19, "witness": 0.26, "continuous": 0.26, "dynamic": 0.55}
+WALL_PER_FOLLOWER_SECOND = {
+    "periodic": 0.108,
+    "witness": 0.155,
+    "continuous": 0.155,
+    "dynamic": 0.33,
+}
+# The cost per follower grows with the followers (Drake's dependency
+# tracking): the benchmark's rings, periodic, 20 s, per follower against
+# N = 4. Interpolated in log N; held beyond the last.
+GROWTH_PER_FOLLOWER = ((4, 1.0), (16, 1.74), (64, 2.34), (256, 2.91))
 # Runs expected to take longer than this (wall seconds) are announced.
 LONG_RUN_S = 600.0
 
@@ -89,10 +99,24 @@ def check_memory(scenario: Scenario, t_final: float, limit: int | None = None) -
     return need
 
 
+def growth_per_follower(followers: int) -> float:
+    """The cost per follower of ``followers`` against that of four
+    (GROWTH_PER_FOLLOWER, interpolated in log N; 1 below four)."""
+    if followers <= GROWTH_PER_FOLLOWER[0][0]:
+        return 1.0
+    for (n0, g0), (n1, g1) in zip(GROWTH_PER_FOLLOWER, GROWTH_PER_FOLLOWER[1:]):
+        if followers <= n1:
+            w = math.log(followers / n0) / math.log(n1 / n0)
+            return g0 + w * (g1 - g0)
+    return GROWTH_PER_FOLLOWER[-1][1]
+
+
 def wall_time_estimate(scenario: Scenario, t_final: float) -> float:
     """Wall seconds a run may take on a machine like the benchmark's:
-    WALL_PER_FOLLOWER_SECOND x followers x simulated seconds (the witness
-    mode's cost grows faster than linearly with the followers: a lower
+    WALL_PER_FOLLOWER_SECOND x followers x simulated seconds x the growth
+    of the cost per follower with the followers (measured in periodic mode;
+    the witness mode's events grow with the followers too, so a lower
     bound there)."""
     per = WALL_PER_FOLLOWER_SECOND[scenario.trigger.mode]
-    return per * scenario.num_followers * t_final
+    N = scenario.num_followers
+    return per * N * t_final * growth_per_follower(N)

@@ -147,3 +147,13 @@ def test_a_scheduler_that_retries_dead_workers_cases_is_pointed_out(capsys, allo
         assert "allowed-failures = 3" in err and "up to 4 times" in err
     else:
         assert err == ""
+
+
+@pytest.mark.parametrize(
+    "followers, growth", [(1, 1.0), (4, 1.0), (16, 1.74), (64, 2.34), (256, 2.91), (1024, 2.91)]
+)
+def test_the_wall_time_estimate_grows_per_follower_as_the_benchmark_measured(followers, growth):
+    from drake_el.resources import growth_per_follower
+
+    assert growth_per_follower(followers) == pytest.approx(growth)
+    assert 1.0 < growth_per_follower(8) < 1.74  # interpolated between the measured rings
