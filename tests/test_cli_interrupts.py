@@ -231,7 +231,11 @@ def test_a_worker_that_dies_fails_its_own_run_only(tmp_path):
     cannot catch): its run is marked failed with the reason, the others
     finish, reproduce writes no report and exits 3 with one line."""
     out = tmp_path / "rep"
-    proc = start("reproduce", "--output", out, "--t-final", "4", cwd=tmp_path)
+    # Periodic checks: runs of a few seconds, still under way at the kill (the
+    # witness mode's transient would make the others' remainders slow).
+    base = tmp_path / "periodic.yaml"
+    base.write_text("trigger: {mode: periodic}\n")
+    proc = start("reproduce", "--scenario", base, "--output", out, "--t-final", "10", cwd=tmp_path)
     orders = [out / f"order{m}" for m in (1, 2, 3)]
     wait_until(lambda: runs_started(orders), proc, timeout=120)
     time.sleep(1.0)
