@@ -300,12 +300,14 @@ def test_command_line_flags_run_or_exit_2_in_one_line(command, flags, tmp_path_f
     record("cli", f"exit {code}")
 
 
+# Sorted: a set's order follows the string hashes, which change from one
+# process to the next, and the derandomized sample must not.
 replace_keys = st.sampled_from(
-    [
+    sorted(
         p
         for p in {".".join(str(s) for s in path if isinstance(s, str)) for path in LETTER_PATHS}
         if p
-    ]
+    )
     + ["nope", "trigger.nope", "followers.actual"]
 )
 
