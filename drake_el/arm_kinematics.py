@@ -41,6 +41,9 @@ GAP_FRACTION = 0.25  # room between two arms' discs, as a fraction of the larges
 
 
 def finite_array(name: str, value, ndim: int | None = None) -> np.ndarray:
+    """``value`` as a float array of ``ndim`` dimensions (any if None), refused
+    (ValueError naming ``name``) when it is not numbers or holds a NaN or an
+    infinity."""
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):

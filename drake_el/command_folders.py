@@ -25,6 +25,8 @@ def mark_failed(outdir: Path, error: BaseException) -> None:
 
 
 def file_identity(path: Path):
+    """(device, inode, modification time) of ``path``, None if it is missing:
+    tells whether a file is still the one seen before."""
     try:
         st = os.stat(path)
     except OSError:

@@ -15,10 +15,12 @@ REASON_WIDTH = 70
 
 
 def order_name(m: int) -> str:
+    """'first', 'second', ... for HODO order ``m`` ('<m>th' beyond the fifth)."""
     return ORDER_NAMES.get(m, f"{m}th")
 
 
 def fmt_list(values) -> str:
+    """``values`` as '[a, b, ...]' with %g numbers."""
     return "[" + ", ".join(f"{float(v):g}" for v in values) + "]"
 
 
@@ -32,6 +34,7 @@ def time_reached(result) -> float:
 
 
 def set_time_axis(ax, t_end: float) -> None:
+    """The time axis from 0 to ``t_end`` (left as it is when ``t_end`` is 0)."""
     if t_end > 0:
         ax.set_xlim(0.0, t_end)
 
@@ -56,6 +59,7 @@ def log_note(result) -> str:
 
 
 def short_reason(result, width: int = REASON_WIDTH) -> str:
+    """A run's stop reason on one line, shortened to ``width`` characters."""
     reason = " ".join(str(result.reason).split())
     return textwrap.shorten(reason, width=width, placeholder=" …") if reason else ""
 
@@ -82,11 +86,13 @@ def trigger_note(scenario) -> str:
 
 
 def controller_note(scenario) -> str:
+    """'kappa = ..., k1 = ..., k2 = ...': the gains of eq. (11)."""
     ctl = scenario.controller
     return f"κ = {ctl.kappa:g}, k1 = {ctl.k1:g}, k2 = {ctl.k2:g}"
 
 
 def observer_note(scenario) -> str:
+    """The HODO's order, gains and zero-order-hold period (eq. (5))."""
     obs = scenario.observer
     gains = "matrices" if obs.gain_matrices else fmt_list(obs.gains)
     period = f"ZOH period {obs.period:g} s" if obs.period > 0 else "continuous-time"
@@ -113,22 +119,26 @@ def footnote(fig: Figure, text: str, width_chars: int | None = None) -> float:
 
 
 def finish(fig: Figure, bottom: float, top: float = 1.0) -> Figure:
+    """``fig`` laid out above a footnote taking ``bottom`` of its height."""
     fig.tight_layout(rect=(0.0, bottom, 1.0, top))
     return fig
 
 
 def no_data(ax, text: str) -> None:
+    """``text`` in grey at the centre of ``ax`` (an empty panel)."""
     ax.text(
         0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=10, color="0.35"
     )
 
 
 def follower_colors(n: int) -> list:
+    """Matplotlib's ten cycle colours for ``n`` followers, repeated past ten."""
     base = [f"C{k}" for k in range(10)]
     return [base[k % 10] for k in range(n)]
 
 
 def check_index(name: str, value: int, size: int) -> None:
+    """Refuses (IndexError naming ``name``) an index outside 0..size-1."""
     if not (0 <= value < size):
         raise IndexError(f"{name} = {value} is out of range (0..{size - 1})")
 
@@ -158,15 +168,18 @@ def scatter_inter_event(ax, ev: np.ndarray, dt: np.ndarray, color, **style) -> N
 
 
 def use_log(values: np.ndarray) -> bool:
+    """Whether the positive ``values`` span a decade or more (a log axis)."""
     pos = values[values > 0]
     return pos.size > 0 and pos.max() / pos.min() >= 10.0
 
 
 def marker_size(count: int) -> float:
+    """A dot size for ``count`` dots: smaller as they get more."""
     return 4.0 if count < 300 else (2.0 if count < 5000 else 1.0)
 
 
 def plural(count: int, word: str) -> str:
+    """'1 event', '2 events'."""
     return f"{count} {word}" if count == 1 else f"{count} {word}s"
 
 
@@ -180,6 +193,7 @@ def max_rate(scenario) -> float | None:
 
 
 def log_grid(ax) -> None:
+    """Major grid lines, and minor ones on the y axis."""
     ax.grid(True, which="major", alpha=0.35)
     ax.grid(True, which="minor", axis="y", alpha=0.12)
 

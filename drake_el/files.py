@@ -41,6 +41,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Writes ``text`` to ``path`` atomically, UTF-8 (see atomic_write_bytes)."""
     return atomic_write_bytes(path, text.encode())
 
 
