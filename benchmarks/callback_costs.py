@@ -150,7 +150,7 @@ def crossings_per_callback(mode: str, t_final: float, ring: int | None = None) -
     return {label: (calls[label], counts[label]) for label in calls}
 
 
-def crossing_costs(mode: str, ring: int | None = None) -> dict:
+def crossing_costs(mode: str, ring: int | None = None, loops: int = 20000) -> dict:
     """Seconds per call of the pybind11 calls the callbacks make, timed on
     the live context of follower 1's controller and observer (cached)."""
     from pydrake.systems.framework import EventStatus
@@ -176,9 +176,9 @@ def crossing_costs(mode: str, ring: int | None = None) -> dict:
         "get_mutable_discrete_state": lambda: state.get_mutable_discrete_state(0),
         "Succeeded": EventStatus.Succeeded,
     }
-    empty = min(timeit.repeat(lambda: None, number=20000, repeat=5)) / 20000
+    empty = min(timeit.repeat(lambda: None, number=loops, repeat=5)) / loops
     costs = {
-        name: max(min(timeit.repeat(fn, number=20000, repeat=5)) / 20000 - empty, 0.0)
+        name: max(min(timeit.repeat(fn, number=loops, repeat=5)) / loops - empty, 0.0)
         for name, fn in cases.items()
     }
     # The work behind a check and an observer update: h_i of eq. (10) from
@@ -205,8 +205,11 @@ def crossing_costs(mode: str, ring: int | None = None) -> dict:
         ),
         "the state change alone": invalidate,
     }
+    work_loops = max(1, loops // 4)
     for name, fn in work.items():
-        costs[name] = max(min(timeit.repeat(fn, number=5000, repeat=5)) / 5000 - empty, 0.0)
+        costs[name] = max(
+            min(timeit.repeat(fn, number=work_loops, repeat=5)) / work_loops - empty, 0.0
+        )
     for name in ("h_i", "HODO step"):
         key = f"{name} from the inputs, after a state change"
         costs[key] = max(costs[key] - costs["the state change alone"], 0.0)
@@ -250,15 +253,20 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--ring", type=int, default=None, help="a directed ring of N followers (run.py's rings)"
     )
+    parser.add_argument(
+        "--loops", type=int, default=20000, help="calls per timing loop of the call costs"
+    )
     args = parser.parse_args(argv)
     if not 0 < args.t_final <= 100:
         parser.error("--t-final: expected a number in (0, 100]")
 
     if args.ring is not None and not 2 <= args.ring <= 1024:
         parser.error("--ring: expected a number of followers in [2, 1024]")
+    if not 1 <= args.loops <= 10**7:
+        parser.error("--loops: expected an integer in [1, 10000000]")
     times, wall = callback_times(args.mode, args.t_final, args.ring)
     crossings = crossings_per_callback(args.mode, min(args.t_final, 0.5), args.ring)
-    costs = crossing_costs(args.mode, args.ring)
+    costs = crossing_costs(args.mode, args.ring, args.loops)
     entry = python_entry_cost()
 
     what = "letter" if args.ring is None else f"ring of {args.ring}"

@@ -86,7 +86,7 @@ def test_callback_costs_times_and_counts_each_callback():
 
 
 def test_callback_costs_prints_its_table(capsys):
-    assert _load("callback_costs").main(["--t-final", "0.02"]) == 0
+    assert _load("callback_costs").main(["--t-final", "0.02", "--loops", "200"]) == 0
     out = capsys.readouterr().out
     assert "| EventTriggeredSlidingModeController._on_check | 4000 |" in out
     assert "Drake entering an idle Python update" in out

@@ -235,7 +235,7 @@ def test_a_worker_that_dies_fails_its_own_run_only(tmp_path):
     # witness mode's transient would make the others' remainders slow).
     base = tmp_path / "periodic.yaml"
     base.write_text("trigger: {mode: periodic}\n")
-    proc = start("reproduce", "--scenario", base, "--output", out, "--t-final", "10", cwd=tmp_path)
+    proc = start("reproduce", "--scenario", base, "--output", out, "--t-final", "6", cwd=tmp_path)
     orders = [out / f"order{m}" for m in (1, 2, 3)]
     wait_until(lambda: runs_started(orders), proc, timeout=120)
     time.sleep(1.0)
