@@ -46,11 +46,25 @@ def load_module():
     return load
 
 
-@pytest.fixture(scope="session")
+_CLUSTER: dict = {}  # the test process's one local cluster, made on first use
+
+
+@pytest.fixture
 def dask_client():
     """One local Dask cluster (two worker processes) for the tests of a
-    test process that run batches in Python; the CLI makes its own."""
-    from drake_el.runner import dask_client as make_client
+    test process that run batches in Python, made by the first test that
+    asks and closed when pytest ends (pytest_unconfigure); the CLI makes
+    its own."""
+    if "client" not in _CLUSTER:
+        from drake_el.runner import dask_client as make_client
 
-    with make_client(workers=2) as client:
-        yield client
+        context = make_client(workers=2)
+        _CLUSTER["client"] = context.__enter__()
+        _CLUSTER["context"] = context
+    return _CLUSTER["client"]
+
+
+def pytest_unconfigure(config):
+    context = _CLUSTER.pop("context", None)
+    if context is not None:
+        context.__exit__(None, None, None)
