@@ -110,13 +110,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     def batch_args(sp, what="runs"):
         """--jobs and --scheduler of the commands that run batches on Dask."""
-        default = "one per run, up to 2 x cores" if what == "runs" else "one per core"
+        from drake_el.runner import MAX_JOBS_PER_CORE
+
         sp.add_argument(
             "--jobs",
             type=job_count,
             default=None,
-            help=f"worker processes of the local cluster (default: {default}); with "
-            f"--scheduler, the most {what} in flight",
+            help=f"worker processes of the local cluster (default: one per {what[:-1]} up to "
+            f"2 x cores, else one per core; at most {MAX_JOBS_PER_CORE} x cores, never more "
+            f"than the {what}); with --scheduler, the most {what} in flight",
         )
         scheduler_arg(sp)
 

@@ -200,7 +200,8 @@ def compare(
     validate(base)
     if t_final is not None:
         t_final = positive_number("t_final", t_final)
-    jobs, scheduler = checked_jobs(jobs), checked_scheduler(scheduler)
+    jobs = checked_jobs(jobs, local=scheduler is None and client is None)
+    scheduler = checked_scheduler(scheduler)
     variants = checked_variants(variants)
     outdir = Path(outdir)
     check_output_folder(outdir, *folder_layout(variants), "outdir")

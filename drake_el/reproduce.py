@@ -116,7 +116,8 @@ def reproduce(
     if t_final is not None:
         t_final = positive_number("t_final", t_final)  # bad input before any file
     checked_progress(progress, "progress(key, t)")
-    jobs, scheduler = checked_jobs(jobs), checked_scheduler(scheduler)
+    jobs = checked_jobs(jobs, local=scheduler is None and client is None)
+    scheduler = checked_scheduler(scheduler)
     outdir = Path(outdir)
     orders = tuple(orders)
     if not orders:

@@ -24,7 +24,13 @@ What it guarantees:
 - **Quiet.** The local workers start with SIGINT and SIGTERM blocked, so a
   Ctrl-C or a SIGTERM to the whole process group reaches this process only
   (which stops the runs as above), and Dask's log lines stay off the
-  terminal.
+  terminal. The local cluster starts in a thread of its own (the one that
+  blocks the signals), so a Ctrl-C or SIGTERM while it starts ends the
+  start within seconds: its worker processes are killed and
+  KeyboardInterrupt raised.
+- **Bounded.** A local cluster has at most MAX_JOBS_PER_CORE worker
+  processes per core (a larger ``jobs`` is refused) and never more than
+  the cases it runs.
 """
 
 import contextlib
@@ -35,6 +41,7 @@ import os
 import queue
 import signal
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -52,6 +59,13 @@ REPORT_PERIOD_S = 0.5
 POLL_S = 0.05
 PROGRESS_TOPIC = "drake-el-progress"
 _HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+# The most worker processes of a local cluster, per core of this machine
+# (--jobs beyond it is refused): each is a Python process with pydrake
+# loaded, and more than a few per core only time-slice.
+MAX_JOBS_PER_CORE = 4
+# After a Ctrl-C while a local cluster starts, how long its start is given
+# to end once its worker processes are killed (wall-clock seconds).
+ABANDON_START_S = 5.0
 
 
 @dataclass
@@ -126,8 +140,21 @@ def run_case(case: Case, token: str) -> tuple:
 # ---------------------------------------------------------------- the client
 
 
-def checked_jobs(jobs) -> int | None:
-    """``jobs`` if it is None (the default) or an integer >= 1, else
+def cores() -> int:
+    """The cores of this machine (os.cpu_count(), at least 1)."""
+    return os.cpu_count() or 1
+
+
+def max_jobs() -> int:
+    """The most worker processes of a local cluster: MAX_JOBS_PER_CORE per
+    core."""
+    return MAX_JOBS_PER_CORE * cores()
+
+
+def checked_jobs(jobs, *, local: bool = True) -> int | None:
+    """``jobs`` if it is None (the default) or an integer >= 1, and with a
+    local cluster (``local``; not with a scheduler or a client, where
+    ``jobs`` caps the cases in flight) at most :func:`max_jobs`; else
     ScenarioError naming it."""
     import numpy as np
 
@@ -137,6 +164,11 @@ def checked_jobs(jobs) -> int | None:
         isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1
     ):
         raise ScenarioError(f"jobs: expected None or an integer >= 1, got {shown(jobs)}")
+    if jobs is not None and local and jobs > max_jobs():
+        raise ScenarioError(
+            f"jobs: {int(jobs)} worker processes is more than {max_jobs()} "
+            f"({MAX_JOBS_PER_CORE} per core, {cores()} cores here)"
+        )
     return None if jobs is None else int(jobs)
 
 
@@ -167,12 +199,19 @@ def checked_scheduler(address) -> str | None:
 
 
 def default_workers(num_cases: int) -> int:
-    """Worker processes of the local cluster when ``jobs`` is not given:
-    one per case up to twice the cores (time-slicing three runs of similar
-    length over two cores ends sooner than running two and then the third),
-    and one per core for larger batches."""
-    cores = os.cpu_count() or 1
-    return max(1, num_cases if num_cases <= 2 * cores else cores)
+    """Worker processes of the local cluster when ``jobs`` is not given,
+    for every batch (reproduce, compare, study): one per case up to twice
+    the cores (time-slicing three runs of similar length over two cores
+    ends sooner than running two and then the third), and one per core for
+    larger batches."""
+    n = cores()
+    return max(1, num_cases if num_cases <= 2 * n else n)
+
+
+def local_workers(jobs: int | None, num_cases: int) -> int:
+    """The worker processes of a local cluster for ``num_cases`` cases:
+    ``jobs`` (default :func:`default_workers`), never more than the cases."""
+    return max(1, min(jobs or default_workers(num_cases), num_cases))
 
 
 @contextlib.contextmanager
@@ -191,20 +230,70 @@ def _quiet_dask_logs() -> Iterator[None]:
             logging.getLogger(n).setLevel(level)
 
 
-@contextlib.contextmanager
-def _signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM blocked in this thread while processes start, so
-    that the workers inherit the block (a Ctrl-C or a group SIGTERM then
-    reaches this process only); a signal that came meanwhile is delivered
-    when the block ends."""
-    # Started first: starting the resource tracker later unblocks the
-    # signals again in this process.
+def _start_local_cluster(workers: int):
+    """A ``LocalCluster`` of ``workers`` processes, started in a thread of
+    its own that blocks SIGINT and SIGTERM: its event loop and the worker
+    processes inherit the block (a Ctrl-C or a group SIGTERM then reaches
+    this process only), while this thread waits and answers them. A
+    KeyboardInterrupt meanwhile kills the worker processes started so far,
+    gives the start ABANDON_START_S to end, and is raised again."""
+    from distributed import LocalCluster
+
+    # Started first, here: starting the resource tracker later unblocks
+    # the signals in the thread that starts it.
     multiprocessing.resource_tracker.ensure_running()
-    before = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
+    before = {p.pid for p in multiprocessing.active_children()}
+    box: dict = {}
+
+    def start() -> None:
+        signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
+        try:
+            box["cluster"] = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",  # a free loopback port (None took 8787)
+                worker_dashboard_address=None,
+                silence_logs=logging.CRITICAL,
+            )
+        except BaseException as e:  # handed to the waiting thread
+            box["error"] = e
+
+    thread = threading.Thread(target=start, name="drake-el-cluster-start", daemon=True)
+    thread.start()
     try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, before)
+        while thread.is_alive():
+            thread.join(POLL_S)
+    except KeyboardInterrupt:
+        with _deferred_interrupts():
+            _abandon_start(thread, box, before)
+        raise
+    if "error" in box:
+        raise box["error"]
+    return box["cluster"]
+
+
+def _kill_new_children(before: set) -> None:
+    for p in multiprocessing.active_children():
+        if p.pid not in before:
+            with contextlib.suppress(Exception):
+                p.kill()
+
+
+def _abandon_start(thread, box: dict, before: set) -> None:
+    """After a Ctrl-C while a local cluster starts: its worker processes
+    (the children started since ``before``) killed until the start ends,
+    at most ABANDON_START_S; a cluster that started meanwhile closed."""
+    deadline = time.monotonic() + ABANDON_START_S
+    while thread.is_alive() and time.monotonic() < deadline:
+        _kill_new_children(before)
+        thread.join(POLL_S)
+    cluster = box.get("cluster")
+    if cluster is not None:
+        with contextlib.suppress(Exception):
+            cluster.close(timeout=ABANDON_START_S)
+    _kill_new_children(before)
 
 
 @contextlib.contextmanager
@@ -213,7 +302,7 @@ def dask_client(*, scheduler: str | None = None, workers: int = 1) -> Iterator[o
     new ``LocalCluster`` of ``workers`` processes (one thread each, bound
     to 127.0.0.1, its dashboard on a free loopback port), closed on exit."""
     import dask
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler is not None:
         try:
@@ -226,16 +315,8 @@ def dask_client(*, scheduler: str | None = None, workers: int = 1) -> Iterator[o
             _note_retries(client, scheduler)
             yield client
         return
-    with _signals_held(), dask.config.set({"distributed.scheduler.allowed-failures": 0}):
-        cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address="127.0.0.1:0",  # a free port on loopback (None still took 8787)
-            worker_dashboard_address=None,
-            silence_logs=logging.CRITICAL,
-        )
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        cluster = _start_local_cluster(workers)
     try:
         with Client(cluster) as client:
             yield client
@@ -306,11 +387,11 @@ def run_cases(
         client: a ``distributed.Client`` to use (and leave open); else one
             is made for the batch from ``scheduler``.
         scheduler: the address of a running Dask scheduler; None: a
-            ``LocalCluster`` of ``jobs`` (default :func:`default_workers`)
-            worker processes on this machine.
-        jobs: with a local cluster, its worker processes; with a client or
-            a scheduler, the most cases in flight at once (default: every
-            worker thread).
+            ``LocalCluster`` of ``jobs`` (default :func:`default_workers`;
+            never more than the cases) worker processes on this machine.
+        jobs: with a local cluster, its worker processes (at most
+            :func:`max_jobs`); with a client or a scheduler, the most cases
+            in flight at once (default: every worker thread).
 
     Raises:
         KeyboardInterrupt: after a Ctrl-C, once the runs in progress have
@@ -322,12 +403,12 @@ def run_cases(
     keys = [c.key for c in cases]
     if len(set(keys)) != len(keys):
         raise ScenarioError("cases: their keys must be unique")
-    jobs = checked_jobs(jobs)
+    jobs = checked_jobs(jobs, local=client is None and scheduler is None)
     scheduler = checked_scheduler(scheduler)
     if not cases:
         return
     if client is None:
-        workers = jobs or default_workers(len(cases))
+        workers = local_workers(jobs, len(cases))
         with _quiet_dask_logs(), dask_client(scheduler=scheduler, workers=workers) as new:
             _run_on(new, cases, on_outcome, on_progress, None if scheduler is None else jobs)
         return
@@ -436,4 +517,13 @@ def _stop_and_collect(client, token, running, collect, drain_progress) -> None:
         running.pop(future)
 
 
-__all__ = ["Case", "Outcome", "run_cases", "dask_client", "default_workers"]
+__all__ = [
+    "Case",
+    "Outcome",
+    "checked_jobs",
+    "dask_client",
+    "default_workers",
+    "local_workers",
+    "max_jobs",
+    "run_cases",
+]

@@ -354,6 +354,100 @@ def _normal_mass(mean: float, std: float, lo: float, hi: float) -> float:
 # ------------------------------------------------------------------- cases
 
 
+def _type_at(path: list):
+    """The declared type of the scenario key at ``path`` (names and
+    indices); an optional key's type without its None."""
+    import types
+    import typing
+
+    def required(tp):
+        args = typing.get_args(tp)
+        if typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in args:
+            (tp,) = [a for a in args if a is not type(None)]
+        return tp
+
+    tp = Scenario
+    for step in path:
+        if isinstance(step, int):
+            (tp,) = typing.get_args(tp)
+        else:
+            tp = {f.name: f.type for f in dataclasses.fields(tp)}[step]
+        tp = required(tp)
+    return tp
+
+
+def _merged(base, value):
+    """``value`` (plain data) over ``base`` (plain data): a mapping's keys
+    replace the base mapping's, recursively; anything else replaces."""
+    if isinstance(base, dict) and isinstance(value, dict):
+        out = dict(base)
+        for k, v in value.items():
+            out[k] = _merged(base.get(k), v)
+        return out
+    return copy.deepcopy(value)
+
+
+def _from_plain(tp, value):
+    """Plain data checked against ``tp`` as the dataclasses hold it."""
+    import typing
+
+    if dataclasses.is_dataclass(tp):
+        fields = {f.name: f.type for f in dataclasses.fields(tp)}
+        return tp(**{k: _from_plain(fields[k], v) for k, v in value.items()})
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is list:
+        return [_from_plain(args[0], v) for v in value]
+    if origin is dict:
+        return {k: _from_plain(args[1], v) for k, v in value.items()}
+    if type(None) in args:
+        if value is None:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return _from_plain(inner, value)
+    if tp is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return copy.deepcopy(value)
+
+
+def _holds_sections(tp) -> bool:
+    """Whether values of type ``tp`` hold scenario sections (dataclasses)."""
+    import typing
+
+    if dataclasses.is_dataclass(tp):
+        return True
+    return any(_holds_sections(a) for a in typing.get_args(tp))
+
+
+def _holds_instances(value) -> bool:
+    if dataclasses.is_dataclass(value):
+        return True
+    if isinstance(value, dict):
+        return any(_holds_instances(v) for v in value.values())
+    return isinstance(value, list) and any(_holds_instances(v) for v in value)
+
+
+def typed_value(base, tp, value, key: str, where: str = ""):
+    """A grid value as the scenario holds it at a key of type ``tp`` whose
+    base value is ``base``: a mapping for a section (``observer: {order:
+    1, gains: [20]}``, ``followers[0].actual: {masses: [1, 1]}``) is merged
+    over the base's section, its keys checked against the section's; a
+    list of mappings (``followers``, sinusoids) gives entries of their own
+    (the section's defaults under the mapping's keys), as a scenario file
+    does. Values of other keys, and sections given as dataclasses, are
+    taken as they are (validation checks them).
+    ScenarioError, in the scenario's keys (``key`` the value's, after
+    ``where``), for a mapping that does not fit."""
+    if not _holds_sections(tp) or _holds_instances(value):
+        return copy.deepcopy(value)
+    if dataclasses.is_dataclass(tp) and isinstance(value, dict) and dataclasses.is_dataclass(base):
+        value = _merged(plain(dataclasses.asdict(base)), value)
+    try:
+        check_yaml_structure(tp, value, key, from_yaml=True)
+    except ScenarioError as e:
+        raise ScenarioError(f"{where}{e}") from None
+    return _from_plain(tp, value)
+
+
 def case_id(scenario: Scenario) -> str:
     """A stable id of a case: 12 hex digits of the SHA-256 of its scenario
     (every key, t_final included; optional keys left out when unset) as
@@ -440,13 +534,34 @@ def _probe_support(base: Scenario, key: str, d: Distribution, slots) -> None:
             ) from None
 
 
+def varies_t_final(study: Study) -> str | None:
+    """The study key that varies ``t_final`` (``grid.t_final`` or
+    ``random.draws.t_final``), or None when every case has one horizon."""
+    for where, keys in (("grid", study.grid), ("random.draws", study.settings.random.draws)):
+        for key in keys:
+            if parse_key(key) == ["t_final"]:
+                return f"{where}.{key}"
+    return None
+
+
 def study_cases(study: Study, t_final: float | None = None) -> list[StudyCase]:
     """Every case of ``study``: each grid point (the base alone without a
     grid) with each random sample (none without draws), at ``t_final``
-    (default: the study's, else the base's). Every case is validated;
-    ScenarioError names the key and the case. Deterministic: the same study
-    and seed give the same cases and ids."""
+    (default: the study's, else the base's; a grid or draws over
+    ``t_final`` give each case its own, and then ``t_final`` is refused).
+    Every case is validated; ScenarioError names the key and the case.
+    Deterministic: the same study and seed give the same cases and ids."""
     base = copy.deepcopy(study.base)
+    varying = varies_t_final(study)
+    if varying is not None and t_final is not None:
+        raise ScenarioError(
+            f"t_final: {varying} gives each case its own horizon; one for every case "
+            "(--t-final) is refused: leave it out"
+        )
+    if varying is not None and study.settings.t_final is not None:
+        raise ScenarioError(
+            f"t_final: {varying} gives each case its own horizon; leave the study's t_final out"
+        )
     horizon = t_final if t_final is not None else study.settings.t_final
     if horizon is not None:
         base.t_final = float(horizon)
@@ -467,11 +582,29 @@ def study_cases(study: Study, t_final: float | None = None) -> list[StudyCase]:
     for g, values in enumerate(itertools.product(*(study.grid[k] for k in grid_keys))):
         point = copy.deepcopy(base)
         varied = dict(zip(grid_keys, values))
+        label = ", ".join(f"{k} = {shown(v)}" for k, v in varied.items())
         for key, value in varied.items():
             for path in locations(point, key):
-                _set(point, path, copy.deepcopy(value))
-        label = ", ".join(f"{k} = {shown(v)}" for k, v in varied.items())
-        _validated(point, f"grid point {g}" + (f" ({label})" if label else ""))
+                _set(
+                    point,
+                    path,
+                    typed_value(
+                        _get(point, path),
+                        _type_at(path),
+                        value,
+                        f"grid.{_join(path)}",
+                        f"case grid point {g} ({label}): ",
+                    ),
+                )
+        try:
+            _validated(point, f"grid point {g}" + (f" ({label})" if label else ""))
+        except ScenarioError as e:
+            if "observer.order" in grid_keys and "observer.gains" in str(e):
+                raise ScenarioError(
+                    f"{e}; vary the observer as a whole instead, e.g. grid: "
+                    "{observer: [{order: 1, gains: [20]}, {order: 2, gains: [20, 100]}]}"
+                ) from None
+            raise
         slots = {}
         for key, d in rnd.draws.items() if draws else ():
             slots[key] = _number_slots(point, key)
@@ -533,6 +666,8 @@ __all__ = [
     "StudySettings",
     "case_id",
     "load_study",
+    "typed_value",
+    "varies_t_final",
     "locations",
     "parse_key",
     "study_cases",

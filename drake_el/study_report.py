@@ -40,6 +40,17 @@ def _nan_if_none(x) -> float:
     return float("nan") if x is None else float(x)
 
 
+def reached_consensus(complete, window, tolerance: float) -> bool:
+    """A finished run (``complete``) whose largest position error over the
+    last 10 % (``window``; None or NaN: unknown) is within ``tolerance``."""
+    return bool(
+        complete is True
+        and isinstance(window, (int, float))
+        and math.isfinite(window)
+        and window <= tolerance
+    )
+
+
 def case_metrics(outcome, tolerance: float) -> dict:
     """The measured columns of a case that has a result (see ROW_METRICS):
     events per follower and in all; the smallest and the median of every
@@ -73,7 +84,7 @@ def case_metrics(outcome, tolerance: float) -> dict:
         final_position_error=float(np.max(m["final_position_error"])),
         final_velocity_error=float(np.max(m["final_velocity_error"])),
         tracking_error_last_10pct=window,
-        consensus=bool(r.complete and math.isfinite(window) and window <= tolerance),
+        consensus=reached_consensus(bool(r.complete), float(window), tolerance),
         rms_observer_error=float(np.mean(m["rms_observer_error"])),
         wall_time_s=float(r.wall_time_s),
         worker=outcome.worker,
@@ -105,11 +116,22 @@ def _cell(value):
     return value
 
 
-def table(rows: list[dict]):
-    """The rows as a pandas DataFrame, columns in a fixed order."""
+def columns(cases) -> list[str]:
+    """The columns of a table of ``cases`` (a table without rows still has
+    them): identity, the varied values' keys, the measured columns with one
+    events column per follower."""
+    varied = list(dict.fromkeys(k for c in cases for k in c.varied))
+    followers = max((c.scenario.num_followers for c in cases), default=0)
+    events = [f"events_follower{i + 1}" for i in range(followers)]
+    return ["case", "grid_point", "sample", *varied, *events, *ROW_METRICS]
+
+
+def table(rows: list[dict], columns: list[str] | None = None):
+    """The rows as a pandas DataFrame, columns in a fixed order (those of
+    ``columns`` when there is no row)."""
     import pandas as pd
 
-    df = pd.DataFrame(rows)
+    df = pd.DataFrame(rows) if rows else pd.DataFrame(columns=columns or [])
     events = sorted(
         (c for c in df.columns if c.startswith("events_follower")),
         key=lambda c: int(c.removeprefix("events_follower")),
@@ -122,9 +144,10 @@ def table(rows: list[dict]):
     return df.reindex(columns=[c for c in order if c in df.columns])
 
 
-def write_tables(outdir: Path, rows: list[dict]) -> None:
-    """runs.csv and runs.parquet (atomic), one row per case in ``rows``."""
-    df = table(rows)
+def write_tables(outdir: Path, rows: list[dict], columns: list[str] | None = None) -> None:
+    """runs.csv and runs.parquet (atomic), one row per case in ``rows``;
+    with no row, a header of ``columns``."""
+    df = table(rows, columns)
     atomic_write_text(Path(outdir) / "runs.csv", df.to_csv(index=False))
     buf = io.BytesIO()
     df.to_parquet(buf, index=False)
@@ -154,7 +177,7 @@ def _letter_values(study) -> dict:
     return out
 
 
-def tradeoff_figure(study, df):
+def tradeoff_figure(study, df, header: dict):
     """Events against RMS tracking error, one marker per case, coloured by
     the first grid key (marker shape by the second); the cases at the
     letter's values of the keys that vary ringed in red."""
@@ -208,14 +231,18 @@ def tradeoff_figure(study, df):
     ax_events.set_xlabel("events, all followers")
     ax_saved.set_xlabel("fraction of 1 kHz samples saved (mean over followers)")
     ax_events.legend(fontsize=7, loc="best")
-    fig.suptitle(f"Event-triggering trade-off: {len(df)} cases, t_final = {_t(df)} s")
+    fig.suptitle(f"Event-triggering trade-off: {len(df)} cases, {horizon(header)}")
     fig.tight_layout()
     return fig
 
 
-def _t(df) -> str:
-    t = df["t_reached"].dropna()
-    return f"{t.max():g}" if len(t) else "?"
+def horizon(header: dict) -> str:
+    """The cases' t_final for a title: "20 s", or "per case, 0.05 to 0.1 s"
+    when the study varies it."""
+    if header.get("t_final") is not None:
+        return f"t_final = {number(header['t_final'], 3)} s"
+    lo, hi = header["t_final_range"]
+    return f"t_final per case, {number(lo, 3)} to {number(hi, 3)} s"
 
 
 def distributions_figure(study, df):
@@ -256,14 +283,15 @@ def consensus_fraction(df) -> float:
     return float(df["consensus"].astype(bool).mean()) if len(df) else float("nan")
 
 
-def write_figures(outdir: Path, study, rows: list[dict]) -> list[str]:
-    """tradeoff.png for a grid, distributions.png for random draws."""
+def write_figures(outdir: Path, study, rows: list[dict], header: dict) -> list[str]:
+    """tradeoff.png for a grid, distributions.png for random draws
+    (``header``: study.json's, for the horizon)."""
     from drake_el import plots
 
     df = table(rows)
     written = []
     if study.grid:
-        plots.save_figure(tradeoff_figure(study, df), Path(outdir) / "tradeoff.png")
+        plots.save_figure(tradeoff_figure(study, df, header), Path(outdir) / "tradeoff.png")
         written.append("tradeoff.png")
     if study.settings.random.samples:
         plots.save_figure(distributions_figure(study, df), Path(outdir) / "distributions.png")
@@ -304,7 +332,7 @@ def markdown(study, rows: list[dict], header: dict) -> str:
     lines = [
         "# Study",
         "",
-        f"{n} cases, t_final = {_fmt(header['t_final'])} s, seed {header['seed']}; run on "
+        f"{n} cases, {horizon(header)}, seed {header['seed']}; run on "
         f"{time.strftime('%Y-%m-%d')}, {header['machine']}, drake "
         f"{header['versions'].get('drake')}, drake_el {header['versions'].get('drake-el')}.",
         "How the cases ended: " + ", ".join(f"{k} {v}" for k, v in sorted(ended.items())) + ".",

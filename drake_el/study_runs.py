@@ -10,10 +10,14 @@ The folder::
     distributions.png     (random draws) tracking error and events
     cases/<id>/summary.json  each case (+ trajectories.npz, events.csv, figures if kept)
 
-A case is done when its summary.json has its id and a result of the
+A case is done when its summary.json has its id, a result of the
 simulation (finished, or stopped by Zeno detection, divergence, a stall or
-an error of the run); an interrupted case, one whose worker died and a
-missing one run again. Library code: no printing.
+an error of the run) and the files the study keeps; an interrupted case,
+one whose worker died, one without a kept file and a missing one run
+again. The id is the case's scenario (t_final included), so an edit of the
+study that changes a scenario makes new cases; what the study computes
+from a case's stored numbers (consensus, with consensus_tolerance) is
+computed again on every run. Library code: no printing.
 """
 
 import json
@@ -55,21 +59,47 @@ def case_folder(outdir: Path, case: StudyCase) -> Path:
     return Path(outdir) / CASES / case.case_id
 
 
-def finished_row(outdir: Path, case: StudyCase) -> dict | None:
-    """The row of ``case`` from its folder if that holds its result, else
-    None (the varied values are this study's names for them)."""
-    from drake_el.study_report import row
+def kept_files(study: Study) -> tuple[str, ...]:
+    """The files each case's folder holds beyond summary.json (``keep``)."""
+    keep = study.settings.keep
+    return (
+        *(("trajectories.npz",) if keep.trajectories else ()),
+        *(("events.csv",) if keep.events else ()),
+        *(("observer.png", "tracking.png", "triggers.png") if keep.figures else ()),
+    )
 
-    path = case_folder(outdir, case) / "summary.json"
+
+def stored_case(outdir: Path, case: StudyCase, study: Study) -> dict | None:
+    """The summary.json of ``case`` if its folder holds its result and
+    every file the study keeps, else None (the case runs again). Its
+    ``metrics`` get the consensus of this study's consensus_tolerance
+    (recomputed from the stored last-10 % error); ``stale`` says whether
+    the stored summary had another tolerance."""
+    from drake_el.study_report import reached_consensus
+
+    folder = case_folder(outdir, case)
     try:
-        data = json.loads(path.read_text())
+        data = json.loads((folder / "summary.json").read_text())
     except (OSError, ValueError):
         return None
     if not isinstance(data, dict) or data.get("case_id") != case.case_id:
         return None
-    if data.get("stop_kind") not in RESULT_KINDS or not isinstance(data.get("metrics"), dict):
+    metrics = data.get("metrics")
+    if data.get("stop_kind") not in RESULT_KINDS or not isinstance(metrics, dict):
         return None
-    return row(case, data["metrics"])
+    listed = data.get("files") if isinstance(data.get("files"), list) else []
+    if any(name not in listed or not (folder / name).is_file() for name in kept_files(study)):
+        return None
+    tolerance = study.settings.consensus_tolerance
+    consensus = reached_consensus(
+        metrics.get("complete"), metrics.get("tracking_error_last_10pct"), tolerance
+    )
+    data["stale"] = (
+        data.get("consensus_tolerance") != tolerance or metrics.get("consensus") != consensus
+    )
+    data["consensus_tolerance"] = tolerance
+    metrics["consensus"] = consensus
+    return data
 
 
 def check_study_folder(outdir: Path) -> None:
@@ -106,7 +136,8 @@ def run_study(
         study: a :class:`drake_el.study.Study`, or a study file's path.
         outdir: the study's folder (created; a second run resumes it).
         t_final: every case's horizon (default: the study's, else the
-            base scenario's).
+            base scenario's); refused when the study varies t_final (a
+            grid or draws over it give each case its own).
         scheduler, jobs, client: where the cases run (see
             :func:`drake_el.runner.run_cases`).
         on_case: receives (cases ended in this run, cases to run, failed)
@@ -115,8 +146,9 @@ def run_study(
             first run.
 
     Returns:
-        study.json's content. ``complete`` is True once every case has an
-        outcome (a case whose worker died counts, as ``failed``).
+        study.json's content. ``complete`` is True once every case has a
+        result; False when a case failed (its worker died: ``failed``
+        counts them, and the same call runs them again).
 
     Raises:
         ScenarioError: a bad study or argument, before anything is written.
@@ -124,6 +156,7 @@ def run_study(
             (incomplete) and study.json saying the study is incomplete.
     """
     from drake_el import study_report
+    from drake_el.study_report import row
 
     if not isinstance(study, Study):
         study = load_study(study)
@@ -131,7 +164,8 @@ def run_study(
         from drake_el.simulate import positive_number
 
         t_final = positive_number("t_final", t_final)
-    jobs, scheduler = checked_jobs(jobs), checked_scheduler(scheduler)
+    jobs = checked_jobs(jobs, local=scheduler is None and client is None)
+    scheduler = checked_scheduler(scheduler)
     cases = study_cases(study, t_final)  # every case validated before anything runs
     for c in cases:
         try:
@@ -141,10 +175,13 @@ def run_study(
     outdir = Path(outdir)
     check_study_folder(outdir)
     lock_folder(outdir, "--output")  # one study writing it at a time
+    horizons = sorted({c.scenario.t_final for c in cases})
     header = {
         "study": study.source,
         "seed": study.settings.random.seed,
-        "t_final": cases[0].scenario.t_final,
+        # One horizon, or null when the study varies t_final (the range says).
+        "t_final": horizons[0] if len(horizons) == 1 else None,
+        "t_final_range": [horizons[0], horizons[-1]],
         "num_cases": len(cases),
         "versions": versions(),
         "machine": machine_description(),
@@ -152,12 +189,21 @@ def run_study(
         "started": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
 
-    rows = {c.case_id: finished_row(outdir, c) for c in cases}
+    stored = {c.case_id: stored_case(outdir, c, study) for c in cases}
+    rows = {
+        c.case_id: None if stored[c.case_id] is None else row(c, stored[c.case_id]["metrics"])
+        for c in cases
+    }
     todo = [c for c in cases if rows[c.case_id] is None]
+    columns = study_report.columns(cases)
     write_json(
         outdir / "study.json",
         {"complete": False, "reason": "study started and has not finished", **header},
     )
+    for c in cases:  # a done case's summary says this study's consensus
+        data = stored[c.case_id]
+        if data is not None and data.pop("stale"):
+            write_json(case_folder(outdir, c) / "summary.json", data)
     if on_start is not None:
         on_start(len(todo), len(cases) - len(todo))
     by_id = {c.case_id: c for c in cases}
@@ -180,10 +226,9 @@ def run_study(
             started.add(key)
             mark_started(case_folder(outdir, by_id[key]), "case", reason=RUN_STARTED)
 
-    horizon = cases[0].scenario.t_final
     try:
-        run_cases(
-            [Case(c.case_id, c.scenario, horizon) for c in todo],
+        run_cases(  # each case to its own t_final
+            [Case(c.case_id, c.scenario, c.scenario.t_final) for c in todo],
             on_outcome=on_outcome,
             on_progress=on_progress,
             client=client,
@@ -192,7 +237,7 @@ def run_study(
         )
     except BaseException as e:
         table = [rows[c.case_id] for c in cases if rows[c.case_id] is not None]
-        study_report.write_tables(outdir, table)
+        study_report.write_tables(outdir, table, columns)
         interrupted = isinstance(e, KeyboardInterrupt)
         why = "interrupted (Ctrl-C or SIGTERM)" if interrupted else f"failed: {type(e).__name__}"
         write_json(
@@ -207,12 +252,17 @@ def run_study(
         raise
     table = [rows[c.case_id] for c in cases]
     failed = sum(r["ended"] == FAILED for r in table)
-    study_report.write_tables(outdir, table)
-    files = study_report.write_figures(outdir, study, table)
+    study_report.write_tables(outdir, table, columns)
+    files = study_report.write_figures(outdir, study, table, header)
     study_report.write_markdown(outdir, study, table, header)
     data = {
-        "complete": True,
-        "reason": "finished" if not failed else f"finished; {failed} case(s) failed",
+        # A failed case has no result: the study is not complete until the
+        # same command has run it again.
+        "complete": not failed,
+        "reason": "finished"
+        if not failed
+        else f"{failed} of {len(cases)} case(s) failed (no result); the same command "
+        "runs them again",
         **header,
         "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
         "ran_now": len(todo),
@@ -252,7 +302,8 @@ def _write_case(outdir: Path, case: StudyCase, outcome: Outcome, study: Study) -
         )
         return row(case, metrics)
     keep = study.settings.keep
-    metrics = case_metrics(outcome, study.settings.consensus_tolerance)
+    tolerance = study.settings.consensus_tolerance
+    metrics = case_metrics(outcome, tolerance)
     write_run(
         folder,
         outcome.result,
@@ -261,6 +312,11 @@ def _write_case(outdir: Path, case: StudyCase, outcome: Outcome, study: Study) -
         replay=keep.trajectories,
         trajectories=keep.trajectories,
         events=keep.events,
-        extra={**meta, "t_requested": case.scenario.t_final, "metrics": metrics},
+        extra={
+            **meta,
+            "t_requested": case.scenario.t_final,
+            "consensus_tolerance": tolerance,
+            "metrics": metrics,
+        },
     )
     return row(case, metrics)
