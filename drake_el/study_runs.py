@@ -200,20 +200,14 @@ def run_study(
         outdir / "study.json",
         {"complete": False, "reason": "study started and has not finished", **header},
     )
-    for c in cases:  # a done case's summary says this study's consensus
-        data = stored[c.case_id]
-        if data is not None and data.pop("stale"):
-            write_json(case_folder(outdir, c) / "summary.json", data)
-    if on_start is not None:
-        on_start(len(todo), len(cases) - len(todo))
     by_id = {c.case_id: c for c in cases}
     counts = {"ended": 0, "failed": 0}
 
     def on_outcome(outcome: Outcome) -> None:
         case = by_id[outcome.key]
-        row = _write_case(outdir, case, outcome, study)
+        case_row = _write_case(outdir, case, outcome, study)
         if outcome.result is None or outcome.result.stop_kind != "interrupted":
-            rows[case.case_id] = row
+            rows[case.case_id] = case_row
             counts["ended"] += 1
             counts["failed"] += outcome.result is None
         if on_case is not None:
@@ -227,6 +221,12 @@ def run_study(
             mark_started(case_folder(outdir, by_id[key]), "case", reason=RUN_STARTED)
 
     try:
+        for c in cases:  # a done case's summary says this study's consensus
+            data = stored[c.case_id]
+            if data is not None and data.pop("stale"):
+                write_json(case_folder(outdir, c) / "summary.json", data)
+        if on_start is not None:
+            on_start(len(todo), len(cases) - len(todo))
         run_cases(  # each case to its own t_final
             [Case(c.case_id, c.scenario, c.scenario.t_final) for c in todo],
             on_outcome=on_outcome,

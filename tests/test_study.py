@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from drake_el import cli
+from drake_el.scenario import ScenarioError
 from drake_el.study import case_id, load_study, parse_key, study_cases
 from drake_el.study_runs import run_study
 
@@ -115,6 +116,14 @@ def test_a_case_id_is_its_scenario():
         ("random: {samples: 2.5, draws: {}}\n", "random.samples: expected an integer"),
         ("base: nowhere.yaml\ngrid: {trigger.sigma: [0.3]}\n", "base: "),
         ("grid: {trigger.sigma: [0.3]}\ngrid: {trigger.a: [1]}\n", "duplicate key 'grid'"),
+        ("grid: {observer: [3]}\n", "grid.observer: expected a mapping, got 3"),
+        (
+            "grid: {observer: [{order: 1, gainz: [20]}]}\n",
+            "grid.observer.gainz: unknown key (allowed: order, gains, gain_matrices, period)",
+        ),
+        ("grid: {followers: [[3]]}\n", "grid.followers[0]: expected a mapping, got 3"),
+        ("grid: {observer.order: [1, 2]}\n", "vary the observer as a whole instead"),
+        ("grid: {t_final: [0.02, 0.04]}\nt_final: 1\n", "leave the study's t_final out"),
     ],
     ids=lambda x: x[:40] if isinstance(x, str) else x,
 )
@@ -237,7 +246,7 @@ def test_a_killed_worker_fails_only_its_case(tmp_path, dask_client):
     )
     thread.join()
     assert killed and study is not None
-    assert data["complete"] is True and data["failed"] == 1
+    assert data["complete"] is False and data["failed"] == 1
     import pandas as pd
 
     df = pd.read_csv(out / "runs.csv")
@@ -253,6 +262,7 @@ def test_a_killed_worker_fails_only_its_case(tmp_path, dask_client):
         client=dask_client,
     )
     assert again["ran_now"] == 1 and again["failed"] == 0  # the failed case runs again
+    assert again["complete"] is True
 
 
 def _free_port() -> int:
@@ -405,3 +415,212 @@ def test_the_example_studies_give_their_cases(name, count, t_final):
     assert all(
         c.scenario.t_final == t_final and c.scenario.trigger.mode == "periodic" for c in cases
     )
+
+
+# ------------------------------------------------- what a study says it ran
+
+SHORT = PERIODIC + "t_final: 0.02\ngrid: {trigger.sigma: [0.2, 0.4]}\n"
+
+
+def test_grid_over_t_final_reaches_each_horizon(tmp_path, dask_client):
+    out = tmp_path / "horizons"
+    data = run_study(
+        load_study(data=PERIODIC + "grid: {t_final: [0.02, 0.04]}\n"), out, client=dask_client
+    )
+    assert data["complete"] is True
+    assert data["t_final"] is None and data["t_final_range"] == [0.02, 0.04]
+    import pandas as pd
+
+    df = pd.read_csv(out / "runs.csv")
+    np.testing.assert_allclose(df["t_reached"], df["t_final"])
+    np.testing.assert_allclose(sorted(df["t_reached"]), [0.02, 0.04])
+    for case in df["case"]:
+        summary = json.loads((out / "cases" / case / "summary.json").read_text())
+        assert summary["t_reached"] == pytest.approx(summary["t_requested"])
+    assert "t_final per case, 0.02 to 0.04 s" in (out / "study.md").read_text()
+
+
+def test_t_final_flag_applies_or_refused(tmp_path, capsys):
+    cases = study_cases(load_study(data=SHORT), t_final=0.03)
+    assert [c.scenario.t_final for c in cases] == [0.03, 0.03]
+    assert not {c.case_id for c in cases} & {c.case_id for c in study_cases(load_study(data=SHORT))}
+    for varying in (
+        "grid: {t_final: [0.02, 0.04]}\n",
+        "random: {samples: 2, draws: {t_final: {low: 0.02, high: 0.04}}}\n",
+    ):
+        path = tmp_path / "varies.yaml"
+        path.write_text(PERIODIC + varying)
+        out = tmp_path / "out"
+        code = cli.main(["study", str(path), "--output", str(out), "--t-final", "0.07"])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and len(err.splitlines()) == 1, err
+        assert "t_final" in err and "gives each case its own horizon" in err
+        assert not out.exists()
+
+
+def test_resume_after_tolerance_edit(tmp_path, dask_client):
+    """Consensus is recomputed from each case's stored error: a tolerance
+    edit changes the table and the cases' summaries without running them."""
+    out = tmp_path / "tol"
+    strict = run_study(
+        load_study(data=SHORT + "consensus_tolerance: 1.0e-9\n"), out, client=dask_client
+    )
+    assert strict["ran_now"] == 2
+    import pandas as pd
+
+    assert not pd.read_csv(out / "runs.csv")["consensus"].any()
+    loose = run_study(load_study(data=SHORT + "consensus_tolerance: 50\n"), out, client=dask_client)
+    assert loose["ran_now"] == 0 and loose["resumed"] == 2 and loose["complete"] is True
+    df = pd.read_csv(out / "runs.csv")
+    assert df["consensus"].all() and (df["tracking_error_last_10pct"] < 50).all()
+    for case in df["case"]:
+        summary = json.loads((out / "cases" / case / "summary.json").read_text())
+        assert summary["metrics"]["consensus"] is True and summary["consensus_tolerance"] == 50
+    assert (out / "study.md").read_text().count("| 1 of 1 |") == 2  # per sigma: consensus
+
+
+def test_resume_after_keep_edit(tmp_path, dask_client):
+    """A case without a file the edited study keeps runs again."""
+    out = tmp_path / "keep"
+    first = run_study(load_study(data=SHORT), out, client=dask_client)
+    assert first["ran_now"] == 2
+    kept = SHORT + "keep: {trajectories: true, events: true, figures: true}\n"
+    again = run_study(load_study(data=kept), out, client=dask_client)
+    assert again["ran_now"] == 2 and again["resumed"] == 0
+    names = ("trajectories.npz", "events.csv", "observer.png", "tracking.png", "triggers.png")
+    for folder in (out / "cases").iterdir():
+        summary = json.loads((folder / "summary.json").read_text())
+        assert all((folder / n).is_file() and n in summary["files"] for n in names)
+    assert run_study(load_study(data=kept), out, client=dask_client)["ran_now"] == 0
+
+
+def test_jobs_bound(tmp_path, capsys, monkeypatch):
+    from drake_el.runner import checked_jobs, local_workers, max_jobs
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert max_jobs() == 8 and checked_jobs(8) == 8
+    with pytest.raises(ScenarioError, match=r"jobs: 9 worker processes is more than 8"):
+        checked_jobs(9)
+    assert checked_jobs(100, local=False) == 100  # a scheduler's cases in flight
+    assert local_workers(8, 2) == 2 and local_workers(None, 2) == 2 and local_workers(3, 5) == 3
+    path = tmp_path / "s.yaml"
+    path.write_text(SHORT)
+    for command in (
+        ["study", str(path)],
+        ["reproduce", "--t-final", "0.02"],
+        ["compare", "--t-final", "0.02"],
+    ):
+        out = tmp_path / command[0]
+        code = cli.main([*command, "--output", str(out), "--jobs", "100000"])
+        err = capsys.readouterr().err.strip()
+        assert (
+            code == 2
+            and err
+            == "drake-el: jobs: 100000 worker processes is more than 8 (4 per core, 2 cores here)"
+        ), err
+        assert not out.exists()
+
+
+def _fake_engine(fail: int):
+    """run_cases without Dask: the case number ``fail`` loses its worker,
+    the others run here."""
+    from drake_el.runner import Outcome
+    from drake_el.simulate import run
+
+    def run_cases(cases, *, on_outcome, **kwargs):
+        for i, case in enumerate(cases):
+            if i == fail:
+                on_outcome(Outcome(case.key, None, "its worker process died while running it"))
+            else:
+                on_outcome(
+                    Outcome(case.key, run(case.scenario, t_final=case.t_final), None, "here")
+                )
+
+    return run_cases
+
+
+def test_failed_case_marks_study_incomplete(tmp_path, monkeypatch):
+    import drake_el.study_runs as study_runs
+
+    out = tmp_path / "failed"
+    monkeypatch.setattr(study_runs, "run_cases", _fake_engine(fail=0))
+    data = run_study(load_study(data=SHORT), out)
+    assert data["complete"] is False and data["failed"] == 1
+    assert "1 of 2 case(s) failed" in data["reason"]
+    assert json.loads((out / "study.json").read_text())["complete"] is False
+    monkeypatch.setattr(study_runs, "run_cases", _fake_engine(fail=-1))
+    again = run_study(load_study(data=SHORT), out)
+    assert again["complete"] is True and again["ran_now"] == 1 and again["failed"] == 0
+
+
+def test_runs_csv_header_without_cases(tmp_path):
+    out = tmp_path / "none"
+
+    def interrupt(todo, done):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(load_study(data=SHORT), out, on_start=interrupt)
+    header = (out / "runs.csv").read_text().splitlines()
+    assert header[0].startswith(
+        "case,grid_point,sample,trigger.sigma,ended,complete,reason,t_reached,events_follower1,"
+    )
+    assert len(header) == 1 and "consensus" in header[0]
+    assert json.loads((out / "study.json").read_text())["complete"] is False
+
+
+def test_grid_values_may_be_mappings():
+    text = PERIODIC + (
+        "grid:\n"
+        "  observer: [{order: 1, gains: [20]}, {order: 2, gains: [20, 100]}]\n"
+        "  'followers[0].actual': [{masses: [1.0, 1.5]}]\n"
+    )
+    cases = study_cases(load_study(data=text))
+    assert [(c.scenario.observer.order, c.scenario.observer.gains) for c in cases] == [
+        (1, [20.0]),
+        (2, [20.0, 100.0]),
+    ]
+    base = load_study(data=text).base
+    for c in cases:  # merged over the base's sections
+        assert c.scenario.observer.period == base.observer.period
+        assert c.scenario.followers[0].actual.masses == [1.0, 1.5]
+        assert c.scenario.followers[0].actual.lengths == base.followers[0].actual.lengths
+        assert c.scenario.followers[1].actual == base.followers[1].actual
+
+
+@pytest.mark.slow
+def test_interrupt_while_the_cluster_starts_ends_within_seconds(tmp_path):
+    """Workers that take minutes to start (a preload that sleeps): SIGTERM
+    to drake-el ends it within seconds, exit 130, study.json interrupted."""
+    preload = tmp_path / "slow_start.py"
+    preload.write_text("import time\n\ntime.sleep(120)\n")
+    study = tmp_path / "study.yaml"
+    study.write_text(SHORT)
+    out = tmp_path / "out"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__PRELOAD": json.dumps([str(preload)])}
+    command = [sys.executable, "-m", "drake_el.cli", "study", str(study), "--output", str(out)]
+    proc = subprocess.Popen(
+        [*command, "--jobs", "2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while not (out / "study.json").exists():
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        time.sleep(2.0)  # the workers are starting
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    lines = [e for e in err.splitlines() if not e.startswith("study:")]
+    assert proc.returncode == 130 and lines == ["drake-el: interrupted"], err
+    state = json.loads((out / "study.json").read_text())
+    assert state["complete"] is False and "interrupted" in state["reason"]
