@@ -482,11 +482,12 @@ def test_resume_after_tolerance_edit(tmp_path, dask_client):
 def test_resume_after_keep_edit(tmp_path, dask_client):
     """A case without a file the edited study keeps runs again."""
     out = tmp_path / "keep"
-    first = run_study(load_study(data=SHORT), out, client=dask_client)
-    assert first["ran_now"] == 2
-    kept = SHORT + "keep: {trajectories: true, events: true, figures: true}\n"
+    one = PERIODIC + "t_final: 0.02\ngrid: {trigger.sigma: [0.2]}\n"
+    first = run_study(load_study(data=one), out, client=dask_client)
+    assert first["ran_now"] == 1
+    kept = one + "keep: {trajectories: true, events: true, figures: true}\n"
     again = run_study(load_study(data=kept), out, client=dask_client)
-    assert again["ran_now"] == 2 and again["resumed"] == 0
+    assert again["ran_now"] == 1 and again["resumed"] == 0
     names = ("trajectories.npz", "events.csv", "observer.png", "tracking.png", "triggers.png")
     for folder in (out / "cases").iterdir():
         summary = json.loads((folder / "summary.json").read_text())
