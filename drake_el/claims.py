@@ -11,6 +11,8 @@ from drake_el.scenario import Scenario
 from drake_el.simulate import Result
 from drake_el.text import number
 
+ZENO_PROBE_T = 1.0  # s: reproduce's probe of the letter's trigger as written (at most)
+
 
 def _cell(text: str) -> str:
     """Text for a Markdown table cell (a bare | would end the cell)."""
@@ -163,6 +165,11 @@ def claims_report(
         probe = f"as written (min_interval 0): no pile-up within {number(zeno_probe.t_reached)} s"
     else:
         probe = f"as written (min_interval 0): {zeno_probe.reason}"
+    if zeno_probe.scenario.t_final < ZENO_PROBE_T:
+        probe += (
+            f" (the probe's {number(ZENO_PROBE_T)} s shortened to the runs' horizon, "
+            f"{number(zeno_probe.scenario.t_final)} s)"
+        )
     if zeno:
         verdict3 = (
             "does not hold for the trigger as written; finite only with time "

@@ -42,6 +42,8 @@ DYNAMIC_RULE = {
     "trigger.eta0": [1.0],
 }
 
+# Each variant sets only what defines it; the rest is the base's (its
+# switching, for variants 2, 4 and 5). compare.md lists what each one set.
 VARIANTS = (
     Variant(
         "letter",
@@ -52,7 +54,7 @@ VARIANTS = (
     Variant(
         "regularized",
         "2. time regularization (min_interval 1 ms)",
-        {"trigger.mode": "witness", "controller.switching": "sign", "trigger.min_interval": 1e-3},
+        {"trigger.mode": "witness", "trigger.min_interval": 1e-3},
     ),
     Variant(
         "saturation",
@@ -66,22 +68,12 @@ VARIANTS = (
     Variant(
         "periodic",
         "4. periodic event-triggered checks (1 ms)",
-        {
-            "trigger.mode": "periodic",
-            "trigger.period": 1e-3,
-            "controller.switching": "sign",
-            "trigger.min_interval": 0.0,
-        },
+        {"trigger.mode": "periodic", "trigger.period": 1e-3, "trigger.min_interval": 0.0},
     ),
     Variant(
         "constant_threshold",
         "5. constant threshold c = 0 (outside the letter), min_interval 1 ms",
-        {
-            "trigger.mode": "witness",
-            "controller.switching": "sign",
-            "trigger.c": 0.0,
-            "trigger.min_interval": 1e-3,
-        },
+        {"trigger.mode": "witness", "trigger.c": 0.0, "trigger.min_interval": 1e-3},
         "outside the letter: it requires 0 < c < 1",
     ),
     Variant(
@@ -110,8 +102,34 @@ VARIANTS = (
 
 
 def variant_scenario(base: Scenario, variant: Variant) -> Scenario:
-    """``base`` with the variant's changes (validated)."""
+    """``base`` with the variant's changes (validated); every other setting
+    is the base's."""
     return replace(base, **variant.changes)
+
+
+def _setting(scenario: Scenario, dotted: str):
+    value = scenario
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value
+
+
+def _value_text(value) -> str:
+    return value if isinstance(value, str) else number(value)
+
+
+def changes_text(base: Scenario, variant: Variant) -> str:
+    """What ``variant`` sets on ``base``, in one line: ``key: base -> value``
+    for a setting it changes, ``key: value (as the base)`` for one it sets
+    to the base's own value."""
+    parts = []
+    for key, value in variant.changes.items():
+        old = _setting(base, key)
+        if old == value:
+            parts.append(f"{key}: {_value_text(value)} (as the base)")
+        else:
+            parts.append(f"{key}: {_value_text(old)} -> {_value_text(value)}")
+    return "; ".join(parts) or "nothing (the base as it is)"
 
 
 _VARIANT_KEY = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")
@@ -150,6 +168,17 @@ def ended(result, failure: str | None = None) -> str:
     if result.stop_kind == "zeno":
         return f"stopped by Zeno detection at t = {result.t_reached:.6g} s"
     return f"stopped ({result.stop_kind}) at t = {result.t_reached:.6g} s: {result.reason}"
+
+
+def _saved_text(row: dict, mode: str) -> str:
+    """The "1 kHz samples saved" cell of a variant's row."""
+    if mode == "continuous":
+        return "n/a (no sampling: continuous control)"
+    if row["t_reached"] < 1e-3:  # not one 1 kHz sample to compare with
+        if row["complete"]:
+            return f"n/a (horizon {number(row['t_reached'], 3)} s, under 1 ms)"
+        return "n/a (stopped before 1 ms)"
+    return ", ".join(number(x, 3) for x in row["fraction_saved"])
 
 
 def _failed_row(v: Variant, failure: str) -> dict:
@@ -278,12 +307,7 @@ def compare(
             f"{number(a, 3)} / {number(b, 3)}"
             for a, b in zip(r["min_inter_event_time"], r["median_inter_event_time"])
         )
-        if all(x is None for x in r["fraction_saved"]) and r["t_reached"] >= 1e-3:
-            saved = "n/a (no sampling: continuous control)"
-        elif r["t_reached"] < 1e-3:
-            saved = "n/a (stopped before 1 ms)"
-        else:
-            saved = ", ".join(number(x, 3) for x in r["fraction_saved"])
+        saved = _saved_text(r, results[r["key"]].scenario.trigger.mode)
         errors = f"{number(r['rms_tracking_error'])} / {number(r['final_position_error'])}"
         observer = number(r["rms_observer_error"])
         if not r["complete"]:
@@ -295,9 +319,11 @@ def compare(
             f"| {r['label']}{note} | {r['ended']} | {r['events_per_follower']} | {mins} | "
             f"{saved} | {errors} | {observer} | {number(r['wall_time_s'], 3)} |"
         )
+    lines += ["", "## What each variant sets", ""]
+    lines += [f"- {v.label}: {changes_text(base, v)}" for v in variants]
     lines += [
         "",
-        "The base scenario (each variant changes what its row says): " + choices_text(base),
+        "Every other setting is the base's. The base scenario: " + choices_text(base),
         "",
     ]
     atomic_write_text(outdir / "compare.md", "\n".join(lines))

@@ -11,7 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from drake_el.choices import choices_text
-from drake_el.claims import claims_report
+from drake_el.claims import ZENO_PROBE_T, claims_report
 from drake_el.files import atomic_write_text, holds_folder_locks, lock_folder, write_json
 from drake_el.resources import check_memory
 from drake_el.results import (
@@ -30,11 +30,15 @@ from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, v
 from drake_el.simulate import checked_progress, positive_number
 
 
-def zeno_probe_scenario(base: Scenario) -> Scenario:
+def zeno_probe_scenario(base: Scenario, t_final: float | None = None) -> Scenario:
     """The letter's trigger as written on ``base``: witness detection of
     h_i = 0 (a continuous-mode base has no trigger to probe), no
-    min_interval."""
-    return replace(base, **{"trigger.mode": "witness", "trigger.min_interval": 0.0})
+    min_interval, over ZENO_PROBE_T or the runs' horizon ``t_final``
+    (default: the base's) if that is shorter."""
+    horizon = min(ZENO_PROBE_T, base.t_final if t_final is None else t_final)
+    return replace(
+        base, **{"trigger.mode": "witness", "trigger.min_interval": 0.0, "t_final": horizon}
+    )
 
 
 def order_scenario(base: Scenario, order: int) -> Scenario:
@@ -70,7 +74,6 @@ def folder_layout(orders) -> tuple[tuple[str, ...], dict[str, tuple[str, ...]]]:
 
 
 ZENO_PROBE = "zeno_probe"
-ZENO_PROBE_T = 1.0  # s: the probe of the letter's trigger as written
 
 
 @holds_folder_locks
@@ -132,7 +135,7 @@ def reproduce(
     for folder in folders.values():
         mark_started(folder, "run", reason=RUN_QUEUED)
     cases = [Case(f"order{m}", scenarios[m], t_final) for m in orders]
-    cases.append(Case(ZENO_PROBE, zeno_probe_scenario(base), ZENO_PROBE_T))
+    cases.append(Case(ZENO_PROBE, zeno_probe_scenario(base, t_final)))  # its own t_final
     outcomes: dict = {}
     started: set = set()
 
@@ -205,7 +208,11 @@ def reproduce(
         **m,
         "wall_time_s": {k: r.wall_time_s for k, r in by_order.items()},
         "claims": rows,
-        "zeno_probe": {"complete": zeno_probe.complete, "reason": zeno_probe.reason},
+        "zeno_probe": {
+            "complete": zeno_probe.complete,
+            "reason": zeno_probe.reason,
+            "t_requested": zeno_probe.scenario.t_final,  # ZENO_PROBE_T, or a shorter t_final
+        },
         "checks": checks,
         "choices": choices_text(main.scenario),
         "stop_kinds": {k: r.stop_kind for k, r in by_order.items()},

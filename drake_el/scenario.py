@@ -429,8 +429,9 @@ def validate(scenario: Scenario) -> Scenario:
     if obs.gain_matrices:
         if len(obs.gain_matrices) != obs.order:
             raise ScenarioError(
-                f"observer.gain_matrices: expected {obs.order} matrices (one per order), "
-                f"got {len(obs.gain_matrices)}"
+                f"observer.gain_matrices: expected exactly {obs.order} matrices (one per "
+                f"order, observer.order = {obs.order}), got {len(obs.gain_matrices)}; a change "
+                "of observer.order needs its gain matrices too"
             )
         for j, mat in enumerate(obs.gain_matrices):
             if len(mat) != n:
@@ -438,6 +439,13 @@ def validate(scenario: Scenario) -> Scenario:
             for r, row in enumerate(mat):
                 _vector(f"observer.gain_matrices[{j}][{r}]", row, n)
     else:
+        if isinstance(obs.gains, (list, tuple, np.ndarray)) and len(obs.gains) != obs.order:
+            raise ScenarioError(
+                f"observer.gains: expected exactly {obs.order} "
+                f"value{'s' if obs.order != 1 else ''} (observer.order = {obs.order}: one "
+                f"K_ij per order), got {len(obs.gains)}; a change of observer.order needs "
+                "its gains too"
+            )
         _vector("observer.gains", obs.gains, obs.order)
     validate_observer_period(obs.period)
     from drake_el import observer_laws
@@ -457,7 +465,8 @@ def validate(scenario: Scenario) -> Scenario:
     _finite("simulation.log_period", sim.log_period, low=MIN_LOG_PERIOD)
     _choice("simulation.integrator", sim.integrator, INTEGRATORS)
     _finite("simulation.divergence_bound", sim.divergence_bound, low=0.0, low_open=True)
-    _finite("simulation.max_steps_per_second", sim.max_steps_per_second, low=1.0)
+    if sim.max_steps_per_second is not None:  # None: derived from the scenario
+        _finite("simulation.max_steps_per_second", sim.max_steps_per_second, low=1.0)
     return scenario
 
 

@@ -210,14 +210,18 @@ class SimulationConfig:
     ``max_steps_per_second`` steps per simulated second (over 1000 of its
     steps; the integrator's substeps are not counted):
     a chattering discontinuous law (sign in continuous mode) would otherwise
-    run for hours."""
+    run for hours. ``max_steps_per_second`` None (the default) derives it
+    from the scenario: 10 times the steps per second that its periods,
+    ``max_step`` and ``min_interval`` ask for, and at least 1e5
+    (:func:`drake_el.simulate.step_rate_limit`; summary.json's
+    ``stats.max_steps_per_second`` is the value used)."""
 
     accuracy: float = 1.0e-6
     max_step: float = 0.001
     log_period: float = 0.01
     integrator: str = "runge_kutta3"
     divergence_bound: float = 1.0e3
-    max_steps_per_second: float = 1.0e5
+    max_steps_per_second: float | None = None
 
 
 @dataclass

@@ -248,25 +248,89 @@ def _first_logged_divergence(data: dict, bound: float, chunk: float) -> str:
     )
 
 
+#: The default stall limit (simulation.max_steps_per_second left out, None):
+#: STALL_MARGIN times the simulator steps per simulated second that the
+#: scenario's own settings ask for (:func:`forced_step_rates`), and at least
+#: STALL_FLOOR.
+STALL_FLOOR = 1.0e5
+STALL_MARGIN = 10.0
+#: Simulator steps of one isolated witness event (about 2 in the letter's
+#: runs: the step that ends at the event and the one that starts there).
+STEPS_PER_EVENT = 2
+
+
+def forced_step_rates(scenario: Scenario) -> dict[str, float]:
+    """The simulator steps per simulated second that each setting of
+    ``scenario`` asks for on its own: a step ends at each periodic event
+    (``trigger.period`` in the modes with checks, ``observer.period`` when
+    > 0, ``simulation.log_period``), no step is longer than
+    ``simulation.max_step``, and ``trigger.min_interval`` > 0 lets each
+    follower have an event, of STEPS_PER_EVENT steps, that often (witness
+    and dynamic modes). Keys are the settings' dotted names."""
+    trg, sim = scenario.trigger, scenario.simulation
+    rates = {"simulation.max_step": 1.0 / sim.max_step}
+    if trg.mode in ("witness", "periodic", "dynamic"):
+        rates["trigger.period"] = 1.0 / trg.period
+    if scenario.observer.period > 0:
+        rates["observer.period"] = 1.0 / scenario.observer.period
+    rates["simulation.log_period"] = 1.0 / sim.log_period
+    if trg.mode in ("witness", "dynamic") and trg.min_interval > 0:
+        rates["trigger.min_interval"] = STEPS_PER_EVENT * scenario.num_followers / trg.min_interval
+    return rates
+
+
+def step_rate_limit(scenario: Scenario) -> float:
+    """The stall limit of a run of ``scenario``, in simulator steps per
+    simulated second: ``simulation.max_steps_per_second`` when set, else
+    (None, the default) STALL_MARGIN times the sum of
+    :func:`forced_step_rates`, and at least STALL_FLOOR, so that every valid
+    period leaves room."""
+    value = scenario.simulation.max_steps_per_second
+    if value is not None:
+        return float(value)
+    return _derived_limit(forced_step_rates(scenario))
+
+
+def _derived_limit(forced: dict[str, float]) -> float:
+    """STALL_MARGIN x the forced rates' sum, at least STALL_FLOOR, in whole steps."""
+    return float(max(STALL_FLOOR, math.ceil(STALL_MARGIN * sum(forced.values()))))
+
+
+def _setting_text(key: str, scenario: Scenario) -> str:
+    """``key = value s`` (a period), or for min_interval its events' count."""
+    if key == "trigger.min_interval":
+        return (
+            f"trigger.min_interval = {scenario.trigger.min_interval:g} s "
+            f"(events of {scenario.num_followers} followers)"
+        )
+    section, name = key.split(".")
+    return f"{key} = {getattr(getattr(scenario, section), name):g} s"
+
+
 def stall_causes(scenario: Scenario) -> str:
     """The likely causes of a stalled run of ``scenario``, in words: the ones
-    its settings make possible, else the general one."""
-    rate = scenario.simulation.max_steps_per_second
+    its settings make possible, else the general one. A limit set below
+    what the scenario's own settings ask for is named with those settings."""
+    rate = step_rate_limit(scenario)
     causes = []
     if scenario.trigger.mode == "continuous" and scenario.controller.switching == "sign":
         causes.append(
             "sign(s) evaluated continuously chatters at the integrator's resolution (use "
             "controller.switching: saturation)"
         )
-    periods = {
-        "trigger.period": scenario.trigger.period,
-        "observer.period": scenario.observer.period,
-        "simulation.log_period": scenario.simulation.log_period,
-    }
-    short = [k for k, p in periods.items() if 0 < p < 1.0 / rate]
-    if short:
-        verb = "asks" if len(short) == 1 else "ask"
-        causes.append(f"{', '.join(short)} {verb} for more steps per second than that")
+    forced = forced_step_rates(scenario)
+    if sum(forced.values()) >= rate / 2:
+        named = sorted((k for k, r in forced.items() if r >= rate / 20), key=lambda k: -forced[k])
+        asked = sum(forced[k] for k in named)
+        if len(named) == 1:
+            what = f"{_setting_text(named[0], scenario)} alone asks"
+        else:
+            what = ", ".join(_setting_text(k, scenario) for k in named) + " together ask"
+        default = _derived_limit(forced)
+        causes.append(
+            f"{what} for {asked:g} steps/s: set simulation.max_steps_per_second well above "
+            f"that, or leave it out for its default, {default:g} for this scenario"
+        )
     if not causes:
         causes.append(
             "the closed loop is stiff or chatters, so the integrator's error control shrinks "
@@ -276,11 +340,15 @@ def stall_causes(scenario: Scenario) -> str:
     return "; ".join(causes)
 
 
-def _stall_monitor(max_steps_per_second: float, causes: str = "", window: int = 1000):
+def _stall_monitor(
+    max_steps_per_second: float, causes: str = "", window: int = 1000, source: str = ""
+):
     """A Simulator monitor: raises StallError when ``window`` steps advance
-    simulated time by less than window / max_steps_per_second; ``causes``
-    (see :func:`stall_causes`) ends the message."""
+    simulated time by less than window / max_steps_per_second; ``source``
+    says where the limit comes from ("as set", "the default for this
+    scenario") and ``causes`` (see :func:`stall_causes`) ends the message."""
     last = {"steps": 0, "t": None}
+    origin = f", {source}" if source else ""
 
     def monitor(context):
         last["steps"] += 1
@@ -291,7 +359,7 @@ def _stall_monitor(max_steps_per_second: float, causes: str = "", window: int = 
             raise StallError(
                 f"stalled: {window} simulator steps advanced time by only {t - last['t']:.3g} s "
                 f"at t = {t:.6g} s (more than simulation.max_steps_per_second = "
-                f"{max_steps_per_second:g})" + (f": {causes}" if causes else "")
+                f"{max_steps_per_second:g}{origin})" + (f": {causes}" if causes else "")
             )
         last["steps"], last["t"] = 0, t
         return None
@@ -363,8 +431,15 @@ def run(
     context = simulator.get_mutable_context()
     bound = scenario.simulation.divergence_bound
 
+    step_limit = step_rate_limit(scenario)
     simulator.set_monitor(
-        _stall_monitor(scenario.simulation.max_steps_per_second, stall_causes(scenario))
+        _stall_monitor(
+            step_limit,
+            stall_causes(scenario),
+            source="as set"
+            if scenario.simulation.max_steps_per_second is not None
+            else "the default for this scenario",
+        )
     )
     complete, reason, kind = True, "finished", "finished"
     wall0 = time.perf_counter()
@@ -415,6 +490,7 @@ def run(
         norm_WH=built.norm_WH,
         k_m_lower=built.k_m_lower,
         trigger_gain=built.trigger_gain,
+        max_steps_per_second=step_limit,  # the stall limit used (set or derived)
     )
     return Result(
         scenario=scenario,

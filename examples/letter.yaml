@@ -3,6 +3,8 @@
 # exactly these defaults.
 # robot: null: the arms are planar arms of rods (a model file instead: see
 # docs/model-files.md and examples/acrobot_team.yaml).
+# max_steps_per_second: null: the stall limit follows the scenario (its
+# periods; see docs/scenario.md).
 t_final: 100.0
 leader: {amplitude: [1.0, 1.0], frequency: [1.0, 1.0], phase: [0.0, 1.5707963267948966], offset: [0.0, 0.0]}
 graph:
@@ -42,4 +44,4 @@ controller: {kappa: 0.1, k1: 0.9, k2: 1.2, switching: sign, boundary_layer: 0.05
 trigger: {mode: witness, sigma: 0.3, a: 1.0, c: 0.5, min_interval: 0.001, period: 0.001,
           zeno_events: 20, zeno_window: 0.001, rate: [1.0], theta: [1.0], eta0: [1.0]}
 simulation: {accuracy: 1.0e-6, max_step: 0.001, log_period: 0.01, integrator: runge_kutta3,
-             divergence_bound: 1000.0, max_steps_per_second: 100000.0}
+             divergence_bound: 1000.0, max_steps_per_second: null}

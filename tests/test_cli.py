@@ -208,6 +208,9 @@ def test_reproduce_short(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is True
     assert set(summary["stop_kinds"]) == {"1", "2", "3"}
+    # The probe of the trigger as written follows --t-final too.
+    assert summary["zeno_probe"]["t_requested"] == 0.1
+    assert "(the probe's 1 s shortened to the runs' horizon, 0.1 s)" in report
     for name in ("observer.png", "tracking.png", "triggers.png"):
         assert (out / name).stat().st_size > 0
     for order in (1, 2, 3):

@@ -7,8 +7,8 @@ import re
 import numpy as np
 import pytest
 
-from drake_el.compare import VARIANTS, compare
-from drake_el.scenario import ScenarioError, load_scenario
+from drake_el.compare import VARIANTS, compare, variant_scenario
+from drake_el.scenario import ScenarioError, load_scenario, replace
 
 
 @pytest.mark.parametrize(
@@ -165,3 +165,96 @@ def test_dynamic_variants_fire_no_more_than_their_static_ones(study):
     assert rows["dynamic_saturation"]["complete"]
     dyn, static = rows["dynamic_saturation"], rows["saturation"]
     assert sum(dyn["events_per_follower"]) < sum(static["events_per_follower"])
+
+
+ONE_FOLLOWER = {"graph.adjacency": [[0.0]], "graph.pinning": [1.0]}
+
+
+def one_follower(base, **changes):
+    return replace(base, followers=base.followers[:1], **ONE_FOLLOWER, **changes)
+
+
+def md_line(out, prefix):
+    return next(x for x in (out / "compare.md").read_text().splitlines() if x.startswith(prefix))
+
+
+def test_compare_variants_on_a_minimum_period_base_do_not_stall(tmp_path, dask_client):
+    """With trigger.period 1e-5 s (the smallest allowed) in the base, the
+    variants that keep it stalled: the period asked for the default stall
+    limit itself. The limit now follows each variant's scenario."""
+    from drake_el.simulate import forced_step_rates, step_rate_limit
+
+    base = one_follower(load_scenario(), **{"trigger.mode": "periodic", "trigger.period": 1e-5})
+    for v in VARIANTS:
+        s = variant_scenario(base, v)
+        assert step_rate_limit(s) >= 10 * sum(forced_step_rates(s).values())
+    keep = ("regularized", "dynamic_saturation")  # two of the four that stalled
+    data = compare(
+        tmp_path / "out",
+        base,
+        t_final=0.021,  # past the stall monitor's second window of 1000 steps
+        variants=[v for v in VARIANTS if v.key in keep],
+        figure=False,
+        client=dask_client,
+    )
+    assert [r["stop_kind"] for r in data["variants"]] == ["finished"] * len(keep)
+
+
+def test_compare_variants_keep_base_switching(tmp_path, dask_client):
+    """The variants that do not vary the switching law (2, 4, 5) set it to
+    sign whatever the base's; compare.md now lists what each variant sets."""
+    base = replace(load_scenario(), **{"controller.switching": "saturation"})
+    by_key = {v.key: variant_scenario(base, v).controller.switching for v in VARIANTS}
+    assert by_key == {
+        "letter": "sign",  # the letter's trigger as written
+        "regularized": "saturation",
+        "saturation": "saturation",
+        "periodic": "saturation",
+        "constant_threshold": "saturation",
+        "continuous": "saturation",
+        "dynamic_sign": "sign",
+        "dynamic_saturation": "saturation",
+    }
+    periodic_base = replace(base, **{"trigger.mode": "periodic"})
+    variants = [v for v in VARIANTS if v.key in ("letter", "regularized")]
+    compare(
+        tmp_path / "out",
+        periodic_base,
+        t_final=5e-4,
+        variants=variants,
+        figure=False,
+        client=dask_client,
+    )
+    out = tmp_path / "out"
+    assert "## What each variant sets" in (out / "compare.md").read_text()
+    assert md_line(out, "- 1. ") == (
+        f"- {variants[0].label}: trigger.mode: periodic -> witness; "
+        "controller.switching: saturation -> sign; trigger.min_interval: 0.001 -> 0"
+    )
+    assert md_line(out, "- 2. ") == (
+        f"- {variants[1].label}: trigger.mode: periodic -> witness; "
+        "trigger.min_interval: 0.001 (as the base)"
+    )
+    sub = json.loads((out / "variants" / "regularized" / "summary.json").read_text())
+    assert sub["trigger"]["switching"] == "saturation"
+
+
+def test_compare_finished_run_not_na(tmp_path, dask_client):
+    """A horizon under 1 ms: the runs that finished said "stopped before
+    1 ms"; a continuous run said so too instead of "no sampling"."""
+    variants = [v for v in VARIANTS if v.key in ("letter", "regularized", "continuous")]
+    data = compare(
+        tmp_path / "out",
+        load_scenario(),
+        t_final=5e-4,
+        variants=variants,
+        figure=False,
+        client=dask_client,
+    )
+    rows = rows_by_key(data)
+    assert rows["regularized"]["complete"] and not rows["letter"]["complete"]
+    out = tmp_path / "out"
+    cell = 4  # | variant | ended | events | min / median | saved |
+    assert md_line(out, "| 2.").split(" | ")[cell] == "n/a (horizon 0.0005 s, under 1 ms)"
+    assert md_line(out, "| 1.").split(" | ")[cell] == "n/a (stopped before 1 ms)"
+    assert md_line(out, "| 6.").split(" | ")[cell] == "n/a (no sampling: continuous control)"

@@ -241,6 +241,71 @@ def test_chattering_continuous_sign_is_stopped_as_stalled():
     r = run(s, t_final=1.0)
     assert not r.complete and r.stop_kind == "stalled"
     assert "saturation" in r.reason
+    # The limit it went past, and where that came from.
+    assert (
+        "(more than simulation.max_steps_per_second = 100000, the default for this scenario)"
+        in (r.reason)
+    )
+    assert r.stats["max_steps_per_second"] == 1e5
+
+
+MINIMUM_PERIODS = [
+    {"trigger.mode": "periodic", "trigger.period": 1e-5},
+    {"observer.period": 1e-5},
+]
+# One follower: the steps a period asks for do not depend on their number.
+ONE_FOLLOWER = {
+    "followers": LETTER.followers[:1],
+    "graph.adjacency": [[0.0]],
+    "graph.pinning": [1.0],
+}
+
+
+@pytest.mark.parametrize("changes", MINIMUM_PERIODS)
+def test_minimum_period_does_not_stall(changes):
+    """A period of 1e-5 s (the smallest allowed) asks for 1e5 steps per
+    second, which was the stall limit itself: such runs always stalled at
+    t = 0.02 s (two windows of 1000 steps). The default limit now follows
+    the scenario's periods."""
+    r = run(replace(LETTER, **ONE_FOLLOWER, **changes), t_final=0.021)
+    assert r.complete, r.reason
+    assert r.stats["steps"] > 2000  # past the second window of the stall monitor
+    assert r.stats["max_steps_per_second"] >= 10 / 1e-5
+
+
+def test_stall_message_names_setting():
+    """A limit set below what the scenario's own period asks for: the run
+    stalls, and the message names both settings."""
+    s = replace(
+        LETTER,
+        **ONE_FOLLOWER,
+        **MINIMUM_PERIODS[0],
+        **{"simulation.max_steps_per_second": 1e5},
+    )
+    r = run(s, t_final=0.021)
+    assert not r.complete and r.stop_kind == "stalled"
+    assert "(more than simulation.max_steps_per_second = 100000, as set)" in r.reason
+    assert "trigger.period = 1e-05 s alone asks for 100000 steps/s" in r.reason
+    assert "leave it out for its default, 1.021e+06 for this scenario" in r.reason
+    assert "large gains" not in r.reason
+    assert r.stats["max_steps_per_second"] == 1e5
+
+
+@pytest.mark.parametrize(
+    "changes, limit",
+    [
+        ({}, 111_000.0),  # 10 x (1000 + 1000 + 1000 + 100 + 2 x 4 / 0.001), the letter's
+        # min_interval 0: no events counted; the floor.
+        ({"trigger.min_interval": 0.0}, 1e5),
+        (MINIMUM_PERIODS[0], 1_021_000.0),  # 10 x (1000 + 1e5 + 1000 + 100)
+        ({"observer.period": 0.0, "trigger.mode": "continuous"}, 1e5),
+        ({"simulation.max_steps_per_second": 2e4}, 2e4),  # as set
+    ],
+)
+def test_the_default_stall_limit_follows_the_scenario(changes, limit):
+    from drake_el.simulate import step_rate_limit
+
+    assert step_rate_limit(replace(LETTER, **changes)) == limit
 
 
 @pytest.mark.parametrize(
@@ -394,7 +459,11 @@ def test_a_trigger_law_given_to_run_drives_every_controller():
             "sign(s) evaluated continuously chatters",
             "controller.k1",
         ),
-        ({"simulation.max_steps_per_second": 500.0}, "trigger.period, observer.period", "sign(s)"),
+        (
+            {"simulation.max_steps_per_second": 500.0},
+            "trigger.period = 0.001 s, observer.period = 0.001 s",
+            "sign(s)",
+        ),
         ({"controller.k1": 2000.0}, "large gains, e.g. controller.k1 = 2000", "sign(s)"),
     ],
 )

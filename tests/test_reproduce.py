@@ -75,6 +75,25 @@ def test_the_zeno_probe_is_the_letters_trigger_as_written():
     assert probe.trigger.mode == "witness" and probe.trigger.min_interval == 0.0
 
 
+@pytest.mark.parametrize("t_final, horizon", [(None, 1.0), (5.0, 1.0), (0.05, 0.05)])
+def test_zeno_probe_follows_t_final(short_run, t_final, horizon):
+    """The probe of the trigger as written ran 1 s whatever --t-final said;
+    it now stops at the runs' horizon when that is shorter, and report.md
+    says that it was shortened."""
+    from drake_el.reproduce import zeno_probe_scenario
+
+    probe = zeno_probe_scenario(load_scenario(), t_final)
+    assert probe.t_final == horizon
+    r = short_run
+    report, rows = claims_report(
+        {1: r, 2: r, 3: r}, dataclasses.replace(r, scenario=probe), None, "2026-12-14"
+    )
+    (row,) = [x for x in rows if x["claim"].startswith("Fig. 5")]
+    note = "(the probe's 1 s shortened to the runs' horizon, 0.05 s)"
+    assert (note in row["measured"]) == (horizon < 1.0)
+    assert (note in report) == (horizon < 1.0)
+
+
 def _estimate_off_by(r, error: float):
     """``r`` with every estimate off by ``error`` (its own tau otherwise)."""
     return dataclasses.replace(r, tau_hat=r.tau - error)

@@ -559,3 +559,48 @@ def test_replace_shares_nothing_with_the_values_it_is_given():
     s.followers[0].nominal.masses[0] = 2.0
     s.followers[0].q0 = [0.0, 0.0]
     assert letter == load_scenario()
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (
+            "observer: {order: 1}",
+            "observer.gains: expected exactly 1 value (observer.order = 1: one K_ij per order), "
+            "got 3; a change of observer.order needs its gains too",
+        ),
+        (
+            "observer: {order: 2, gains: [20.0]}",
+            "observer.gains: expected exactly 2 values (observer.order = 2: one K_ij per order), "
+            "got 1; a change of observer.order needs its gains too",
+        ),
+        (
+            "observer: {order: 2, gain_matrices: [[[20, 0], [0, 20]]]}",
+            "observer.gain_matrices: expected exactly 2 matrices (one per order, "
+            "observer.order = 2), got 1; a change of observer.order needs its gain matrices too",
+        ),
+    ],
+)
+def test_observer_gains_need_exactly_order_values(text, message):
+    """docs/scenario.md said "at least m" gains; validation wants exactly m."""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(data=text)
+    assert str(info.value) == message
+    docs = (EXAMPLES.parent / "docs" / "scenario.md").read_text()
+    assert "exactly m (`observer.order`) of them" in docs and "at least m" not in docs
+
+
+def test_an_order_with_its_gains_is_accepted():
+    s = load_scenario(data="observer: {order: 1, gains: [20.0]}")
+    assert s.observer.order == 1 and s.observer.gains == [20.0]
+
+
+def test_max_steps_per_second_left_out_or_null_is_derived():
+    """None (the default) means "derived from the scenario"; a number is
+    checked as before."""
+    assert Scenario().simulation.max_steps_per_second is None
+    assert load_scenario(data="simulation: {max_steps_per_second: null}") == Scenario()
+    s = load_scenario(data="simulation: {max_steps_per_second: 2e5}")
+    assert s.simulation.max_steps_per_second == 2e5
+    with pytest.raises(ScenarioError, match=r"^simulation\.max_steps_per_second: 0\.5 is outside"):
+        load_scenario(data="simulation: {max_steps_per_second: 0.5}")
