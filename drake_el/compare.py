@@ -115,7 +115,15 @@ def _setting(scenario: Scenario, dotted: str):
 
 
 def _value_text(value) -> str:
-    return value if isinstance(value, str) else number(value)
+    """A setting's value for compare.md: a name as it is, numbers with 4
+    digits, anything else (a user's variant may set a followers list) as
+    its short repr."""
+    if isinstance(value, str):
+        return value
+    try:
+        return number(value)
+    except (TypeError, ValueError):
+        return shown(value)
 
 
 def changes_text(base: Scenario, variant: Variant) -> str:
