@@ -337,17 +337,12 @@ def cmd_reproduce(args) -> int:
 def cmd_diagram(args) -> int:
     from drake_el.builder import build_diagram
     from drake_el.results import DIAGRAM_FILES, check_output_folder, write_diagram
-    from drake_el.scenario import ScenarioError, load_scenario
+    from drake_el.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    check_output_folder(args.output, DIAGRAM_FILES)
-    if (args.output / "summary.json").is_file():
-        # Its diagram.dot belongs to that run: replacing it would leave the
-        # folder describing one system and drawing another.
-        raise ScenarioError(
-            f"--output: {args.output} holds a run's results (summary.json); "
-            "write the diagram to another folder"
-        )
+    # A results folder's diagram.dot belongs to its run: replacing it would
+    # leave the folder describing one system and drawing another.
+    check_output_folder(args.output, DIAGRAM_FILES, kind="diagram")
     args.output.mkdir(parents=True, exist_ok=True)
     files = write_diagram(args.output, build_diagram(scenario).diagram, args.max_depth)
     print(f"wrote {', '.join(files)} in {args.output}")
@@ -424,23 +419,27 @@ def cmd_study(args) -> int:
 
 
 def cmd_replay(args) -> int:
+    from drake_el.command_folders import check_output_file, subfolder_hint
     from drake_el.replay import publish, write_replay
     from drake_el.results import read_run
     from drake_el.scenario import ScenarioError
     from drake_el.simulate import PLANAR_ARM
 
+    hint = subfolder_hint(args.run_dir)
+    if hint:  # a batch's folder: name its runs rather than "not a finished run"
+        raise ScenarioError(f"{args.run_dir}: not a run folder: {hint}")
+    output = args.output
+    if output is None and not args.meshcat:
+        output = args.run_dir / "replay.html"
+    if output is not None:
+        check_output_file(output)  # before the replay is made
     result = read_run(args.run_dir)
     if result.robot != PLANAR_ARM:
         raise ScenarioError(
             f"{args.run_dir}: its robot is {result.robot}, which a run folder cannot rebuild; "
             "call drake_el.replay.write_replay(result, path, arm_factory=...) from Python"
         )
-    output = args.output
-    if output is None and not args.meshcat:
-        output = args.run_dir / "replay.html"
     if output is not None:
-        if output.is_dir():
-            raise ScenarioError(f"--output: {output} is a folder; expected an HTML file's name")
         write_replay(result, output)
         print(f"wrote {output}")
     if not args.meshcat:

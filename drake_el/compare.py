@@ -203,7 +203,7 @@ def compare(
     jobs, scheduler = checked_jobs(jobs), checked_scheduler(scheduler)
     variants = checked_variants(variants)
     outdir = Path(outdir)
-    check_output_folder(outdir, *folder_layout(variants), "outdir")
+    check_output_folder(outdir, *folder_layout(variants), "outdir", kind="compare")
     scenarios = {v.key: variant_scenario(base, v) for v in variants}
     for s in scenarios.values():
         check_memory(s, t_final or s.t_final)

@@ -2,9 +2,11 @@
 so that a reader never sees a half-written file."""
 
 import contextlib
+import errno
 import json
 import math
 import os
+import stat
 import tempfile
 from pathlib import Path
 
@@ -15,12 +17,52 @@ def _umask() -> int:
     return mask
 
 
+def not_regular(path: str | os.PathLike) -> str | None:
+    """What ``path`` is when it exists and is not a regular file ("a
+    folder", "a symbolic link", "a FIFO", "a character device", ...), None
+    when it is missing or a regular file. A symbolic link is not followed."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return None
+    except OSError as e:
+        raise OSError(e.errno, e.strerror, str(path)) from None
+    if stat.S_ISREG(mode):
+        return None
+    for test, what in (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISLNK, "a symbolic link"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return what
+    return "not a regular file"
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     """Writes ``data`` to ``path`` atomically, with the usual permissions
-    (0666 minus the umask; mkstemp alone would leave 0600)."""
+    (0666 minus the umask; mkstemp alone would leave 0600). The rename
+    replaces a regular file only: a ``path`` that is a folder, a symbolic
+    link, a FIFO, a device or a socket raises OSError (EEXIST) naming it,
+    and is left as it was. Every OSError names ``path``, never the
+    temporary file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    what = not_regular(path)
+    if what is not None:
+        raise OSError(
+            errno.EEXIST,
+            f"not a regular file ({what}); drake-el replaces regular files only",
+            str(path),
+        )
+    try:
+        # A short prefix: the temporary name must fit where ``path`` fits.
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:64]}.", suffix=".tmp")
+    except OSError as e:
+        raise OSError(e.errno, e.strerror, str(path)) from None
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)

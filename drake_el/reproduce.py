@@ -124,7 +124,7 @@ def reproduce(
     order_scenario(base, max(orders))  # names the gains it needs: all of the highest order
     scenarios = {m: order_scenario(base, m) for m in orders}  # bad input before any file
     check_memory(scenarios[max(orders)], t_final or base.t_final)
-    check_output_folder(outdir, *folder_layout(orders), "outdir")
+    check_output_folder(outdir, *folder_layout(orders), "outdir", kind="reproduce")
     lock_folder(outdir, "outdir")  # one writer at a time
     mark_started(outdir, "reproduce")
     main_order = max(orders)

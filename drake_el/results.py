@@ -90,14 +90,22 @@ def check_output_folder(
     files: tuple[str, ...],
     subfolders: dict[str, tuple[str, ...]] | None = None,
     key: str = "--output",
+    kind: str | None = None,
 ) -> None:
     """Refuses (ScenarioError) a results folder a command cannot fill: a
     path on its way that exists but is not a folder or is a symbolic link
-    to a missing target (mkdir would fail late with "File exists"), or a
+    to a missing target (mkdir would fail late with "File exists"), a
     file it writes (``files`` at the top, ``subfolders``: {relative folder:
-    its files}) whose name a folder holds. Called before anything is
-    written, so that a refused folder is left as it was. ``key`` names the
-    argument in the message (the CLI's --output, the library's outdir)."""
+    its files}) whose name a folder, a FIFO, a device or a socket holds,
+    and, with ``kind`` (the command: simulate, reproduce, compare, study or
+    diagram), a folder of another command's kind or inside a batch's
+    folder (:func:`drake_el.command_folders.check_folder_kind`). Called
+    before anything is written, so that a refused folder is left as it
+    was. ``key`` names the argument in the message (the CLI's --output,
+    the library's outdir). A symbolic link to a folder is followed; one
+    with a file's name is removed when the run starts (mark_started), its
+    target left alone."""
+    from drake_el.files import not_regular
     from drake_el.scenario import ScenarioError
 
     outdir = Path(outdir)
@@ -115,6 +123,19 @@ def check_output_folder(
                 raise ScenarioError(
                     f"{key}: {folder / name} is a folder; drake-el writes a file of that name"
                 )
+            what = not_regular(folder / name)
+            # A link of a run's names is removed when the run starts
+            # (mark_started), its target left alone; no other is replaced.
+            if what not in (None, "a folder") and not (
+                what == "a symbolic link" and name in PROGRAM_FILES
+            ):
+                raise ScenarioError(
+                    f"{key}: {folder / name} is {what}; drake-el writes a file of that name"
+                )
+    if kind is not None:
+        from drake_el.command_folders import check_folder_kind
+
+        check_folder_kind(outdir, kind, key)
 
 
 def _parents(sub: str) -> list[str]:
@@ -131,6 +152,8 @@ def mark_started(outdir: Path, what: str, reason: str | None = None) -> None:
     is "``what`` started and has not finished" unless ``reason`` is given."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
+    if (outdir / "summary.json").is_symlink():  # the link goes, its target stays
+        (outdir / "summary.json").unlink()
     write_json(
         outdir / "summary.json",
         {"complete": False, "reason": reason or f"{what} started and has not finished"},

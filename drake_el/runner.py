@@ -140,10 +140,17 @@ def checked_jobs(jobs) -> int | None:
     return None if jobs is None else int(jobs)
 
 
-def checked_scheduler(address) -> str | None:
+# How long a scheduler may take to answer before it counts as unreachable.
+SCHEDULER_TIMEOUT_S = 10.0
+
+
+def checked_scheduler(address, *, reach: bool = True) -> str | None:
     """``address`` if it is None or a Dask scheduler address such as
     ``tcp://host:8786`` (a ``host:port`` gets ``tcp://``), else
-    ScenarioError naming ``--scheduler``."""
+    ScenarioError naming ``--scheduler``. With ``reach`` (the default),
+    the scheduler must also answer a client within SCHEDULER_TIMEOUT_S
+    (else ScenarioError): the commands call this before they touch their
+    folder, so that an unreachable scheduler leaves it as it was."""
     if address is None:
         return None
     if not isinstance(address, str) or not address.strip():
@@ -163,7 +170,39 @@ def checked_scheduler(address) -> str | None:
         raise ScenarioError(
             f"scheduler: {address!r} is not a scheduler address (expected tcp://host:port)"
         )
+    if reach:
+        _reach_scheduler(address)
     return address
+
+
+def _cannot_reach(address: str, error: BaseException) -> ScenarioError:
+    text = " ".join(str(error).split())[:200] or type(error).__name__
+    return ScenarioError(f"scheduler: cannot reach {address}: {text}")
+
+
+def _reach_scheduler(address: str) -> None:
+    """A client connects to the scheduler at ``address`` and leaves; a
+    refused TCP connection fails at once, anything else within
+    SCHEDULER_TIMEOUT_S. ScenarioError when it cannot."""
+    import socket
+
+    from distributed import Client
+
+    protocol, _, rest = address.partition("://")
+    if protocol in ("tcp", "tls", "ws", "wss"):
+        host, _, port = rest.rpartition(":")
+        try:
+            socket.create_connection((host.strip("[]"), int(port)), SCHEDULER_TIMEOUT_S).close()
+        except (OSError, ValueError) as e:
+            raise _cannot_reach(address, e) from None
+    try:
+        with (
+            _quiet_dask_logs(),
+            Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s", set_as_default=False),
+        ):
+            pass
+    except (OSError, TimeoutError, ValueError) as e:
+        raise _cannot_reach(address, e) from None
 
 
 def default_workers(num_cases: int) -> int:
@@ -217,7 +256,7 @@ def dask_client(*, scheduler: str | None = None, workers: int = 1) -> Iterator[o
 
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout="10s")
+            client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
         except (OSError, TimeoutError) as e:
             raise ScenarioError(
                 f"scheduler: cannot reach {scheduler}: {' '.join(str(e).split())[:200]}"
@@ -323,7 +362,7 @@ def run_cases(
     if len(set(keys)) != len(keys):
         raise ScenarioError("cases: their keys must be unique")
     jobs = checked_jobs(jobs)
-    scheduler = checked_scheduler(scheduler)
+    scheduler = checked_scheduler(scheduler, reach=False)  # dask_client connects
     if not cases:
         return
     if client is None:

@@ -74,17 +74,12 @@ def finished_row(outdir: Path, case: StudyCase) -> dict | None:
 
 def check_study_folder(outdir: Path) -> None:
     """Refuses (ScenarioError naming --output) a folder a study cannot use:
-    not a folder, one holding another command's run (a top-level
-    summary.json), or one where a study's file name is a folder."""
+    not a folder, one of another command's kind (a run's, reproduce's or
+    compare's: see command_folders.folder_kinds) or inside one's, or one
+    where a study's file name is a folder, a FIFO or a device."""
     from drake_el.results import check_output_folder
 
-    outdir = Path(outdir)
-    check_output_folder(outdir, STUDY_FILES + FIGURES, {CASES: ()}, "--output")
-    if (outdir / "summary.json").is_file():
-        raise ScenarioError(
-            f"--output: {outdir} holds another command's results (summary.json); "
-            "give a study its own folder"
-        )
+    check_output_folder(Path(outdir), STUDY_FILES + FIGURES, {CASES: ()}, "--output", kind="study")
 
 
 @holds_folder_locks

@@ -46,7 +46,13 @@ def test_a_refused_input_leaves_an_earlier_complete_folder_alone(
     args = [a.format(bad=bad_yaml, out=out) for a in command]
     assert cli.main(args) == 2
     err = [e for e in capsys.readouterr().err.splitlines() if not e.startswith("warning:")]
-    assert err == [f"drake-el: t_finall: unknown key {err[0].split('unknown key ', 1)[1]}"]
+    if command[0] in ("simulate", "diagram"):  # diagram reads its scenario first
+        assert err == [f"drake-el: t_finall: unknown key {err[0].split('unknown key ', 1)[1]}"]
+    else:  # a run's folder is not theirs (tests/test_folder_safety.py: their own folders)
+        assert err == [
+            f"drake-el: --output: {out} is a run folder (summary.json); "
+            f"{command[0]} writes a {command[0]} folder: choose another folder"
+        ]
     assert (out / "summary.json").read_bytes() == summary
     assert sorted(p.name for p in out.iterdir()) == files
 
@@ -82,10 +88,13 @@ def assert_only_program_files(folder: Path) -> None:
         assert not subfolder or RUN_SUBFOLDER.fullmatch(subfolder), rel
 
 
-# What earlier runs (simulate with figures, reproduce, compare) leave.
-EARLIER = (
+# What an earlier simulate (with figures, killed while writing one) leaves.
+EARLIER_RUN = (
     "trajectories.npz events.csv observer.png tracking.png triggers.png diagram.dot "
-    "diagram.svg report.md compare.md compare.png .tracking.png.x81kq2.tmp "
+    "diagram.svg replay.html .tracking.png.x81kq2.tmp"
+).split()
+# What earlier reproduce and compare runs leave in their run subfolders.
+EARLIER_BATCH = (
     "order1/summary.json order1/events.csv order1/trajectories.npz order3/summary.json "
     "order3/.events.csv.w1s0a9.tmp variants/letter/summary.json variants/letter/events.csv "
     "variants/periodic/trajectories.npz"
@@ -99,12 +108,15 @@ USERS = (
 )
 
 
-def test_a_reused_folder_holds_only_the_new_runs_files(tmp_path):
-    out = tmp_path / "stale"
-    for rel in (*EARLIER, *USERS, "summary.json"):
+def _fill(out: Path, rels) -> None:
+    for rel in rels:
         (out / rel).parent.mkdir(parents=True, exist_ok=True)
         (out / rel).write_text("earlier\n")
-    (out / "order2").mkdir()  # an empty run folder of an earlier reproduce
+
+
+def test_a_reused_folder_holds_only_the_new_runs_files(tmp_path):
+    out = tmp_path / "stale"
+    _fill(out, (*EARLIER_RUN, *USERS, "summary.json"))
     cont = tmp_path / "cont.yaml"
     cont.write_text("trigger: {mode: continuous}\ncontroller: {switching: saturation}\n")
     argv = ["simulate", str(cont), "--output", str(out), "--t-final", "0.05", "--no-figures"]
@@ -114,6 +126,19 @@ def test_a_reused_folder_holds_only_the_new_runs_files(tmp_path):
     assert tree(out) == {"summary.json", LOCK_NAME, *summary["files"]} | set(USERS)
     for rel in ("trajectories.npz", "events.csv", "diagram.dot"):
         assert (out / rel).read_bytes() != b"earlier\n"  # written by this run
+    for rel in USERS:
+        assert (out / rel).read_text() == "earlier\n"
+
+
+def test_starting_a_batch_removes_only_earlier_files_of_its_names(tmp_path):
+    """(reproduce and compare start their folders with mark_started)"""
+    from drake_el.results import mark_started
+
+    out = tmp_path / "stale"
+    _fill(out, (*EARLIER_RUN, *EARLIER_BATCH, *USERS, "report.md", "compare.md", "compare.png"))
+    (out / "order2").mkdir()  # an empty run folder of an earlier reproduce
+    mark_started(out, "reproduce")
+    assert tree(out) == {"summary.json", *USERS}
     for rel in USERS:
         assert (out / rel).read_text() == "earlier\n"
     # Run folders left empty are removed; those holding a user's file stay.
@@ -152,13 +177,13 @@ def test_a_folder_where_a_file_of_ours_is_a_folder_is_refused_before_writing(
         "reproduce": {"tracking.png", "diagram.dot", "summary.json"},
         "diagram": {"diagram.dot"},
     }[command]
-    if command == "diagram" and blocked not in writes and (out / "summary.json").is_file():
-        # The folder holds a run's results: its diagram.dot is that run's.
+    if command != "simulate" and blocked not in writes:
+        # A run's folder is not theirs: refused (a diagram.dot there is that
+        # run's; compare and reproduce write folders of their own kinds).
         assert cli.main(args) == 2
         err = capsys.readouterr().err.strip().splitlines()[-1]
-        assert err.endswith(
-            "holds a run's results (summary.json); write the diagram to another folder"
-        )
+        assert err.startswith(f"drake-el: --output: {out} is a run folder (")
+        assert err.endswith("choose another folder")
         assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
         return
     if blocked not in writes:

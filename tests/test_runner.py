@@ -116,8 +116,8 @@ def test_duplicate_keys_are_refused(periodic):
 
 
 def test_a_scheduler_address_gets_tcp_when_it_has_no_protocol():
-    assert checked_scheduler("host:8786") == "tcp://host:8786"
-    assert checked_scheduler(" tcp://10.0.0.2:8786 ") == "tcp://10.0.0.2:8786"
+    assert checked_scheduler("host:8786", reach=False) == "tcp://host:8786"
+    assert checked_scheduler(" tcp://10.0.0.2:8786 ", reach=False) == "tcp://10.0.0.2:8786"
 
 
 @pytest.mark.parametrize("cases, workers", [(1, 1), (3, 3), (4, 4), (5, 2), (100, 2)])
