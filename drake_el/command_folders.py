@@ -89,7 +89,9 @@ def folder_kinds(folder: Path) -> dict[str, str]:
       or a summary.json of compare (its variants, or its placeholder);
     - run: trajectories.npz or events.csv at the top, or any other
       summary.json (one with a scenario, a run's placeholder, or one not
-      readable) when neither of the above told.
+      readable) when neither of the above told; a bare placeholder
+      (``complete`` false and a reason, of a command stopped before it
+      wrote anything) tells nothing.
 
     More than one kind means a folder that mixes commands' results."""
     folder = Path(folder)
@@ -134,7 +136,11 @@ def folder_kinds(folder: Path) -> dict[str, str]:
             found("reproduce", "summary.json")
         elif "variants" in data or "stopped_variants" in data or reason.startswith("compare "):
             found("compare", "summary.json")
-        elif "scenario" in data or not ({"reproduce", "compare"} & kinds.keys()):
+        elif reason.startswith("simulate ") or "scenario" in data:
+            found("run", "summary.json")
+        elif set(data) <= {"complete", "reason"} and data.get("complete") is False:
+            pass  # a placeholder of a command stopped before it wrote a result
+        elif not ({"reproduce", "compare"} & kinds.keys()):
             found("run", "summary.json")
     for name in ("trajectories.npz", "events.csv"):
         if there(name):

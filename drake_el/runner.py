@@ -182,12 +182,13 @@ def _cannot_reach(address: str, error: BaseException) -> ScenarioError:
 
 def _reach_scheduler(address: str) -> None:
     """A client connects to the scheduler at ``address`` and leaves; a
-    refused TCP connection fails at once, anything else within
+    refused TCP connection fails at once, anything else within about
     SCHEDULER_TIMEOUT_S. ScenarioError when it cannot."""
     import socket
 
     from distributed import Client
 
+    deadline = time.monotonic() + SCHEDULER_TIMEOUT_S
     protocol, _, rest = address.partition("://")
     if protocol in ("tcp", "tls", "ws", "wss"):
         host, _, port = rest.rpartition(":")
@@ -195,11 +196,9 @@ def _reach_scheduler(address: str) -> None:
             socket.create_connection((host.strip("[]"), int(port)), SCHEDULER_TIMEOUT_S).close()
         except (OSError, ValueError) as e:
             raise _cannot_reach(address, e) from None
+    left = max(1.0, deadline - time.monotonic())
     try:
-        with (
-            _quiet_dask_logs(),
-            Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s", set_as_default=False),
-        ):
+        with _quiet_dask_logs(), Client(address, timeout=f"{left}s", set_as_default=False):
             pass
     except (OSError, TimeoutError, ValueError) as e:
         raise _cannot_reach(address, e) from None

@@ -279,6 +279,8 @@ def test_folder_kinds(run_folder, batch_folders, study_folder, tmp_path):
     assert folder_kinds(tmp_path) == {}
     (tmp_path / "compare.md").mkdir()  # a folder of that name tells nothing
     assert folder_kinds(tmp_path) == {}
+    (tmp_path / "summary.json").write_text('{"complete": false, "reason": "interrupted"}')
+    assert folder_kinds(tmp_path) == {}  # stopped before it wrote anything
     (tmp_path / "summary.json").write_text("not JSON")
     assert folder_kinds(tmp_path) == {"run": "summary.json"}
 
