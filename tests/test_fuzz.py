@@ -9,9 +9,10 @@ default); ``python benchmarks/fuzz.py`` runs many more with a printed seed.
 """
 
 import copy
+import dataclasses
 import json
-import math
 import os
+import re
 from collections import Counter
 
 import pytest
@@ -21,7 +22,13 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from drake_el.scenario import ScenarioError, load_scenario, replace, to_dict  # noqa: E402
+from drake_el.scenario import (  # noqa: E402
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    replace,
+    to_dict,
+)
 
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "100"))
 FUZZ = settings(
@@ -145,6 +152,19 @@ def scenario_documents(draw):
     return text
 
 
+# Where a scenario refusal says it is: the YAML text, the document as a
+# whole, or a key path from one of the scenario's top-level keys (an
+# unknown key names itself and lists the allowed ones).
+SCENARIO_KEYS = tuple(f.name for f in dataclasses.fields(Scenario))
+
+
+def names_where(message: str) -> bool:
+    if message.startswith(("<yaml>: ", "scenario: ")) or ": unknown key (allowed: " in message:
+        return True
+    head = message.split(":", 1)[0]
+    return re.fullmatch(rf"({'|'.join(SCENARIO_KEYS)})([.\[].*)?", head) is not None
+
+
 def assert_one_line(error: BaseException) -> None:
     message = str(error)
     assert message and "\n" not in message and "Traceback" not in message, message
@@ -161,7 +181,7 @@ def test_a_scenario_document_loads_and_runs_or_is_refused_in_one_line(text):
         scenario = load_scenario(data=text)
     except ScenarioError as e:
         assert_one_line(e)
-        assert str(e).startswith("<yaml>: ") or ":" in str(e)
+        assert names_where(str(e)), str(e)
         record("scenario", "refused")
         return
     if scenario.num_joints > 3 or scenario.num_followers > 8:
@@ -169,7 +189,15 @@ def test_a_scenario_document_loads_and_runs_or_is_refused_in_one_line(text):
         return
     format_report(theory_report(scenario))
     result = run(scenario, t_final=0.002)
-    assert result.t_reached > 0 or not result.complete
+    if result.complete:
+        assert result.stop_kind == "finished", result.reason
+        assert result.t_reached == pytest.approx(0.002) and result.t[-1] == pytest.approx(0.002)
+    else:  # a clean stop, with its reason in one line
+        assert result.stop_kind in ("zeno", "divergence", "stalled", "error"), result.stop_kind
+        assert result.reason and "\n" not in result.reason, result.reason
+        assert 0.0 <= result.t_reached <= 0.002 + 1e-12, result.t_reached
+    for times in result.events:  # every event inside the simulated interval
+        assert all(0.0 < t <= result.t_reached + 1e-12 for t in times), times
     record("scenario", "ran" if result.complete else f"stopped:{result.stop_kind}")
 
 
@@ -321,8 +349,36 @@ def test_replace_returns_a_valid_scenario_or_refuses_in_one_line(key, value, let
         assert_one_line(e)
         record("replace", "refused")
         return
-    assert s is not letter
+    # valid: its document loads back as the same scenario
+    assert load_scenario(data=_yaml(to_dict(s))) == s
     record("replace", "taken")
+
+
+def test_the_mutations_reach_both_outcomes():
+    """The generators reach both sides: of a fixed sample of their inputs,
+    some are taken and some refused (a generator that only makes garbage
+    would test the parser alone). It draws its own sample (loading only, no
+    run), whatever other tests ran before."""
+    seen = {"scenario": Counter(), "replace": Counter()}
+    letter = load_scenario()
+
+    @settings(FUZZ, max_examples=60)
+    @given(text=scenario_documents(), key=replace_keys, value=bad_values)
+    def classify(text, key, value):
+        for target, attempt in (
+            ("scenario", lambda: load_scenario(data=text)),
+            ("replace", lambda: replace(letter, **{key: value})),
+        ):
+            try:
+                attempt()
+            except ScenarioError:
+                seen[target]["refused"] += 1
+            else:
+                seen[target]["taken"] += 1
+
+    classify()
+    for target, outcomes in seen.items():
+        assert outcomes["refused"] > 0 and outcomes["taken"] > 0, (target, dict(outcomes))
 
 
 @FUZZ
@@ -369,18 +425,6 @@ def test_leaf_system_constructors_refuse_bad_arguments_in_one_line(which, argume
         record("systems", "refused")
         return
     record("systems", "taken")
-
-
-def test_the_fuzz_sample_saw_both_outcomes():
-    """The mutations reach both sides: some inputs are taken, some refused
-    (a generator that only makes garbage would test the parser alone)."""
-    if not OUTCOMES:
-        pytest.skip("run with the other tests of this file")
-    for target in ("scenario", "replace"):
-        if target in OUTCOMES:
-            assert OUTCOMES[target]["refused"] > 0
-            assert sum(v for k, v in OUTCOMES[target].items() if k != "refused") > 0
-    assert math.isfinite(sum(sum(c.values()) for c in OUTCOMES.values()))
 
 
 folder_names = st.one_of(
