@@ -1,7 +1,8 @@
 """Replace the letter's trigger function, eq. (10), by your own and compare.
 
 The letter's threshold sigma/2 ||s_i|| + a e^(-c t) shrinks towards zero, so
-nearly every 1 ms check triggers (README, "Triggering study"). This script
+nearly every 1 ms check triggers (docs/modelling-choices.md, "Why the
+trigger fires so often"; the counts: docs/results.md). This script
 gives every follower a law with a floor under the decaying part,
 
     h_i = ||WH|| / k_m * sum_k w_k ||e_ik|| - sigma/2 ||s_i|| - max(a e^(-c t), floor),

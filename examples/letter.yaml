@@ -1,6 +1,6 @@
 # The letter's simulation (Sec. "Simulation"), with our choices where it is
-# silent (see README "Choices"). Every key is optional: omitted keys take
-# exactly these defaults.
+# silent (see docs/modelling-choices.md, "Where the letter is silent").
+# Every key is optional: omitted keys take exactly these defaults.
 # robot: null: the arms are planar arms of rods (a model file instead: see
 # docs/model-files.md and examples/acrobot_team.yaml).
 # max_steps_per_second: null: the stall limit follows the scenario (its
