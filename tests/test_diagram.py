@@ -200,7 +200,7 @@ def test_the_discrete_observers_bias_is_first_order_in_its_period():
     """With tau_i = 0 the continuous HODO estimates 0; the zero-order-hold
     HODO (forward Euler of eq. (5)) estimates a bias that halves with its
     period on followers 2 and 4 (the largest): the Euler step's error, not a
-    drift. On followers 1 and 3 it stays about 0.002 (README)."""
+    drift. On followers 1 and 3 it stays about 0.002 (docs/modelling-choices.md)."""
     peaks, pinned_peaks = [], []
     for period in (1e-3, 5e-4, 2.5e-4, 0.0):
         r = run(_no_lumped_disturbance(period), t_final=0.1)
@@ -211,9 +211,9 @@ def test_the_discrete_observers_bias_is_first_order_in_its_period():
         if period > 0:
             assert peaks[-1] == np.abs(r.tau_hat[:, [1, 3]]).max()
     assert peaks[-1] < 1e-12
-    assert 0.015 < peaks[0] < 0.03  # README: up to about 0.02 rad/s^2 at 1 ms
+    assert 0.015 < peaks[0] < 0.03  # docs/modelling-choices.md: up to about 0.02 rad/s^2 at 1 ms
     np.testing.assert_allclose(np.array(peaks[:2]) / np.array(peaks[1:3]), 2.0, rtol=0.03)
-    # README: about 0.002 on followers 1 and 3 at 1 ms and 0.5 ms, not halved.
+    # docs/modelling-choices.md: about 0.002 on followers 1 and 3, not halved.
     assert all(0.0015 < p < 0.0025 for p in pinned_peaks[:2]), pinned_peaks
 
 
@@ -375,7 +375,7 @@ def test_log_events_false_leaves_the_trigger_loggers_out():
 def test_make_simulator_isolates_witnesses_to_the_accuracy(
     integrator, accuracy, max_step, fixed_step
 ):
-    """README: simulation.accuracy is the witness isolation window in
+    """docs/scenario.md: simulation.accuracy is the witness isolation window in
     seconds, with every integrator. Drake's window (Simulator::
     GetCurrentWitnessTimeIsolation) is 0.01 x the context accuracy under
     error control, 0.01 x it x the maximum step in fixed-step mode."""

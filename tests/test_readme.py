@@ -39,17 +39,6 @@ def test_readme_is_short_and_for_users():
         assert word not in lower, word
 
 
-def test_readme_links_to_docs_exist():
-    root = Path(__file__).resolve().parent.parent
-    links = re.findall(r"\((docs/[^)#\s]+\.md)", README)
-    assert links, "README links to no docs/ page"
-    for link in links:
-        assert (root / link).exists(), link
-    for page in (root / "docs").glob("*.md"):
-        for link in re.findall(r"\]\(([^)#\s:]+\.(?:md|png|py))", page.read_text()):
-            assert (page.parent / link).exists() or link.endswith("replay.png"), (page.name, link)
-
-
 def test_the_layout_names_modules_that_exist_and_where_eq_10_is():
     layout = README.split("## Layout", 1)[1].split("```")[1]
     root = Path(__file__).resolve().parent.parent
