@@ -48,8 +48,29 @@ STUDY_FILES = {"sigma_study.yaml", "robustness.yaml"}
 @pytest.mark.parametrize(
     "name", sorted(p.name for p in EXAMPLES.glob("*.yaml") if p.name not in STUDY_FILES)
 )
-def test_shipped_scenarios_load(name):
-    load_scenario(EXAMPLES / name)
+def test_shipped_scenarios_load_with_every_value_they_write(name):
+    import yaml
+
+    from drake_el.scenario import to_dict
+
+    def leaves(doc, path=()):
+        if isinstance(doc, dict):
+            for key, value in doc.items():
+                yield from leaves(value, (*path, key))
+        elif isinstance(doc, list) and doc and isinstance(doc[0], (dict, list)):
+            for i, value in enumerate(doc):
+                yield from leaves(value, (*path, i))
+        else:
+            yield path, doc
+
+    written = list(leaves(yaml.safe_load((EXAMPLES / name).read_text()) or {}))
+    assert written, name  # every shipped scenario sets something
+    loaded = to_dict(load_scenario(EXAMPLES / name))
+    for path, value in written:
+        got = loaded
+        for step in path:
+            got = got[step]
+        assert got == value, (name, path)
 
 
 def test_the_shipped_study_files_load():
