@@ -216,7 +216,6 @@ def test_an_interrupted_study_resumes_without_recomputing(tmp_path, dask_client)
 @pytest.mark.slow
 def test_a_killed_worker_fails_only_its_case(tmp_path, dask_client):
     out = tmp_path / "kill"
-    study = load_study(data=PERIODIC + "t_final: 20\ngrid: {trigger.sigma: [0.2, 0.4]}\n")
     killed = []
 
     def on_case(done, total, failed):
@@ -245,7 +244,7 @@ def test_a_killed_worker_fails_only_its_case(tmp_path, dask_client):
         on_case=on_case,
     )
     thread.join()
-    assert killed and study is not None
+    assert len(killed) == 1  # one worker was killed, while both ran a case
     assert data["complete"] is False and data["failed"] == 1
     import pandas as pd
 
