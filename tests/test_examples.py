@@ -107,3 +107,49 @@ def test_custom_robot(capsys):
     assert load("custom_robot").main(["--short"]) == 0
     out = capsys.readouterr().out
     assert "robot: point_masses; k_m in [0.1716, 5.828]" in out and "follower4" in out
+
+
+def _yaml_kind(path):
+    """'scenario' or 'study': which loader takes the file (exactly one must)."""
+    from drake_el.scenario import ScenarioError, load_scenario
+    from drake_el.study import load_study
+
+    kinds = []
+    for kind, loader in (("scenario", load_scenario), ("study", load_study)):
+        try:
+            loader(path)
+        except ScenarioError:
+            continue
+        kinds.append(kind)
+    assert len(kinds) == 1, f"{path.name}: taken by {kinds or 'neither loader'}"
+    return kinds[0]
+
+
+EXAMPLE_FILES = sorted(EXAMPLES.glob("*.yaml"))
+SCENARIO_FILES = [p for p in EXAMPLE_FILES if _yaml_kind(p) == "scenario"]
+
+
+def test_the_examples_folder_has_scenario_and_study_files():
+    # The list below is the folder's: a new scenario file joins it by itself.
+    assert {"letter.yaml", "dynamic.yaml"} <= {p.name for p in SCENARIO_FILES}
+    assert len(SCENARIO_FILES) < len(EXAMPLE_FILES)  # the study files are left out
+
+
+@pytest.mark.parametrize("path", SCENARIO_FILES, ids=lambda p: p.name)
+def test_every_example_scenario_runs_briefly(path):
+    """Each shipped scenario file loads, builds and simulates 0.05 s to the
+    end, with finite states for every follower it declares."""
+    from drake_el.scenario import load_scenario
+    from drake_el.simulate import run
+
+    scenario = load_scenario(path)
+    result = run(scenario, t_final=0.05)
+    assert result.complete and result.stop_kind == "finished", result.reason
+    assert result.t_reached == pytest.approx(0.05) and result.t[-1] == pytest.approx(0.05)
+    n = scenario.num_followers
+    assert result.q.shape[1:] == (n, scenario.num_joints) and len(result.events) == n
+    assert np.isfinite(result.q).all() and np.isfinite(result.u).all()
+    if scenario.trigger.mode == "continuous":
+        assert all(len(e) == 0 for e in result.events)  # nothing is held
+    else:
+        assert all(np.all((e > 0) & (e <= 0.05)) for e in result.events)
