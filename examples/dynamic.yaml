@@ -7,7 +7,7 @@
 # - controller.switching: saturation (boundary layer 0.05): with the letter's
 #   sign(s) both rules are Zeno from t = 0 (compare's variants 1 and 7).
 # - trigger.min_interval: 0.001 s, drake_el's default time regularization:
-#   with 0 both rules pile up events after about 4.5 s until the stall
+#   with 0 both rules pile up events after about 4.4-4.9 s until the stall
 #   detection stops the run (compare's variants 3 and 8, docs/results.md).
 # - t_final: 5 s, what fits in 2 minutes on 2 cores (the run costs about
 #   90 s of CPU time; it is single-threaded).
@@ -24,14 +24,17 @@
 #   (RMS position error 1.07-1.22 rad under both: kappa = 0.1 converges
 #   slowly, the arms are still far from the leader at 5 s).
 #
-# The saving is the first seconds' and it shrinks. Events of follower 1 up
-# to t (dynamic / static): 1 s: 260 / 485, 2 s: 735 / 1123, 3 s: 1534 /
-# 1972, 4 s: 2534 / 2972, 5 s: 3533 / 3816. From about 2.6 s on the dynamic
-# rule fires at every 1 ms check, while the static one skips some after
-# 4 s. eta_i turns negative at about 3.4 s (-0.34 at 5 s): in the blackout
-# after each event h_i > 0 goes on being integrated, and with eta_i < 0 the
-# rule theta_i h_i >= eta_i holds before h_i >= 0 does. A longer run
-# therefore saves less, in proportion, than these 5 s.
+# The saving is the first seconds'. Events of follower 1 up to t (dynamic /
+# static): 1 s: 260 / 485, 2 s: 735 / 1123, 3 s: 1534 / 1972, 4 s: 2534 /
+# 2972, 5 s: 3533 / 3816. The dynamic rule fires at every 1 ms check from
+# about 2.6 s on, the static one from about 4.6 s on; from then on both take
+# the 1000 events per second that min_interval allows, and the dynamic rule
+# keeps its lead of about 280 events per follower and gains nothing more:
+# over 12 s (t_final: 12 in this file and its static copy) 10533-10556
+# against 10816-10867 events, 2.7 % fewer (113 s and 70 s CPU). eta_i turns
+# negative at about 3.4 s and stays there (-0.34 at 5 s, -0.46 at 12 s):
+# in the blackout after each event h_i > 0 goes on being integrated, so the
+# rule theta_i h_i >= eta_i no longer waits for h_i >= 0.
 t_final: 5.0
 controller: {switching: saturation, boundary_layer: 0.05}
 trigger:
