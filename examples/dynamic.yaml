@@ -16,7 +16,8 @@
 # Measured here (drake 1.51.1, on 2 cores shared with other jobs, so the wall
 # times are longer than on an idle machine; CPU time is user + sys):
 #   drake-el simulate examples/dynamic.yaml --output DIR --no-figures
-#     events per follower [3533, 3556, 3539, 3545]; 91 s CPU (511 s wall)
+#     events per follower [3533, 3556, 3539, 3545]; 91 s CPU (511 s wall);
+#     without --no-figures the same events, 86 s CPU (278 s wall)
 #   the static rule in the same settings: this file with mode: witness
 #   (rate, theta, eta0 unused), the same command
 #     events per follower [3816, 3838, 3816, 3867]; 54 s CPU (204 s wall)
