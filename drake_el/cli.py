@@ -73,22 +73,93 @@ def job_count(text: str) -> int:
     return value
 
 
+def version_text() -> str:
+    """drake_el's version and Drake's, as ``drake-el --version`` prints them:
+    from the installed packages' metadata (pydrake imported only where the
+    metadata lacks Drake, as in a build from source)."""
+    from importlib import metadata
+
+    from drake_el import __version__
+
+    try:
+        drake = metadata.version("drake")
+    except metadata.PackageNotFoundError:
+        try:
+            import pydrake
+
+            drake = pydrake.__version__
+        except ImportError:
+            drake = "not installed"
+    return f"drake-el {__version__} (drake {drake})"
+
+
+class _VersionAction(argparse.Action):
+    """--version: prints :func:`version_text` and exits 0 (computed only
+    when asked for)."""
+
+    def __init__(
+        self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None
+    ):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())
+        parser.exit()
+
+
+DESCRIPTION = """\
+The event-triggered leader-following consensus of Euler-Lagrange arms
+(high-order disturbance observer, eq. (5); distributed sliding-mode control
+with an event trigger, eqs. (7)-(11)) as a Drake block diagram.
+
+Every command takes the scenario the same way: a YAML file as its first
+argument, or nothing for the letter's scenario (examples/letter.yaml spells
+out its values). `drake-el COMMAND -h` says what each command writes."""
+
+EPILOG = """\
+exit codes: 0 success; 1 a sufficient condition fails (check); 2 bad input
+(one line on stderr, nothing written); 3 a run stopped early or a case
+failed (results kept, marked incomplete); 4 internal error; 130 interrupted."""
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="drake-el",
-        description="drake_el: the letter's event-triggered consensus of Euler-Lagrange arms "
-        "as a Drake diagram (see README).",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p.add_argument(
+        "--version", action=_VersionAction, help="print drake_el's and Drake's versions and exit"
+    )
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+
+    def command(name, summary, details):
+        """A subcommand whose one-line help (the list of commands) and
+        description (its own -h) say what it does and what it writes."""
+        return sub.add_parser(
+            name,
+            help=summary,
+            description=f"{summary[0].upper()}{summary[1:]}. {details}",
+            epilog=EPILOG,
+        )
 
     def scenario_arg(sp):
         sp.add_argument(
-            "scenario", nargs="?", default=None, help="scenario YAML (default: the letter's)"
+            "scenario",
+            nargs="?",
+            default=None,
+            metavar="SCENARIO.yaml",
+            help="the scenario file (default: the letter's scenario)",
         )
 
     def output_arg(sp):
         sp.add_argument(
-            "--output", required=True, type=_output_dir, help="results folder (created if missing)"
+            "--output",
+            required=True,
+            type=_output_dir,
+            metavar="DIR",
+            help="the results folder (created if missing)",
         )
 
     def t_final_arg(sp):
@@ -96,7 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
             "--t-final",
             type=positive_time,
             default=None,
-            help="simulated time [s] (default: the scenario's t_final)",
+            metavar="T",
+            help="the simulated time in seconds (default: the scenario's t_final)",
         )
 
     def scheduler_arg(sp):
@@ -120,39 +192,88 @@ def build_parser() -> argparse.ArgumentParser:
         )
         scheduler_arg(sp)
 
-    sp = sub.add_parser("simulate", help="simulate one scenario into a results folder")
+    sp = command(
+        "simulate",
+        "simulate one scenario",
+        "Writes DIR/summary.json, trajectories.npz, events.csv, the figures "
+        "observer.png, tracking.png and triggers.png, replay.html (a Meshcat animation "
+        "in one file) and diagram.dot (and diagram.svg where Graphviz is installed).",
+    )
     scenario_arg(sp)
     output_arg(sp)
     t_final_arg(sp)
     sp.add_argument("--no-figures", action="store_true", help="write no PNG figures")
 
-    sp = sub.add_parser("reproduce", help="the letter's simulation, HODO orders 1-3, report.md")
+    sp = command(
+        "reproduce",
+        "reproduce the letter's simulation with HODO orders 1, 2 and 3",
+        "Runs the scenario (default: the letter's) with observer orders 1, 2 and 3 on "
+        "Dask and writes DIR/report.md (each claim of the letter beside what the runs "
+        "measured), Figs. 3-5 (observer.png, tracking.png, triggers.png), summary.json, "
+        "diagram.dot and a run folder per order (DIR/order1, order2, order3).",
+    )
+    group = sp.add_mutually_exclusive_group()
+    scenario_arg(group)
+    group.add_argument(
+        "--scenario",
+        dest="scenario_alias",
+        default=None,
+        metavar="SCENARIO.yaml",
+        help="the same as the SCENARIO.yaml argument (an alias; give one of the two)",
+    )
     output_arg(sp)
     t_final_arg(sp)
-    sp.add_argument("--scenario", default=None, help="base scenario YAML (default: the letter's)")
     batch_args(sp)
 
-    sp = sub.add_parser("diagram", help="export the diagram as Graphviz")
+    sp = command(
+        "diagram",
+        "export the scenario's block diagram as Graphviz",
+        "Writes DIR/diagram.dot (and diagram.svg where Graphviz's dot is installed); "
+        "runs no simulation.",
+    )
     scenario_arg(sp)
     output_arg(sp)
     sp.add_argument(
         "--max-depth",
         type=_max_depth,
         default=1,
-        help=f"Graphviz nesting depth, {MAX_DEPTH_RANGE[0]}..{MAX_DEPTH_RANGE[1]} (default 1)",
+        metavar="D",
+        help=f"the Graphviz nesting depth, {MAX_DEPTH_RANGE[0]}..{MAX_DEPTH_RANGE[1]} (default 1)",
     )
 
-    sp = sub.add_parser("check", help="the letter's conditions for a scenario")
+    sp = command(
+        "check",
+        "check the letter's conditions for a scenario",
+        "Prints the verdicts on Assumption 1, Lemma 1, Property 2 and Theorems 1-3 "
+        "(writes no file); exit code 1 when a sufficient condition fails.",
+    )
     scenario_arg(sp)
     sp.add_argument("--json", action="store_true", help="print the report as JSON")
 
-    sp = sub.add_parser("study", help="a parameter grid or Monte Carlo study on Dask (resumable)")
-    sp.add_argument("study", help="study YAML (see README, Studies)")
+    sp = command(
+        "study",
+        "run a parameter grid or Monte Carlo study on Dask",
+        "Writes DIR/runs.csv, runs.parquet, study.md, study.json, tradeoff.png (a grid) "
+        "or distributions.png (random draws) and cases/<id>/summary.json; the same "
+        "command on the same folder resumes an interrupted study.",
+    )
+    sp.add_argument(
+        "study",
+        metavar="STUDY.yaml",
+        help="the study file: base scenario, grid and random draws (docs/studies.md)",
+    )
     output_arg(sp)
     t_final_arg(sp)
     batch_args(sp, "cases")
 
-    sp = sub.add_parser("compare", help="the trigger variants on one scenario")
+    sp = command(
+        "compare",
+        "compare the trigger variants on one scenario",
+        "Runs the scenario with each trigger variant (the letter's trigger as written, "
+        "time regularization, a boundary layer, periodic checks, a constant threshold, "
+        "continuous control, dynamic triggering) on Dask and writes DIR/compare.md, "
+        "compare.png, summary.json and a run folder per variant (DIR/variants/<name>).",
+    )
     scenario_arg(sp)
     output_arg(sp)
     t_final_arg(sp)
@@ -160,10 +281,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser(
         "replay",
-        help="a Meshcat replay (HTML) of a run folder; --meshcat serves it live",
-        description="Rebuilds the Meshcat replay of a run folder that `drake-el simulate` "
-        "wrote (summary.json, trajectories.npz). --meshcat serves it on 127.0.0.1 until "
-        "Ctrl-C (exit code 130).",
+        help="rebuild the Meshcat replay of a run folder",
+        description="Rebuild the Meshcat replay of a run folder that `drake-el simulate` "
+        "wrote (summary.json, trajectories.npz). Writes RUN_DIR/replay.html (or --output "
+        "FILE), one HTML file that loads nothing from the network; --meshcat serves it on "
+        "127.0.0.1 until Ctrl-C (exit code 130).",
+        epilog=EPILOG,
     )
     sp.add_argument("run_dir", type=_output_dir, help="the run folder")
     sp.add_argument(
@@ -290,7 +413,8 @@ def cmd_reproduce(args) -> int:
     from drake_el.reproduce import reproduce
     from drake_el.scenario import load_scenario
 
-    base = load_scenario(args.scenario)
+    # SCENARIO.yaml or its alias --scenario (the parser refuses both at once)
+    base = load_scenario(args.scenario if args.scenario is not None else args.scenario_alias)
     t_final = args.t_final or base.t_final
     bars = {}
 

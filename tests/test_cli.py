@@ -2,6 +2,7 @@
 
 import csv
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -232,12 +233,14 @@ def test_a_failure_while_writing_marks_the_folder_incomplete(tmp_path, monkeypat
     assert not list(out.glob(".*.tmp"))
 
 
+@pytest.mark.parametrize("alias", [False, True])
 @pytest.mark.parametrize("gains", ["[20.0]", "[20.0, 100.0]"])
-def test_reproduce_with_too_few_gains_is_bad_input(tmp_path, capsys, gains):
+def test_reproduce_with_too_few_gains_is_bad_input(tmp_path, capsys, gains, alias):
     scen = tmp_path / "few.yaml"
     order = gains.count(",") + 1
     scen.write_text(f"observer: {{order: {order}, gains: {gains}}}\n")
-    code = cli.main(["reproduce", "--scenario", str(scen), "--output", str(tmp_path / "o")])
+    given = ["--scenario", str(scen)] if alias else [str(scen)]  # the alias, or positionally
+    code = cli.main(["reproduce", *given, "--output", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip()
     assert code == 2
     assert err.startswith("drake-el: observer.gains:") and len(err.splitlines()) == 1
@@ -261,3 +264,125 @@ def test_short_horizon_note_names_its_reason():
     assert "the scenario's t_final is 60 s" in _short_horizon_note(R(60.0, True, 60.0))[1]
     stopped = _short_horizon_note(R(2.0, False, 100.0, "Zeno detection: x"))[1]
     assert "the run stopped early (Zeno detection: x)" in stopped and "--t-final" not in stopped
+
+
+# ------------------------------------------------------------ the parser itself
+
+SCENARIO_COMMANDS = ("simulate", "reproduce", "compare", "diagram", "check")
+
+
+def _commands_action():
+    import argparse
+
+    parser = cli.build_parser()
+    (action,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return action
+
+
+def subcommands() -> dict:
+    """{name: subparser} of drake-el's commands."""
+    return _commands_action().choices
+
+
+def summaries() -> dict:
+    """{name: the one-line help in drake-el -h's list of commands}."""
+    return {a.dest: a.help for a in _commands_action()._choices_actions}
+
+
+@pytest.mark.parametrize("command", SCENARIO_COMMANDS)
+def test_every_command_takes_the_scenario_as_its_positional_argument(command):
+    extra = [] if command == "check" else ["--output", "o"]
+    args = cli.build_parser().parse_args([command, "mine.yaml", *extra])
+    assert args.scenario == "mine.yaml"
+    assert cli.build_parser().parse_args([command, *extra]).scenario is None
+    assert "[SCENARIO.yaml]" in subcommands()[command].format_usage()
+
+
+@pytest.mark.parametrize(
+    "given, positional, alias",
+    [
+        (["mine.yaml"], "mine.yaml", None),
+        (["--scenario", "mine.yaml"], None, "mine.yaml"),
+        ([], None, None),
+    ],
+)
+def test_reproduce_takes_the_scenario_positionally_or_by_its_alias(given, positional, alias):
+    args = cli.build_parser().parse_args(["reproduce", *given, "--output", "o"])
+    assert (args.scenario, args.scenario_alias) == (positional, alias)
+
+
+@pytest.mark.parametrize("given", [["--scenario", "/nowhere.yaml"], ["/nowhere.yaml"]])
+def test_reproduce_reads_the_scenario_either_way(given, tmp_path, capsys):
+    code = cli.main(["reproduce", *given, "--output", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "no such scenario file" in err and "/nowhere.yaml" in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "order", [["a.yaml", "--scenario", "b.yaml"], ["--scenario", "b.yaml", "a.yaml"]]
+)
+def test_reproduce_refuses_the_scenario_given_twice(order, tmp_path, capsys):
+    code = cli.main(["reproduce", *order, "--output", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert len(err.splitlines()) == 1 and err.startswith("drake-el reproduce: argument ")
+    assert "not allowed with argument" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_version_names_drake_el_and_drake_without_loading_pydrake():
+    from importlib import metadata
+
+    import drake_el
+
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys\nfrom drake_el import cli\ntry:\n    cli.main(['--version'])\n"
+            "except SystemExit as e:\n    print(e.code, 'pydrake' in sys.modules)",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    lines = proc.stdout.splitlines()
+    assert lines == [
+        f"drake-el {drake_el.__version__} (drake {metadata.version('drake')})",
+        "0 False",
+    ]
+    assert proc.stderr == ""
+
+
+def test_version_from_the_shell():
+    proc = drake_el("--version")
+    assert proc.returncode == 0 and proc.stdout.startswith("drake-el 0.")
+    assert "(drake 1." in proc.stdout
+
+
+@pytest.mark.parametrize("name", sorted(subcommands()))
+def test_each_command_says_what_it_does_and_writes_without_the_readme(name):
+    sp = subcommands()[name]
+    text = sp.format_help()
+    assert "README" not in text
+    # The one-line summary (the list of commands) is an imperative verb
+    # phrase, as is the description's first sentence.
+    summary = summaries()[name]
+    first = summary.split()[0]
+    assert first == first.lower() and not first.endswith("s"), summary
+    assert sp.description.startswith(first.capitalize() + " "), sp.description
+    # What it writes: files named in its description (check writes none).
+    if name == "check":
+        assert "writes no file" in sp.description
+    else:
+        assert "Writes " in sp.description or " writes " in sp.description
+        assert re.search(r"\w+\.(md|json|dot|html|csv)", sp.description), sp.description
+    assert "exit codes:" in text
+
+
+def test_top_level_help_stands_without_the_readme():
+    text = cli.build_parser().format_help()
+    assert "README" not in text and "--version" in text and "exit codes:" in text
+    for name in subcommands():
+        assert name in text
