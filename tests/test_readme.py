@@ -20,13 +20,47 @@ def test_python_example_runs(capsys):
     assert len(counts) == 4 and all(0 < c <= 2000 for c in counts), counts
 
 
-def test_ci_commands_are_marked():
-    assert "<!-- ci:install -->" in README and "<!-- ci:test -->" in README
+def two_commands_section() -> str:
+    return README.split("## Two commands", 1)[1].split("\n## ", 1)[0]
 
 
-def test_ci_commands_are_the_install_and_test_lines():
-    assert '<!-- ci:install -->\n```bash\npip install -e ".[test]"\n```' in README
-    assert "<!-- ci:test -->\n```bash\npython -m pytest -q -n auto --dist loadfile\n```" in README
+def test_two_commands_are_two_commands():
+    blocks = re.findall(r"```bash\n(.*?)```", two_commands_section(), flags=re.S)
+    assert [len(b.splitlines()) for b in blocks] == [1, 1], blocks
+    main_job, tests = (b.strip() for b in blocks)
+    assert main_job.startswith("python3 -m venv .venv && .venv/bin/pip install -e . && ")
+    assert main_job.endswith(".venv/bin/drake-el reproduce --output results/letter")
+    assert tests.startswith('python3 -m venv .venv && .venv/bin/pip install -e ".[test]" && ')
+    assert tests.endswith(".venv/bin/python -m pytest -q -n auto --dist loadfile")
+    # The CI marker is a comment on the second command, not a command of its own.
+    assert README.count("<!-- ci:") == 1
+    assert re.search(r"<!-- ci:test [^\n]*-->\n```bash\n" + re.escape(tests) + "\n```", README)
+
+
+def test_ci_runs_the_readmes_test_command(tmp_path):
+    import os
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+    tests = re.findall(r"```bash\n(.*?)```", two_commands_section(), flags=re.S)[1].strip()
+    env = {k: v for k, v in os.environ.items() if k != "CI_VENV"}
+
+    def printed(**extra):
+        proc = subprocess.run(
+            ["bash", str(root / ".ci" / "run"), "--print"],
+            capture_output=True,
+            text=True,
+            env={**env, **extra},
+            timeout=60,
+        )
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+        return proc.stdout.strip()
+
+    assert printed() == tests
+    venv = tmp_path / "ci venv"
+    quoted = str(venv).replace(" ", "\\ ")
+    assert printed(CI_VENV=str(venv)) == tests.replace(".venv", quoted)
+    assert list(tmp_path.iterdir()) == []  # --print runs nothing
 
 
 def test_readme_is_short_and_for_users():
