@@ -258,16 +258,23 @@ def consensus_fraction(df) -> float:
 
 def write_figures(outdir: Path, study, rows: list[dict]) -> list[str]:
     """tradeoff.png for a grid, distributions.png for random draws."""
+    import matplotlib.pyplot as plt
+
     from drake_el import plots
 
     df = table(rows)
     written = []
-    if study.grid:
-        plots.save_figure(tradeoff_figure(study, df), Path(outdir) / "tradeoff.png")
-        written.append("tradeoff.png")
-    if study.settings.random.samples:
-        plots.save_figure(distributions_figure(study, df), Path(outdir) / "distributions.png")
-        written.append("distributions.png")
+    for wanted, make, name in (
+        (study.grid, tradeoff_figure, "tradeoff.png"),
+        (study.settings.random.samples, distributions_figure, "distributions.png"),
+    ):
+        if wanted:
+            fig = make(study, df)
+            try:
+                plots.save_figure(fig, Path(outdir) / name)
+            finally:  # pyplot keeps every figure it made until closed
+                plt.close(fig)
+            written.append(name)
     return written
 
 
