@@ -76,42 +76,31 @@ def test_the_notebook_runs_top_to_bottom(tmp_path, monkeypatch):
     for cell in code:  # execute() raises on an error; no cell warns on stderr either
         streams = [o for o in cell.outputs if o.output_type == "stream"]
         assert all(o.name == "stdout" for o in streams), (cell.source[:60], streams)
-    by_call = {}
-    for cell in code:
-        for key in (
-            "replace(",
-            "write_diagram(",
-            "run(scenario)",
-            "plots.",
-            "write_replay(",
-            "theory_report(",
-            "run_study(",
-            "trigger_law=",
-        ):
-            if key in cell.source:
-                by_call[key] = _outputs(cell)
-    assert (
-        "here 0.2 s" in by_call["replace("][0]
-        and "refused: trigger.sigma" in by_call["replace("][0]
+
+    def cell_with(call: str):
+        (cell,) = [c for c in code if call in c.source]
+        return cell
+
+    def text(call: str) -> str:
+        return _outputs(cell_with(call))[0]
+
+    def images(call: str) -> int:
+        return sum("image/png" in o.get("data", {}) for o in cell_with(call).outputs)
+
+    assert "here 0.2 s" in text("replace(letter") and "refused: trigger.sigma" in text(
+        "replace(letter"
     )
-    text, mimes = by_call["write_diagram("]
-    assert "image/svg+xml" in mimes or "digraph" in text
-    assert "finished at t = 0.2 s" in by_call["run(scenario)"][0]
-    assert (
-        sum(
-            o.output_type == "display_data" and "image/png" in o.data
-            for c in code
-            if "plots." in c.source
-            for o in c.outputs
-        )
-        == 3
+    diagram, mimes = _outputs(cell_with("write_diagram("))
+    assert "image/svg+xml" in mimes or "digraph" in diagram
+    assert "finished at t = 0.2 s" in text("result = run(scenario)")
+    assert images("plots.tracking_figure") == 3
+    assert '<iframe srcdoc="' in text("write_replay(")
+    assert "Theory report" in text("theory_report(") and "Theorem 2: k1 = 0.9" in text(
+        "theory_report("
     )
-    assert '<iframe srcdoc="' in by_call["write_replay("][0]
-    assert "Theory report" in by_call["theory_report("][0]
-    assert "Theorem 2: k1 = 0.9" in by_call["theory_report("][0]
-    text, mimes = by_call["run_study("]
-    assert text.startswith("4 cases: 4 run now") and "image/png" in mimes
-    assert "floor 0.5" in by_call["trigger_law="][0]
+    assert text("run_study(").startswith("4 cases: 4 run now, 0 done earlier, 0 failed")
+    assert images("run_study(") == 1  # tradeoff.png, once
+    assert "floor 0.5" in text("trigger_law=law") and "eq. (10)" in text("trigger_law=law")
     # The kernel ran this interpreter, and the notebook wrote only into its folder.
     assert code[-1].outputs[0].text.strip() == sys.executable
     results = work / "results" / "tutorial"
