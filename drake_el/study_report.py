@@ -286,16 +286,27 @@ def consensus_fraction(df) -> float:
 def write_figures(outdir: Path, study, rows: list[dict], header: dict) -> list[str]:
     """tradeoff.png for a grid, distributions.png for random draws
     (``header``: study.json's, for the horizon)."""
+    import matplotlib.pyplot as plt
+
     from drake_el import plots
 
     df = table(rows)
     written = []
-    if study.grid:
-        plots.save_figure(tradeoff_figure(study, df, header), Path(outdir) / "tradeoff.png")
-        written.append("tradeoff.png")
-    if study.settings.random.samples:
-        plots.save_figure(distributions_figure(study, df), Path(outdir) / "distributions.png")
-        written.append("distributions.png")
+    for wanted, fig_of, name in (
+        (study.grid, lambda: tradeoff_figure(study, df, header), "tradeoff.png"),
+        (
+            study.settings.random.samples,
+            lambda: distributions_figure(study, df),
+            "distributions.png",
+        ),
+    ):
+        if wanted:
+            fig = fig_of()
+            try:
+                plots.save_figure(fig, Path(outdir) / name)
+            finally:  # pyplot keeps every figure it made until closed
+                plt.close(fig)
+            written.append(name)
     return written
 
 
