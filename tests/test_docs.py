@@ -86,8 +86,9 @@ def test_committed_results_have_the_tables():
 
 # A snippet right after this comment is not a script (a signature).
 NOT_A_SCRIPT = "<!-- not a script"
-# README.md's snippet runs in tests/test_readme.py.
-SNIPPET_PAGES = sorted((ROOT / "docs").glob("*.md"))
+# README.md's snippet runs in tests/test_readme.py, and docs/testing-systems.md's
+# in tests/test_docs_systems.py (which also checks the numbers they print).
+SNIPPET_PAGES = sorted(p for p in (ROOT / "docs").glob("*.md") if p.name != "testing-systems.md")
 
 
 def python_snippets(text: str) -> list[tuple[int, str]]:
