@@ -4,19 +4,27 @@ Per follower i (subsystem names in brackets):
   plant [followeri/plant]  MultibodyPlant of the actual arm
   tau*  [followeri/disturbance]  external disturbance, applied to the plant
         as a generalized force (the plant adds it to u_i)
-  HODO  [followeri/observer]  eq. (5)
-  ETC   [followeri/controller]  eqs. (8)-(11)
+  HODO  [followeri/observer]  eq. (5) (observer.kind: hodo; ``none``: a
+        zero source [followeri/no_observer]; ``ideal``: the lumped
+        disturbance below; a user's kind: the system its factory builds)
+  ETC   [followeri/controller]  eqs. (8)-(11), or controller.law
   tau   [followeri/lumped_disturbance]  true lumped disturbance of eq. (3)
 shared: [leader] q0(t), [graph] the local differences of eq. (7).
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
+from pydrake.systems.framework import DiagramBuilder, System
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+)
 
-from drake_el import arms, laws
+from drake_el import arms, control_laws, laws, observer_kinds
 from drake_el.graph import CommunicationGraph
 from drake_el.scenario import (
     Scenario,
@@ -39,7 +47,7 @@ class FollowerParts:
 
     name: str
     plant: object
-    observer: HighOrderDisturbanceObserver
+    observer: object  # a HighOrderDisturbanceObserver (kind hodo), a user's system, or None
     controller: EventTriggeredSlidingModeController
     monitor: LumpedDisturbanceMonitor
     disturbance: ExternalDisturbance
@@ -93,17 +101,126 @@ def _add_signal_logger(builder, agent: str, ports, log_period: float):
     return logger
 
 
+@dataclass(frozen=True)
+class ObserverWiring:
+    """What an observer kind's ``wire`` gets for one follower: the builder,
+    the follower's name, nominal model, the scenario and its FollowerConfig,
+    and the plant's state, the control u_i and the lumped-disturbance
+    monitor's system (its output is the true lumped disturbance)."""
+
+    builder: object
+    name: str
+    model: object
+    scenario: Scenario
+    follower: object
+    state: object
+    control: object
+    monitor: LumpedDisturbanceMonitor
+
+
+@dataclass(frozen=True)
+class ObserverKind:
+    """One ``observer.kind``: ``wire(wiring) -> (the observer system or
+    None, the tau-hat_i output port)``; ``zero_order_hold``: its updates are
+    unrestricted updates on the observer.period grid (the HODO's, which lets
+    the controllers leave a silent witness out); ``needs_held_control``: its
+    estimate depends on u_i without delay (the controller's u_i must not
+    depend on tau-hat_i directly)."""
+
+    wire: Callable
+    zero_order_hold: bool = False
+    needs_held_control: bool = False
+
+
+def _wire_hodo(w: ObserverWiring):
+    n = w.scenario.num_joints
+    builder = w.builder
+    observer = builder.AddNamedSystem(
+        f"{w.name}/observer",
+        HighOrderDisturbanceObserver(
+            w.model,
+            observer_gains(w.scenario),
+            w.scenario.observer.period,
+            initial_velocity=np.array(w.follower.v0),
+        ),
+    )
+    builder.Connect(w.state, observer.get_state_input_port())
+    builder.Connect(w.control, observer.get_control_input_port())
+    tau_hat = observer.get_disturbance_estimate_output_port()
+    if observer.get_observer_state_output_port() is not None:
+        # tau-hat = z_1 + K_1 v by C++ primitives: the controller's
+        # trigger function reads it often, and no Python runs for it.
+        z_and_x = builder.AddNamedSystem(
+            f"{w.name}/observer_mux", Multiplexer([observer.order * n, 2 * n])
+        )
+        gain = builder.AddNamedSystem(f"{w.name}/tau_hat", MatrixGain(observer.estimate_matrix()))
+        builder.Connect(observer.get_observer_state_output_port(), z_and_x.get_input_port(0))
+        builder.Connect(w.state, z_and_x.get_input_port(1))
+        builder.Connect(z_and_x.get_output_port(), gain.get_input_port())
+        tau_hat = gain.get_output_port()
+    return observer, tau_hat
+
+
+def _wire_none(w: ObserverWiring):
+    zero = w.builder.AddNamedSystem(
+        f"{w.name}/no_observer", ConstantVectorSource(np.zeros(w.scenario.num_joints))
+    )
+    return None, zero.get_output_port()
+
+
+def _wire_ideal(w: ObserverWiring):
+    return None, w.monitor.get_lumped_disturbance_output_port()
+
+
+def _user_kind(factory) -> ObserverKind:
+    def wire(w: ObserverWiring):
+        system = factory(w.model, w.scenario.observer, np.array(w.follower.v0, dtype=float))
+        if not isinstance(system, System) or not system.HasOutputPort("disturbance_estimate"):
+            raise ScenarioError(
+                f"observer.kind: the factory of {w.scenario.observer.kind} returned "
+                f"{shown(system)}; expected a System with an output port "
+                "disturbance_estimate"
+            )
+        w.builder.AddNamedSystem(f"{w.name}/observer", system)
+        for port, source in (("state", w.state), ("control", w.control)):
+            if system.HasInputPort(port):
+                w.builder.Connect(source, system.GetInputPort(port))
+        return system, system.GetOutputPort("disturbance_estimate")
+
+    return ObserverKind(wire)
+
+
+#: The built-in observer kinds (observer.kind; scenario_types.OBSERVER_KINDS).
+OBSERVER_KINDS = {
+    "hodo": ObserverKind(_wire_hodo, zero_order_hold=True),
+    "none": ObserverKind(_wire_none),
+    "ideal": ObserverKind(_wire_ideal, needs_held_control=True),
+}
+
+
+def observer_kind(kind: str) -> ObserverKind:
+    """The :class:`ObserverKind` ``observer.kind`` names: a built-in one, or
+    an installed ``drake_el.observers`` entry point's factory."""
+    if kind in OBSERVER_KINDS:
+        return OBSERVER_KINDS[kind]
+    return _user_kind(observer_kinds.factory_for(kind))
+
+
 def build_diagram(
     scenario: Scenario,
     *,
     log_events: bool = True,
     trigger_law: laws.TriggerLaw | None = None,
     arm_factory: arms.ArmFactory | None = None,
+    control_law: control_laws.ControlLaw | None = None,
 ) -> BuiltDiagram:
     """Builds the whole closed loop of the letter for ``scenario``.
 
     ``trigger_law`` replaces eq. (10) in every follower's controller (see
-    :class:`EventTriggeredSlidingModeController`); None is the letter's.
+    :class:`EventTriggeredSlidingModeController`); None is the control
+    law's own (eq. (10) for the letter's). ``control_law`` replaces the law
+    ``controller.law`` names in every follower (see
+    :class:`drake_el.control_laws.ControlLaw`).
     ``arm_factory`` replaces the planar arm of rods: each follower's plant
     is ``arm_factory(followers[i].actual)`` and its nominal model the plant
     ``arm_factory(followers[i].nominal)`` (see :data:`drake_el.arms.ArmFactory`);
@@ -121,7 +238,6 @@ def build_diagram(
     )
     k_m_lower = min(lo for lo, _ in bounds)
     trigger_gain = lemma.norm_WH / k_m_lower
-    gains = observer_gains(scenario)
     log_period = scenario.simulation.log_period
     # The observers' zero-order holds (unrestricted updates, offset 0) fall
     # on every check time when the periods are equal (Drake computes both
@@ -130,7 +246,12 @@ def build_diagram(
     # the controllers may then leave a silent witness out
     # (EventTriggeredSlidingModeController.DoGetWitnessFunctions; a run
     # compared with one without the promise in tests/test_diagram.py).
-    zoh_at_every_check = 0 < scenario.observer.period == scenario.trigger.period
+    kind = observer_kind(scenario.observer.kind)
+    zoh_at_every_check = (
+        kind.zero_order_hold and 0 < scenario.observer.period == scenario.trigger.period
+    )
+    if control_law is None:  # one law for every follower (it keeps no state)
+        control_law = control_laws.law_for(scenario.controller)
 
     builder = DiagramBuilder()
     leader = builder.AddSystem(LeaderTrajectory(scenario.leader, name="leader"))
@@ -161,12 +282,6 @@ def build_diagram(
         plant.set_name(f"{name}/plant")
         builder.AddSystem(plant)
         model = arms.nominal_model(fc.nominal, arm_factory)
-        observer = builder.AddNamedSystem(
-            f"{name}/observer",
-            HighOrderDisturbanceObserver(
-                model, gains, scenario.observer.period, initial_velocity=np.array(fc.v0)
-            ),
-        )
         controller = builder.AddNamedSystem(
             f"{name}/controller",
             EventTriggeredSlidingModeController(
@@ -182,8 +297,18 @@ def build_diagram(
                     if scenario.trigger.mode == "dynamic"
                     else None
                 ),
+                control_law=control_law,
             ),
         )
+        if kind.needs_held_control and controller.HasDirectFeedthrough(
+            controller.get_disturbance_estimate_input_port().get_index(),
+            controller.get_control_output_port().get_index(),
+        ):
+            raise ScenarioError(
+                f"observer.kind: {scenario.observer.kind} needs a held control (the lumped "
+                "disturbance depends on u_i through the plant's acceleration): not with "
+                "trigger.mode continuous or a control law that needs current values"
+            )
         disturbance = builder.AddSystem(
             ExternalDisturbance(fc.disturbance, name=f"{name}/disturbance")
         )
@@ -199,25 +324,13 @@ def build_diagram(
             disturbance.get_tau_star_output_port(), plant.get_applied_generalized_force_input_port()
         )
         builder.Connect(state, mux.get_state_input_port(i))
-        builder.Connect(state, observer.get_state_input_port())
-        builder.Connect(u, observer.get_control_input_port())
         builder.Connect(state, controller.get_state_input_port())
         builder.Connect(
             mux.get_local_differences_output_port(i),
             controller.get_local_differences_input_port(),
         )
-        tau_hat = observer.get_disturbance_estimate_output_port()
-        if observer.get_observer_state_output_port() is not None:
-            # tau-hat = z_1 + K_1 v by C++ primitives: the controller's
-            # trigger function reads it often, and no Python runs for it.
-            z_and_x = builder.AddNamedSystem(
-                f"{name}/observer_mux", Multiplexer([observer.order * n, 2 * n])
-            )
-            gain = builder.AddNamedSystem(f"{name}/tau_hat", MatrixGain(observer.estimate_matrix()))
-            builder.Connect(observer.get_observer_state_output_port(), z_and_x.get_input_port(0))
-            builder.Connect(state, z_and_x.get_input_port(1))
-            builder.Connect(z_and_x.get_output_port(), gain.get_input_port())
-            tau_hat = gain.get_output_port()
+        wiring = ObserverWiring(builder, name, model, scenario, fc, state, u, monitor)
+        observer, tau_hat = kind.wire(wiring)
         builder.Connect(tau_hat, controller.get_disturbance_estimate_input_port())
         builder.Connect(state, monitor.get_state_input_port())
         builder.Connect(

@@ -32,11 +32,17 @@ class TriggerLawError(RunStopped):
     """A user-supplied trigger law returned something other than a finite number."""
 
 
+class ControlLawError(RunStopped):
+    """A user-supplied control law raised, or returned arrays of the wrong
+    size or not finite."""
+
+
 class StallError(RunStopped):
     """The integrator's steps became so small that the run would not finish."""
 
 
 __all__ = [
+    "ControlLawError",
     "DivergenceError",
     "GraphError",
     "RunStopped",

@@ -285,13 +285,24 @@ def validate_disturbance(terms: list, n: int, key: str = "disturbance") -> list:
 
 
 def validate_controller(ctl: ControllerConfig, key: str = "controller") -> ControllerConfig:
-    """Checks the gains of eqs. (8), (11): kappa, k1, k2, boundary_layer > 0."""
+    """Checks the law's name (a built-in law or an installed entry point)
+    and the gains of eqs. (8), (11) and of the PD law: kappa, k1, k2,
+    boundary_layer, kp, kd > 0."""
+    from drake_el import control_laws
+
     _check_structure(ControllerConfig, ctl, key)
+    if not control_laws.is_known(ctl.law):
+        raise ScenarioError(
+            f"{key}.law: {number(ctl.law, None)} is not one of "
+            + control_laws.choices_text(control_laws.BUILT_IN, control_laws.ENTRY_POINT_GROUP)
+        )
     _finite(f"{key}.kappa", ctl.kappa, low=0.0, low_open=True)
     _finite(f"{key}.k1", ctl.k1, low=0.0, low_open=True)
     _finite(f"{key}.k2", ctl.k2, low=0.0, low_open=True)
     _choice(f"{key}.switching", ctl.switching, SWITCHING_KINDS)
     _finite(f"{key}.boundary_layer", ctl.boundary_layer, low=0.0, low_open=True)
+    _finite(f"{key}.kp", ctl.kp, low=0.0, low_open=True)
+    _finite(f"{key}.kd", ctl.kd, low=0.0, low_open=True)
     return ctl
 
 
@@ -421,6 +432,10 @@ def validate(scenario: Scenario) -> Scenario:
         validate_disturbance(fol.disturbance, n, f"{key}.disturbance")
 
     obs = scenario.observer
+    from drake_el import observer_kinds
+
+    if not observer_kinds.is_known(obs.kind):
+        raise ScenarioError(observer_kinds.refusal(obs.kind))
     if not 1 <= obs.order <= MAX_OBSERVER_ORDER:
         raise ScenarioError(
             f"observer.order: expected an integer in [1, {MAX_OBSERVER_ORDER}], "

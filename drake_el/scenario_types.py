@@ -142,8 +142,15 @@ class ObserverConfig:
     """HODO of eq. (5). ``gains`` are scalars K_ij = gains[j-1] * I; when
     ``gain_matrices`` is not empty it gives the n x n matrices instead.
     ``period`` > 0 is the zero-order-hold update period (forward Euler);
-    ``period: 0`` gives the continuous-time observer."""
+    ``period: 0`` gives the continuous-time observer.
 
+    ``kind`` is the estimate tau-hat_i the controller gets: ``hodo`` (the
+    letter's HODO, eq. (5), with the keys above), ``none`` (tau-hat_i = 0),
+    ``ideal`` (the true lumped disturbance of eq. (3), from the plant: what
+    no observer can beat), or the name of an installed ``drake_el.observers``
+    entry point (docs/extending.md)."""
+
+    kind: str = "hodo"
     order: int = 3
     gains: list[float] = field(default_factory=lambda: [20.0, 100.0, 50.0])
     gain_matrices: list[list[list[float]]] = field(default_factory=list)
@@ -151,20 +158,29 @@ class ObserverConfig:
 
 
 SWITCHING_KINDS = ("sign", "saturation")
+OBSERVER_KINDS = ("hodo", "none", "ideal")  # built in; more through entry points
 TRIGGER_MODES = ("witness", "periodic", "continuous", "dynamic")
 INTEGRATORS = ("runge_kutta3", "runge_kutta5", "runge_kutta2", "radau3")
 
 
 @dataclass
 class ControllerConfig:
-    """Sliding-mode controller, eqs. (8) and (11). ``switching`` is ``sign``
-    (the letter) or ``saturation`` (sat(s / boundary_layer))."""
+    """The control law. ``law`` is ``smc`` (the letter's sliding-mode law,
+    eqs. (8) and (11), with kappa, k1, k2, switching, boundary_layer),
+    ``pd`` (a PD computed-torque consensus law with gains kp, kd, see
+    :class:`drake_el.control_laws.PDConsensusLaw`), or the name of an
+    installed ``drake_el.control_laws`` entry point (docs/extending.md).
+    ``switching`` is ``sign`` (the letter) or ``saturation``
+    (sat(s / boundary_layer))."""
 
+    law: str = "smc"
     kappa: float = 0.1
     k1: float = 0.9
     k2: float = 1.2
     switching: str = "sign"
     boundary_layer: float = 0.05
+    kp: float = 25.0
+    kd: float = 10.0
 
 
 @dataclass

@@ -340,12 +340,15 @@ def run(
     trigger_law: TriggerLaw | None = None,
     arm_factory: ArmFactory | None = None,
     memory_limit: int | None = None,
+    control_law=None,
 ) -> Result:
     """Builds and simulates ``scenario`` to ``t_final`` (default: the
     scenario's). Never raises on Zeno, divergence or Ctrl-C: the Result says
     how the run ended. ``progress(t)``, if given, receives the simulated
     time after each chunk. ``trigger_law`` replaces eq. (10), ``arm_factory``
-    the planar arm of rods (see :func:`drake_el.builder.build_diagram`).
+    the planar arm of rods, ``control_law`` (a
+    :class:`drake_el.control_laws.ControlLaw`) the law ``controller.law``
+    names (see :func:`drake_el.builder.build_diagram`).
     A run whose logs would need more than ``memory_limit`` bytes (default:
     half this machine's memory; :func:`drake_el.resources.check_memory`) is
     refused with ScenarioError before anything is built."""
@@ -358,7 +361,9 @@ def run(
     if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
     checked_progress(progress, "progress(t)")
-    built = build_diagram(scenario, trigger_law=trigger_law, arm_factory=arm_factory)
+    built = build_diagram(
+        scenario, trigger_law=trigger_law, arm_factory=arm_factory, control_law=control_law
+    )
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
     bound = scenario.simulation.divergence_bound

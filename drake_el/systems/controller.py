@@ -10,7 +10,7 @@ from pydrake.systems.framework import (
     WitnessFunctionDirection,
 )
 
-from drake_el import arms, laws
+from drake_el import arms, control_laws, laws
 from drake_el.errors import ZenoError
 from drake_el.scenario import (
     ControllerConfig,
@@ -37,7 +37,8 @@ def zeno_detection_possible(trigger: TriggerConfig) -> bool:
 
 
 class EventTriggeredSlidingModeController(LeafSystem):
-    """Controller (11) of one follower, re-sampled when h_i of eq. (10) reaches 0.
+    """Controller (11) of one follower, re-sampled when h_i of eq. (10) reaches 0
+    (or any control law and trigger law: see ``control_law``).
 
     .. pydrake_system::
 
@@ -57,7 +58,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
     ``control`` is u_i; ``trigger`` is [t_k, number of events, time of the
     last periodic check (-inf until the first check after initialization)];
     ``current_terms`` is [the terms of eq. (9) now;
-    s_i]; ``trigger_function`` is h_i(t) of eq. (10). The last two are for
+    s_i] (a control law's terms and signal s); ``trigger_function`` is h_i(t) of eq. (10). The last two are for
     logging and tests: the check and the witness compute h_i themselves.
     ``eta`` is eta_i, the dynamic rule's continuous state, in dynamic mode
     (size 1), and empty (size 0) in the other modes.
@@ -81,6 +82,14 @@ class EventTriggeredSlidingModeController(LeafSystem):
     (witness or periodic mode): its state is continuous state of this
     system (the ``eta`` output), its ``derivative`` integrated by the
     simulator and its ``event`` the trigger function.
+
+    ``control_law`` (a :class:`drake_el.control_laws.ControlLaw`) replaces
+    eq. (11): its ``terms`` are sampled at events and held in ``held``,
+    u_i = ``control(held, held)`` is held in ``u`` (or, for a law with
+    ``needs_current``, ``control(held, current)`` is the ``control`` output);
+    the trigger law (default: the control law's ``trigger_law()``, eq. (10)
+    for the letter's law) compares the held terms with the current ones.
+    None is the law ``controller.law`` names (default: the letter's).
 
     Discrete state (zero-order hold), four groups:
       ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
@@ -149,6 +158,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         unrestricted_update_at_every_check: bool = False,
         fast_path: bool = True,
         dynamic: laws.DynamicTriggerParameters | None = None,
+        control_law: control_laws.ControlLaw | None = None,
     ):
         """Builds the controller of one follower; every argument by keyword.
 
@@ -172,6 +182,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
             dynamic: This follower's lambda_i, theta_i, eta0_i in dynamic
                 mode (:func:`drake_el.scenario.dynamic_parameters`); None
                 takes them from ``trigger`` when it gives one value of each.
+            control_law: A control law replacing eq. (11) (see the class
+                docstring), or None for the one ``controller.law`` names.
 
         Raises:
             ValueError: An argument is refused (a ScenarioError, itself a
@@ -179,7 +191,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 and the trigger law).
         """
         super().__init__()
-        self._stateful, self._trigger_law, self._dynamic = checked_arguments(
+        n = checked_model(model).num_joints
+        self._stateful, self._trigger_law, self._dynamic, law, sizes = checked_arguments(
             controller=controller,
             trigger=trigger,
             trigger_gain=trigger_gain,
@@ -188,13 +201,20 @@ class EventTriggeredSlidingModeController(LeafSystem):
             unrestricted_update_at_every_check=unrestricted_update_at_every_check,
             fast_path=fast_path,
             dynamic=dynamic,
+            control_law=control_law,
+            num_joints=n,
         )
-        n = checked_model(model).num_joints
         self._n = n
+        self._law = law
+        # The letter's law (exactly; not a subclass): its gains, eq. (11) as
+        # one matrix, and the two-joint path.
+        smc = law if type(law) is control_laws.SlidingModeLaw else None
+        self._terms_size, self._signal_size = sizes
         self._model = model
         self._mode = trigger.mode
-        self._switching = controller.switching
-        self._boundary_layer = float(controller.boundary_layer)
+        if smc is not None:
+            self._switching = smc.switching
+            self._boundary_layer = smc.boundary_layer
         self._min_interval = float(trigger.min_interval)
         self._zeno_events = int(trigger.zeno_events)
         self._zeno_window = float(trigger.zeno_window)
@@ -210,16 +230,16 @@ class EventTriggeredSlidingModeController(LeafSystem):
             and isinstance(model, arms.TwoLinkNominalModel)
             and self._trigger_law is laws.trigger_function
             and self._stateful is None
+            and smc is not None
         )
-        # Eq. (11) as one matrix applied to the held terms.
-        self._control_gain = laws.control_gain_matrix(
-            float(controller.kappa), float(controller.k1), float(controller.k2), n
-        )
+        # Eq. (11) as one matrix applied to the held terms (the letter's law).
+        self._control_gain = None if smc is None else smc.gain_matrix(n)
+        gains = controller if smc is None else smc
         self.params = laws.TriggerParameters(
             gain=float(trigger_gain),
-            kappa=float(controller.kappa),
-            k1=float(controller.k1),
-            k2=float(controller.k2),
+            kappa=float(gains.kappa),
+            k1=float(gains.k1),
+            k2=float(gains.k2),
             sigma=float(trigger.sigma),
             a=float(trigger.a),
             c=float(trigger.c),
@@ -233,7 +253,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
             for p in (self._state_input, self._local_input, self._tau_hat_input)
         }
 
-        self._held_index = self.DeclareDiscreteState(5 * n)
+        self._held_index = self.DeclareDiscreteState(self._terms_size)
         self._u_index = self.DeclareDiscreteState(n)
         self._trigger_index = self.DeclareDiscreteState(3)
         self._recent_index = self.DeclareDiscreteState(np.full(self._zeno_events, -np.inf))
@@ -249,7 +269,15 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 "control", n, self._calc_continuous_control, prerequisites_of_calc=inputs
             )
         else:
-            self._control_output = self.DeclareStateOutputPort("control", self._u_index)
+            if law.needs_current:
+                self._control_output = self.DeclareVectorOutputPort(
+                    "control",
+                    n,
+                    self._calc_mixed_control,
+                    prerequisites_of_calc=inputs | {self.xd_ticket()},
+                )
+            else:
+                self._control_output = self.DeclareStateOutputPort("control", self._u_index)
             # A discrete update: Drake runs it after the unrestricted ones,
             # among them the observer's initialization (tau-hat(0) = 0), so
             # the initial sample holds the estimate that initialization sets
@@ -259,7 +287,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
         # [terms of eq. (9) now; s_i now]: an output port, so that Drake caches
         # it for the trigger function, the check and the sample.
         self._terms_output = self.DeclareVectorOutputPort(
-            "current_terms", 6 * n, self._calc_terms, prerequisites_of_calc=inputs
+            "current_terms",
+            self._terms_size + self._signal_size,
+            self._calc_terms,
+            prerequisites_of_calc=inputs,
         )
         self._h_output = self.DeclareVectorOutputPort(
             "trigger_function",
@@ -336,6 +367,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return self._mode
 
     @property
+    def control_law(self) -> control_laws.ControlLaw:
+        """The control law (checked: a user's law is wrapped)."""
+        return self._law
+
+    @property
     def trigger_state_size(self) -> int:
         """The size of the trigger's continuous state (the ``eta`` output):
         1 in dynamic mode (eta_i), a StatefulTriggerLaw's ``size``, else 0."""
@@ -358,7 +394,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
     def _current(self, context) -> tuple[np.ndarray, np.ndarray]:
         """(current terms of eq. (9), s_i), through the cached output port."""
         both = self._terms_output.Eval(context)
-        return both[: 5 * self._n], both[5 * self._n :]
+        return both[: self._terms_size], both[self._terms_size :]
 
     def _calc_terms(self, context, output: BasicVector):
         if self._two_joint:
@@ -387,10 +423,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
         local = self._local_input.Eval(context)
         tau_hat = self._tau_hat_input.Eval(context)
         q, v = x[:n], x[n:]
-        s = laws.sliding_surface(local[:n], local[n:], self.params.kappa)
-        switch = laws.switching_term(s, self._switching, self._boundary_layer)
         M, bias = self._model.mass_and_bias(q, v)
-        return laws.held_terms(M, v, s, switch, bias, tau_hat), s
+        info = control_laws.LocalInformation(q, v, local[:n], local[n:], tau_hat, M, bias)
+        return self._law.terms(info)
 
     def _compute_h(self, context) -> float:
         """h_i(t) of eq. (10), through the cached ``current_terms`` port."""
@@ -460,8 +495,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
         if isinstance(current, list):  # the two-joint path
             p = self.params
             u[:] = laws.control_from_held_terms_2(current, p.kappa, p.k1, p.k2)
-        else:
+        elif self._control_gain is not None:  # the letter's law
             u[:] = self._control_gain @ current
+        else:
+            u[:] = self._law.control(current, current)
         count = float(trigger[1]) + (1.0 if count_event else 0.0)
         trigger[:] = (t, count, t if t_check is None else t_check)
         if count_event and self._zeno_possible:
@@ -591,7 +628,15 @@ class EventTriggeredSlidingModeController(LeafSystem):
     def _calc_continuous_control(self, context, output: BasicVector):
         """Eq. (11) on the current terms (continuous mode: nothing held)."""
         current, _ = self._current(context)
-        output.SetFromVector(self._control_gain @ current)
+        if self._control_gain is not None:
+            output.SetFromVector(self._control_gain @ current)
+        else:
+            output.SetFromVector(self._law.control(current, current))
+
+    def _calc_mixed_control(self, context, output: BasicVector):
+        """u_i = control(held, current), for a law with ``needs_current``."""
+        held = context.get_discrete_state(self._held_index).value()
+        output.SetFromVector(self._law.control(held, self._current(context)[0]))
 
     def _calc_trigger_function(self, context, output: BasicVector):
         if self._stateful is not None:  # the law's event value

@@ -12,8 +12,8 @@ import numbers
 
 import numpy as np
 
-from drake_el import laws
-from drake_el.errors import TriggerLawError
+from drake_el import control_laws, laws
+from drake_el.errors import ControlLawError, TriggerLawError
 from drake_el.names import callable_name, check_call_signature
 from drake_el.scenario import (
     DYNAMIC_BOUNDS,
@@ -34,14 +34,20 @@ def read_only(array: np.ndarray) -> np.ndarray:
     return view
 
 
+# Trigger laws of drake_el itself: called as they are (no wrapper).
+BUILT_IN_TRIGGER_LAWS = (laws.trigger_function, control_laws.relative_trigger_function)
+
+
 def checked_trigger_law(law, label: str) -> laws.TriggerLaw:
-    """Eq. (10) itself when ``law`` is None; otherwise ``law`` called on
-    read-only views of its arrays (it cannot change the sample), and wrapped
-    so that an exception or a value that is not a finite number stops the
-    run with a :class:`TriggerLawError` naming the follower, the law and the
-    time."""
-    if law is None or law is laws.trigger_function:
+    """Eq. (10) itself when ``law`` is None, a built-in law as it is;
+    otherwise ``law`` called on read-only views of its arrays (it cannot
+    change the sample), and wrapped so that an exception or a value that is
+    not a finite number stops the run with a :class:`TriggerLawError`
+    naming the follower, the law and the time."""
+    if law is None:
         return laws.trigger_function
+    if any(law is b for b in BUILT_IN_TRIGGER_LAWS):
+        return law
     if not callable(law):
         raise ScenarioError(
             f"trigger_law: expected a function h(held, current, s, t, params), got {shown(law)}"
@@ -177,6 +183,94 @@ def checked_dynamic(
     return dynamic
 
 
+# drake_el's own control laws: used as they are (no wrapper).
+BUILT_IN_CONTROL_LAWS = (control_laws.SlidingModeLaw, control_laws.PDConsensusLaw)
+MAX_TERMS = 100_000
+
+
+def checked_control_law(
+    law, controller: ControllerConfig, n: int, label: str
+) -> tuple[control_laws.ControlLaw, tuple[int, int]]:
+    """(the control law, its sizes for ``n`` joints): the law
+    ``controller.law`` names when ``law`` is None; a built-in law as it is;
+    a user's law with its sizes checked and its ``terms`` and ``control``
+    wrapped so that an exception, or arrays of the wrong size or not
+    finite, stop the run with a :class:`ControlLawError` naming the
+    follower, the law and the time."""
+    if law is None:
+        law = control_laws.law_for(controller)
+    for attr in ("sizes", "terms", "control", "trigger_law"):
+        if not callable(getattr(law, attr, None)):
+            raise ScenarioError(
+                f"control_law: {shown(law)} has no method {attr} (see "
+                "drake_el.control_laws.ControlLaw)"
+            )
+    try:
+        sizes = tuple(law.sizes(n))
+    except Exception as e:  # a user's code: any error is a refusal
+        raise ScenarioError(f"control_law.sizes({n}) raised {type(e).__name__}: {e}") from None
+    ok = len(sizes) == 2 and all(
+        isinstance(k, numbers.Integral) and not isinstance(k, bool) for k in sizes
+    )
+    if not ok or not (1 <= sizes[0] <= MAX_TERMS and 0 <= sizes[1] <= MAX_TERMS):
+        raise ScenarioError(
+            f"control_law.sizes({n}): expected (terms in [1, {MAX_TERMS}], signal in "
+            f"[0, {MAX_TERMS}]), got {shown(sizes)}"
+        )
+    sizes = (int(sizes[0]), int(sizes[1]))
+    if type(law) in BUILT_IN_CONTROL_LAWS:
+        return law, sizes
+    return _WrappedLaw(law, sizes, n, label), sizes
+
+
+class _WrappedLaw(control_laws.ControlLaw):
+    """A user's control law with its results checked (see
+    :func:`checked_control_law`)."""
+
+    def __init__(self, law, sizes: tuple[int, int], n: int, label: str):
+        self._law, self._sizes, self._n, self._label = law, sizes, n, label
+        self.name = control_laws.law_name(law)
+        self.needs_current = bool(getattr(law, "needs_current", False))
+
+    def sizes(self, n: int) -> tuple[int, int]:
+        return self._sizes
+
+    def trigger_law(self):
+        return self._law.trigger_law()
+
+    def _fail(self, what: str, detail: str):
+        raise ControlLawError(f"{self._label}: the control law {self.name}'s {what} {detail}")
+
+    def _array(self, what: str, value, size: int) -> np.ndarray:
+        try:
+            out = np.array(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            out = None
+        if out is None or out.size != size or not np.all(np.isfinite(out)):
+            self._fail(what, f"returned {shown(value)}; expected {size} finite numbers")
+        return out
+
+    def terms(self, info):
+        try:
+            got = self._law.terms(info)
+            terms, s = got
+        except ControlLawError:
+            raise
+        except Exception as e:
+            self._fail("terms", f"raised {type(e).__name__}: {' '.join(str(e).split())}")
+        return (
+            self._array("terms", terms, self._sizes[0]),
+            self._array("terms (signal s)", s, self._sizes[1]),
+        )
+
+    def control(self, held, current):
+        try:
+            u = self._law.control(read_only(held), read_only(current))
+        except Exception as e:
+            self._fail("control", f"raised {type(e).__name__}: {' '.join(str(e).split())}")
+        return self._array("control", u, self._n)
+
+
 def checked_arguments(
     *,
     controller: ControllerConfig,
@@ -187,14 +281,17 @@ def checked_arguments(
     unrestricted_update_at_every_check: bool,
     fast_path: bool,
     dynamic: laws.DynamicTriggerParameters | None,
-) -> tuple[laws.StatefulTriggerLaw | None, laws.TriggerLaw, laws.DynamicTriggerParameters | None]:
+    control_law=None,
+    num_joints: int = 2,
+) -> tuple:
     """The controller's arguments checked (see
     EventTriggeredSlidingModeController.__init__), in one place.
 
     Returns:
-        (the stateful law, checked, or None; the trigger law, checked:
-        eq. (10) itself when none is given or the law is stateful; the
-        dynamic rule's constants in dynamic mode, else None).
+        (the stateful law, checked, or None; the trigger law, checked: the
+        control law's own (eq. (10) for the letter's) when none is given or
+        the law is stateful; the dynamic rule's constants in dynamic mode,
+        else None; the control law, checked; its sizes).
 
     Raises:
         ValueError: An argument is refused (a ScenarioError, itself a
@@ -239,4 +336,13 @@ def checked_arguments(
             )
         stateful = checked_stateful_law(trigger_law, label)
         trigger_law = None
-    return stateful, checked_trigger_law(trigger_law, label), checked_dynamic(trigger, dynamic)
+    law, sizes = checked_control_law(control_law, controller, num_joints, label)
+    if trigger_law is None:
+        trigger_law = law.trigger_law()
+    return (
+        stateful,
+        checked_trigger_law(trigger_law, label),
+        checked_dynamic(trigger, dynamic),
+        law,
+        sizes,
+    )
