@@ -70,6 +70,7 @@ def results_markdown(
     claims = report_tables[0]
     runs = report_tables[1] if len(report_tables) > 1 else []
     variants = markdown_tables(compare_md)[0]
+    observer = _section(compare_md, "What the observer buys")  # compare.OBSERVER_TITLE
     conditions = _section(report, "Sufficient conditions of the letter (drake-el check)")
     flag = f" --t-final {t_final:g}"
     lines = [
@@ -129,6 +130,8 @@ def results_markdown(
         "at once on a Dask local cluster); compare them within this table only.",
         "",
     ]
+    if observer:
+        lines += ["## What the observer buys", "", *observer, ""]
     return "\n".join(lines)
 
 

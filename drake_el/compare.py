@@ -34,6 +34,13 @@ class Variant:
     note: str = ""
 
 
+# Variant 2's trigger settings (the letter's with time regularization).
+REGULARIZED = {
+    "trigger.mode": "witness",
+    "controller.switching": "sign",
+    "trigger.min_interval": 1e-3,
+}
+
 # The dynamic variants' rule: lambda_i = 1 /s, theta_i = 1, eta_i(0) = 1.
 DYNAMIC_RULE = {
     "trigger.mode": "dynamic",
@@ -106,7 +113,83 @@ VARIANTS = (
         {**DYNAMIC_RULE, "controller.switching": "saturation", "trigger.min_interval": 0.0},
         "Girard's dynamic rule on variant 3",
     ),
+    # The letter's baselines: its sliding-mode law without and with a perfect
+    # estimate, and PD consensus, all on variant 2's trigger settings.
+    Variant(
+        "smc_no_observer",
+        "9. the letter's SMC without an observer (tau-hat = 0; as variant 2)",
+        {**REGULARIZED, "controller.law": "smc", "observer.kind": "none"},
+    ),
+    Variant(
+        "smc_ideal_observer",
+        "10. the letter's SMC with the ideal observer (tau-hat = tau; as variant 2)",
+        {**REGULARIZED, "controller.law": "smc", "observer.kind": "ideal"},
+        "the true lumped disturbance of eq. (3): what no observer can beat",
+    ),
+    Variant(
+        "pd_hodo",
+        "11. PD consensus (kp, kd of the scenario) with the HODO (as variant 2)",
+        {**REGULARIZED, "controller.law": "pd", "observer.kind": "hodo"},
+        "no switching term; the relative trigger ||held - current|| >= sigma ||s|| + a e^(-ct)",
+    ),
+    Variant(
+        "pd_no_observer",
+        "12. PD consensus without an observer (as variant 2)",
+        {**REGULARIZED, "controller.law": "pd", "observer.kind": "none"},
+    ),
 )
+
+#: (with the HODO, without an observer, with the ideal one): the rows the
+#: report's paragraph on what the observer buys compares.
+OBSERVER_ROWS = {
+    "smc": ("regularized", "smc_no_observer", "smc_ideal_observer"),
+    "pd": ("pd_hodo", "pd_no_observer", None),
+}
+
+
+OBSERVER_TITLE = "What the observer buys"
+
+
+def observer_paragraph(rows: list[dict]) -> list[str]:
+    """compare.md's lines on what the HODO buys over no observer and how
+    far it is from the ideal one, in RMS tracking error and events, from
+    the rows of :data:`OBSERVER_ROWS` that finished (none if none did)."""
+    by_key = {r["key"]: r for r in rows if r.get("complete")}
+    out = []
+    for law, (hodo, none, ideal) in OBSERVER_ROWS.items():
+        if hodo not in by_key or none not in by_key:
+            continue
+        h, z = by_key[hodo], by_key[none]
+
+        def events(r):
+            return number(float(np.mean(r["events_per_follower"])), 4)
+
+        text = (
+            f"- {'The letter' + chr(39) + 's SMC' if law == 'smc' else 'PD consensus'}: "
+            f"RMS tracking error {number(h['rms_tracking_error'])} rad with the HODO, "
+            f"{number(z['rms_tracking_error'])} rad without an observer "
+            f"({number(z['rms_tracking_error'] / h['rms_tracking_error'], 3)} x)"
+        )
+        if ideal in by_key:
+            text += (
+                f", {number(by_key[ideal]['rms_tracking_error'])} rad with the ideal one "
+                f"({number(h['rms_tracking_error'] / by_key[ideal]['rms_tracking_error'], 3)}"
+                " x the HODO's)"
+            )
+        text += f"; events per follower (mean) {events(h)} with the HODO, {events(z)} without"
+        if ideal in by_key:
+            text += f", {events(by_key[ideal])} with the ideal one"
+        out.append(text + ".")
+    if out:
+        out = [
+            f"## {OBSERVER_TITLE}",
+            "",
+            "Same trigger settings (variant 2's), same horizon; rows 2 and 9-12.",
+            "",
+            *out,
+            "",
+        ]
+    return out
 
 
 def variant_scenario(base: Scenario, variant: Variant) -> Scenario:
@@ -299,6 +382,7 @@ def compare(
         "",
         "The base scenario (each variant changes what its row says): " + choices_text(base),
         "",
+        *observer_paragraph(rows),
     ]
     atomic_write_text(outdir / "compare.md", "\n".join(lines))
     if figure:

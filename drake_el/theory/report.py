@@ -66,12 +66,57 @@ def departures_from_letter(scenario: Scenario) -> list[str]:
         )
     if trg.c == 0:
         out.append("trigger.c = 0: constant threshold, outside 0 < c < 1.")
-    if scenario.observer.period > 0:
+    if ctl.law != "smc":
+        out.append(f"controller.law = {ctl.law}: not the letter's sliding-mode law of eq. (11).")
+    if scenario.observer.kind != "hodo":
+        out.append(f"observer.kind = {scenario.observer.kind}: not the letter's HODO of eq. (5).")
+    if scenario.observer.period > 0 and scenario.observer.kind == "hodo":
         out.append(
             f"observer.period = {number(scenario.observer.period)} s: the HODO is sampled "
             "(forward Euler), not continuous."
         )
     return out
+
+
+def applicability(scenario: Scenario) -> dict:
+    """Which of the letter's results apply to the scenario's parts. The
+    letter's theorems are about its sliding-mode law (controller.law smc)
+    with its HODO (observer.kind hodo): Theorem 1 needs the HODO (Assumption
+    2 is its hypothesis); Theorems 2 and 3 and eq. (10)'s parameter ranges
+    need the sliding-mode law and an estimate whose error Theorem 1 bounds
+    (the HODO's, or the ideal one's, which is zero).
+
+    Args:
+        scenario: The scenario (validated).
+
+    Returns:
+        ``controller_law``, ``observer_kind`` and ``not_applicable``: report
+        section -> the reason ("controller law pd", "observer none").
+    """
+    law, kind = scenario.controller.law, scenario.observer.kind
+    out = {}
+    if kind != "hodo":
+        for key in ("assumption2", "theorem1"):
+            out[key] = f"observer {kind}"
+    reasons = []
+    if law != "smc":
+        reasons.append(f"controller law {law}")
+    if kind not in ("hodo", "ideal"):
+        reasons.append(f"observer {kind}")
+    if reasons:
+        for key in ("theorem2", "trigger_parameters", "theorem3"):
+            out[key] = ", ".join(reasons)
+    return {"controller_law": law, "observer_kind": kind, "not_applicable": out}
+
+
+#: Section keys of the report and their titles, for the applicability lines.
+SECTION_TITLES = {
+    "assumption2": "Assumption 2",
+    "theorem1": "Theorem 1",
+    "theorem2": "Theorem 2",
+    "trigger_parameters": "Trigger parameters (eq. (10))",
+    "theorem3": "Theorem 3",
+}
 
 
 def _scenario_section(scenario: Scenario, arm_factory=None) -> dict:
@@ -137,6 +182,7 @@ def theory_report(scenario: Scenario, arm_factory: arms.ArmFactory | None = None
         "trigger_parameters": trigger_parameters_report(scenario),
         "theorem3": theorem3_report(scenario),
         "departures": departures_from_letter(scenario),
+        "applicability": applicability(scenario),
     }
     return plain(report)
 
@@ -284,6 +330,13 @@ def format_report(report: dict) -> str:
             + "."
         )
         L.append("  " + sc["choices_note"])
+    ap = report.get("applicability")
+    if ap:
+        L.append(f"  Parts: controller law {ap['controller_law']}, observer {ap['observer_kind']}.")
+        for key, why in ap["not_applicable"].items():
+            L.append(
+                f"  {SECTION_TITLES.get(key, key)}: not applicable ({why}); shown for reference."
+            )
 
     a1 = report["assumption1"]
     L += [
@@ -486,7 +539,9 @@ def format_report(report: dict) -> str:
         "",
         "Sufficient conditions that fail:"
         if failed
-        else "All sufficient conditions that can be judged hold.",
+        else "All sufficient conditions that can be judged hold."
+        if not (ap and ap["not_applicable"])
+        else "All sufficient conditions that can be judged and apply to these parts hold.",
     ]
     L += [f"  - {f}" for f in failed]
     return "\n".join(L)

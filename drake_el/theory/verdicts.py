@@ -180,6 +180,8 @@ def failed_conditions(report: dict) -> list[str]:
         report: A report of :func:`theory_report` (its ``scenario`` section
             marks it as whole: then every section of CONDITION_SECTIONS must
             be there), or a dict of some of its sections (those are judged).
+            Sections its ``applicability`` lists as not applicable to the
+            scenario's parts are not judged.
 
     Returns:
         The lines, in the report's order; NO_REPORT alone when ``report``
@@ -188,8 +190,12 @@ def failed_conditions(report: dict) -> list[str]:
     if not isinstance(report, dict) or not any(k in report for k, _, _ in CONDITION_SECTIONS):
         return [NO_REPORT]
     whole = "scenario" in report
+    skipped = report.get("applicability", {})
+    skipped = skipped.get("not_applicable", {}) if isinstance(skipped, dict) else {}
     out = []
     for key, title, judge in CONDITION_SECTIONS:
+        if key in skipped:  # the letter's result is not about these parts
+            continue
         if key not in report:
             if whole:
                 out.append(f"{title}: not judged (missing from the report)")
