@@ -4,6 +4,8 @@ the refusals."""
 
 import importlib.metadata
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -164,6 +166,16 @@ def test_a_user_law_of_the_wrong_size_stops_the_run():
     assert "expected 2 finite numbers" in result.reason
 
 
+def test_eq10_is_refused_with_a_law_that_holds_other_terms():
+    with pytest.raises(ScenarioError, match=r"^trigger_law: eq. \(10\) weighs the five terms"):
+        run(
+            LETTER,
+            t_final=0.01,
+            control_law=PDConsensusLaw(1.0, 1.0),
+            trigger_law=laws.trigger_function,
+        )
+
+
 def test_a_law_without_the_protocol_is_refused():
     with pytest.raises(ScenarioError, match="^control_law: .* has no method sizes"):
         pd_controller(law=object())
@@ -309,3 +321,19 @@ def test_check_says_which_results_apply_to_the_parts():
     ideal = applicability(replace(LETTER, **{"observer.kind": "ideal"}))
     assert set(ideal["not_applicable"]) == {"assumption2", "theorem1"}
     assert applicability(LETTER)["not_applicable"] == {}
+
+
+def test_the_example_controller_runs(capsys):
+    from support import EXAMPLES, load_module
+
+    assert load_module(EXAMPLES / "custom_controller.py").main(["--short"]) == 0
+    out = capsys.readouterr().out
+    assert "eq. (11): finished" in out and "tanh_smc: finished" in out
+
+
+def test_the_parts_modules_import_nothing_from_pydrake():
+    code = (
+        "import sys, drake_el.control_laws, drake_el.observer_kinds; "
+        "assert not any(m.startswith('pydrake') for m in sys.modules)"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

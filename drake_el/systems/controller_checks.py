@@ -339,6 +339,12 @@ def checked_arguments(
     law, sizes = checked_control_law(control_law, controller, num_joints, label)
     if trigger_law is None:
         trigger_law = law.trigger_law()
+    if trigger_law is laws.trigger_function and sizes[0] != 5 * num_joints:
+        raise ScenarioError(
+            f"trigger_law: eq. (10) weighs the five terms of eq. (9) (5 x {num_joints}); "
+            f"the control law {control_laws.law_name(law)} holds {sizes[0]}: use the "
+            "relative trigger (drake_el.control_laws.relative_trigger_function) or your own"
+        )
     return (
         stateful,
         checked_trigger_law(trigger_law, label),
