@@ -78,6 +78,7 @@ class Result:
     stats: dict = field(default_factory=dict)
     stop_kind: str = "finished"  # finished | zeno | divergence | stalled | interrupted | error
     trigger_law: str = LETTER_TRIGGER_LAW  # or the module.name of a user's law
+    control_law: str = "smc"  # controller.law, or the name of run(..., control_law=law)
     robot: str = PLANAR_ARM  # or a user's arm_factory, or model files (robot_name)
     eta: np.ndarray | None = None  # (K, N) in dynamic mode
     trigger_state: np.ndarray | None = None  # (K, N, S) with a StatefulTriggerLaw
@@ -426,7 +427,13 @@ def run(
         complete=complete,
         reason=reason,
         stop_kind=kind,
-        trigger_law=trigger_law_name(trigger_law),
+        # None: the control law's own trigger (eq. (10) for the letter's law).
+        trigger_law=trigger_law_name(
+            built.followers[0].controller.control_law.trigger_law()
+            if trigger_law is None
+            else trigger_law
+        ),
+        control_law=built.followers[0].controller.control_law.name,
         robot=robot_name(scenario, arm_factory),
         t_reached=float(context.get_time()),
         wall_time_s=wall,

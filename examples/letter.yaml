@@ -37,8 +37,9 @@ followers:
     disturbance:
       - [{amplitude: 0.3, frequency: 0.1, phase: 1.5707963267948966}, {amplitude: 0.4, frequency: 0.45, phase: 0.7}]
       - [{amplitude: 0.2, frequency: 0.5, phase: 0.0}, {amplitude: 0.4, frequency: 0.5, phase: 1.5707963267948966}]
-observer: {order: 3, gains: [20.0, 100.0, 50.0], gain_matrices: [], period: 0.001}
-controller: {kappa: 0.1, k1: 0.9, k2: 1.2, switching: sign, boundary_layer: 0.05}
+observer: {kind: hodo, order: 3, gains: [20.0, 100.0, 50.0], gain_matrices: [], period: 0.001}
+controller: {law: smc, kappa: 0.1, k1: 0.9, k2: 1.2, switching: sign, boundary_layer: 0.05,
+             kp: 25.0, kd: 10.0}
 trigger: {mode: witness, sigma: 0.3, a: 1.0, c: 0.5, min_interval: 0.001, period: 0.001,
           zeno_events: 20, zeno_window: 0.001, rate: [1.0], theta: [1.0], eta0: [1.0]}
 simulation: {accuracy: 1.0e-6, max_step: 0.001, log_period: 0.01, integrator: runge_kutta3,

@@ -7,8 +7,9 @@ import re
 import numpy as np
 import pytest
 
-from drake_el.compare import VARIANTS, compare
+from drake_el.compare import VARIANTS, compare, observer_paragraph
 from drake_el.scenario import ScenarioError, load_scenario
+from drake_el.text import number
 
 
 @pytest.mark.parametrize(
@@ -165,3 +166,49 @@ def test_dynamic_variants_fire_no_more_than_their_static_ones(study):
     assert rows["dynamic_saturation"]["complete"]
     dyn, static = rows["dynamic_saturation"], rows["saturation"]
     assert sum(dyn["events_per_follower"]) < sum(static["events_per_follower"])
+
+
+def test_the_baselines_swap_the_observer_and_the_law(study):
+    out, data = study
+    rows = rows_by_key(data)
+    for key in ("smc_no_observer", "smc_ideal_observer", "pd_hodo", "pd_no_observer"):
+        assert rows[key]["complete"], rows[key]["reason"]
+    # The ideal observer's estimate is the true lumped disturbance; none's is 0.
+    assert rows["smc_ideal_observer"]["rms_observer_error"] < 1e-9
+    assert rows["smc_no_observer"]["rms_observer_error"] > 0.1
+    summary = json.loads((out / "variants" / "pd_hodo" / "summary.json").read_text())
+    assert summary["scenario"]["controller"]["law"] == "pd"
+    assert summary["scenario"]["observer"]["kind"] == "hodo"
+    text = (out / "compare.md").read_text()
+    assert "## What the observer buys" in text
+    h, z = rows["regularized"], rows["smc_no_observer"]
+    ratio = z["rms_tracking_error"] / h["rms_tracking_error"]
+    line = next(x for x in text.splitlines() if x.startswith("- The letter's SMC"))
+    assert f"({number(ratio, 3)} x)" in line
+    assert number(h["rms_tracking_error"]) in line
+
+
+def test_the_observer_paragraph_in_numbers():
+    def row(key, rms, events):
+        return {
+            "key": key,
+            "complete": True,
+            "rms_tracking_error": rms,
+            "events_per_follower": events,
+        }
+
+    rows = [
+        row("regularized", 0.02, [10, 12]),
+        row("smc_no_observer", 0.08, [30, 34]),
+        row("smc_ideal_observer", 0.01, [8, 8]),
+        row("pd_hodo", 0.5, [5, 5]),
+        {"key": "pd_no_observer", "complete": False},
+    ]
+    lines = observer_paragraph(rows)
+    assert lines[0] == "## What the observer buys"
+    smc = next(x for x in lines if x.startswith("- The letter's SMC"))
+    assert "0.02 rad with the HODO, 0.08 rad without an observer (4 x)" in smc
+    assert "0.01 rad with the ideal one (2 x the HODO's)" in smc
+    assert "events per follower (mean) 11 with the HODO, 32 without, 8 with the ideal one" in smc
+    assert not any(x.startswith("- PD") for x in lines)  # its no-observer run stopped
+    assert observer_paragraph(rows[3:]) == []

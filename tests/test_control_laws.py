@@ -202,6 +202,8 @@ def test_pd_consensus_runs_with_events(changes):
     events = [len(e) for e in result.events]
     assert all(0 < k < 200 for k in events), events  # held, not re-sampled every check
     assert np.all(np.isfinite(result.q))
+    assert result.control_law == "pd"
+    assert result.trigger_law == "drake_el.control_laws.relative_trigger_function"
 
 
 def test_no_observer_gives_a_zero_estimate_and_the_ideal_one_the_true_disturbance():
