@@ -37,6 +37,12 @@ class Variant:
 # Variant 2's trigger settings (the letter's with time regularization).
 REGULARIZED = {"trigger.mode": "witness", "trigger.min_interval": 1e-3}
 
+# The PD variants' relative trigger: sigma 0.05. With eq. (10)'s 0.3 it held
+# u_i too long for PD (the held gravity terms drift): over 5 s of the letter's
+# scenario, RMS tracking error 0.39-0.67 rad in each second after the first,
+# against 0.088 rad over [4, 5] s with 0.05 (and 0.075 for continuous PD).
+PD_TRIGGER = {"trigger.sigma": 0.05}
+
 # The dynamic variants' rule: lambda_i = 1 /s, theta_i = 1, eta_i(0) = 1.
 DYNAMIC_RULE = {
     "trigger.mode": "dynamic",
@@ -117,14 +123,15 @@ VARIANTS = (
     ),
     Variant(
         "pd_hodo",
-        "11. PD consensus (kp, kd of the scenario) with the HODO (as variant 2)",
-        {**REGULARIZED, "controller.law": "pd", "observer.kind": "hodo"},
-        "no switching term; the relative trigger ||held - current|| >= sigma ||s|| + a e^(-ct)",
+        "11. PD consensus (kp, kd of the scenario) with the HODO (as variant 2, sigma 0.05)",
+        {**REGULARIZED, **PD_TRIGGER, "controller.law": "pd", "observer.kind": "hodo"},
+        "no switching term; the relative trigger ||held - current|| >= sigma ||s|| + a e^(-ct), "
+        "sigma 0.05",
     ),
     Variant(
         "pd_no_observer",
-        "12. PD consensus without an observer (as variant 2)",
-        {**REGULARIZED, "controller.law": "pd", "observer.kind": "none"},
+        "12. PD consensus without an observer (as variant 2, sigma 0.05)",
+        {**REGULARIZED, **PD_TRIGGER, "controller.law": "pd", "observer.kind": "none"},
     ),
 )
 
@@ -173,7 +180,8 @@ def observer_paragraph(rows: list[dict]) -> list[str]:
         out = [
             f"## {OBSERVER_TITLE}",
             "",
-            "Same trigger settings (variant 2's), same horizon; rows 2 and 9-12.",
+            "Same horizon and trigger settings (variant 2's; PD with its relative trigger, "
+            "sigma 0.05); rows 2 and 9-12. The RMS error is over the whole run.",
             "",
             *out,
             "",
