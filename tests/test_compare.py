@@ -215,6 +215,10 @@ def test_compare_variants_keep_base_switching(tmp_path, dask_client):
         "continuous": "saturation",
         "dynamic_sign": "sign",
         "dynamic_saturation": "saturation",
+        "smc_no_observer": "saturation",
+        "smc_ideal_observer": "saturation",
+        "pd_hodo": "saturation",  # (PD has no switching term)
+        "pd_no_observer": "saturation",
     }
     periodic_base = replace(base, **{"trigger.mode": "periodic"})
     variants = [v for v in VARIANTS if v.key in ("letter", "regularized")]
