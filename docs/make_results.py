@@ -70,6 +70,7 @@ def results_markdown(
     claims = report_tables[0]
     runs = report_tables[1] if len(report_tables) > 1 else []
     variants = markdown_tables(compare_md)[0]
+    observer = _section(compare_md, "What the observer buys")  # compare.OBSERVER_TITLE
     conditions = _section(report, "Sufficient conditions of the letter (drake-el check)")
     flag = f" --t-final {t_final:g}"
     lines = [
@@ -129,12 +130,15 @@ def results_markdown(
         "at once on a Dask local cluster); compare them within this table only.",
         "",
     ]
+    if observer:
+        lines += ["## What the observer buys", "", *observer, ""]
     return "\n".join(lines)
 
 
 def run_and_write(t_final: float, workdir: Path, output: Path, jobs: int | None) -> str:
     from drake_el.compare import VARIANTS, compare
     from drake_el.reproduce import reproduce
+    from drake_el.runner import max_jobs
     from drake_el.scenario import load_scenario
 
     t0 = time.perf_counter()
@@ -143,7 +147,7 @@ def run_and_write(t_final: float, workdir: Path, output: Path, jobs: int | None)
         workdir / "compare",
         load_scenario(),
         t_final=t_final,
-        jobs=jobs or len(VARIANTS),
+        jobs=jobs or min(len(VARIANTS), max_jobs()),
         figure=False,
     )
     run = {

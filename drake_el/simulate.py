@@ -78,6 +78,7 @@ class Result:
     stats: dict = field(default_factory=dict)
     stop_kind: str = "finished"  # finished | zeno | divergence | stalled | interrupted | error
     trigger_law: str = LETTER_TRIGGER_LAW  # or the module.name of a user's law
+    control_law: str = "smc"  # controller.law, or the name of run(..., control_law=law)
     robot: str = PLANAR_ARM  # or a user's arm_factory, or model files (robot_name)
     eta: np.ndarray | None = None  # (K, N) in dynamic mode
     trigger_state: np.ndarray | None = None  # (K, N, S) with a StatefulTriggerLaw
@@ -408,12 +409,15 @@ def run(
     trigger_law: TriggerLaw | None = None,
     arm_factory: ArmFactory | None = None,
     memory_limit: int | None = None,
+    control_law=None,
 ) -> Result:
     """Builds and simulates ``scenario`` to ``t_final`` (default: the
     scenario's). Never raises on Zeno, divergence or Ctrl-C: the Result says
     how the run ended. ``progress(t)``, if given, receives the simulated
     time after each chunk. ``trigger_law`` replaces eq. (10), ``arm_factory``
-    the planar arm of rods (see :func:`drake_el.builder.build_diagram`).
+    the planar arm of rods, ``control_law`` (a
+    :class:`drake_el.control_laws.ControlLaw`) the law ``controller.law``
+    names (see :func:`drake_el.builder.build_diagram`).
     A run whose logs would need more than ``memory_limit`` bytes (default:
     half this machine's memory; :func:`drake_el.resources.check_memory`) is
     refused with ScenarioError before anything is built."""
@@ -426,7 +430,9 @@ def run(
     if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
     checked_progress(progress, "progress(t)")
-    built = build_diagram(scenario, trigger_law=trigger_law, arm_factory=arm_factory)
+    built = build_diagram(
+        scenario, trigger_law=trigger_law, arm_factory=arm_factory, control_law=control_law
+    )
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
     bound = scenario.simulation.divergence_bound
@@ -497,7 +503,13 @@ def run(
         complete=complete,
         reason=reason,
         stop_kind=kind,
-        trigger_law=trigger_law_name(trigger_law),
+        # None: the control law's own trigger (eq. (10) for the letter's law).
+        trigger_law=trigger_law_name(
+            built.followers[0].controller.control_law.trigger_law()
+            if trigger_law is None
+            else trigger_law
+        ),
+        control_law=built.followers[0].controller.control_law.name,
         robot=robot_name(scenario, arm_factory),
         t_reached=float(context.get_time()),
         wall_time_s=wall,
