@@ -545,7 +545,8 @@ def cmd_study(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from drake_el.command_folders import check_output_file, subfolder_hint
+    from drake_el.command_folders import check_output_file
+    from drake_el.folder_kinds import subfolder_hint
     from drake_el.replay import publish, write_replay
     from drake_el.results import read_run
     from drake_el.scenario import ScenarioError

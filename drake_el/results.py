@@ -99,7 +99,7 @@ def check_output_folder(
     its files}) whose name a folder, a FIFO, a device or a socket holds,
     and, with ``kind`` (the command: simulate, reproduce, compare, study or
     diagram), a folder of another command's kind or inside a batch's
-    folder (:func:`drake_el.command_folders.check_folder_kind`). Called
+    folder (:func:`drake_el.folder_kinds.check_folder_kind`). Called
     before anything is written, so that a refused folder is left as it
     was. ``key`` names the argument in the message (the CLI's --output,
     the library's outdir). A symbolic link to a folder is followed; one
@@ -133,7 +133,7 @@ def check_output_folder(
                     f"{key}: {folder / name} is {what}; drake-el writes a file of that name"
                 )
     if kind is not None:
-        from drake_el.command_folders import check_folder_kind
+        from drake_el.folder_kinds import check_folder_kind
 
         check_folder_kind(outdir, kind, key)
 

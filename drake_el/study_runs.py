@@ -105,7 +105,7 @@ def stored_case(outdir: Path, case: StudyCase, study: Study) -> dict | None:
 def check_study_folder(outdir: Path) -> None:
     """Refuses (ScenarioError naming --output) a folder a study cannot use:
     not a folder, one of another command's kind (a run's, reproduce's or
-    compare's: see command_folders.folder_kinds) or inside one's, or one
+    compare's: see folder_kinds.folder_kinds) or inside one's, or one
     where a study's file name is a folder, a FIFO or a device."""
     from drake_el.results import check_output_folder
 

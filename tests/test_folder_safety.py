@@ -268,7 +268,7 @@ def test_library_compare_refuses_a_run_folder(run_folder, letter):
 
 
 def test_folder_kinds(run_folder, batch_folders, study_folder, tmp_path):
-    from drake_el.command_folders import folder_kinds
+    from drake_el.folder_kinds import folder_kinds
 
     assert set(folder_kinds(run_folder)) == {"run"}
     assert set(folder_kinds(batch_folders["reproduce"])) == {"reproduce"}
