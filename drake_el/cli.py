@@ -270,7 +270,7 @@ def cmd_simulate(args) -> int:
         result.t_reached,
         (result.stop_kind, result.reason),
     )
-    write_run(
+    data = write_run(
         args.output,
         result,
         checks,
@@ -278,6 +278,9 @@ def cmd_simulate(args) -> int:
         diagram=build_diagram(scenario).diagram,
         extra={"t_requested": t_final},
     )
+    for line in data.get("replay") or []:
+        if "segments" in line:  # a model file drawn without its own geometry
+            print(f"drake-el: {line}", file=sys.stderr)
     if result.complete:
         print(f"simulated {t_final:g} s in {result.wall_time_s:.1f} s; results in {args.output}")
         return EXIT_OK
@@ -424,13 +427,12 @@ def cmd_study(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from drake_el.replay import publish, write_replay
+    from drake_el.replay import drawable, publish, write_replay
     from drake_el.results import read_run
     from drake_el.scenario import ScenarioError
-    from drake_el.simulate import PLANAR_ARM
 
     result = read_run(args.run_dir)
-    if result.robot != PLANAR_ARM:
+    if not drawable(result):  # a user's arm_factory: Python code, not in the folder
         raise ScenarioError(
             f"{args.run_dir}: its robot is {result.robot}, which a run folder cannot rebuild; "
             "call drake_el.replay.write_replay(result, path, arm_factory=...) from Python"
@@ -441,14 +443,20 @@ def cmd_replay(args) -> int:
     if output is not None:
         if output.is_dir():
             raise ScenarioError(f"--output: {output} is a folder; expected an HTML file's name")
-        write_replay(result, output)
+        notes = []
+        write_replay(result, output, notes=notes)
         print(f"wrote {output}")
+        for line in notes:  # how the model files' robots are drawn
+            print(line)
     if not args.meshcat:
         return EXIT_OK
     from pydrake.geometry import Meshcat, MeshcatParams
 
     meshcat = Meshcat(MeshcatParams(host="127.0.0.1"))
-    publish(result, meshcat)
+    notes = publish(result, meshcat)
+    if output is None:
+        for line in notes:
+            print(line)
     print(f"replay at {meshcat.web_url()} (Ctrl-C to stop)", flush=True)
     while True:  # until Ctrl-C: main() answers it with exit code 130
         time.sleep(1.0)

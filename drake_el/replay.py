@@ -85,6 +85,7 @@ class _Arm:
     frames: np.ndarray  # kept frame indices
     X_WB: np.ndarray  # (kept, B, 4, 4), relative to the arm's base
     rgba: tuple
+    drawn: bool = True  # False: the file's visual geometry is drawn instead
 
 
 def _check_result(result):
@@ -119,11 +120,20 @@ def _check_fps(fps) -> float:
     return float(fps)
 
 
+def drawable(result, arm_factory=None) -> bool:
+    """Whether the replay of ``result`` can be drawn: its robot is the
+    planar arm of rods or model files (a run folder rebuilds both), or a
+    user's arm_factory that is given."""
+    from drake_el.simulate import MODEL_FILES, PLANAR_ARM
+
+    robot = str(getattr(result, "robot", PLANAR_ARM))
+    return arm_factory is not None or robot == PLANAR_ARM or robot.startswith(f"{MODEL_FILES}:")
+
+
 def _plants(result, arm_factory) -> list:
     from drake_el import arms
-    from drake_el.simulate import PLANAR_ARM
 
-    if arm_factory is None and result.robot != PLANAR_ARM:
+    if not drawable(result, arm_factory):
         raise ValueError(
             f"arm_factory: the run's robot is {result.robot}; pass the arm_factory that built it"
         )
@@ -142,7 +152,11 @@ def _plants(result, arm_factory) -> list:
     return plants
 
 
-def _arms(result, arm_factory, fps: float, tolerance: float):
+def _arms(result, arm_factory, fps: float, tolerance: float, visual=()):
+    """The segment drawings of every follower's arm and of its leader
+    ghost, with their kept frames; a follower in ``visual`` keeps its arm's
+    drawing for the layout only (its file's visual geometry is drawn).
+    Also returns the plants and the frames' q (F, N, n)."""
     t, q, q_leader = _check_result(result)
     plants = _plants(result, arm_factory)
     _, qf = resample(t, q, fps=fps)
@@ -160,11 +174,125 @@ def _arms(result, arm_factory, fps: float, tolerance: float):
         keys = keyframes(qf[:, i, :], tolerance=tolerance)
         poses = np.array([kin.body_poses(qf[k, i]) for k in keys])
         root = f"{ROOT_PATH}/follower{i + 1}"
-        arm_list.append(_Arm(f"{root}/arm", kin.drawing, keys, poses, (*follower_rgb(i), 1.0)))
+        arm_list.append(
+            _Arm(f"{root}/arm", kin.drawing, keys, poses, (*follower_rgb(i), 1.0), i not in visual)
+        )
         arm_list.append(
             _Arm(f"{root}/leader", kin.drawing, leader_keys, leader_poses[id(plant)], GHOST_RGBA)
         )
-    return arm_list
+    return arm_list, plants, qf
+
+
+def _follower_list(indices: list[int]) -> str:
+    """'follower 2' or 'followers 1, 3, 4' (0-based indices)."""
+    names = ", ".join(str(i + 1) for i in indices)
+    return f"follower{'s' if len(indices) > 1 else ''} {names}"
+
+
+def visual_followers(result, arm_factory=None) -> tuple[dict[int, object], list[str]]:
+    """Which followers the replay draws from their model file's own visual
+    geometry ({0-based index: its actual arm's RobotFile}), and one line per
+    robot saying how its followers are drawn (the planar arms of rods and a
+    user's arm_factory say nothing: they are drawn as segments, as always).
+
+    A model file without visual geometry, with a mesh Meshcat cannot show
+    offline, or whose geometry does not load is drawn as segments between
+    its joint frames (:func:`drake_el.arm_kinematics.arm_drawing`), as the
+    planar arms are.
+    """
+    from drake_el.robot_files import visual_geometry_problem
+
+    if arm_factory is not None:
+        return {}, []
+    groups: dict[tuple, list[int]] = {}
+    robots = {}
+    for i, follower in enumerate(result.scenario.followers):
+        robot = follower.actual.robot
+        if robot is None:
+            continue
+        key = (robot.file, robot.model)
+        groups.setdefault(key, []).append(i)
+        robots[key] = robot
+    visual, notes = {}, []
+    for key, indices in groups.items():
+        robot = robots[key]
+        problem = visual_geometry_problem(robot)
+        who = _follower_list(indices)
+        if problem is None:
+            visual.update({i: result.scenario.followers[i].actual.robot for i in indices})
+            notes.append(f"replay: {who}: drawn from the visual geometry of {robot.file}")
+        else:
+            notes.append(
+                f"replay: {who}: {robot.file}: {problem}; drawn as segments between joint frames"
+            )
+    return visual, notes
+
+
+class _VisualScene:
+    """The followers drawn from their model files' visual geometry: the
+    files parsed into one visualization-only MultibodyPlant with a
+    SceneGraph (a model instance ``follower<i>::robot::<model>`` per
+    follower), posed from the logged q and published by Drake's
+    MeshcatVisualizer under /drake_el/follower<i>/robot (the follower's
+    grid cell)."""
+
+    def __init__(self, visual: dict, plants: list, meshcat, fps: float):
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+        from pydrake.systems.framework import DiagramBuilder
+
+        from drake_el.robot_files import add_visual_models
+
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+        for i, robot in visual.items():
+            add_visual_models(robot, plant, scene_graph, f"follower{i + 1}::robot")
+        plant.Finalize()
+        self.fps = fps
+        self.visualizer = MeshcatVisualizer.AddToBuilder(
+            builder,
+            scene_graph,
+            meshcat,
+            MeshcatVisualizerParams(
+                prefix=ROOT_PATH,
+                publish_period=1.0 / fps,
+                role=Role.kIllustration,
+                delete_on_initialization_event=False,
+                enable_alpha_slider=False,
+            ),
+        )
+        self.diagram = builder.Build()
+        self.context = self.diagram.CreateDefaultContext()
+        self.plant = plant
+        self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
+        self.visualizer_context = self.visualizer.GetMyContextFromRoot(self.context)
+        # Where each follower's logged q goes in this plant's q (by joint name).
+        self.gather = {}
+        for i in visual:
+            sim = plants[i]
+            src, dst = [], []
+            for j in sim.GetJointIndices():
+                joint = sim.get_joint(j)
+                if joint.num_positions() != 1:
+                    continue
+                model = sim.GetModelInstanceName(joint.model_instance())
+                instance = plant.GetModelInstanceByName(f"follower{i + 1}::robot::{model}")
+                src.append(joint.position_start())
+                dst.append(plant.GetJointByName(joint.name(), instance).position_start())
+            self.gather[i] = (np.array(src, dtype=int), np.array(dst, dtype=int))
+        self.q = plant.GetPositions(self.plant_context).copy()
+
+    def publish(self, qf: np.ndarray, frame: int | None) -> None:
+        """Poses every follower at frame ``frame`` of ``qf`` (F, N, n) and
+        publishes it: into the recording at that frame, or (``frame``
+        None) the scene itself at frame 0."""
+        k = 0 if frame is None else int(frame)
+        for i, (src, dst) in self.gather.items():
+            self.q[dst] = qf[k, i, src]
+        self.plant.SetPositions(self.plant_context, self.q)
+        # A quarter frame in: the recording's frame of this time is k.
+        self.context.SetTime(0.0 if frame is None else (k + 0.25) / self.fps)
+        self.visualizer.ForcedPublish(self.visualizer_context)
 
 
 def _paths(arm: _Arm) -> list[str]:
@@ -190,10 +318,13 @@ def publish(
     arm_factory=None,
     fps: float = DEFAULT_FPS,
     tolerance: float = DEFAULT_TOLERANCE,
-) -> None:
+) -> list[str]:
     """Publishes the replay of ``result`` to ``meshcat``: the scene (under
     /drake_el, replaced if there) and its animation, which Meshcat's
-    "Animations" panel plays, pauses and scrubs. Sets the camera too: an
+    "Animations" panel plays, pauses and scrubs. A follower whose robot is
+    a model file with visual geometry is drawn from that geometry
+    (:func:`visual_followers`); every other arm, and every leader ghost,
+    as segments between joint frames. Sets the camera too: an
     orthographic view from +z (Set2dRenderMode, which also hides the grid
     and background) when every drawn point stays in the x-y plane, as the
     planar arms' do; else a perspective view from above one corner.
@@ -211,6 +342,10 @@ def publish(
             frames reproduces to within this are left out of the animation
             (rad for revolute joints, m for prismatic ones; 0 keeps every
             frame; see :func:`keyframes`).
+
+    Returns:
+        How the model files' followers are drawn, one line per robot
+        (:func:`visual_followers`; empty for the planar arms of rods).
     """
     from pydrake.geometry import Cylinder, Meshcat, Rgba, Sphere
     from pydrake.math import RigidTransform
@@ -223,7 +358,9 @@ def publish(
     tolerance = float(finite_array("tolerance", tolerance, ndim=0))
     if tolerance < 0:
         raise ValueError(f"tolerance: must be >= 0, got {tolerance!r}")
-    arm_list = _arms(result, arm_factory, fps, tolerance)
+    _check_result(result)
+    visual, notes = visual_followers(result, arm_factory)
+    arm_list, plants, qf = _arms(result, arm_factory, fps, tolerance, visual)
 
     # Sizes from what is drawn: every segment end over every kept frame.
     reach_of = []
@@ -245,6 +382,11 @@ def publish(
 
     meshcat.Delete(ROOT_PATH)
     meshcat.DeleteRecording()
+    scene = _VisualScene(visual, plants, meshcat, fps) if visual else None
+    if scene is not None:
+        # The files' geometry, posed at t = 0, first: the visualizer's first
+        # publish clears the scene under its prefix (/drake_el).
+        scene.publish(qf, None)
     ghost_depth = -4.0 * radius if planar else 0.0  # behind the followers in the 2-D view
     for i, (x, y) in enumerate(bases):
         root = f"{ROOT_PATH}/follower{i + 1}"
@@ -252,6 +394,8 @@ def publish(
         meshcat.SetObject(f"{root}/base", Sphere(2.0 * radius), Rgba(*BASE_RGBA))
         meshcat.SetTransform(f"{root}/leader", RigidTransform([0.0, 0.0, ghost_depth]))
     for arm in arm_list:
+        if not arm.drawn:
+            continue
         rgba = Rgba(*arm.rgba)
         paths = _paths(arm)
         first = relative_poses(arm.drawing, arm.X_WB[0])
@@ -267,11 +411,17 @@ def publish(
     meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     animation = meshcat.get_mutable_recording()
     for arm in arm_list:
+        if not arm.drawn:
+            continue
         paths = _paths(arm)
         rel = relative_poses(arm.drawing, arm.X_WB)
         for key, frame in enumerate(arm.frames):
             for k, path in enumerate(paths):
                 animation.SetTransform(int(frame), path, RigidTransform(rel[key, k]))
+    if scene is not None:
+        frames = sorted({int(f) for arm in arm_list if not arm.drawn for f in arm.frames})
+        for frame in frames:
+            scene.publish(qf, frame)
     meshcat.StopRecording()
     meshcat.PublishRecording()
     span = bases.max(axis=0) - bases.min(axis=0) + 2 * max(per_follower)
@@ -281,6 +431,7 @@ def publish(
     else:
         d = 1.1 * float(max(half))
         meshcat.SetCameraPose(np.array([d, -d, 0.8 * d]), np.zeros(3))
+    return notes
 
 
 def _set_2d_view(meshcat, half: np.ndarray) -> None:
@@ -311,6 +462,7 @@ def write_replay(
     arm_factory=None,
     fps: float = DEFAULT_FPS,
     tolerance: float = DEFAULT_TOLERANCE,
+    notes: list | None = None,
 ) -> Path:
     """Writes the replay of ``result`` (see :func:`publish`) as one
     self-contained HTML file: Meshcat's viewer and the animation inside,
@@ -323,6 +475,8 @@ def write_replay(
         arm_factory: as for :func:`publish`.
         fps: as for :func:`publish`.
         tolerance: as for :func:`publish`.
+        notes: a list that receives :func:`publish`'s lines on how the
+            model files' followers are drawn (None: not kept).
 
     Returns:
         The path written.
@@ -341,17 +495,21 @@ def write_replay(
     finally:
         drake_logger.setLevel(level)
     try:
-        publish(result, meshcat, arm_factory=arm_factory, fps=fps, tolerance=tolerance)
+        lines = publish(result, meshcat, arm_factory=arm_factory, fps=fps, tolerance=tolerance)
         html = meshcat.StaticHtml()
     finally:
         del meshcat
-    return atomic_write_text(path, html)
+    written = atomic_write_text(path, html)
+    if notes is not None:
+        notes.extend(lines)
+    return written
 
 
 __all__ = [
     "ArmDrawing",
     "ArmKinematics",
     "arm_drawing",
+    "drawable",
     "follower_rgb",
     "grid_layout",
     "grid_shape",
@@ -360,5 +518,6 @@ __all__ = [
     "relative_poses",
     "resample",
     "segment_endpoints",
+    "visual_followers",
     "write_replay",
 ]

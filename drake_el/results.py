@@ -27,8 +27,10 @@ from drake_el.simulate import LETTER_TRIGGER_LAW, PLANAR_ARM, Result
 # write_diagram, reproduce.reproduce, compare.compare), and the subfolders
 # that hold runs (reproduce's order<m>/, compare's variants/<key>/). The one
 # list that mark_started cleans up; tests/test_cli_folders.py checks that
-# every command writes nothing else.
-RUN_FILES = ("summary.json", "trajectories.npz", "events.csv")
+# every command writes nothing else. scenario.yaml is the run's complete
+# scenario (drake_el.scenario.dump_scenario): `drake-el simulate` runs it again.
+SCENARIO_FILE = "scenario.yaml"
+RUN_FILES = ("summary.json", SCENARIO_FILE, "trajectories.npz", "events.csv")
 FIGURE_FILES = ("observer.png", "tracking.png", "triggers.png")
 REPLAY_FILES = ("replay.html",)
 DIAGRAM_FILES = ("diagram.dot", "diagram.svg")
@@ -216,9 +218,23 @@ def robot_files_section(scenario) -> list | None:
     ]
 
 
-def summary(result: Result, checks: dict | None) -> dict:
+def run_scenario(result: Result, t_requested: float | None = None):
+    """The scenario a run ran: ``result.scenario`` with its ``t_final`` the
+    end the run was asked to reach (``t_requested``, e.g. a ``--t-final``
+    override; None: the scenario's own), whether it reached it or not."""
+    from drake_el.scenario import replace
+
     s = result.scenario
-    from drake_el.scenario import to_dict
+    if t_requested is None or t_requested == s.t_final:
+        return s
+    return replace(s, t_final=float(t_requested))
+
+
+def summary(result: Result, checks: dict | None, scenario=None) -> dict:
+    """summary.json's content; its ``scenario`` is ``scenario`` (default:
+    the Result's) as :func:`drake_el.scenario.scenario_document`."""
+    s = result.scenario
+    from drake_el.scenario import scenario_document
 
     return {
         "complete": result.complete,
@@ -249,7 +265,7 @@ def summary(result: Result, checks: dict | None) -> dict:
             None if result.trigger_law == LETTER_TRIGGER_LAW else result.trigger_law,
         ),
         "machine": machine_description(),
-        "scenario": to_dict(s),
+        "scenario": scenario_document(s if scenario is None else scenario),
     }
 
 
@@ -341,6 +357,12 @@ def write_run(
 ) -> dict:
     """Writes every file of a single run; summary.json last. Returns the summary.
 
+    scenario.yaml is always written: the complete scenario of the run
+    (:func:`drake_el.scenario.dump_scenario`), its ``t_final`` the end the
+    run was asked to reach (``extra["t_requested"]`` when given, else the
+    scenario's own), so that ``drake-el simulate scenario.yaml`` runs it
+    again.
+
     Args:
         outdir: the results folder (created if missing).
         result: the run.
@@ -348,9 +370,9 @@ def write_run(
         figures: whether to write the PNG figures.
         replay: whether to write replay.html (drake_el.replay.write_replay);
             None: when ``figures`` is true and the run's robot can be drawn
-            (the planar arm of rods, or ``arm_factory`` given).
+            (every robot but a user's arm_factory not given here).
         arm_factory: the factory that built the run's robot (None for the
-            planar arm of rods); only the replay needs it.
+            planar arm of rods and model files); only the replay needs it.
         diagram: a Diagram to export as diagram.dot (and .svg), or None.
         extra: more keys for summary.json.
         trajectories: whether to write trajectories.npz.
@@ -359,9 +381,14 @@ def write_run(
     Returns:
         The summary written.
     """
+    from drake_el.scenario import dump_scenario
+
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    files = []
+    t_requested = (extra or {}).get("t_requested")
+    scenario = run_scenario(result, t_requested if isinstance(t_requested, (int, float)) else None)
+    dump_scenario(scenario, outdir / SCENARIO_FILE)
+    files = [SCENARIO_FILE]
     if trajectories:
         write_trajectories(outdir / "trajectories.npz", result)
         files.append("trajectories.npz")
@@ -378,17 +405,23 @@ def write_run(
         ):
             plots.save_figure(fig, outdir / name)
             files.append(name)
+    from drake_el.replay import drawable
+
     if replay is None:
-        replay = figures and (result.robot == PLANAR_ARM or arm_factory is not None)
+        replay = figures and drawable(result, arm_factory)
+    replay_notes = None
     if replay:
         from drake_el.replay import write_replay
 
-        write_replay(result, outdir / "replay.html", arm_factory=arm_factory)
+        replay_notes = []
+        write_replay(result, outdir / "replay.html", arm_factory=arm_factory, notes=replay_notes)
         files.append("replay.html")
     if diagram is not None:
         files += write_diagram(outdir, diagram)
-    data = summary(result, checks)
+    data = summary(result, checks, scenario)
     data["files"] = files
+    if replay_notes is not None:
+        data["replay"] = replay_notes
     if extra:
         data.update(extra)
     write_json(outdir / "summary.json", data)
@@ -402,8 +435,9 @@ TRAJECTORY_ARRAYS = ("t", "q", "v", "u", "tau", "tau_hat", "q_leader", "v_leader
 
 def read_run(folder: Path) -> Result:
     """The Result of a run folder that :func:`write_run` wrote, rebuilt from
-    its summary.json (the scenario, how the run ended, its robot) and
-    trajectories.npz (the logged arrays); events are left empty (events.csv
+    its scenario.yaml (the scenario; in a folder written before it was,
+    summary.json's ``scenario``), summary.json (how the run ended, its
+    robot) and trajectories.npz (the logged arrays); events are left empty (events.csv
     is not read). Raises ScenarioError, in one line naming the file, for a
     folder that is missing, incomplete or corrupt.
 
@@ -432,14 +466,32 @@ def read_run(folder: Path) -> Result:
         raise ScenarioError(
             f"{summary_path}: not readable JSON ({' '.join(str(e).split())})"
         ) from None
-    if not isinstance(data, dict) or not isinstance(data.get("scenario"), dict):
+    scenario_path = folder / SCENARIO_FILE
+    finished = isinstance(data, dict) and (
+        "files" in data or isinstance(data.get("scenario"), dict)
+    )
+    if not finished:
         reason = data.get("reason") if isinstance(data, dict) else None
         why = f" ({reason})" if isinstance(reason, str) else ""
         raise ScenarioError(f"{summary_path}: holds no scenario: not a finished run{why}")
-    try:
-        scenario = load_scenario(data=json.dumps(data["scenario"]))
-    except ScenarioError as e:
-        raise ScenarioError(f"{summary_path}: its scenario: {e}") from None
+    if scenario_path.is_file():
+        scenario = load_scenario(scenario_path)
+    elif isinstance(data.get("scenario"), dict):
+        # A folder written before scenario.yaml was: summary.json's scenario,
+        # where an arm with a model file also held the unused masses and lengths.
+        document = data["scenario"]
+        for follower in document.get("followers") or []:
+            for which in ("nominal", "actual"):
+                arm = follower.get(which) if isinstance(follower, dict) else None
+                if isinstance(arm, dict) and arm.get("robot") is not None:
+                    arm.pop("masses", None)
+                    arm.pop("lengths", None)
+        try:
+            scenario = load_scenario(data=json.dumps(document))
+        except ScenarioError as e:
+            raise ScenarioError(f"{summary_path}: its scenario: {e}") from None
+    else:
+        raise ScenarioError(f"{scenario_path}: missing")
     npz_path = folder / "trajectories.npz"
     if not npz_path.is_file():
         raise ScenarioError(f"{npz_path}: missing")

@@ -26,9 +26,11 @@ Rules (each refused in one line naming the key, see docs/model-files.md):
   same shapes, a denser material): URDF and SDFormat files without
   ``<include>`` only, the file's text scaled before it is parsed.
 
-The file's geometry is not loaded (drake_el adds no SceneGraph), so its
-meshes need not exist; the SHA-256 hash recorded in summary.json is the
-model file's own.
+The simulated plants load no geometry (drake_el adds no SceneGraph), so
+the file's meshes need not exist; the SHA-256 hash recorded in summary.json
+is the model file's own. Only a replay parses the file again with a
+SceneGraph (:func:`add_visual_models`), to draw its visual geometry when
+:func:`visual_geometry_problem` finds none.
 """
 
 import functools
@@ -284,6 +286,64 @@ def load_robot(robot, gravity: float, key: str = "robot"):
     return plant
 
 
+# Mesh files that Drake's Meshcat puts inside a replay's HTML with their
+# materials and textures. Drake 1.51's Meshcat shows .obj, .gltf and .dae
+# only (it warns and skips .stl and others); a .dae goes in without the
+# images it names, which the page would then fetch: not offline.
+MESHCAT_MESH_SUFFIXES = (".obj", ".gltf")
+
+
+def add_visual_models(robot, plant, scene_graph, prefix: str) -> list:
+    """Parses the model file of ``robot`` into ``plant`` (not finalized)
+    with its geometry registered in ``scene_graph``, its model instances
+    named ``<prefix>::<model>``: for drawing only (no mass_scale, no
+    actuators added, gravity left alone). Returns the instances.
+
+    Raises:
+        ScenarioError: the file (or one of its meshes) does not load.
+    """
+    from pydrake.multibody.parsing import Parser
+
+    path = resolve_file(robot.file, "robot.file")
+    try:
+        return Parser(plant, scene_graph, prefix).AddModels(str(path))
+    except (RuntimeError, ValueError) as e:
+        raise ScenarioError(f"robot.file: {robot.file}: {_one_line(e)}") from None
+
+
+def visual_geometry_problem(robot) -> str | None:
+    """Why the visual geometry of ``robot``'s model file cannot be drawn in
+    an offline replay (none, a mesh that is missing or of a format Meshcat
+    does not show offline, a file whose geometry does not load), or None
+    when it can."""
+    from pydrake.geometry import Convex, Mesh, Role, SceneGraph
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant, scene_graph = MultibodyPlant(time_step=0.0), SceneGraph()
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    try:
+        add_visual_models(robot, plant, scene_graph, "check")
+    except ScenarioError as e:
+        return f"its geometry does not load ({str(e).split(': ', 2)[-1]})"
+    inspector = scene_graph.model_inspector()
+    ids = inspector.GetAllGeometryIds(Role.kIllustration)
+    if not ids:
+        return "it has no visual geometry"
+    for gid in ids:
+        shape = inspector.GetShape(gid)
+        if not isinstance(shape, (Mesh, Convex)):
+            continue
+        source = shape.source()
+        if not source.is_path():
+            continue
+        mesh = Path(str(source.path()))
+        if mesh.suffix.lower() not in MESHCAT_MESH_SUFFIXES:
+            return f"its mesh {mesh.name} is of a format Meshcat does not show offline"
+        if not mesh.is_file():
+            return f"its mesh {mesh} is missing"
+    return None
+
+
 @dataclass(frozen=True)
 class _Robot:
     """The keys of a RobotFile (drake_el.scenario), hashable."""
@@ -319,10 +379,12 @@ def robot_num_joints(robot, gravity: float, key: str = "robot") -> int:
 
 
 __all__ = [
+    "add_visual_models",
     "file_sha256",
     "load_robot",
     "resolve_file",
     "robot_description",
     "robot_identity",
     "robot_num_joints",
+    "visual_geometry_problem",
 ]

@@ -17,6 +17,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from drake_el.scenario_error import ScenarioError  # defined apart: robot_files raises it too
 from drake_el.scenario_types import (  # noqa: F401 (the dataclasses, re-exported)
@@ -607,5 +608,76 @@ def replace(scenario: Scenario, **changes) -> Scenario:
 
 
 def to_dict(scenario: Scenario) -> dict:
-    """The scenario as plain data (for summary.json)."""
+    """The scenario as plain data, every field of every dataclass (also
+    ``masses`` and ``lengths`` of an arm with ``robot``, which
+    :func:`load_scenario` refuses: see :func:`scenario_document`)."""
     return dataclasses.asdict(scenario)
+
+
+def scenario_document(scenario: Scenario) -> dict:
+    """The scenario as the plain YAML document that :func:`load_scenario`
+    reads back to an equal scenario: every key, converted by pydrake's
+    ``yaml_dump_typed`` (numbers of float keys as floats), except ``masses``
+    and ``lengths`` of an arm whose ``robot`` names a model file: they do
+    not apply, and a scenario file may not write them (their defaults are
+    what a loaded scenario holds there). Model files keep the paths of the
+    scenario: absolute after :func:`load_scenario`, or ``package://drake/``
+    URLs.
+
+    Raises:
+        ScenarioError: the scenario is not valid (:func:`validate`).
+    """
+    from pydrake.common.yaml import yaml_dump_typed, yaml_load_data
+
+    validate(scenario)
+    document = yaml_load_data(yaml_dump_typed(scenario))
+    for follower in document["followers"]:
+        for which in ("nominal", "actual"):
+            arm = follower[which]
+            if arm.get("robot") is not None:
+                arm.pop("masses", None)
+                arm.pop("lengths", None)
+    return document
+
+
+class _ScenarioDumper(yaml.SafeDumper):
+    """Drake's layout (a list of numbers on one line, mappings in blocks),
+    no anchors or aliases (scenario files refuse them), keys in the
+    dataclasses' order."""
+
+    def ignore_aliases(self, data) -> bool:
+        return True
+
+    def serialize_node(self, node, parent, index):
+        if isinstance(node, yaml.MappingNode):
+            node.flow_style = len(node.value) == 0
+        return super().serialize_node(node, parent, index)
+
+
+SCENARIO_FILE_HEADER = (
+    "# The complete scenario of this run (drake_el.scenario.dump_scenario); "
+    "`drake-el simulate scenario.yaml` runs it again.\n"
+)
+
+
+def dump_scenario(scenario: Scenario, filename: str | Path | None = None) -> str:
+    """The scenario as a scenario file's text (:func:`scenario_document`,
+    under a one-line comment), which :func:`load_scenario` reads back to an
+    equal scenario; written to ``filename`` (atomically) when given.
+
+    Raises:
+        ScenarioError: the scenario is not valid (:func:`validate`).
+    """
+    text = SCENARIO_FILE_HEADER + yaml.dump(
+        scenario_document(scenario),
+        Dumper=_ScenarioDumper,
+        default_flow_style=None,
+        sort_keys=False,
+        allow_unicode=True,
+        width=1_000_000,
+    )
+    if filename is not None:
+        from drake_el.files import atomic_write_text
+
+        atomic_write_text(filename, text)
+    return text
