@@ -282,6 +282,117 @@ def test_a_users_3d_robot_gets_a_replay(tmp_path):
     assert b"/drake_el/follower4/leader/" in data
 
 
+def synthetic_run(scenario, seconds: float = 1.0, robot: str = PLANAR_ARM) -> Result:
+    """A Result of ``scenario`` without simulating: followers 0.1 rad off
+    a leader that moves, every 10 ms."""
+    t = np.linspace(0.0, seconds, int(round(seconds * 100)) + 1)
+    q_leader = np.stack((np.sin(2 * t), np.cos(2 * t)), axis=1)
+    q = np.repeat(q_leader[:, None, :], scenario.num_followers, axis=1) + 0.1
+    zeros = np.zeros_like(q)
+    return Result(
+        scenario=scenario,
+        t=t,
+        q=q,
+        v=zeros,
+        u=zeros,
+        tau=zeros,
+        tau_hat=zeros,
+        q_leader=q_leader,
+        v_leader=np.zeros_like(q_leader),
+        events=[np.zeros(0)] * scenario.num_followers,
+        complete=True,
+        reason="finished",
+        t_reached=seconds,
+        wall_time_s=0.0,
+        robot=robot,
+    )
+
+
+ACROBOT = "package://drake/examples/acrobot/Acrobot.urdf"
+
+
+@pytest.fixture(scope="module")
+def acrobot_run() -> Result:
+    from drake_el.simulate import robot_name
+
+    scenario = load_scenario(ROOT / "examples" / "acrobot_team.yaml")
+    return synthetic_run(scenario, robot=robot_name(scenario))
+
+
+@pytest.fixture(scope="module")
+def acrobot_replay(acrobot_run, tmp_path_factory) -> tuple[Path, list[str]]:
+    notes = []
+    path = replay.write_replay(
+        acrobot_run, tmp_path_factory.mktemp("acrobot") / "replay.html", notes=notes
+    )
+    return path, notes
+
+
+def test_a_model_file_is_drawn_from_its_own_visual_geometry(acrobot_replay):
+    path, notes = acrobot_replay
+    assert notes == [f"replay: followers 1, 2, 3, 4: drawn from the visual geometry of {ACROBOT}"]
+    data = b"".join(embedded_data(path.read_text()))
+    for i in range(1, 5):
+        # The file's own shapes, posed by MeshcatVisualizer in the follower's cell ...
+        assert f"/drake_el/follower{i}/robot/Acrobot/upper_link".encode() in data
+        # ... and the leader's ghost as segments; no segment arm for the follower.
+        assert f"/drake_el/follower{i}/leader/base_link/upper_link".encode() in data
+        assert f"/drake_el/follower{i}/arm/".encode() not in data
+    assert b"Cylinder" in data and b"Box" in data
+    for pattern in (MARKUP_LOAD, STYLE_LOAD, SCRIPT_LOAD):
+        assert pattern.findall(path.read_text()) == []
+
+
+def test_a_model_file_without_visual_geometry_is_drawn_as_segments_and_says_so(tmp_path):
+    from drake_el.simulate import robot_name
+
+    two_link = str(ROOT / "examples" / "models" / "two_link.urdf")
+    scenario = load_scenario()
+    for f in scenario.followers[:2]:
+        f.nominal = ArmParameters(robot=replay_robot(two_link))
+        f.actual = ArmParameters(robot=replay_robot(two_link))
+    notes = []
+    result = synthetic_run(scenario, 0.3, robot_name(scenario))
+    path = replay.write_replay(result, tmp_path / "r.html", notes=notes)
+    assert notes == [
+        f"replay: followers 1, 2: {two_link}: it has no visual geometry; drawn as segments "
+        "between joint frames"
+    ]
+    data = b"".join(embedded_data(path.read_text()))
+    assert b"/drake_el/follower1/arm/link1/link2" in data  # the file's links
+    assert b"/drake_el/follower4/arm/link1/link2" in data  # the rods of the others
+    assert b"/robot/" not in data
+
+
+def replay_robot(file: str):
+    from drake_el.scenario import RobotFile
+
+    return RobotFile(file=file)
+
+
+@pytest.mark.parametrize(
+    "mesh, problem",
+    [
+        ("arm.stl", "its mesh arm.stl is of a format Meshcat does not show offline"),
+        ("missing.obj", "which does not exist"),
+        ("arm.obj", None),
+    ],
+)
+def test_meshes_meshcat_cannot_show_offline_fall_back_to_segments(tmp_path, mesh, problem):
+    from drake_el.robot_files import visual_geometry_problem
+
+    (tmp_path / "arm.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "arm.stl").write_text("solid a\nendsolid a\n")
+    urdf = (ROOT / "examples" / "models" / "two_link.urdf").read_text()
+    visual = f'<visual><geometry><mesh filename="{mesh}"/></geometry></visual>'
+    (tmp_path / "arm.urdf").write_text(urdf.replace("</inertial>", "</inertial>" + visual, 1))
+    found = visual_geometry_problem(replay_robot(str(tmp_path / "arm.urdf")))
+    if problem is None:
+        assert found is None
+    else:
+        assert problem in found
+
+
 # ------------------------------------------------------- headless Chromium
 
 
@@ -406,6 +517,31 @@ def test_chromium_shows_every_arm_in_its_cell_and_the_arms_move(short_run, short
             ys, xs = np.nonzero(mask)
             row, col = divmod(i, cols)  # row 0 at the top, column 0 on the left
             assert (xs.mean() > width / 2) == (col == 1) and (ys.mean() > height / 2) == (row == 1)
+    changed = np.abs(shots[0] - shots[1]).max(axis=2) > 0.1
+    assert changed.mean() > 0.002
+
+
+def test_chromium_shows_every_acrobot_in_its_cell_and_they_move(
+    acrobot_run, acrobot_replay, tmp_path
+):
+    chromium = chromium_or_skip()
+    html = acrobot_replay[0].read_text()
+    shots = []
+    for k, seconds in enumerate((0.0, acrobot_run.t[-1])):
+        page = tmp_path / f"at{k}.html"
+        page.write_text(seeking_copy(html, seconds))
+        image, requests = screenshot(chromium, page, tmp_path / f"at{k}.png")
+        assert requests == []
+        shots.append(image)
+    height, width = shots[0].shape[:2]
+    for image in shots:
+        # The file's own colours: a red upper link, a blue lower link, in each
+        # quarter of the view (the grid seen from above one corner).
+        for rgb in ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0)):
+            ys, xs = np.nonzero(pixels_of_hue(image, rgb))
+            quarter = {(bool(x > width / 2), bool(y > height / 2)) for x, y in zip(xs, ys)}
+            assert len(quarter) == 4 or len(xs) > 400, (rgb, len(xs))
+            assert len(xs) > 200, (rgb, len(xs))
     changed = np.abs(shots[0] - shots[1]).max(axis=2) > 0.1
     assert changed.mean() > 0.002
 
