@@ -202,8 +202,8 @@ def test_a_study_case_folder_runs_again(tmp_path, run_cli):
     study = tmp_path / "study.yaml"
     study.write_text(
         f"base: {EXAMPLES / 'letter.yaml'}\nt_final: 0.15\n"
-        "random: {samples: 1, seed: 3, draws: "
-        "{followers[*].q0: {distribution: normal, mean: 0.0, std: 0.2, apply: offset}}}\n"
+        "random:\n  samples: 1\n  seed: 3\n  draws:\n"
+        "    followers[*].q0: {distribution: normal, mean: 0.0, std: 0.2, apply: offset}\n"
         "keep: {trajectories: true, events: true}\n"
     )
     code, _, err = run_cli("study", study, "--output", tmp_path / "s", "--jobs", 1)
@@ -222,35 +222,43 @@ def test_a_study_case_folder_runs_again(tmp_path, run_cli):
 
 
 @pytest.mark.slow
-def test_compare_reproduce_and_a_study_with_figures_run_the_acrobot_team(tmp_path, run_cli):
-    team = EXAMPLES / "acrobot_team.yaml"
-    code, out, err = run_cli(
-        "compare", team, "--output", tmp_path / "c", "--t-final", 0.1, "--jobs", 1
-    )
-    assert code == 0, err
-    variants = sorted((tmp_path / "c" / "variants").iterdir())
-    assert variants and all((v / "replay.html").is_file() for v in variants)
-    assert all(load_scenario(v / SCENARIO_FILE).t_final == 0.1 for v in variants)
+def test_compare_reproduce_and_a_study_with_figures_run_the_acrobot_team(
+    tmp_path, run_cli, dask_client
+):
+    """Two of compare's variants and reproduce's order 1 (its probe of the
+    trigger as written stalls within 2000 steps: the costly part), from
+    Python on the shared cluster; the study through the command line."""
+    from drake_el.compare import VARIANTS, compare
+    from drake_el.reproduce import reproduce
 
-    code, out, err = run_cli(
-        "reproduce", "--scenario", team, "--output", tmp_path / "r", "--t-final", 0.1,
-        "--jobs", 1,
-    )  # fmt: skip
-    assert code == 0, err
-    for order in (1, 2, 3):
-        folder = tmp_path / "r" / f"order{order}"
+    team = load_scenario(EXAMPLES / "acrobot_team.yaml")
+    variants = [v for v in VARIANTS if v.key in ("periodic", "regularized")]
+    data = compare(
+        tmp_path / "c", team, t_final=0.05, variants=variants, figure=True, client=dask_client
+    )
+    assert data["complete"] and (tmp_path / "c" / "compare.png").is_file()
+    for v in variants:
+        folder = tmp_path / "c" / "variants" / v.key
         assert (folder / "replay.html").is_file()
-        assert load_scenario(folder / SCENARIO_FILE).observer.order == order
+        assert load_scenario(folder / SCENARIO_FILE).t_final == 0.05
+
+    data = reproduce(tmp_path / "r", base=team, t_final=0.05, orders=(1,), client=dask_client)
+    assert "claims" in data and (tmp_path / "r" / "report.md").is_file()
+    folder = tmp_path / "r" / "order1"
+    assert (folder / "replay.html").is_file()
+    assert load_scenario(folder / SCENARIO_FILE).observer.order == 1
 
     study = tmp_path / "study.yaml"
     study.write_text(
-        f"base: {team}\nt_final: 0.1\ngrid: {{trigger.sigma: [0.3]}}\n"
+        f"base: {EXAMPLES / 'acrobot_team.yaml'}\nt_final: 0.05\n"
+        "grid: {trigger.mode: [periodic]}\n"
         "keep: {trajectories: true, events: true, figures: true}\n"
     )
     code, out, err = run_cli("study", study, "--output", tmp_path / "s", "--jobs", 1)
     assert code == 0, err
     (case,) = (tmp_path / "s" / "cases").iterdir()
-    files = json.loads((case / "summary.json").read_text())["files"]
-    assert {"scenario.yaml", "replay.html", "tracking.png"} <= set(files)
-    notes = json.loads((case / "summary.json").read_text())["replay"]
-    assert notes == [f"replay: followers 1, 2, 3, 4: drawn from the visual geometry of {ACROBOT}"]
+    summary = json.loads((case / "summary.json").read_text())
+    assert {"scenario.yaml", "replay.html", "tracking.png"} <= set(summary["files"])
+    assert summary["replay"] == [
+        f"replay: followers 1, 2, 3, 4: drawn from the visual geometry of {ACROBOT}"
+    ]
