@@ -4,12 +4,13 @@ equal values worked out by hand for a made-up run."""
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from drake_el.results import metrics, write_run
-from drake_el.scenario import load_scenario, replace
+from drake_el.results import metrics, read_run, write_run
+from drake_el.scenario import load_scenario, replace, to_dict
 from drake_el.simulate import Result
 
 N, n = 4, 2
@@ -103,4 +104,36 @@ def test_the_folder_reads_back_as_the_run(tmp_path):
     for key, value in metrics(r).items():
         assert on_disk[key] == pytest.approx(value, nan_ok=True), key
     assert on_disk["complete"] is True and on_disk["t_reached"] == T_FINAL
-    assert on_disk["files"] == ["trajectories.npz", "events.csv"]
+    assert on_disk["files"] == ["scenario.yaml", "trajectories.npz", "events.csv"]
+
+
+@pytest.mark.parametrize("t_requested", [None, 5.0])
+def test_scenario_yaml_is_the_run_scenario_with_the_end_it_was_asked_to_reach(
+    tmp_path, t_requested
+):
+    r = made_up_result("periodic")
+    extra = None if t_requested is None else {"t_requested": t_requested}
+    write_run(tmp_path, r, figures=False, extra=extra)
+    recorded = load_scenario(tmp_path / "scenario.yaml")
+    expected = r.scenario if t_requested is None else replace(r.scenario, t_final=t_requested)
+    assert recorded == expected and recorded.trigger.mode == "periodic"
+    assert read_run(tmp_path).scenario == expected
+    # summary.json holds the same scenario, in the same loadable form.
+    document = json.loads((tmp_path / "summary.json").read_text())["scenario"]
+    assert load_scenario(data=json.dumps(document)) == expected
+
+
+def test_a_folder_without_scenario_yaml_reads_summary_jsons_scenario(tmp_path):
+    """A folder written before scenario.yaml was: its summary.json's
+    scenario held masses and lengths beside every robot (now refused in a
+    scenario file) and is read all the same."""
+    team = load_scenario(Path(__file__).resolve().parent.parent / "examples" / "acrobot_team.yaml")
+    r = made_up_result()
+    r.scenario = team
+    write_run(tmp_path, r, figures=False)
+    (tmp_path / "scenario.yaml").unlink()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary["scenario"] = json.loads(json.dumps(to_dict(team)))
+    assert "masses" in summary["scenario"]["followers"][0]["nominal"]
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    assert read_run(tmp_path).scenario == team
