@@ -9,7 +9,12 @@ animation to a Meshcat the caller holds (live use). Meshcat's own
 
 The geometry (where each arm stands, how it is drawn, its kinematics,
 which samples become animation keys) is in :mod:`drake_el.arm_kinematics`;
-this module is the Meshcat plumbing.
+this module is the Meshcat plumbing. A follower whose robot is a model file
+with visual geometry is drawn from that geometry instead: the file parsed
+again into a visualization-only MultibodyPlant with a SceneGraph, posed from
+the logged q and recorded by Drake's MeshcatVisualizer
+(:func:`visual_followers`); a file without it, or with meshes Meshcat does
+not show offline, is drawn as segments and the replay says so.
 """
 
 import logging
@@ -334,8 +339,8 @@ def publish(
             is drawn up to its last finite sample).
         meshcat: a pydrake.geometry.Meshcat.
         arm_factory: the factory that built the run's robot (None for the
-            planar arm of rods, the only robot a Result can be drawn
-            without).
+            planar arm of rods and model files, which a Result's scenario
+            rebuilds).
         fps: frames per second of the animation (played in real time; q is
             interpolated linearly at the frame times).
         tolerance: frames that the player's interpolation between kept
