@@ -17,6 +17,7 @@ the logged q and recorded by Drake's MeshcatVisualizer
 not show offline, is drawn as segments and the replay says so.
 """
 
+import gc
 import logging
 import math
 import os
@@ -287,6 +288,17 @@ class _VisualScene:
             self.gather[i] = (np.array(src, dtype=int), np.array(dst, dtype=int))
         self.q = plant.GetPositions(self.plant_context).copy()
 
+    def release(self) -> None:
+        """Drops the diagram (its visualizer holds the Meshcat) now, on this
+        thread: Drake's Meshcat must be destroyed on the thread that made
+        it, and a diagram left to Python's cyclic garbage collector may be
+        collected on another (a batch's callback thread, say)."""
+        import gc
+
+        self.diagram = self.visualizer = self.context = None
+        self.plant = self.plant_context = self.visualizer_context = None
+        gc.collect()
+
     def publish(self, qf: np.ndarray, frame: int | None) -> None:
         """Poses every follower at frame ``frame`` of ``qf`` (F, N, n) and
         publishes it: into the recording at that frame, or (``frame``
@@ -352,8 +364,7 @@ def publish(
         How the model files' followers are drawn, one line per robot
         (:func:`visual_followers`; empty for the planar arms of rods).
     """
-    from pydrake.geometry import Cylinder, Meshcat, Rgba, Sphere
-    from pydrake.math import RigidTransform
+    from pydrake.geometry import Meshcat
 
     if not isinstance(meshcat, Meshcat):
         raise ValueError(
@@ -388,10 +399,31 @@ def publish(
     meshcat.Delete(ROOT_PATH)
     meshcat.DeleteRecording()
     scene = _VisualScene(visual, plants, meshcat, fps) if visual else None
-    if scene is not None:
-        # The files' geometry, posed at t = 0, first: the visualizer's first
-        # publish clears the scene under its prefix (/drake_el).
-        scene.publish(qf, None)
+    try:
+        if scene is not None:
+            # The files' geometry, posed at t = 0, first: the visualizer's
+            # first publish clears the scene under its prefix (/drake_el).
+            scene.publish(qf, None)
+        _publish_arms(meshcat, arm_list, bases, radius, planar, fps, scene, qf)
+    finally:
+        if scene is not None:
+            scene.release()
+    span = bases.max(axis=0) - bases.min(axis=0) + 2 * max(per_follower)
+    half = 0.5 * span * 1.05
+    if planar:
+        _set_2d_view(meshcat, half)
+    else:
+        d = 1.1 * float(max(half))
+        meshcat.SetCameraPose(np.array([d, -d, 0.8 * d]), np.zeros(3))
+    return notes
+
+
+def _publish_arms(meshcat, arm_list, bases, radius, planar, fps, scene, qf) -> None:
+    """The scene of segments and its animation, with the visual scene's
+    frames recorded into the same animation (publish's plumbing)."""
+    from pydrake.geometry import Cylinder, Rgba, Sphere
+    from pydrake.math import RigidTransform
+
     ghost_depth = -4.0 * radius if planar else 0.0  # behind the followers in the 2-D view
     for i, (x, y) in enumerate(bases):
         root = f"{ROOT_PATH}/follower{i + 1}"
@@ -429,14 +461,6 @@ def publish(
             scene.publish(qf, frame)
     meshcat.StopRecording()
     meshcat.PublishRecording()
-    span = bases.max(axis=0) - bases.min(axis=0) + 2 * max(per_follower)
-    half = 0.5 * span * 1.05
-    if planar:
-        _set_2d_view(meshcat, half)
-    else:
-        d = 1.1 * float(max(half))
-        meshcat.SetCameraPose(np.array([d, -d, 0.8 * d]), np.zeros(3))
-    return notes
 
 
 def _set_2d_view(meshcat, half: np.ndarray) -> None:
@@ -504,6 +528,7 @@ def write_replay(
         html = meshcat.StaticHtml()
     finally:
         del meshcat
+        gc.collect()  # the Meshcat goes on this thread, the one that made it
     written = atomic_write_text(path, html)
     if notes is not None:
         notes.extend(lines)

@@ -364,6 +364,30 @@ def test_a_model_file_without_visual_geometry_is_drawn_as_segments_and_says_so(t
     assert b"/robot/" not in data
 
 
+def test_a_model_files_replay_written_on_another_thread_does_not_abort(tmp_path):
+    """A batch writes its runs' folders on a callback thread: Drake's
+    Meshcat (held by the visual geometry's visualizer too) must be gone
+    before that thread ends, or the process aborts when it is collected."""
+    script = f"""
+import gc, sys, threading
+sys.path.insert(0, {str(ROOT / "tests")!r})
+from test_replay import synthetic_run, ROOT
+from drake_el import replay
+from drake_el.scenario import load_scenario
+from drake_el.simulate import robot_name
+s = load_scenario(ROOT / "examples" / "acrobot_team.yaml")
+r = synthetic_run(s, 0.2, robot_name(s))
+t = threading.Thread(target=lambda: replay.write_replay(r, {str(tmp_path / "r.html")!r}))
+t.start(); t.join()
+gc.collect()
+print("survived")
+"""
+    proc = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0 and proc.stdout.strip() == "survived", proc.stderr[-1000:]
+
+
 def replay_robot(file: str):
     from drake_el.scenario import RobotFile
 
