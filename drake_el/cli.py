@@ -395,7 +395,7 @@ def cmd_simulate(args) -> int:
         result.t_reached,
         (result.stop_kind, result.reason),
     )
-    write_run(
+    data = write_run(
         args.output,
         result,
         checks,
@@ -403,6 +403,9 @@ def cmd_simulate(args) -> int:
         diagram=build_diagram(scenario).diagram,
         extra={"t_requested": t_final},
     )
+    for line in data.get("replay") or []:
+        if "segments" in line:  # a model file drawn without its own geometry
+            print(f"drake-el: {line}", file=sys.stderr)
     if result.complete:
         print(f"simulated {t_final:g} s in {result.wall_time_s:.1f} s; results in {args.output}")
         return EXIT_OK
@@ -547,10 +550,9 @@ def cmd_study(args) -> int:
 def cmd_replay(args) -> int:
     from drake_el.command_folders import check_output_file
     from drake_el.folder_kinds import subfolder_hint
-    from drake_el.replay import publish, write_replay
+    from drake_el.replay import drawable, publish, write_replay
     from drake_el.results import read_run
     from drake_el.scenario import ScenarioError
-    from drake_el.simulate import PLANAR_ARM
 
     hint = subfolder_hint(args.run_dir)
     if hint:  # a batch's folder: name its runs rather than "not a finished run"
@@ -561,20 +563,26 @@ def cmd_replay(args) -> int:
     if output is not None:
         check_output_file(output)  # before the replay is made
     result = read_run(args.run_dir)
-    if result.robot != PLANAR_ARM:
+    if not drawable(result):  # a user's arm_factory: Python code, not in the folder
         raise ScenarioError(
             f"{args.run_dir}: its robot is {result.robot}, which a run folder cannot rebuild; "
             "call drake_el.replay.write_replay(result, path, arm_factory=...) from Python"
         )
     if output is not None:
-        write_replay(result, output)
+        notes = []
+        write_replay(result, output, notes=notes)
         print(f"wrote {output}")
+        for line in notes:  # how the model files' robots are drawn
+            print(line)
     if not args.meshcat:
         return EXIT_OK
     from pydrake.geometry import Meshcat, MeshcatParams
 
     meshcat = Meshcat(MeshcatParams(host="127.0.0.1"))
-    publish(result, meshcat)
+    notes = publish(result, meshcat)
+    if output is None:
+        for line in notes:
+            print(line)
     print(f"replay at {meshcat.web_url()} (Ctrl-C to stop)", flush=True)
     while True:  # until Ctrl-C: main() answers it with exit code 130
         time.sleep(1.0)
