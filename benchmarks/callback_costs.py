@@ -188,15 +188,14 @@ def crossing_costs(mode: str, ring: int | None = None, loops: int = 20000) -> di
     clone = root.Clone()
     cctx = controller.GetMyContextFromRoot(clone)
     octx = observer.GetMyContextFromRoot(clone)
-    t = cctx.get_time()
     held_terms = cctx.get_discrete_state(held).value()
     z = octx.get_discrete_state().get_vector(0).CopyToVector()
     invalidate = clone.get_mutable_continuous_state_vector  # notifies every x dependent
     work = {
-        "h_i from the inputs, cached": lambda: controller._h_now(cctx, t, held_terms),
+        "h_i from the inputs, cached": lambda: controller._rule_value(cctx, held_terms),
         "h_i from the inputs, after a state change": lambda: (
             invalidate(),
-            controller._h_now(cctx, t, held_terms),
+            controller._rule_value(cctx, held_terms),
         ),
         "HODO step from the inputs, cached": lambda: observer._affine_map(octx, z),
         "HODO step from the inputs, after a state change": lambda: (

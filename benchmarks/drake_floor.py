@@ -114,8 +114,10 @@ class FloorController(Diagram):
         trigger_law=None,
         unrestricted_update_at_every_check=False,
         dynamic=None,
+        control_law=None,
     ):
         super().__init__()
+        del control_law  # the floor's own PD law (or a replay) stands in for any law
         assert trigger_law is None, "the floor has no trigger function"
         assert dynamic is None, "the floor has no dynamic trigger"
         self.dynamic = None  # no dynamic trigger ...
@@ -179,23 +181,17 @@ def floor_systems(replay: dict | None = None):
     """builder.build_diagram with the stand-ins in place of the Python systems;
     ``replay`` (follower name -> (breaks, u samples)) makes each stand-in
     controller output a recorded u_i(t) instead of its PD law."""
-    saved = (
-        builder_module.HighOrderDisturbanceObserver,
-        builder_module.EventTriggeredSlidingModeController,
-    )
+    saved = (builder_module.make_observer, builder_module.make_controller)
 
     def controller(*args, label="controller", **kwargs):
         return FloorController(*args, label=label, replay=(replay or {}).get(label), **kwargs)
 
-    builder_module.HighOrderDisturbanceObserver = FloorObserver
-    builder_module.EventTriggeredSlidingModeController = controller
+    builder_module.make_observer = FloorObserver
+    builder_module.make_controller = controller
     try:
         yield
     finally:
-        (
-            builder_module.HighOrderDisturbanceObserver,
-            builder_module.EventTriggeredSlidingModeController,
-        ) = saved
+        builder_module.make_observer, builder_module.make_controller = saved
 
 
 def python_leaf_systems(system) -> list[str]:

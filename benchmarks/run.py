@@ -89,16 +89,19 @@ def ring_scenario(N: int):
 
 CALLBACKS = {
     "drake_el.systems.controller.EventTriggeredSlidingModeController": [
-        "_guard",
         "_on_check",
-        "_on_witness",
         "_calc_trigger_function",
         "_calc_terms",
-        "_calc_continuous_control",
         "_initialize",
     ],
-    # Witness mode only (see EventTriggeredSlidingModeController.__new__).
-    "drake_el.systems.witness_variants._WitnessFunctions": ["DoGetWitnessFunctions"],
+    "drake_el.systems.controller.ContinuousController": ["_calc_continuous_control"],
+    # The witness classes only (see drake_el.systems.controller.controller_class).
+    "drake_el.systems.controller.WitnessController": [
+        "DoGetWitnessFunctions",
+        "_guard",
+        "_on_witness",
+    ],
+    "drake_el.systems.controller.StatefulWitnessController": ["DoCalcTimeDerivatives"],
     "drake_el.systems.observer.HighOrderDisturbanceObserver": [
         "_zoh_update",
         "_calc_estimate",

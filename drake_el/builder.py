@@ -33,10 +33,10 @@ from drake_el.scenario import (
     observer_gains,
     validate,
 )
-from drake_el.systems.controller import EventTriggeredSlidingModeController
+from drake_el.systems.controller import EventTriggeredSlidingModeController, make_controller
 from drake_el.systems.graph_mux import GraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
-from drake_el.systems.observer import HighOrderDisturbanceObserver
+from drake_el.systems.observer import make_observer
 from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory
 from drake_el.text import shown
 
@@ -137,7 +137,7 @@ def _wire_hodo(w: ObserverWiring):
     builder = w.builder
     observer = builder.AddNamedSystem(
         f"{w.name}/observer",
-        HighOrderDisturbanceObserver(
+        make_observer(
             w.model,
             observer_gains(w.scenario),
             w.scenario.observer.period,
@@ -244,7 +244,7 @@ def build_diagram(
     # grids as k * period: one update of each kind per instant, see
     # tests/test_diagram.py::test_checks_and_observer_updates_share_their_instants):
     # the controllers may then leave a silent witness out
-    # (EventTriggeredSlidingModeController.DoGetWitnessFunctions; a run
+    # (WitnessController.DoGetWitnessFunctions; a run
     # compared with one without the promise in tests/test_diagram.py).
     kind = observer_kind(scenario.observer.kind)
     zoh_at_every_check = (
@@ -284,7 +284,7 @@ def build_diagram(
         model = arms.nominal_model(fc.nominal, arm_factory)
         controller = builder.AddNamedSystem(
             f"{name}/controller",
-            EventTriggeredSlidingModeController(
+            make_controller(
                 model=model,
                 controller=scenario.controller,
                 trigger=scenario.trigger,

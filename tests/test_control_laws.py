@@ -28,7 +28,7 @@ from drake_el.scenario import (
     replace,
 )
 from drake_el.simulate import run
-from drake_el.systems.controller import EventTriggeredSlidingModeController
+from drake_el.systems.controller import make_controller
 from drake_el.theory import failed_conditions, format_report, theory_report
 from drake_el.theory.report import applicability
 
@@ -97,7 +97,7 @@ def test_the_relative_trigger_against_a_hand_computation():
 
 
 def pd_controller(mode="periodic", law=None):
-    ctl = EventTriggeredSlidingModeController(
+    ctl = make_controller(
         model=MODEL,
         controller=ControllerConfig(law="pd", kp=10.0, kd=2.0),
         trigger=TriggerConfig(mode=mode, min_interval=0.0),

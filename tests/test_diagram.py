@@ -530,12 +530,13 @@ def test_leaving_silent_witnesses_out_changes_no_event(monkeypatch, changes, pro
         return
     with_promise = run(scenario, t_final=0.3)
 
-    class NeverPromised(builder_module.EventTriggeredSlidingModeController):
-        def __init__(self, *args, **kwargs):
-            kwargs["unrestricted_update_at_every_check"] = False
-            super().__init__(*args, **kwargs)
+    make = builder_module.make_controller
 
-    monkeypatch.setattr(builder_module, "EventTriggeredSlidingModeController", NeverPromised)
+    def never_promised(**kwargs):
+        kwargs["unrestricted_update_at_every_check"] = False
+        return make(**kwargs)
+
+    monkeypatch.setattr(builder_module, "make_controller", never_promised)
     without = run(scenario, t_final=0.3)
     assert with_promise.complete and without.complete
     assert sum(len(e) for e in with_promise.events) > 50

@@ -19,7 +19,7 @@ from drake_el.scenario import (
     validate,
 )
 from drake_el.simulate import run
-from drake_el.systems.controller import EventTriggeredSlidingModeController
+from drake_el.systems.controller import make_controller
 
 MODEL = arms.TwoLinkNominalModel(ArmParameters())
 X = np.array([-1.1, 1.1, -0.8, 0.8])
@@ -54,7 +54,7 @@ def test_dynamic_condition_implies_the_static_one_and_tends_to_it():
 def make_dynamic_controller(rate=2.0, theta=0.5, eta0=0.8, **trigger):
     trg = TriggerConfig(mode="dynamic", min_interval=0.0, rate=[rate], theta=[theta], eta0=[eta0])
     trg = dataclasses.replace(trg, **trigger)
-    ctl = EventTriggeredSlidingModeController(
+    ctl = make_controller(
         model=MODEL, controller=ControllerConfig(), trigger=trg, trigger_gain=18.0, label="f1"
     )
     ctx = ctl.CreateDefaultContext()
@@ -78,13 +78,18 @@ def test_eta_derivative_and_witness_value_follow_the_formulas():
     held = ctx.get_mutable_discrete_state(ctl.discrete_state_index("held"))
     held.SetFromVector(held.value() + 0.01)
     ctx.get_mutable_continuous_state_vector().SetAtIndex(0, 0.3)
-    h = ctl.get_trigger_function_output_port().Eval(ctx)[0]
+    terms = ctl.GetOutputPort("current_terms").Eval(ctx)
+    h = laws.trigger_function(held.value(), terms[:10], terms[10:], 0.25, ctl.params)
+    assert h != 0.0
     derivatives = ctl.AllocateTimeDerivatives()
     ctl.CalcTimeDerivatives(ctx, derivatives)
     assert derivatives.get_vector().GetAtIndex(0) == pytest.approx(-2.0 * 0.3 - h, rel=1e-12)
-    assert ctl._guard(ctx) == pytest.approx(0.5 * h - 0.3, rel=1e-12)
+    # The trigger function output and the witness are w_i = theta_i h_i - eta_i.
+    w = ctl.get_trigger_function_output_port().Eval(ctx)[0]
+    assert w == pytest.approx(0.5 * h - 0.3, rel=1e-12)
+    assert ctl._guard(ctx) == pytest.approx(w, rel=1e-12)
     # The other modes have no continuous state.
-    other = EventTriggeredSlidingModeController(
+    other = make_controller(
         model=MODEL, controller=ControllerConfig(), trigger=TriggerConfig(), trigger_gain=18.0
     )
     assert other.CreateDefaultContext().num_continuous_states() == 0
@@ -96,9 +101,7 @@ def test_per_follower_values_are_picked_by_index():
     p = dynamic_parameters(trg, 1)
     assert (p.rate, p.theta, p.eta0) == (2.0, 3.0, 0.5)
     with pytest.raises(ScenarioError, match="one value per follower"):
-        EventTriggeredSlidingModeController(
-            model=MODEL, controller=ControllerConfig(), trigger=trg, trigger_gain=18.0
-        )
+        make_controller(model=MODEL, controller=ControllerConfig(), trigger=trg, trigger_gain=18.0)
 
 
 # ------------------------------------------------------------ closed loop
@@ -227,7 +230,7 @@ def test_eta_is_written_to_trajectories_and_drawn(dynamic_run, tmp_path):
 
 def test_a_stateful_law_is_continuous_state_with_its_derivative_and_event():
     law = laws.dynamic_trigger_law(laws.DynamicTriggerParameters(rate=2.0, theta=0.5, eta0=0.8))
-    ctl = EventTriggeredSlidingModeController(
+    ctl = make_controller(
         model=MODEL,
         controller=ControllerConfig(),
         trigger=TriggerConfig(min_interval=0.0),
@@ -262,7 +265,7 @@ def test_a_stateful_law_is_continuous_state_with_its_derivative_and_event():
 def test_bad_stateful_laws_are_refused(change, fragment):
     law = laws.dynamic_trigger_law(laws.DynamicTriggerParameters(1.0, 1.0, 1.0))
     with pytest.raises(ScenarioError, match=fragment.replace(".", r"\.")):
-        EventTriggeredSlidingModeController(
+        make_controller(
             model=MODEL,
             controller=ControllerConfig(),
             trigger=TriggerConfig(),

@@ -391,20 +391,20 @@ def test_leaf_system_constructors_refuse_bad_arguments_in_one_line(which, argume
     from drake_el.arms import nominal_model
     from drake_el.graph import CommunicationGraph
     from drake_el.scenario import observer_gains
-    from drake_el.systems.controller import EventTriggeredSlidingModeController
+    from drake_el.systems.controller import make_controller
     from drake_el.systems.graph_mux import GraphMux
-    from drake_el.systems.observer import HighOrderDisturbanceObserver
+    from drake_el.systems.observer import make_observer
     from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory
 
     model = nominal_model(letter.followers[0].nominal)
     graph = CommunicationGraph(letter.graph.adjacency, letter.graph.pinning)
     makers = {
         "observer": (
-            HighOrderDisturbanceObserver,
+            make_observer,
             dict(model=model, gains=observer_gains(letter), period=0.001),
         ),
         "controller": (
-            EventTriggeredSlidingModeController,
+            make_controller,
             dict(
                 model=model, controller=letter.controller, trigger=letter.trigger, trigger_gain=18.0
             ),

@@ -19,8 +19,12 @@ from drake_el import builder as builder_module
 from drake_el.builder import build_diagram
 from drake_el.scenario import load_scenario, replace
 from drake_el.simulate import make_simulator, run
-from drake_el.systems.controller import EventTriggeredSlidingModeController
-from drake_el.systems.observer import HighOrderDisturbanceObserver
+from drake_el.systems.controller import (
+    EventTriggeredSlidingModeController,
+    WitnessController,
+    make_controller,
+)
+from drake_el.systems.observer import HighOrderDisturbanceObserver, make_observer
 
 DATA = Path(__file__).resolve().parent / "data"
 LETTER = load_scenario()
@@ -64,13 +68,13 @@ def _generic(monkeypatch):
     """Makes build_diagram use the generic NumPy path in every follower."""
     monkeypatch.setattr(
         builder_module,
-        "HighOrderDisturbanceObserver",
-        functools.partial(HighOrderDisturbanceObserver, fast_path=False),
+        "make_observer",
+        functools.partial(make_observer, fast_path=False),
     )
     monkeypatch.setattr(
         builder_module,
-        "EventTriggeredSlidingModeController",
-        functools.partial(EventTriggeredSlidingModeController, fast_path=False),
+        "make_controller",
+        functools.partial(make_controller, fast_path=False),
     )
 
 
@@ -110,7 +114,7 @@ def test_only_the_closed_form_two_joint_model_takes_the_fast_path():
         LETTER.followers[0].nominal, masses=[1.0, 1.0, 1.0], lengths=[1.0, 1.0, 1.0]
     )
     model = nominal_model(three)
-    ctl = EventTriggeredSlidingModeController(
+    ctl = make_controller(
         model=model,
         controller=LETTER.controller,
         trigger=LETTER.trigger,
@@ -134,7 +138,7 @@ def test_only_the_witness_mode_overrides_the_witness_query(mode):
 
 
 def test_a_subclass_keeps_its_own_methods_in_witness_mode():
-    class Labelled(EventTriggeredSlidingModeController):
+    class Labelled(WitnessController):
         def extra(self):
             return "mine"
 

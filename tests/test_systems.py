@@ -24,13 +24,14 @@ from drake_el.scenario import (
     TriggerConfig,
 )
 from drake_el.simulate import set_witness_isolation
+from drake_el.systems.controller import make_controller as build_controller
 from drake_el.systems.controller import (
-    EventTriggeredSlidingModeController,
     zeno_detection_possible,
 )
 from drake_el.systems.graph_mux import GraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
 from drake_el.systems.observer import HighOrderDisturbanceObserver
+from drake_el.systems.observer import make_observer as new_observer
 from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory, disturbance_value
 
 MODEL = arms.TwoLinkNominalModel(ArmParameters())
@@ -93,7 +94,7 @@ def test_graph_mux_gives_eq7(n):
 
 
 def make_observer(period=0.001, gains=GAINS):
-    obs = HighOrderDisturbanceObserver(MODEL, gains, period, initial_velocity=X[2:])
+    obs = new_observer(MODEL, gains, period, initial_velocity=X[2:])
     ctx = obs.CreateDefaultContext()
     obs.get_state_input_port().FixValue(ctx, X)
     obs.get_control_input_port().FixValue(ctx, U)
@@ -156,7 +157,7 @@ def test_observer_has_no_feedthrough_from_control():
 def make_controller(mode="witness", switching="sign", min_interval=0.0, **trigger):
     ctl_cfg = ControllerConfig(switching=switching)
     trg = TriggerConfig(mode=mode, min_interval=min_interval, **trigger)
-    ctl = EventTriggeredSlidingModeController(
+    ctl = build_controller(
         model=MODEL, controller=ctl_cfg, trigger=trg, trigger_gain=18.0, label="f1"
     )
     ctx = ctl.CreateDefaultContext()
@@ -417,7 +418,7 @@ def test_custom_trigger_law_replaces_eq10(mode):
     period = 0.01
     trg = TriggerConfig(mode=mode, min_interval=0.0, period=period)
     threshold = 0.05
-    ctl = EventTriggeredSlidingModeController(
+    ctl = build_controller(
         model=MODEL,
         controller=ctl_cfg,
         trigger=trg,
@@ -455,7 +456,7 @@ def test_custom_trigger_law_replaces_eq10(mode):
     ],
 )
 def test_custom_trigger_law_must_return_a_finite_number(law, fragment):
-    ctl = EventTriggeredSlidingModeController(
+    ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
         trigger=TriggerConfig(),
@@ -474,7 +475,7 @@ def test_custom_trigger_law_must_return_a_finite_number(law, fragment):
 
 @pytest.mark.parametrize("value", [np.float32(-0.5), np.array(-0.5), -1, np.int64(-2)])
 def test_custom_trigger_law_may_return_any_real_scalar(value):
-    ctl = EventTriggeredSlidingModeController(
+    ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
         trigger=TriggerConfig(),
@@ -495,7 +496,7 @@ def test_custom_trigger_law_may_return_any_real_scalar(value):
 )
 def test_a_trigger_law_with_the_wrong_signature_is_refused_at_once(law, fragment):
     with pytest.raises(ScenarioError, match=re.escape(fragment)):
-        EventTriggeredSlidingModeController(
+        build_controller(
             model=MODEL,
             controller=ControllerConfig(),
             trigger=TriggerConfig(),
@@ -512,7 +513,7 @@ def test_a_trigger_law_cannot_change_the_sample():
         current -= held
         return 1.0
 
-    ctl = EventTriggeredSlidingModeController(
+    ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
         trigger=TriggerConfig(min_interval=0.0),
@@ -531,7 +532,7 @@ def test_no_event_at_the_instant_of_the_last_sample():
     no event at that same instant (the check there takes the initial sample
     again, see the next test): with min_interval 0 the first check event
     comes one period after the initial sample, not at t = 0."""
-    ctl = EventTriggeredSlidingModeController(
+    ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
         trigger=TriggerConfig(mode="periodic", min_interval=0.0),
@@ -603,7 +604,7 @@ def test_custom_trigger_law_is_given_eq9_terms_and_parameters():
         seen.append((held.copy(), current.copy(), s.copy(), t, params))
         return -1.0
 
-    ctl = EventTriggeredSlidingModeController(
+    ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
         trigger=TriggerConfig(),
@@ -628,7 +629,7 @@ def test_custom_trigger_law_is_given_eq9_terms_and_parameters():
 
 def test_controller_refuses_a_trigger_law_that_is_not_a_function():
     with pytest.raises(ScenarioError, match="trigger_law: expected a function"):
-        EventTriggeredSlidingModeController(
+        build_controller(
             model=MODEL,
             controller=ControllerConfig(),
             trigger=TriggerConfig(),
@@ -639,7 +640,7 @@ def test_controller_refuses_a_trigger_law_that_is_not_a_function():
 
 def test_controller_refuses_a_trigger_law_in_continuous_mode():
     with pytest.raises(ScenarioError, match="trigger_law: trigger.mode is continuous"):
-        EventTriggeredSlidingModeController(
+        build_controller(
             model=MODEL,
             controller=ControllerConfig(switching="saturation"),
             trigger=TriggerConfig(mode="continuous"),
@@ -687,7 +688,7 @@ def test_lumped_disturbance_monitor():
 )
 def test_observer_refuses_bad_gains(gains, fragment):
     with pytest.raises(ValueError, match=re.escape(fragment)) as info:
-        HighOrderDisturbanceObserver(MODEL, gains, 0.001)
+        new_observer(MODEL, gains, 0.001)
     assert "\n" not in str(info.value) and len(str(info.value)) < 300
 
 
@@ -700,24 +701,24 @@ def test_observer_stability_of_the_euler_step_depends_on_the_period():
     np.testing.assert_allclose(
         observer_laws.observer_step_spectral_radius([2500.0 * np.eye(2)], 1e-4), 0.75
     )
-    HighOrderDisturbanceObserver(MODEL, [2500.0], 1e-4)
-    HighOrderDisturbanceObserver(MODEL, [2500.0], 0.0)
+    new_observer(MODEL, [2500.0], 1e-4)
+    new_observer(MODEL, [2500.0], 0.0)
     with pytest.raises(ValueError, match="model: expected a nominal model"):
-        HighOrderDisturbanceObserver(None, [20.0], 1e-3)
+        new_observer(None, [20.0], 1e-3)
 
 
 def test_observer_takes_its_gains_as_a_list_a_tuple_or_an_array():
     """The same observer from each (an (m, n, n) array is m gains)."""
-    expected = HighOrderDisturbanceObserver(MODEL, GAINS, 0.001).estimate_matrix()
+    expected = new_observer(MODEL, GAINS, 0.001).estimate_matrix()
     for gains in (tuple(GAINS), np.array(GAINS)):
-        obs = HighOrderDisturbanceObserver(MODEL, gains, 0.001)
+        obs = new_observer(MODEL, gains, 0.001)
         np.testing.assert_array_equal(obs.estimate_matrix(), expected)
 
 
 def test_observer_accepts_scalar_gains():
     """A scalar k means k I: the same updates as the matrix gains."""
-    scalar = HighOrderDisturbanceObserver(MODEL, [20.0, 100.0], 0.001)
-    matrix = HighOrderDisturbanceObserver(MODEL, [20.0 * np.eye(2), 100.0 * np.eye(2)], 0.001)
+    scalar = new_observer(MODEL, [20.0, 100.0], 0.001)
+    matrix = new_observer(MODEL, [20.0 * np.eye(2), 100.0 * np.eye(2)], 0.001)
     assert scalar.order == 2
     updates = []
     for obs in (scalar, matrix):
@@ -732,22 +733,22 @@ def test_observer_accepts_scalar_gains():
 
 def test_controller_refuses_bad_arguments():
     with pytest.raises(ValueError, match="trigger_gain"):
-        EventTriggeredSlidingModeController(
+        build_controller(
             model=MODEL, controller=ControllerConfig(), trigger=TriggerConfig(), trigger_gain=-1.0
         )
     for gain in (np.int64(18), np.float32(18.0), 18):  # numpy numbers are numbers
-        EventTriggeredSlidingModeController(
+        build_controller(
             model=MODEL, controller=ControllerConfig(), trigger=TriggerConfig(), trigger_gain=gain
         )
     with pytest.raises(ValueError, match="trigger.mode"):
-        EventTriggeredSlidingModeController(
+        build_controller(
             model=MODEL,
             controller=ControllerConfig(),
             trigger=TriggerConfig(mode="often"),
             trigger_gain=18.0,
         )
     with pytest.raises(ScenarioError, match="unrestricted_update_at_every_check: expected True"):
-        EventTriggeredSlidingModeController(
+        build_controller(
             model=MODEL,
             controller=ControllerConfig(),
             trigger=TriggerConfig(),
@@ -829,7 +830,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (lambda: make_controller(zeno_events=-3), "trigger.zeno_events"),
         (lambda: make_controller(zeno_window=float("nan")), "trigger.zeno_window"),
         (
-            lambda: EventTriggeredSlidingModeController(
+            lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(kappa=float("nan")),
                 trigger=TriggerConfig(),
@@ -838,7 +839,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "controller.kappa",
         ),
         (
-            lambda: EventTriggeredSlidingModeController(
+            lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(k1=-5.0),
                 trigger=TriggerConfig(),
@@ -847,7 +848,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "controller.k1",
         ),
         (
-            lambda: EventTriggeredSlidingModeController(
+            lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(switching="saturation", boundary_layer=0.0),
                 trigger=TriggerConfig(),
@@ -856,7 +857,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "controller.boundary_layer",
         ),
         (
-            lambda: EventTriggeredSlidingModeController(
+            lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
                 trigger=TriggerConfig(),
@@ -865,18 +866,16 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "trigger_gain",
         ),
         (
-            lambda: HighOrderDisturbanceObserver(MODEL, GAINS, 0.001, initial_velocity=np.zeros(3)),
+            lambda: new_observer(MODEL, GAINS, 0.001, initial_velocity=np.zeros(3)),
             "initial_velocity",
         ),
         (
-            lambda: HighOrderDisturbanceObserver(
-                MODEL, GAINS, 0.001, initial_velocity=[float("nan"), 0.0]
-            ),
+            lambda: new_observer(MODEL, GAINS, 0.001, initial_velocity=[float("nan"), 0.0]),
             "initial_velocity",
         ),
         *[
             (
-                lambda v=v: HighOrderDisturbanceObserver(MODEL, GAINS, 0.001, initial_velocity=v),
+                lambda v=v: new_observer(MODEL, GAINS, 0.001, initial_velocity=v),
                 f"initial_velocity: expected 2 finite numbers, got {shown}",
             )
             for v, shown in [
@@ -890,9 +889,9 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
                 ({0: 1.0, 1: 2.0}, "{0: 1.0, 1: 2.0}"),
             ]
         ],
-        (lambda: HighOrderDisturbanceObserver(MODEL, GAINS, "0.001"), "period"),
+        (lambda: new_observer(MODEL, GAINS, "0.001"), "period"),
         (
-            lambda: HighOrderDisturbanceObserver(MODEL, GAINS, 1e-300),
+            lambda: new_observer(MODEL, GAINS, 1e-300),
             "period: 1e-300 is neither 0 nor >= 1e-05",
         ),
         (lambda: LeaderTrajectory(LeaderConfig(amplitude=[1.0, 1.0, 1.0])), "leader.frequency"),
@@ -922,9 +921,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "n: expected the number of joints, an integer in [1, 7], got an integer of more",
         ),
         (
-            lambda: HighOrderDisturbanceObserver(
-                MODEL, GAINS, 0.001, initial_velocity=np.array([[1.0], [2.0]])
-            ),
+            lambda: new_observer(MODEL, GAINS, 0.001, initial_velocity=np.array([[1.0], [2.0]])),
             "initial_velocity: expected 2 finite numbers, got array([[1.], [2.]])",
         ),
         (lambda: GraphMux([[0]], 2), "graph: expected a CommunicationGraph"),
@@ -939,9 +936,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         ),
         # (s + 2)^11: Hurwitz, one order above the scenario's range
         (
-            lambda: HighOrderDisturbanceObserver(
-                MODEL, [math.comb(11, j) * 2.0**j for j in range(1, 12)], 0.0
-            ),
+            lambda: new_observer(MODEL, [math.comb(11, j) * 2.0**j for j in range(1, 12)], 0.0),
             "gains: 11 gains make an order-11 HODO; the order must be in [1, 10]",
         ),
         (
@@ -966,7 +961,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (lambda: ExternalDisturbance([[], []], name=""), "name: expected a non-empty string"),
         (lambda: LumpedDisturbanceMonitor(None), "model: expected a nominal model"),
         (
-            lambda: EventTriggeredSlidingModeController(
+            lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
                 trigger=TriggerConfig(),
@@ -976,7 +971,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "label: expected a non-empty string, got ''",
         ),
         (
-            lambda: EventTriggeredSlidingModeController(
+            lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
                 trigger=TriggerConfig(),
@@ -985,9 +980,9 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             ),
             "label: expected a non-empty string, got 1",
         ),
-        (lambda: HighOrderDisturbanceObserver("arm", GAINS, 0.001), "model: expected a nominal"),
+        (lambda: new_observer("arm", GAINS, 0.001), "model: expected a nominal"),
         (
-            lambda: EventTriggeredSlidingModeController(
+            lambda: build_controller(
                 model=None,
                 controller=ControllerConfig(),
                 trigger=TriggerConfig(),
@@ -996,7 +991,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "model: expected a nominal model",
         ),
         (
-            lambda: EventTriggeredSlidingModeController(
+            lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
                 trigger=TriggerConfig(),
@@ -1005,7 +1000,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "trigger_gain: ||WH|| / k_m must be finite and > 0, got 1000",
         ),
         (
-            lambda: EventTriggeredSlidingModeController(
+            lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
                 trigger=TriggerConfig(),
@@ -1014,7 +1009,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             "trigger_gain: ||WH|| / k_m must be finite and > 0, got an integer of more than 4300",
         ),
         (
-            lambda: EventTriggeredSlidingModeController(
+            lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
                 trigger=TriggerConfig(),
@@ -1036,7 +1031,7 @@ def test_initial_velocity_takes_any_sequence_of_real_numbers():
     """Integers, a tuple, numpy numbers: the same default state as floats."""
     expected = observer_laws.observer_initial_state(np.array([1.0, -2.0]), GAINS)
     for v in ([1, -2], (1.0, -2.0), np.array([1, -2], dtype=np.int32), [np.float32(1), -2.0]):
-        obs = HighOrderDisturbanceObserver(MODEL, GAINS, 0.001, initial_velocity=v)
+        obs = new_observer(MODEL, GAINS, 0.001, initial_velocity=v)
         z = obs.CreateDefaultContext().get_discrete_state(0).value()
         np.testing.assert_array_equal(z, expected)
 
@@ -1076,7 +1071,7 @@ def test_a_silent_witness_is_left_out_only_where_promised(promised):
     the list never depends on the blackout and the guard is silent; with
     the promise of an unrestricted update at every check the silent witness
     is left out."""
-    ctl = EventTriggeredSlidingModeController(
+    ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
         trigger=TriggerConfig(min_interval=0.01),
@@ -1099,4 +1094,85 @@ def test_a_silent_witness_is_left_out_only_where_promised(promised):
 
 def test_the_controller_takes_its_arguments_by_keyword():
     with pytest.raises(TypeError, match="positional"):
-        EventTriggeredSlidingModeController(MODEL, ControllerConfig(), TriggerConfig(), 18.0)
+        build_controller(MODEL, ControllerConfig(), TriggerConfig(), 18.0)
+
+
+def _defines(cls, name: str) -> bool:
+    """Whether ``cls`` or a Python base of it defines ``name`` (LeafSystem's
+    C++ methods are not in a Python class's ``__dict__``)."""
+    return any(name in vars(k) for k in cls.__mro__ if k.__module__.startswith("drake_el"))
+
+
+STATEFUL = laws.dynamic_trigger_law(laws.DynamicTriggerParameters(1.0, 1.0, 1.0))
+
+
+@pytest.mark.parametrize(
+    "mode, trigger_law, name, witness, derivatives",
+    [
+        ("witness", None, "WitnessController", True, False),
+        ("witness", STATEFUL, "StatefulWitnessController", True, True),
+        ("periodic", None, "PeriodicController", False, False),
+        ("periodic", STATEFUL, "StatefulPeriodicController", False, True),
+        ("continuous", None, "ContinuousController", False, False),
+        ("dynamic", None, "DynamicController", True, True),
+    ],
+)
+def test_each_mode_gets_its_class_and_only_the_witness_classes_override_the_query(
+    mode, trigger_law, name, witness, derivatives
+):
+    from drake_el.systems import controller as module
+
+    cls = module.controller_class(mode, trigger_law)
+    assert cls.__name__ == name and issubclass(cls, module.EventTriggeredSlidingModeController)
+    assert _defines(cls, "DoGetWitnessFunctions") == witness
+    assert _defines(cls, "DoCalcTimeDerivatives") == derivatives
+    ctl = build_controller(
+        model=MODEL,
+        controller=ControllerConfig(switching="saturation"),
+        trigger=TriggerConfig(mode=mode),
+        trigger_gain=18.0,
+        trigger_law=trigger_law,
+    )
+    assert type(ctl) is cls
+    ctx = ctl.CreateDefaultContext()
+    fix_controller_inputs(ctl, ctx)
+    ctx.SetTime(0.01)
+    assert len(ctl.GetWitnessFunctions(ctx)) == (1 if witness else 0)
+    assert ctx.num_continuous_states() == (1 if derivatives else 0)
+
+
+def test_a_class_built_in_a_mode_it_does_not_serve_is_refused():
+    from drake_el.systems import controller as module
+
+    args = dict(model=MODEL, controller=ControllerConfig(), trigger_gain=18.0)
+    with pytest.raises(ScenarioError, match="trigger.mode: periodic needs PeriodicController"):
+        module.WitnessController(trigger=TriggerConfig(mode="periodic"), **args)
+    with pytest.raises(ScenarioError, match="needs WitnessController"):
+        module.EventTriggeredSlidingModeController(trigger=TriggerConfig(), **args)
+    with pytest.raises(ScenarioError, match="with a StatefulTriggerLaw needs StatefulWitness"):
+        module.WitnessController(trigger=TriggerConfig(), trigger_law=STATEFUL, **args)
+
+
+def test_a_subclass_of_a_mode_class_keeps_its_methods():
+    from drake_el.systems import controller as module
+
+    class Labelled(module.PeriodicController):
+        def extra(self):
+            return "mine"
+
+    ctl = Labelled(
+        model=MODEL,
+        controller=ControllerConfig(),
+        trigger=TriggerConfig(mode="periodic"),
+        trigger_gain=18.0,
+    )
+    assert ctl.extra() == "mine" and not _defines(Labelled, "DoGetWitnessFunctions")
+
+
+def test_an_observer_class_built_for_the_other_kind_of_period_is_refused():
+    from drake_el.systems.observer import ContinuousHighOrderDisturbanceObserver
+
+    with pytest.raises(ScenarioError, match="period: 0 needs the continuous observer"):
+        HighOrderDisturbanceObserver(MODEL, GAINS, 0.0)
+    with pytest.raises(ScenarioError, match="period: 0.001 needs the discrete observer"):
+        ContinuousHighOrderDisturbanceObserver(MODEL, GAINS, 0.001)

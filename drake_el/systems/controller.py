@@ -13,12 +13,14 @@ from pydrake.systems.framework import (
 from drake_el import arms, control_laws, laws
 from drake_el.errors import ZenoError
 from drake_el.scenario import (
+    TRIGGER_MODES,
     ControllerConfig,
+    ScenarioError,
     TriggerConfig,
+    validate_trigger,
 )
 from drake_el.systems.arguments import checked_model, shown
 from drake_el.systems.controller_checks import checked_arguments
-from drake_el.systems.witness_variants import with_witness_functions
 
 
 def zeno_detection_possible(trigger: TriggerConfig) -> bool:
@@ -58,8 +60,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
     ``control`` is u_i; ``trigger`` is [t_k, number of events, time of the
     last periodic check (-inf until the first check after initialization)];
     ``current_terms`` is [the terms of eq. (9) now;
-    s_i] (a control law's terms and signal s); ``trigger_function`` is h_i(t) of eq. (10). The last two are for
-    logging and tests: the check and the witness compute h_i themselves.
+    s_i] (a control law's terms and signal s); ``trigger_function`` is
+    the value the rule compares with 0: h_i(t) of eq. (10), or a stateful
+    law's event value (w_i in dynamic mode). The last two are for logging
+    and tests: the check and the witness compute the terms themselves.
     ``eta`` is eta_i, the dynamic rule's continuous state, in dynamic mode
     (size 1), and empty (size 0) in the other modes.
     ``label`` (the follower's name) appears in error messages.
@@ -101,6 +105,20 @@ class EventTriggeredSlidingModeController(LeafSystem):
                  written only where it can fire, see
                  :func:`zeno_detection_possible`).
 
+    This class holds what every mode shares (the terms, the held sample,
+    the check, the blackout, Zeno detection); each trigger mode has a class
+    of its own, which :func:`controller_class` picks and
+    :func:`make_controller` builds: :class:`WitnessController`,
+    :class:`PeriodicController`, :class:`ContinuousController`,
+    :class:`DynamicController`, and for a StatefulTriggerLaw
+    :class:`StatefulWitnessController` and
+    :class:`StatefulPeriodicController`. Only the witness classes override
+    DoGetWitnessFunctions and only the classes with a trigger state
+    DoCalcTimeDerivatives: pybind11 decides per type whether Drake's C++
+    calls into Python (Drake asks for the active witnesses after every
+    unrestricted update, for the derivatives at every integrator stage).
+    Building a class in a mode it does not serve is refused.
+
     Trigger modes (``trigger.mode``):
       ``witness``    h_i is a witness function (negative then non-negative);
                      its UnrestrictedUpdateEvent re-samples (the letter). A
@@ -118,8 +136,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
                      eta_i >= 0 makes w_i >= 0 imply h_i >= 0: no event
                      sooner than the static rule's from the same state.
                      eta_i is not reset at events (it keeps integrating).
-                     See :func:`drake_el.laws.dynamic_trigger_rate` and
-                     :func:`drake_el.laws.dynamic_trigger_function`.
+                     The rule is the StatefulTriggerLaw
+                     :func:`drake_el.laws.dynamic_trigger_law`.
     The initial sample (at initialization, t_0) is taken again by the first
     check after it when that check comes at t_0 (t_0 on the check grid, as
     t = 0 is), after the observers' updates due then, so that it holds the
@@ -130,21 +148,6 @@ class EventTriggeredSlidingModeController(LeafSystem):
     An event that would make ``zeno_events`` events fall within
     ``zeno_window`` seconds raises :class:`drake_el.errors.ZenoError`.
     """
-
-    def __new__(cls, *args, **kwargs):
-        # Only a witness-mode controller overrides DoGetWitnessFunctions:
-        # pybind11 decides per type whether the C++ side calls into Python,
-        # and Drake asks for the active witnesses after every unrestricted
-        # update (every observer update), so the other modes must not have
-        # the override at all. A subclass (a user's or a test's) gets the
-        # same treatment through a subclass of its own.
-        mode = getattr(kwargs.get("trigger"), "mode", None)
-        stateful = isinstance(kwargs.get("trigger_law"), laws.StatefulTriggerLaw)
-        if mode in ("witness", "dynamic"):
-            cls = with_witness_functions(cls, dynamic=mode == "dynamic" or stateful)
-        elif stateful and mode == "periodic":
-            cls = with_witness_functions(cls, dynamic=True, witness=False)
-        return super().__new__(cls)
 
     def __init__(
         self,
@@ -191,8 +194,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 and the trigger law).
         """
         super().__init__()
+        self._check_class(trigger, trigger_law)
         n = checked_model(model).num_joints
-        self._stateful, self._trigger_law, self._dynamic, law, sizes = checked_arguments(
+        stateful, static_law, dynamic, law, sizes = checked_arguments(
             controller=controller,
             trigger=trigger,
             trigger_gain=trigger_gain,
@@ -206,6 +210,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         )
         self._n = n
         self._law = law
+        self._dynamic = dynamic
         # The letter's law (exactly; not a subclass): its gains, eq. (11) as
         # one matrix, and the two-joint path.
         smc = law if type(law) is control_laws.SlidingModeLaw else None
@@ -219,19 +224,26 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._zeno_events = int(trigger.zeno_events)
         self._zeno_window = float(trigger.zeno_window)
         self._label = label
-        # See DoGetWitnessFunctions.
+        # See WitnessController.DoGetWitnessFunctions.
         # (No effect without a witness, or with min_interval 0: never silent.)
         self._witness_left_out_while_silent = unrestricted_update_at_every_check
         self._zeno_possible = zeno_detection_possible(trigger)
         # The two-joint path on Python floats (same values as the generic
-        # NumPy one to rounding; tests/test_speed_equivalence.py).
+        # NumPy one to rounding; tests/test_speed_equivalence.py): the
+        # letter's law and eq. (10), alone or under the dynamic rule.
         self._two_joint = (
             fast_path
             and isinstance(model, arms.TwoLinkNominalModel)
-            and self._trigger_law is laws.trigger_function
-            and self._stateful is None
+            and static_law is laws.trigger_function
+            and stateful is None
             and smc is not None
         )
+        # The trigger law on the terms _terms gives (lists on the two-joint
+        # path), and the stateful law built on it (the dynamic rule) or given.
+        self._trigger_law = laws.trigger_function_2 if self._two_joint else static_law
+        if dynamic is not None:
+            stateful = laws.dynamic_trigger_law(dynamic, self._trigger_law)
+        self._stateful = stateful
         # Eq. (11) as one matrix applied to the held terms (the letter's law).
         self._control_gain = None if smc is None else smc.gain_matrix(n)
         gains = controller if smc is None else smc
@@ -257,35 +269,16 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._u_index = self.DeclareDiscreteState(n)
         self._trigger_index = self.DeclareDiscreteState(3)
         self._recent_index = self.DeclareDiscreteState(np.full(self._zeno_events, -np.inf))
-        if self._dynamic is not None:
-            # eta_i: continuous state, integrated by the simulator.
-            # Its default value is eta0_i (eta_i(0)).
-            self.DeclareContinuousState(BasicVector([self._dynamic.eta0]))
-        elif self._stateful is not None:
+        if self._stateful is not None:
+            # The trigger law's state (eta_i in dynamic mode): continuous
+            # state, integrated by the simulator; its default value is the
+            # law's initial value (eta0_i).
             self.DeclareContinuousState(BasicVector(self._stateful.initial))
 
-        if self._mode == "continuous":
-            self._control_output = self.DeclareVectorOutputPort(
-                "control", n, self._calc_continuous_control, prerequisites_of_calc=inputs
-            )
-        else:
-            if law.needs_current:
-                self._control_output = self.DeclareVectorOutputPort(
-                    "control",
-                    n,
-                    self._calc_mixed_control,
-                    prerequisites_of_calc=inputs | {self.xd_ticket()},
-                )
-            else:
-                self._control_output = self.DeclareStateOutputPort("control", self._u_index)
-            # A discrete update: Drake runs it after the unrestricted ones,
-            # among them the observer's initialization (tau-hat(0) = 0), so
-            # the initial sample holds the estimate that initialization sets
-            # (until the check at t_0 takes it again, see _on_check).
-            self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+        self._control_output = self._declare_control_output(inputs)
         self._trigger_output = self.DeclareStateOutputPort("trigger", self._trigger_index)
         # [terms of eq. (9) now; s_i now]: an output port, so that Drake caches
-        # it for the trigger function, the check and the sample.
+        # it for the trigger function output and the sample.
         self._terms_output = self.DeclareVectorOutputPort(
             "current_terms",
             self._terms_size + self._signal_size,
@@ -296,43 +289,75 @@ class EventTriggeredSlidingModeController(LeafSystem):
             "trigger_function",
             1,
             self._calc_trigger_function,
-            prerequisites_of_calc=inputs | {self.xd_ticket(), self.time_ticket()},
+            prerequisites_of_calc=inputs | {self.xd_ticket(), self.xc_ticket(), self.time_ticket()},
         )
 
         self._eta_output = self.DeclareVectorOutputPort(
             "eta",
-            self._state_size(),
+            self.trigger_state_size,
             self._calc_eta,
             prerequisites_of_calc={self.xc_ticket()},
         )
-
-        if self._mode != "continuous":
-            # A forced unrestricted update re-samples now, as an event does
-            # (CalcForcedUnrestrictedUpdate runs it without a simulator).
-            self.DeclareForcedUnrestrictedUpdateEvent(self._on_forced)
-
-        self._witnesses = []  # kept on self: Drake holds no reference to them
         self._check_period = float(trigger.period)
-        if self._mode in ("witness", "dynamic"):
-            self._witnesses.append(
-                self.MakeWitnessFunction(
-                    "h_i",
-                    WitnessFunctionDirection.kNegativeThenNonNegative,
-                    self._guard,
-                    UnrestrictedUpdateEvent(self._on_witness),
-                )
+        self._declare_trigger_events()
+
+    # -- what each mode's class declares
+    # The trigger modes the class serves, and whether it takes a
+    # StatefulTriggerLaw (None: it builds its own, the dynamic rule).
+    trigger_modes: tuple[str, ...] = ()
+    stateful_trigger_law: bool | None = False
+
+    def _check_class(self, trigger, trigger_law) -> None:
+        """Refuses a mode this class does not serve (its overrides would be
+        wrong: a witness never declared, a state never integrated)."""
+        mode = getattr(trigger, "mode", None)
+        if mode not in TRIGGER_MODES:
+            return  # refused with its range by the trigger's check
+        stateful = isinstance(trigger_law, laws.StatefulTriggerLaw)
+        if mode in type(self).trigger_modes and (
+            self.stateful_trigger_law is None or stateful == self.stateful_trigger_law
+        ):
+            return
+        want = controller_class(mode, trigger_law)
+        kind = " with a StatefulTriggerLaw" if stateful else ""
+        raise ScenarioError(
+            f"trigger.mode: {mode}{kind} needs {want.__name__} (or a subclass of it), not "
+            f"{type(self).__name__}: see drake_el.systems.controller.controller_class"
+        )
+
+    def _declare_control_output(self, inputs):
+        """The ``control`` output: u_i held (or control(held, current))."""
+        if self._law.needs_current:
+            port = self.DeclareVectorOutputPort(
+                "control",
+                self._n,
+                self._calc_mixed_control,
+                prerequisites_of_calc=inputs | {self.xd_ticket()},
             )
-        if self._mode in ("witness", "periodic", "dynamic"):
-            # Periodic mode: the only check. Witness mode: h_i can also become
-            # non-negative by a jump no witness sees at the start of a step
-            # (the end of the blackout, a zero-order-hold update of tau-hat);
-            # the same check every trigger.period takes those events.
-            # Offset 0, as the observer's zero-order hold: Drake puts both on
-            # the grid k * period, so checks and observer updates with equal
-            # periods fall on bit-identical times (with offset = period,
-            # 0.001 + (k - 1) * 0.001 != k * 0.001 for 31 % of k: two steps
-            # a few 1e-19 s apart, where one was due).
-            self.DeclarePeriodicDiscreteUpdateEvent(self._check_period, 0.0, self._on_check)
+        else:
+            port = self.DeclareStateOutputPort("control", self._u_index)
+        # A discrete update: Drake runs it after the unrestricted ones,
+        # among them the observer's initialization (tau-hat(0) = 0), so
+        # the initial sample holds the estimate that initialization sets
+        # (until the check at t_0 takes it again, see _on_check).
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+        return port
+
+    def _declare_trigger_events(self) -> None:
+        """The forced re-sample and the periodic check (the held modes)."""
+        # A forced unrestricted update re-samples now, as an event does
+        # (CalcForcedUnrestrictedUpdate runs it without a simulator).
+        self.DeclareForcedUnrestrictedUpdateEvent(self._on_forced)
+        # Periodic mode: the only check. Witness mode: h_i can also become
+        # non-negative by a jump no witness sees at the start of a step
+        # (the end of the blackout, a zero-order-hold update of tau-hat);
+        # the same check every trigger.period takes those events.
+        # Offset 0, as the observer's zero-order hold: Drake puts both on
+        # the grid k * period, so checks and observer updates with equal
+        # periods fall on bit-identical times (with offset = period,
+        # 0.001 + (k - 1) * 0.001 != k * 0.001 for 31 % of k: two steps
+        # a few 1e-19 s apart, where one was due).
+        self.DeclarePeriodicDiscreteUpdateEvent(self._check_period, 0.0, self._on_check)
 
     # -- port handles
     def get_state_input_port(self):
@@ -375,7 +400,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
     def trigger_state_size(self) -> int:
         """The size of the trigger's continuous state (the ``eta`` output):
         1 in dynamic mode (eta_i), a StatefulTriggerLaw's ``size``, else 0."""
-        return self._state_size()
+        return 0 if self._stateful is None else self._stateful.size
 
     def discrete_state_index(self, group: str) -> int:
         """The index of a discrete-state group: "held", "u", "trigger" or
@@ -397,12 +422,18 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return both[: self._terms_size], both[self._terms_size :]
 
     def _calc_terms(self, context, output: BasicVector):
+        current, s = self._terms(context)
         if self._two_joint:
-            current, s = self._terms_now_2(context)
             output.SetFromVector(np.array((*current, *s)))
             return
-        current, s = self._terms_now(context)
         output.SetFromVector(np.concatenate((current, s)))
+
+    def _terms(self, context):
+        """(current terms of eq. (9), s_i) computed from the inputs (no
+        cache): lists of floats on the two-joint path, else arrays."""
+        if self._two_joint:
+            return self._terms_now_2(context)
+        return self._terms_now(context)
 
     def _terms_now_2(self, context) -> tuple[list[float], tuple[float, float]]:
         """:meth:`_terms_now` for two joints, on Python floats: the ten
@@ -427,12 +458,6 @@ class EventTriggeredSlidingModeController(LeafSystem):
         info = control_laws.LocalInformation(q, v, local[:n], local[n:], tau_hat, M, bias)
         return self._law.terms(info)
 
-    def _compute_h(self, context) -> float:
-        """h_i(t) of eq. (10), through the cached ``current_terms`` port."""
-        current, s = self._current(context)
-        held = context.get_discrete_state(self._held_index).value()
-        return self._trigger_law(held, current, s, context.get_time(), self.params)
-
     def blackout_end(self, t_last: float) -> float:
         """:func:`drake_el.laws.blackout_end` with this controller's
         min_interval and check period: no event comes before it. The witness
@@ -452,17 +477,25 @@ class EventTriggeredSlidingModeController(LeafSystem):
             return False
         return t < self._blackout_cutoff(t_last)
 
-    def _witness_silent(self, t: float, trigger_state) -> bool:
-        """For the witness: silent until the periodic check at blackout_end
-        has run. At blackout_end itself the step that ends there must not
-        see h_i (a jump exactly at the end of a step breaks Drake's witness
-        isolation); the step that starts there sees h_i after the check and
-        after any zero-order-hold update made at that instant."""
-        if self._min_interval <= 0:
-            return False
-        t_last, _, t_check = trigger_state.tolist()
-        t_end = self._blackout_cutoff(t_last)
-        return t < t_end or t_check < t_end
+    def _rule_value(self, context, held: np.ndarray) -> tuple[float, object]:
+        """(the value the trigger rule compares with 0, the current terms),
+        computed from the inputs and the ``held`` terms: h_i of eq. (10) (or
+        the trigger law), or a stateful law's event value (w_i = theta_i h_i
+        - eta_i in dynamic mode). The one evaluation of the rule: the check,
+        the witness and the ``trigger_function`` output call it.
+
+        Computes the terms directly rather than through the cached output
+        port: the check and the witness run where the state has moved (the
+        ends of steps, inside isolation searches), so the cache would almost
+        never be warm and would cost two Python callbacks more."""
+        current, s = self._terms(context)
+        if self._two_joint:
+            held = held.tolist()
+        t = context.get_time()
+        if self._stateful is None:
+            return self._trigger_law(held, current, s, t, self.params), current
+        x = context.get_continuous_state_vector().CopyToVector()
+        return self._stateful.event(held, current, s, t, self.params, x), current
 
     def _sample(
         self,
@@ -516,80 +549,26 @@ class EventTriggeredSlidingModeController(LeafSystem):
         # at this instant, takes the sample again (see _on_check).
         self._sample(context, discrete_state, count_event=False, t_check=-np.inf)
 
-    def _guard(self, context) -> float:
-        """The witness value: h_i, or its (negative) threshold in the closed
-        blackout [t_k, blackout_end] (the periodic check takes over there).
-
-        Computes h_i directly, as the check does: the simulator evaluates the
-        guard at the ends of steps and inside isolation searches, where the
-        state has always moved, so a cached output port would almost never
-        be warm and would cost two Python callbacks more."""
-        t = context.get_time()
-        old = context.get_discrete_state()
-        if self._witness_silent(t, old.get_value(self._trigger_index)):
-            # Below h_i's lowest value (all errors zero, s_i = 0): no crossing.
-            floor = -laws.decay_term(t, self.params) - 1e-12
-            if self._dynamic is None:
-                return floor  # (a stateful law's value too: any negative value)
-            return self._dynamic.theta * floor - abs(self._eta(context))
-        return self._rule_now(context, t, old.get_value(self._held_index))[0]
-
-    def _rule_now(self, context, t: float, held: np.ndarray) -> tuple[float, np.ndarray]:
-        """(the trigger function the rule compares with 0, the current
-        terms): h_i, w_i = theta_i h_i - eta_i in dynamic mode, or a
-        stateful law's event value."""
-        if self._stateful is not None:
-            current, s = self._terms_now(context)
-            x = self._internal_state(context)
-            return self._stateful.event(held, current, s, t, self.params, x), current
-        h, current = self._h_now(context, t, held)
-        if self._dynamic is None:
-            return h, current
-        return laws.dynamic_trigger_function(self._eta(context), h, self._dynamic.theta), current
-
-    def _state_size(self) -> int:
-        if self._dynamic is not None:
-            return 1
-        return 0 if self._stateful is None else self._stateful.size
-
-    def _eta(self, context) -> float:
-        return context.get_continuous_state_vector().GetAtIndex(0)
-
     def _internal_state(self, context) -> np.ndarray:
         return context.get_continuous_state_vector().CopyToVector()
 
     def _calc_eta(self, context, output: BasicVector):
-        if self._state_size():
+        if self._stateful is not None:
             output.SetFromVector(self._internal_state(context))
 
-    def _calc_eta_derivative(self, context, derivatives):
-        """d/dt eta_i = -lambda_i eta_i - h_i (dynamic mode), or a stateful
-        law's derivative."""
-        t = context.get_time()
+    def _calc_trigger_state_derivative(self, context, derivatives):
+        """The stateful law's derivative (d/dt eta_i = -lambda_i eta_i - h_i
+        in dynamic mode): for DoCalcTimeDerivatives, in the classes that
+        have a trigger state only."""
         held = context.get_discrete_state(self._held_index).value()
-        if self._stateful is not None:
-            current, s = self._terms_now(context)
-            x = self._internal_state(context)
-            dx = self._stateful.derivative(held, current, s, t, self.params, x)
-            derivatives.get_mutable_vector().SetFromVector(dx)
-            return
-        h = self._h_now(context, t, held)[0]
-        rate = laws.dynamic_trigger_rate(self._eta(context), h, self._dynamic.rate)
-        derivatives.get_mutable_vector().SetAtIndex(0, rate)
-
-    def _h_now(self, context, t: float, held: np.ndarray) -> tuple[float, np.ndarray]:
-        """(h_i(t) of eq. (10), the current terms) from the inputs and the
-        ``held`` terms."""
+        current, s = self._terms(context)
         if self._two_joint:
-            current, s = self._terms_now_2(context)
-            return laws.trigger_function_2(held.tolist(), current, s, t, self.params), current
-        current, s = self._terms_now(context)
-        return self._trigger_law(held, current, s, t, self.params), current
+            held = held.tolist()
+        x = self._internal_state(context)
+        dx = self._stateful.derivative(held, current, s, context.get_time(), self.params, x)
+        derivatives.get_mutable_vector().SetFromVector(dx)
 
     def _on_forced(self, context, state):
-        self._sample(context, state.get_mutable_discrete_state(), count_event=True)
-
-    def _on_witness(self, context, event, state):
         self._sample(context, state.get_mutable_discrete_state(), count_event=True)
 
     def _on_check(self, context, discrete_state):
@@ -616,7 +595,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         # (eq. (10) is negative there; a user's law need not be).
         if t > t_last and not self._in_blackout(t, t_last):
             held = discrete_state.get_mutable_value(self._held_index)
-            h, current = self._rule_now(context, t, held)
+            h, current = self._rule_value(context, held)
             if h >= 0:
                 self._sample(
                     context, discrete_state, True, current, t=t, trigger=trigger, held=held
@@ -624,6 +603,97 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 return
         # The check ran (see _witness_silent).
         trigger[2] = t
+
+    def _calc_mixed_control(self, context, output: BasicVector):
+        """u_i = control(held, current), for a law with ``needs_current``."""
+        held = context.get_discrete_state(self._held_index).value()
+        output.SetFromVector(self._law.control(held, self._current(context)[0]))
+
+    def _calc_trigger_function(self, context, output: BasicVector):
+        """The value the rule compares with 0 (see :meth:`_rule_value`)."""
+        held = context.get_discrete_state(self._held_index).value()
+        output.SetFromVector([self._rule_value(context, held)[0]])
+
+
+class PeriodicController(EventTriggeredSlidingModeController):
+    """Controller (11) of one follower, re-sampled when h_i of eq. (10) is
+    >= 0 at a check every ``trigger.period`` (trigger.mode: periodic; see
+    :class:`EventTriggeredSlidingModeController`).
+
+    .. pydrake_system::
+
+        name: PeriodicController
+        input_ports:
+        - state
+        - local_differences
+        - disturbance_estimate
+        output_ports:
+        - control
+        - trigger
+        - current_terms
+        - trigger_function
+        - eta
+    """
+
+    trigger_modes = ("periodic",)
+
+
+class StatefulPeriodicController(PeriodicController):
+    """Controller (11) of one follower with a
+    :class:`drake_el.laws.StatefulTriggerLaw` checked every
+    ``trigger.period`` (trigger.mode: periodic): the law's state is
+    continuous state (the ``eta`` output), integrated by the simulator.
+
+    .. pydrake_system::
+
+        name: StatefulPeriodicController
+        input_ports:
+        - state
+        - local_differences
+        - disturbance_estimate
+        output_ports:
+        - control
+        - trigger
+        - current_terms
+        - trigger_function
+        - eta
+    """
+
+    stateful_trigger_law = True
+
+    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
+        self._calc_trigger_state_derivative(context, derivatives)
+
+
+class ContinuousController(EventTriggeredSlidingModeController):
+    """Controller (11) of one follower on the current values: nothing is
+    held, no event (trigger.mode: continuous; the continuous-communication
+    baseline; see :class:`EventTriggeredSlidingModeController`).
+
+    .. pydrake_system::
+
+        name: ContinuousController
+        input_ports:
+        - state
+        - local_differences
+        - disturbance_estimate
+        output_ports:
+        - control
+        - trigger
+        - current_terms
+        - trigger_function
+        - eta
+    """
+
+    trigger_modes = ("continuous",)
+
+    def _declare_control_output(self, inputs):
+        return self.DeclareVectorOutputPort(
+            "control", self._n, self._calc_continuous_control, prerequisites_of_calc=inputs
+        )
+
+    def _declare_trigger_events(self) -> None:
+        pass  # no sample, no check
 
     def _calc_continuous_control(self, context, output: BasicVector):
         """Eq. (11) on the current terms (continuous mode: nothing held)."""
@@ -633,15 +703,172 @@ class EventTriggeredSlidingModeController(LeafSystem):
         else:
             output.SetFromVector(self._law.control(current, current))
 
-    def _calc_mixed_control(self, context, output: BasicVector):
-        """u_i = control(held, current), for a law with ``needs_current``."""
-        held = context.get_discrete_state(self._held_index).value()
-        output.SetFromVector(self._law.control(held, self._current(context)[0]))
 
-    def _calc_trigger_function(self, context, output: BasicVector):
-        if self._stateful is not None:  # the law's event value
-            t = context.get_time()
-            held = context.get_discrete_state(self._held_index).value()
-            output.SetFromVector([self._rule_now(context, t, held)[0]])
-            return
-        output.SetFromVector([self._compute_h(context)])
+class WitnessController(EventTriggeredSlidingModeController):
+    """Controller (11) of one follower, re-sampled when h_i of eq. (10)
+    reaches 0: h_i is a witness function (trigger.mode: witness, the
+    letter), with the periodic check for the jumps no witness sees (see
+    :class:`EventTriggeredSlidingModeController`). The only classes that
+    override DoGetWitnessFunctions are this one and its subclasses.
+
+    .. pydrake_system::
+
+        name: WitnessController
+        input_ports:
+        - state
+        - local_differences
+        - disturbance_estimate
+        output_ports:
+        - control
+        - trigger
+        - current_terms
+        - trigger_function
+        - eta
+    """
+
+    trigger_modes = ("witness",)
+
+    def _declare_trigger_events(self) -> None:
+        self._witnesses = [  # kept on self: Drake holds no reference to them
+            self.MakeWitnessFunction(
+                "h_i",
+                WitnessFunctionDirection.kNegativeThenNonNegative,
+                self._guard,
+                UnrestrictedUpdateEvent(self._on_witness),
+            )
+        ]
+        super()._declare_trigger_events()
+
+    def DoGetWitnessFunctions(self, context):  # noqa: N802 (Drake's name)
+        """The witness h_i; none while it is silent (the blackout), if
+        ``unrestricted_update_at_every_check`` was promised.
+
+        Drake's Simulator asks for the active witnesses again only after an
+        unrestricted update is applied. The blackout ends at a periodic
+        check, a discrete update: without an unrestricted update at that
+        instant a witness left out would stay out (events missed), so by
+        default the witness is always declared and its guard is silent in
+        the blackout. In drake_el's diagram with the discrete HODO and
+        trigger.period = observer.period, the observers' zero-order holds
+        are unrestricted updates at every check time (handled before the
+        checks; Drake asks after both), and the builder makes the promise:
+        a silent witness is then not evaluated at all, at the ends of steps
+        and in every other follower's isolation search. Same events, same
+        steps (tests/test_diagram.py)."""
+        if self._witness_left_out_while_silent and self._witness_silent(
+            context.get_time(), context.get_discrete_state(self._trigger_index).value()
+        ):
+            return []
+        return self._witnesses
+
+    def _guard(self, context) -> float:
+        """The witness value: the rule's value (:meth:`_rule_value`), or a
+        negative floor in the closed blackout [t_k, blackout_end] (the
+        periodic check takes over there)."""
+        t = context.get_time()
+        old = context.get_discrete_state()
+        if self._witness_silent(t, old.get_value(self._trigger_index)):
+            # Below h_i's lowest value (all errors zero, s_i = 0): no
+            # crossing (Drake's witness isolation looks at signs only).
+            return -laws.decay_term(t, self.params) - 1e-12
+        return self._rule_value(context, old.get_value(self._held_index))[0]
+
+    def _on_witness(self, context, event, state):
+        self._sample(context, state.get_mutable_discrete_state(), count_event=True)
+
+    def _witness_silent(self, t: float, trigger_state) -> bool:
+        """For the witness: silent until the periodic check at blackout_end
+        has run. At blackout_end itself the step that ends there must not
+        see h_i (a jump exactly at the end of a step breaks Drake's witness
+        isolation); the step that starts there sees h_i after the check and
+        after any zero-order-hold update made at that instant."""
+        if self._min_interval <= 0:
+            return False
+        t_last, _, t_check = trigger_state.tolist()
+        t_end = self._blackout_cutoff(t_last)
+        return t < t_end or t_check < t_end
+
+
+class StatefulWitnessController(WitnessController):
+    """Controller (11) of one follower with a
+    :class:`drake_el.laws.StatefulTriggerLaw` as its witness (trigger.mode:
+    witness): the law's state is continuous state (the ``eta`` output),
+    integrated by the simulator, and its event value the witness.
+
+    .. pydrake_system::
+
+        name: StatefulWitnessController
+        input_ports:
+        - state
+        - local_differences
+        - disturbance_estimate
+        output_ports:
+        - control
+        - trigger
+        - current_terms
+        - trigger_function
+        - eta
+    """
+
+    stateful_trigger_law = True
+
+    def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
+        self._calc_trigger_state_derivative(context, derivatives)
+
+
+class DynamicController(StatefulWitnessController):
+    """Controller (11) of one follower under Girard's dynamic rule
+    (trigger.mode: dynamic): the witness mode with the stateful law
+    :func:`drake_el.laws.dynamic_trigger_law` on eq. (10) (x = [eta_i],
+    d/dt eta_i = -lambda_i eta_i - h_i, an event where w_i = theta_i h_i -
+    eta_i reaches 0). ``eta`` is eta_i; ``trigger_function`` is w_i.
+
+    .. pydrake_system::
+
+        name: DynamicController
+        input_ports:
+        - state
+        - local_differences
+        - disturbance_estimate
+        output_ports:
+        - control
+        - trigger
+        - current_terms
+        - trigger_function
+        - eta
+    """
+
+    trigger_modes = ("dynamic",)
+    stateful_trigger_law = None  # its own: the dynamic rule
+
+
+def controller_class(mode: str, trigger_law=None) -> type[EventTriggeredSlidingModeController]:
+    """The controller class for a trigger mode (``trigger.mode``) and
+    trigger law: only the witness classes override DoGetWitnessFunctions,
+    and only the classes with a trigger state DoCalcTimeDerivatives
+    (pybind11 decides per type whether Drake's C++ calls into Python).
+
+    A subclass of one's own (a mix-in of methods, say) derives from the
+    class this gives for its mode, e.g. ``class Mine(WitnessController)``;
+    building it in another mode is refused."""
+    stateful = isinstance(trigger_law, laws.StatefulTriggerLaw)
+    if mode == "witness":
+        return StatefulWitnessController if stateful else WitnessController
+    if mode == "periodic":
+        return StatefulPeriodicController if stateful else PeriodicController
+    if mode == "continuous":
+        return ContinuousController
+    if mode == "dynamic":
+        return DynamicController
+    raise ScenarioError(f"trigger.mode: {shown(mode)} is not one of {', '.join(TRIGGER_MODES)}")
+
+
+def make_controller(**kwargs) -> EventTriggeredSlidingModeController:
+    """The controller of one follower, of the class :func:`controller_class`
+    picks for ``trigger.mode`` and ``trigger_law``; the arguments (by
+    keyword) are those of :class:`EventTriggeredSlidingModeController`."""
+    trigger = kwargs.get("trigger")
+    mode = getattr(trigger, "mode", None)
+    if mode not in TRIGGER_MODES:
+        validate_trigger(trigger)  # refuses it with its range
+    return controller_class(mode, kwargs.get("trigger_law"))(**kwargs)

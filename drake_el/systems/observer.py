@@ -65,15 +65,16 @@ class HighOrderDisturbanceObserver(LeafSystem):
     ``state`` input.
 
     ``model`` is a nominal model (see drake_el.arms) giving f_i + g_i u_i.
+    This class is the discrete observer (``period > 0``);
+    :class:`ContinuousHighOrderDisturbanceObserver` the continuous one, and
+    :func:`make_observer` builds the one for a period.
     """
 
-    def __new__(cls, model, gains, period, initial_velocity=None, fast_path=True):
-        # The continuous observer is a subclass: only it overrides
-        # DoCalcTimeDerivatives, so the discrete one costs no Python call per
-        # derivative evaluation (pybind11 decides per type, not per instance).
-        if cls is HighOrderDisturbanceObserver and period == 0:
-            cls = ContinuousHighOrderDisturbanceObserver
-        return super().__new__(cls)
+    # The continuous observer is a subclass: only it overrides
+    # DoCalcTimeDerivatives, so the discrete one costs no Python call per
+    # derivative evaluation (pybind11 decides per type, not per instance).
+    # :func:`make_observer` picks the class for the period.
+    continuous = False
 
     def __init__(
         self,
@@ -104,6 +105,12 @@ class HighOrderDisturbanceObserver(LeafSystem):
         n = checked_model(model).num_joints
         self._model = model
         period = validate_observer_period(period, "period")  # the scenario's rule
+        if (period == 0) != self.continuous:
+            raise ScenarioError(
+                f"period: {period:g} needs {'the continuous' if period == 0 else 'the discrete'} "
+                "observer (drake_el.systems.observer.make_observer picks it), not "
+                f"{type(self).__name__}"
+            )
         # The order first: the Hurwitz check of many gains would take minutes.
         m = len(gains) if isinstance(gains, (list, tuple, np.ndarray)) and np.ndim(gains) else 0
         if m > MAX_OBSERVER_ORDER:  # the scenario's observer.order range
@@ -233,8 +240,8 @@ class HighOrderDisturbanceObserver(LeafSystem):
 
 
 class ContinuousHighOrderDisturbanceObserver(HighOrderDisturbanceObserver):
-    """The HODO of eq. (5) with continuous z (``period == 0``); constructing
-    ``HighOrderDisturbanceObserver(..., period=0)`` gives this class.
+    """The HODO of eq. (5) with continuous z (``period == 0``), the class
+    ``make_observer(..., period=0)`` builds.
 
     .. pydrake_system::
 
@@ -247,5 +254,21 @@ class ContinuousHighOrderDisturbanceObserver(HighOrderDisturbanceObserver):
         - all_estimates
     """
 
+    continuous = True
+
     def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
         derivatives.get_mutable_vector().SetFromVector(self._affine_map(context, self._z(context)))
+
+
+def make_observer(
+    model,
+    gains: Sequence[np.ndarray],
+    period: float,
+    initial_velocity: np.ndarray | None = None,
+    fast_path: bool = True,
+) -> HighOrderDisturbanceObserver:
+    """The HODO of eq. (5) of the class for ``period`` (arguments as
+    :class:`HighOrderDisturbanceObserver`): the continuous one for 0, the
+    discrete one (zero-order hold) otherwise."""
+    cls = ContinuousHighOrderDisturbanceObserver if period == 0 else HighOrderDisturbanceObserver
+    return cls(model, gains, period, initial_velocity=initial_velocity, fast_path=fast_path)
