@@ -7,7 +7,9 @@ Per follower i (subsystem names in brackets):
   HODO  [followeri/observer]  eq. (5)
   ETC   [followeri/controller]  eqs. (8)-(11)
   tau   [followeri/lumped_disturbance]  true lumped disturbance of eq. (3)
-shared: [leader] q0(t), [graph] the local differences of eq. (7).
+shared: [leader] q0(t), [graph] the local differences of eq. (7); with a
+``network`` section, [network] between the arms' states and [graph] (every
+link's sampled, delayed, lossy packets; drake_el.systems.network).
 """
 
 from dataclasses import dataclass, field
@@ -17,17 +19,21 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 
 from drake_el import arms, laws
+from drake_el import network_laws as nl
 from drake_el.graph import CommunicationGraph
 from drake_el.scenario import (
     Scenario,
     ScenarioError,
     dynamic_parameters,
     observer_gains,
+    scheduled_graphs,
+    union_graph,
     validate,
 )
 from drake_el.systems.controller import EventTriggeredSlidingModeController
-from drake_el.systems.graph_mux import GraphMux
+from drake_el.systems.graph_mux import GraphMux, NetworkGraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
+from drake_el.systems.network import Network
 from drake_el.systems.observer import HighOrderDisturbanceObserver
 from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory
 from drake_el.text import shown
@@ -59,6 +65,8 @@ class BuiltDiagram:
     leader_loggers: dict
     norm_WH: float
     k_m_lower: float
+    network: Network | None = None
+    network_logger: object = None
 
     @property
     def trigger_gain(self) -> float:
@@ -114,7 +122,16 @@ def build_diagram(
     if not isinstance(log_events, bool):  # as the controller's flag: "no" is truthy
         raise ScenarioError(f"log_events: expected True or False, got {shown(log_events)}")
     n = scenario.num_joints
-    graph = CommunicationGraph(scenario.graph.adjacency, scenario.graph.pinning)
+    switching = bool(scenario.graph.schedule)
+    # A schedule: eq. (10)'s ||WH|| of the union of its graphs (each graph
+    # alone need not satisfy Assumption 1).
+    graph = CommunicationGraph(
+        *(
+            union_graph(scenario.graph)
+            if switching
+            else (scenario.graph.adjacency, scenario.graph.pinning)
+        )
+    )
     lemma = graph.lemma1()
     bounds = arms.per_distinct_nominal_arm(
         scenario.followers, lambda params, key: arms.mass_bounds(params, arm_factory, key)
@@ -134,9 +151,45 @@ def build_diagram(
 
     builder = DiagramBuilder()
     leader = builder.AddSystem(LeaderTrajectory(scenario.leader, name="leader"))
-    mux = builder.AddSystem(GraphMux(graph, n, name="graph"))
-    builder.Connect(leader.get_position_output_port(), mux.get_leader_position_input_port())
-    builder.Connect(leader.get_velocity_output_port(), mux.get_leader_velocity_input_port())
+    network = network_logger = None
+    if scenario.network is None and not switching:
+        mux = builder.AddSystem(GraphMux(graph, n, name="graph"))
+        leader_sink = mux
+    else:
+        graphs = scheduled_graphs(scenario.graph)
+        all_links = nl.links([(a, b) for _, a, b in graphs])
+        mux = builder.AddSystem(
+            NetworkGraphMux(
+                graphs,
+                float(scenario.graph.schedule_period),
+                all_links,
+                n,
+                ideal=scenario.network is None,
+                name="graph",
+            )
+        )
+        leader_sink = mux
+        if scenario.network is not None:
+            network = builder.AddSystem(
+                Network(
+                    scenario.network,
+                    all_links,
+                    scenario.num_followers,
+                    n,
+                    horizon=float(scenario.t_final),
+                )
+            )
+            leader_sink = network
+            # Per step (every sample ends one): the send times of the run.
+            network_logger = LogVectorOutput(network.get_transmissions_output_port(), builder, 0.0)
+            network_logger.set_name("network/logger")
+    if leader_sink is not None:
+        builder.Connect(
+            leader.get_position_output_port(), leader_sink.get_leader_position_input_port()
+        )
+        builder.Connect(
+            leader.get_velocity_output_port(), leader_sink.get_leader_velocity_input_port()
+        )
     leader_ports = {
         "position": leader.get_position_output_port(),
         "velocity": leader.get_velocity_output_port(),
@@ -199,6 +252,13 @@ def build_diagram(
             disturbance.get_tau_star_output_port(), plant.get_applied_generalized_force_input_port()
         )
         builder.Connect(state, mux.get_state_input_port(i))
+        if network is not None:
+            builder.Connect(state, network.get_state_input_port(i + 1))
+            if network.get_trigger_input_port(i + 1) is not None:
+                builder.Connect(
+                    controller.get_trigger_output_port(), network.get_trigger_input_port(i + 1)
+                )
+            builder.Connect(network.get_received_output_port(i + 1), mux.get_received_input_port(i))
         builder.Connect(state, observer.get_state_input_port())
         builder.Connect(u, observer.get_control_input_port())
         builder.Connect(state, controller.get_state_input_port())
@@ -264,6 +324,8 @@ def build_diagram(
         leader_loggers=leader_loggers,
         norm_WH=lemma.norm_WH,
         k_m_lower=k_m_lower,
+        network=network,
+        network_logger=network_logger,
     )
 
 

@@ -26,12 +26,15 @@ from drake_el.scenario_types import (  # noqa: F401 (the dataclasses, re-exporte
     LETTER_DISTURBANCES,
     ROBOT_ACTUATIONS,
     SWITCHING_KINDS,
+    TRANSMIT_MODES,
     TRIGGER_MODES,
     ArmParameters,
     ControllerConfig,
     FollowerConfig,
     GraphConfig,
+    GraphPhase,
     LeaderConfig,
+    NetworkConfig,
     ObserverConfig,
     RobotFile,
     Scenario,
@@ -396,7 +399,10 @@ def validate(scenario: Scenario) -> Scenario:
             f"graph.adjacency: expected {N} rows (one per follower: the scenario has {N}; "
             f"a followers list sets their number), got {len(adjacency)}"
         )
-    validate_graph(adjacency, scenario.graph.pinning)
+    if scenario.graph.schedule or scenario.graph.schedule_period:
+        validate_schedule(scenario.graph, N)
+    else:
+        validate_graph(adjacency, scenario.graph.pinning)
 
     for i, fol in enumerate(scenario.followers):
         key = f"followers[{i}]"
@@ -467,7 +473,100 @@ def validate(scenario: Scenario) -> Scenario:
     _finite("simulation.divergence_bound", sim.divergence_bound, low=0.0, low_open=True)
     if sim.max_steps_per_second is not None:  # None: derived from the scenario
         _finite("simulation.max_steps_per_second", sim.max_steps_per_second, low=1.0)
+    if scenario.network is not None:
+        validate_network(scenario.network, scenario.trigger.mode)
     return scenario
+
+
+def _graph_weights(adjacency, pinning, N: int, key: str) -> None:
+    """An N x N adjacency and N pinning gains, each weight 0 or in WEIGHT_RANGE."""
+    if len(adjacency) != N or any(len(row) != N for row in adjacency):
+        raise ScenarioError(
+            f"{key}.adjacency: expected {N} rows of {N} values (one per follower), "
+            f"got {len(adjacency)} rows of {sorted({len(row) for row in adjacency})} values"
+        )
+    if len(pinning) != N:
+        raise ScenarioError(
+            f"{key}.pinning: expected {N} values (one per follower), got {len(pinning)}"
+        )
+    for i, row in enumerate(adjacency):
+        for j, a in enumerate(row):
+            _weight(f"{key}.adjacency[{i}][{j}]", a)
+    for i, b in enumerate(pinning):
+        _weight(f"{key}.pinning[{i}]", b)
+
+
+def scheduled_graphs(graph: GraphConfig) -> list[tuple[float, list, list]]:
+    """The graphs a schedule goes through, as (start, adjacency, pinning) in
+    time order: the base graph first when the first phase starts after 0
+    (a schedule that does not repeat). Without a schedule: the base graph."""
+    phases = [(float(p.start), p.adjacency, p.pinning) for p in graph.schedule]
+    if not phases or (graph.schedule_period == 0 and phases[0][0] > 0):
+        phases.insert(0, (0.0, graph.adjacency, graph.pinning))
+    return phases
+
+
+def union_graph(graph: GraphConfig) -> tuple[list[list[float]], list[float]]:
+    """The union of the scheduled graphs (largest weight of each edge)."""
+    phases = scheduled_graphs(graph)
+    adjacency = np.max([np.array(a, dtype=float) for _, a, _ in phases], axis=0)
+    pinning = np.max([np.array(b, dtype=float) for _, _, b in phases], axis=0)
+    return adjacency.tolist(), pinning.tolist()
+
+
+def validate_schedule(graph: GraphConfig, N: int, key: str = "graph") -> None:
+    """A switching schedule: phases in time order, each graph N x N with
+    weights 0 or in WEIGHT_RANGE; Assumption 1 of the union of the graphs of
+    one cycle (joint connectivity), not of each graph."""
+    period = _finite(f"{key}.schedule_period", graph.schedule_period, low=0.0)
+    if period > 0 and not graph.schedule:
+        raise ScenarioError(f"{key}.schedule_period: {period:g} needs a graph.schedule to repeat")
+    _graph_weights(graph.adjacency, graph.pinning, N, key)
+    previous = None
+    for k, phase in enumerate(graph.schedule):
+        sub = f"{key}.schedule[{k}]"
+        start = _finite(f"{sub}.start", phase.start, low=0.0)
+        if previous is not None and start <= previous:
+            raise ScenarioError(
+                f"{sub}.start: {start:g} is not after the previous phase's start {previous:g} "
+                "(phases in time order)"
+            )
+        if period > 0 and k == 0 and start != 0.0:
+            raise ScenarioError(f"{sub}.start: a repeating schedule starts at 0, got {start:g}")
+        if period > 0 and start >= period:
+            raise ScenarioError(
+                f"{sub}.start: {start:g} is not within the cycle [0, {period:g}) "
+                "(graph.schedule_period)"
+            )
+        previous = start
+        _graph_weights(phase.adjacency, phase.pinning, N, sub)
+    from drake_el import graph as graph_math
+
+    adjacency, pinning = union_graph(graph)
+    try:
+        graph_math.CommunicationGraph(adjacency, pinning).lemma1()
+    except graph_math.GraphError as e:
+        raise ScenarioError(
+            f"{key}.schedule: the union of its graphs over one cycle: {e}"
+        ) from None
+
+
+def validate_network(net: NetworkConfig, trigger_mode: str, key: str = "network") -> NetworkConfig:
+    """sample_period >= MIN_PERIOD; transmit periodic or events; delays
+    >= 0 (delay_max >= delay); loss in [0, 1]; seed >= 0."""
+    _finite(f"{key}.sample_period", net.sample_period, low=MIN_PERIOD)
+    _choice(f"{key}.transmit", net.transmit, TRANSMIT_MODES)
+    if net.transmit == "events" and trigger_mode == "continuous":
+        raise ScenarioError(
+            f"{key}.transmit: events needs trigger events; trigger.mode continuous has none"
+        )
+    delay = _finite(f"{key}.delay", net.delay, low=0.0)
+    if net.delay_max is not None:
+        _finite(f"{key}.delay_max", net.delay_max, low=delay)
+    _finite(f"{key}.loss", net.loss, low=0.0, high=1.0)
+    if not 0 <= net.seed < 2**63:
+        raise ScenarioError(f"{key}.seed: expected an integer in [0, 2^63), got {net.seed!r}")
+    return net
 
 
 def observer_gains(scenario: Scenario) -> list[np.ndarray]:

@@ -39,6 +39,19 @@ class LeaderConfig:
 
 
 @dataclass
+class GraphPhase:
+    """One graph of a switching schedule (``graph.schedule``): from time
+    ``start`` on (until the next phase's start), ``adjacency`` and
+    ``pinning`` replace the graph's. With ``graph.schedule_period`` > 0 the
+    schedule repeats with that period (``start`` is then the time within
+    the cycle; the first phase starts at 0)."""
+
+    start: float = 0.0
+    adjacency: list[list[float]] = field(default_factory=list)
+    pinning: list[float] = field(default_factory=list)
+
+
+@dataclass
 class GraphConfig:
     """Directed graph among followers and the leader's pinning gains.
 
@@ -56,6 +69,34 @@ class GraphConfig:
         ]
     )
     pinning: list[float] = field(default_factory=lambda: [1.0, 0.0, 1.0, 0.0])
+    schedule: list[GraphPhase] = field(default_factory=list)
+    schedule_period: float = 0.0
+
+
+TRANSMIT_MODES = ("periodic", "events")
+
+
+@dataclass
+class NetworkConfig:
+    """A sampled, delayed, lossy network between the agents (see
+    docs/modelling-choices.md, "The network"). Absent (None): the letter's
+    ideal network.
+
+    Every ``sample_period`` each sender (a follower, or the leader towards
+    the followers it pins) transmits its (q, v) on each of its links;
+    ``transmit: events``: a follower transmits only at the sample that
+    follows each of its trigger events (and at t = 0; the leader stays
+    periodic). Per packet and per link: a delay, ``delay`` or, with
+    ``delay_max``, drawn uniformly in [delay, delay_max]; lost with
+    probability ``loss``. The draws come from ``seed`` alone.
+    """
+
+    sample_period: float = 0.001
+    transmit: str = "periodic"
+    delay: float = 0.0
+    delay_max: float | None = None
+    loss: float = 0.0
+    seed: int = 0
 
 
 ROBOT_ACTUATIONS = ("as_in_file", "all")
@@ -236,6 +277,7 @@ class Scenario:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    network: NetworkConfig | None = None
 
     @property
     def num_followers(self) -> int:

@@ -81,6 +81,8 @@ class Result:
     robot: str = PLANAR_ARM  # or a user's arm_factory, or model files (robot_name)
     eta: np.ndarray | None = None  # (K, N) in dynamic mode
     trigger_state: np.ndarray | None = None  # (K, N, S) with a StatefulTriggerLaw
+    # With a network: every packet's fate (drake_el.network_laws.PacketLog).
+    packets: object = None
 
     @property
     def num_followers(self) -> int:
@@ -492,6 +494,12 @@ def run(
         trigger_gain=built.trigger_gain,
         max_steps_per_second=step_limit,  # the stall limit used (set or derived)
     )
+    if built.network is not None:
+        from drake_el.systems.network import collect_packets
+
+        data["packets"] = collect_packets(
+            built.network, built.network_logger.FindLog(context), float(context.get_time())
+        )
     return Result(
         scenario=scenario,
         complete=complete,

@@ -10,6 +10,8 @@ leader: {amplitude: [1.0, 1.0], frequency: [1.0, 1.0], phase: [0.0, 1.5707963267
 graph:
   adjacency: [[0, 0, 0, 1], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]   # row i: whom follower i receives from
   pinning: [1, 0, 1, 0]
+  schedule: []          # a switching graph: [{start, adjacency, pinning}, ...] (docs/scenario.md)
+  schedule_period: 0.0  # > 0: the schedule repeats with this period
 followers:
   - nominal: {masses: [1.0, 1.0], lengths: [1.0, 1.0], gravity: 9.81, robot: null}
     actual: {masses: [1.2, 1.1], lengths: [1.0, 1.0], gravity: 9.81, robot: null}
@@ -45,3 +47,4 @@ trigger: {mode: witness, sigma: 0.3, a: 1.0, c: 0.5, min_interval: 0.001, period
           zeno_events: 20, zeno_window: 0.001, rate: [1.0], theta: [1.0], eta0: [1.0]}
 simulation: {accuracy: 1.0e-6, max_step: 0.001, log_period: 0.01, integrator: runge_kutta3,
              divergence_bound: 1000.0, max_steps_per_second: null}
+network: null   # the letter's ideal network (docs/scenario.md, "network")

@@ -1,11 +1,13 @@
 """The graph-defined mux: local differences of eq. (7) for every follower,
-as one C++ MatrixGain (no Python at run time)."""
+as one C++ MatrixGain (no Python at run time); with a network or a
+switching schedule, one per follower over its view (NetworkGraphMux)."""
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from drake_el.graph import CommunicationGraph, mux_matrix
+from drake_el.network_laws import in_links, phase_at, view_matrix, view_weights
 from drake_el.scenario import JOINTS_RANGE, validate_graph
 from drake_el.systems.arguments import checked_name, shown
 
@@ -78,3 +80,140 @@ class GraphMux(Diagram):
 
     def get_leader_velocity_input_port(self):
         return self._leader_velocity_input
+
+
+class ScheduledGain(LeafSystem):
+    """y = M_k u, with M_k the matrix of the phase in force at the context's
+    time (:func:`drake_el.network_laws.phase_at`): one follower's eq. (7)
+    over a switching graph.
+
+    .. pydrake_system::
+
+        name: ScheduledGain
+        input_ports:
+        - u
+        output_ports:
+        - y
+    """
+
+    def __init__(self, matrices: list[np.ndarray], starts: list[float], period: float):
+        super().__init__()
+        self._matrices = [np.asarray(m, dtype=float) for m in matrices]
+        self._starts = [float(s) for s in starts]
+        self._period = float(period)
+        rows, cols = self._matrices[0].shape
+        self._u = self.DeclareVectorInputPort("u", cols)
+        self.DeclareVectorOutputPort(
+            "y",
+            rows,
+            self._calc,
+            prerequisites_of_calc={self.time_ticket(), self.input_port_ticket(self._u.get_index())},
+        )
+
+    def _calc(self, context, output):
+        k = phase_at(context.get_time(), self._starts, self._period)
+        output.SetFromVector(self._matrices[k] @ self._u.Eval(context))
+
+
+class NetworkGraphMux(Diagram):
+    """Local differences of eq. (7) for every follower from its own current
+    state and the states it holds from its in-links (a
+    :class:`drake_el.systems.network.Network`'s ``received`` outputs), over
+    a fixed graph (one C++ MatrixGain per follower) or a switching schedule
+    (a :class:`ScheduledGain`). With ``ideal`` (a schedule without a network)
+    the held states are the senders' current ones (the inputs are
+    GraphMux's).
+
+    .. pydrake_system::
+
+        name: graph
+        input_ports:
+        - follower1/state
+        - follower1/received (not ideal)
+        - ...
+        - leader_position (ideal)
+        - leader_velocity (ideal)
+        output_ports:
+        - follower1/local_differences
+        - ...
+        - followerN/local_differences
+    """
+
+    def __init__(
+        self,
+        graphs: list[tuple[float, list, list]],
+        period: float,
+        all_links: list,
+        n: int,
+        *,
+        ideal: bool = False,
+        name: str = "graph",
+    ):
+        super().__init__()
+        N = len(graphs[0][1])
+        builder = DiagramBuilder()
+        self._state_inputs, self._received_inputs, self._local_outputs = [], [], []
+        if ideal:
+            for i in range(N):
+                self._state_inputs.append(f"follower{i + 1}/state")
+            sources = {}
+        for i in range(1, N + 1):
+            ks = in_links(all_links, i)
+            matrices = [view_matrix(view_weights(a, b, all_links, i), n) for _, a, b in graphs]
+            view = builder.AddNamedSystem(f"follower{i}/view", Multiplexer([2 * n] * (1 + len(ks))))
+            if len(matrices) == 1:
+                gain = builder.AddNamedSystem(
+                    f"follower{i}/local_differences", MatrixGain(matrices[0])
+                )
+            else:
+                gain = builder.AddNamedSystem(
+                    f"follower{i}/local_differences",
+                    ScheduledGain(matrices, [s for s, _, _ in graphs], period),
+                )
+            builder.Connect(view.get_output_port(), gain.get_input_port())
+            builder.ExportOutput(gain.get_output_port(), f"follower{i}/local_differences")
+            if not ideal:
+                received = builder.AddNamedSystem(
+                    f"follower{i}/held", Demultiplexer(len(ks) * 2 * n, 2 * n)
+                )
+                builder.ExportInput(view.get_input_port(0), f"follower{i}/state")
+                builder.ExportInput(received.get_input_port(), f"follower{i}/received")
+                for slot in range(len(ks)):
+                    builder.Connect(received.get_output_port(slot), view.get_input_port(1 + slot))
+            else:
+                sources.setdefault(i, []).append(view.get_input_port(0))
+                for slot, link in enumerate(ks):
+                    sources.setdefault(all_links[link][0], []).append(view.get_input_port(1 + slot))
+        if ideal:
+            for agent, ports in sources.items():
+                if agent == 0:
+                    leader = builder.AddNamedSystem("leader_state", Multiplexer([n, n]))
+                    builder.ExportInput(leader.get_input_port(0), "leader_position")
+                    builder.ExportInput(leader.get_input_port(1), "leader_velocity")
+                    for port in ports:
+                        builder.Connect(leader.get_output_port(), port)
+                else:
+                    builder.ExportInput(ports[0], f"follower{agent}/state")
+                    for port in ports[1:]:
+                        builder.ConnectInput(f"follower{agent}/state", port)
+        builder.BuildInto(self)
+        self.set_name(checked_name(name))
+        self.ideal = ideal
+        self._N = N
+
+    def get_state_input_port(self, follower: int):
+        """x_i of follower ``follower`` (0-based)."""
+        return self.GetInputPort(f"follower{follower + 1}/state")
+
+    def get_received_input_port(self, follower: int):
+        """The held states of follower ``follower`` (0-based; not ideal)."""
+        return self.GetInputPort(f"follower{follower + 1}/received")
+
+    def get_local_differences_output_port(self, follower: int):
+        return self.GetOutputPort(f"follower{follower + 1}/local_differences")
+
+    def get_leader_position_input_port(self):
+        return self.GetInputPort("leader_position")
+
+    def get_leader_velocity_input_port(self):
+        return self.GetInputPort("leader_velocity")

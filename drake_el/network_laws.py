@@ -1,0 +1,253 @@
+"""The network's math, apart from Drake: links, packet draws, the packet log
+and its metrics (docs/modelling-choices.md, "The network").
+
+Agents are numbered 0 (the leader) and 1..N (the followers). A link
+(sender, receiver) exists when the receiver weighs the sender in eq. (7) in
+some graph of the schedule: a_ij > 0 (sender j) or b_i > 0 (the leader).
+"""
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+# Packet fates in the log.
+DELIVERED = 0  # arrived within the run and was newer than what the receiver held
+LOST = 1
+IN_FLIGHT = 2  # due after the end of the run
+STALE = 3  # arrived after a packet sent later (out of order): not held
+
+DRAW_BLOCK = 256  # packets drawn at once per link
+
+
+def agent_name(agent: int) -> str:
+    return "leader" if agent == 0 else f"follower{agent}"
+
+
+def links(graphs: list[tuple[list, list]]) -> list[tuple[int, int]]:
+    """The links (sender, receiver) of the union of ``graphs`` ((adjacency,
+    pinning) pairs), ordered by receiver, then sender (leader last)."""
+    A = np.max([np.asarray(a, dtype=float) for a, _ in graphs], axis=0)
+    b = np.max([np.asarray(p, dtype=float) for _, p in graphs], axis=0)
+    out = []
+    for i in range(A.shape[0]):
+        out += [(j + 1, i + 1) for j in range(A.shape[1]) if A[i, j] > 0]
+        if b[i] > 0:
+            out.append((0, i + 1))
+    return out
+
+
+def in_links(all_links: list[tuple[int, int]], receiver: int) -> list[int]:
+    """The indices in ``all_links`` of the links into ``receiver`` (1-based)."""
+    return [k for k, (_, r) in enumerate(all_links) if r == receiver]
+
+
+def view_weights(
+    adjacency: list, pinning: list, all_links: list[tuple[int, int]], receiver: int
+) -> np.ndarray:
+    """The weights (a_ij, or b_i for the leader) of the links into
+    ``receiver`` in one graph, in the order of :func:`in_links`."""
+    A = np.asarray(adjacency, dtype=float)
+    b = np.asarray(pinning, dtype=float)
+    i = receiver - 1
+    return np.array(
+        [
+            b[i] if s == 0 else A[i, s - 1]
+            for s, _ in (all_links[k] for k in in_links(all_links, receiver))
+        ]
+    )
+
+
+def view_matrix(weights: np.ndarray, n: int) -> np.ndarray:
+    """The map from a receiver's view [x_i; y_1; ...; y_K] (x = [q; v], y_k
+    the held state of its k-th in-link) to [x_i1r; x_i2r] of eq. (7):
+    sum_k w_k (x_i - y_k)."""
+    row = np.concatenate(([np.sum(weights)], -np.asarray(weights, dtype=float)))
+    return np.kron(row, np.eye(2 * n))
+
+
+@functools.lru_cache(maxsize=4096)
+def _block(seed: int, link: int, block: int) -> tuple[np.ndarray, np.ndarray]:
+    # A pure function of its arguments (the cache only saves the draws):
+    # numpy's SeedSequence and PCG64 give the same numbers on any machine.
+    rng = np.random.default_rng([seed, link, block])
+    u = rng.random((2, DRAW_BLOCK))
+    u.setflags(write=False)
+    return u[0], u[1]
+
+
+def packet_draw(
+    seed: int, link: int, packet: int, delay: float, delay_max: float | None, loss: float
+) -> tuple[float, bool]:
+    """(the delay, whether it is lost) of packet number ``packet`` (0, 1, ...
+    in its sender's order) on link number ``link``: uniform in [delay,
+    delay_max] (``delay`` when delay_max is None), lost with probability
+    ``loss``."""
+    u_delay, u_loss = _block(int(seed), int(link), int(packet) // DRAW_BLOCK)
+    k = int(packet) % DRAW_BLOCK
+    d = (
+        float(delay)
+        if delay_max is None
+        else float(delay) + (float(delay_max) - float(delay)) * float(u_delay[k])
+    )
+    return d, bool(u_loss[k] < loss)
+
+
+def arrivals_on_grid(period: float, delay: float, delay_max: float | None) -> bool:
+    """Whether every packet sent on the grid k * period arrives on it: a
+    constant delay of a whole number of periods (0 included)."""
+    if delay_max is not None and delay_max != delay:
+        return False
+    steps = delay / period
+    return abs(steps - round(steps)) <= 1e-9 * max(1.0, steps)
+
+
+def phase_at(t: float, starts: list[float], period: float) -> int:
+    """The index of the phase in force at ``t``: the last start <= t (within
+    the cycle when ``period`` > 0)."""
+    if period > 0:
+        t = t - period * np.floor(t / period)
+    k = int(np.searchsorted(np.asarray(starts), t, side="right")) - 1
+    return max(k, 0)
+
+
+@dataclass
+class PacketLog:
+    """Every packet of a run, one entry per packet and link: sender and
+    receiver (0 the leader), send time, delay drawn, delivery time (NaN when
+    lost) and fate (DELIVERED, LOST, IN_FLIGHT or STALE)."""
+
+    sender: np.ndarray
+    receiver: np.ndarray
+    send_time: np.ndarray
+    delivery_time: np.ndarray
+    fate: np.ndarray
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "sender": self.sender,
+            "receiver": self.receiver,
+            "send_time": self.send_time,
+            "delivery_time": self.delivery_time,
+            "fate": self.fate,
+        }
+
+
+def packet_log(
+    send_times: dict[int, np.ndarray],
+    all_links: list[tuple[int, int]],
+    t_end: float,
+    *,
+    seed: int,
+    delay: float,
+    delay_max: float | None,
+    loss: float,
+) -> PacketLog:
+    """The fate of every packet sent at ``send_times[sender]`` (in order) on
+    each link, for a run that ended at ``t_end``."""
+    rows = []
+    for link, (s, r) in enumerate(all_links):
+        times = np.asarray(send_times.get(s, []), dtype=float)
+        newest = -np.inf
+        entries = []
+        for p, ts in enumerate(times):
+            d, lost = packet_draw(seed, link, p, delay, delay_max, loss)
+            if lost:
+                entries.append([s, r, ts, np.nan, LOST])
+            elif ts + d > t_end:
+                entries.append([s, r, ts, ts + d, IN_FLIGHT])
+            else:
+                entries.append([s, r, ts, ts + d, DELIVERED])
+        # Out of order: a packet that arrives after one sent later is stale.
+        arrived = [e for e in entries if e[4] == DELIVERED]
+        for e in sorted(arrived, key=lambda e: (e[3], e[2])):
+            if e[2] <= newest:
+                e[4] = STALE
+            newest = max(newest, e[2])
+        rows += entries
+    table = np.array(rows, dtype=float).reshape(-1, 5)
+    return PacketLog(
+        sender=table[:, 0].astype(np.int32),
+        receiver=table[:, 1].astype(np.int32),
+        send_time=table[:, 2],
+        delivery_time=table[:, 3],
+        fate=table[:, 4].astype(np.int8),
+    )
+
+
+def held_send_times(log: PacketLog, sender: int, receiver: int, times: np.ndarray) -> np.ndarray:
+    """The send time of the packet the receiver holds from ``sender`` at each
+    of ``times`` (the newest by send time among those arrived; NaN before
+    the first)."""
+    keep = (log.sender == sender) & (log.receiver == receiver) & (log.fate == DELIVERED)
+    arrival, sent = log.delivery_time[keep], log.send_time[keep]
+    order = np.argsort(arrival, kind="stable")
+    arrival, sent = arrival[order], np.maximum.accumulate(sent[order]) if len(sent) else sent
+    k = np.searchsorted(arrival, times, side="right") - 1
+    out = np.full(len(times), np.nan)
+    out[k >= 0] = sent[k[k >= 0]]
+    return out
+
+
+def held_ages(
+    log: PacketLog, all_links: list[tuple[int, int]], times: np.ndarray
+) -> tuple[float, float]:
+    """(mean, max) over the links and ``times`` of the age t - (send time of
+    the held packet); NaN when nothing was ever held."""
+    ages = [np.asarray(times) - held_send_times(log, s, r, np.asarray(times)) for s, r in all_links]
+    ages = np.concatenate(ages) if ages else np.array([])
+    ages = ages[np.isfinite(ages)]
+    if not len(ages):
+        return float("nan"), float("nan")
+    return float(np.mean(ages)), float(np.max(ages))
+
+
+def consensus_time(times: np.ndarray, error: np.ndarray, tolerance: float) -> float | None:
+    """The first time after which ``error`` stays at or below ``tolerance``
+    (None when it does not at the end)."""
+    times, error = np.asarray(times), np.asarray(error)
+    if not len(error) or not error[-1] <= tolerance:
+        return None
+    above = np.nonzero(~(error <= tolerance))[0]
+    return float(times[0] if not len(above) else times[above[-1] + 1])
+
+
+# -- the receivers' buffers (used in place on the Network system's state)
+# A buffer holds, per link, slots [send time, arrival time, x (2 n values)];
+# a free slot has arrival +inf.
+ARRIVAL_SLACK = 1e-9  # periods: an arrival this close before t has arrived
+
+
+def buffer_capacity(period: float, delay_max: float, horizon: float) -> int:
+    """Slots per link: the packets one link can have in flight (sent every
+    ``period``, arriving within ``delay_max``; none kept past ``horizon``)."""
+    return int(np.ceil(min(delay_max, horizon) / period)) + 2
+
+
+def put_packet(slots: np.ndarray, send_time: float, arrival: float, x: np.ndarray) -> None:
+    """Stores a packet in a free slot of one link's ``slots`` (C, 2 + 2n);
+    with none free, in place of the one sent first (it can no longer be
+    the newest)."""
+    free = np.nonzero(np.isinf(slots[:, 1]))[0]
+    k = free[0] if len(free) else int(np.argmin(slots[:, 0]))
+    slots[k, 0] = send_time
+    slots[k, 1] = arrival
+    slots[k, 2:] = x
+
+
+def newest_arrived(slots: np.ndarray, held_send: float, t: float, slack: float) -> int:
+    """The slot of the newest packet (by send time) arrived by ``t`` and
+    newer than the held one's ``held_send``; -1 when none."""
+    arrived = slots[:, 1] <= t + slack
+    if not arrived.any():
+        return -1
+    sends = np.where(arrived, slots[:, 0], -np.inf)
+    k = int(np.argmax(sends))
+    return k if sends[k] > held_send else -1
+
+
+def take_arrived(slots: np.ndarray, t: float, slack: float) -> None:
+    """Frees the slots of the packets arrived by ``t``."""
+    arrived = slots[:, 1] <= t + slack
+    slots[arrived, 0] = -np.inf
+    slots[arrived, 1] = np.inf
