@@ -41,6 +41,9 @@ CASES = {
     "reproduce_floor": dict(kind="reproduce_floor", t=100.0),
     # Scaling, periodic checks (1 ms), 20 s, every N the same horizon.
     "ring_periodic_N4": dict(kind="ring", N=4, t=20.0, mode="periodic"),
+    # The same with an ideal network section (sample_period = check period,
+    # delay 0, loss 0: the same run): the cost of the network's systems.
+    "ring_periodic_N4_network": dict(kind="ring", N=4, t=20.0, mode="periodic", network=True),
     "ring_periodic_N16": dict(kind="ring", N=16, t=20.0, mode="periodic"),
     "ring_periodic_N64": dict(kind="ring", N=64, t=20.0, mode="periodic"),
     "ring_periodic_N256": dict(kind="ring", N=256, t=20.0, mode="periodic"),
@@ -64,6 +67,7 @@ TARGETS = {
     "drake_floor": "(no Python: a lower bound for periodic_1ms)",
     "witness_1ms": "<= 1.6 x drake_floor",
     "reproduce": "<= 1.5 x reproduce_floor",
+    "ring_periodic_N4_network": "wall <= 1.1 x ring_periodic_N4",
     "ring_periodic_N64": "per-follower wall <= 1.3 x N=4",
     "ring_periodic_N256": "per-follower wall <= 1.6 x N=4; peak RSS < 1 GiB",
 }
@@ -107,6 +111,8 @@ CALLBACKS = {
     ],
     "drake_el.systems.observer.ContinuousHighOrderDisturbanceObserver": ["DoCalcTimeDerivatives"],
     "drake_el.systems.monitors.LumpedDisturbanceMonitor": ["_calc"],
+    "drake_el.systems.network.Network": ["_on_initialize", "_on_periodic", "_calc_received"],
+    "drake_el.systems.graph_mux.ScheduledGain": ["_calc"],
 }
 
 
@@ -228,6 +234,11 @@ def run_case(name: str, quick: bool, t_final: float | None = None) -> dict:
         return out
     if case["kind"] == "ring":
         scenario = replace(ring_scenario(case["N"]), **{"trigger.mode": case["mode"]})
+        if case.get("network"):
+            from drake_el.scenario import NetworkConfig
+
+            period = scenario.trigger.period
+            scenario = replace(scenario, network=NetworkConfig(sample_period=period))
         out["N"] = case["N"]
         out["mode"] = case["mode"]
     else:

@@ -111,6 +111,9 @@ def phase_at(t: float, starts: list[float], period: float) -> int:
     return max(k, 0)
 
 
+PACKET_ARRAYS = ("sender", "receiver", "send_time", "delivery_time", "fate")
+
+
 @dataclass
 class PacketLog:
     """Every packet of a run, one entry per packet and link: sender and
@@ -124,13 +127,7 @@ class PacketLog:
     fate: np.ndarray
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {
-            "sender": self.sender,
-            "receiver": self.receiver,
-            "send_time": self.send_time,
-            "delivery_time": self.delivery_time,
-            "fate": self.fate,
-        }
+        return {k: getattr(self, k) for k in PACKET_ARRAYS}
 
 
 def packet_log(
@@ -251,3 +248,25 @@ def take_arrived(slots: np.ndarray, t: float, slack: float) -> None:
     arrived = slots[:, 1] <= t + slack
     slots[arrived, 0] = -np.inf
     slots[arrived, 1] = np.inf
+
+
+def network_metrics(log: PacketLog, all_links: list, times: np.ndarray, num_followers: int) -> dict:
+    """The numbers of summary.json's ``network`` section: transmissions per
+    follower (and the leader's), packets by fate, and the mean and largest
+    age of the held neighbour information over ``times`` (every link;
+    None when nothing was ever held)."""
+
+    def sent(agent):
+        return int(np.unique(log.send_time[log.sender == agent]).size)
+
+    mean_age, max_age = held_ages(log, all_links, np.asarray(times, dtype=float))
+    return {
+        "transmissions_per_follower": [sent(j) for j in range(1, num_followers + 1)],
+        "leader_transmissions": sent(0),
+        "packets": int(log.fate.size),
+        "packets_lost": int(np.sum(log.fate == LOST)),
+        "packets_stale": int(np.sum(log.fate == STALE)),
+        "packets_in_flight": int(np.sum(log.fate == IN_FLIGHT)),
+        "mean_held_age": None if not np.isfinite(mean_age) else mean_age,
+        "max_held_age": None if not np.isfinite(max_age) else max_age,
+    }

@@ -281,6 +281,27 @@ def _event_density_rows(ax, events, t_end: float, colors, alpha: float) -> None:
     ax.set_xlim(0.0, t_end)
 
 
+def _plot_transmissions(ax, r, N: int, colors) -> None:
+    """With ``network.transmit: events``: each follower's cumulative
+    transmissions (thin, dotted) over its events in panel (b)."""
+    net = getattr(r.scenario, "network", None)
+    packets = getattr(r, "packets", None)
+    if net is None or net.transmit != "events" or packets is None:
+        return
+    for i in range(N):
+        sent = np.unique(packets.send_time[packets.sender == i + 1])
+        if sent.size:
+            ax.step(
+                np.concatenate(([0.0], sent)),
+                np.arange(sent.size + 1),
+                where="post",
+                color=colors[i],
+                ls=":",
+                lw=0.8,
+                label="transmissions (dotted)" if i == 0 else None,
+            )
+
+
 def triggers_figure(result) -> Figure:
     """Fig. 5: (a) a row per follower with a tick at each triggering instant
     over [0, t_final] (dense stretches shade darker), (b) the cumulative
@@ -361,6 +382,7 @@ def triggers_figure(result) -> Figure:
                 ls=_LINESTYLES[i % len(_LINESTYLES)],
                 lw=1.0,
             )
+    _plot_transmissions(ax_cum, r, N, colors)
     rate = max_rate(r.scenario)
     if rate is not None and t_end > 0 and any(counts):
         ax_cum.plot(

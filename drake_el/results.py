@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_el import network_laws
 from drake_el.choices import choices_text
 from drake_el.files import atomic_write_bytes, atomic_write_text, write_json
 from drake_el.simulate import LETTER_TRIGGER_LAW, PLANAR_ARM, Result
@@ -28,7 +29,7 @@ from drake_el.simulate import LETTER_TRIGGER_LAW, PLANAR_ARM, Result
 # that hold runs (reproduce's order<m>/, compare's variants/<key>/). The one
 # list that mark_started cleans up; tests/test_cli_folders.py checks that
 # every command writes nothing else.
-RUN_FILES = ("summary.json", "trajectories.npz", "events.csv")
+RUN_FILES = ("summary.json", "trajectories.npz", "events.csv", "packets.npz")
 FIGURE_FILES = ("observer.png", "tracking.png", "triggers.png")
 REPLAY_FILES = ("replay.html",)
 DIAGRAM_FILES = ("diagram.dot", "diagram.svg")
@@ -172,6 +173,29 @@ def machine_description() -> str:
 # ----------------------------------------------------------------- metrics
 
 
+CONSENSUS_TOLERANCE = 0.05  # rad: summary.json's time_to_consensus
+
+
+def consensus_error(result: Result) -> np.ndarray:
+    """max over followers and joints of |q_i - q_0|, per logged sample."""
+    if not result.t.size:
+        return np.zeros(0)
+    return np.abs(result.q - result.q_leader[:, None, :]).max(axis=(1, 2))
+
+
+def network_section(result: Result) -> dict | None:
+    """summary.json's ``network``: transmissions, packets, held ages (None
+    without a network)."""
+    if result.packets is None:
+        return None
+    from drake_el import network_laws as nl
+    from drake_el.scenario import scheduled_graphs
+
+    graphs = scheduled_graphs(result.scenario.graph)
+    links = nl.links([(a, b) for _, a, b in graphs])
+    return nl.network_metrics(result.packets, links, result.t, result.num_followers)
+
+
 def metrics(result: Result) -> dict:
     """The per-follower numbers of summary.json."""
     N = result.num_followers
@@ -207,6 +231,10 @@ def metrics(result: Result) -> dict:
         "final_velocity_error": ev.tolist(),
         "rms_position_error": rms_track.tolist(),
         "rms_observer_error": rms_obs.tolist(),
+        "consensus_tolerance": CONSENSUS_TOLERANCE,
+        "time_to_consensus": network_laws.consensus_time(
+            result.t, consensus_error(result), CONSENSUS_TOLERANCE
+        ),
     }
 
 
@@ -262,6 +290,7 @@ def summary(result: Result, checks: dict | None) -> dict:
             if s.trigger.min_interval > 0
             else "no time regularization (the letter as written)",
         },
+        "network": network_section(result),
         "robot": result.robot,
         "robot_files": robot_files_section(s),
         "stats": result.stats,
@@ -297,6 +326,32 @@ def write_trajectories(path: Path, result: Result) -> None:
         **({} if result.trigger_state is None else {"trigger_state": result.trigger_state}),
     )
     atomic_write_bytes(path, buf.getvalue())
+
+
+def write_packets(path: Path, packets) -> None:
+    """packets.npz: one entry per packet and link (network_laws.PacketLog)."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **packets.arrays())
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def read_packets(path: Path):
+    """The PacketLog of a packets.npz (ScenarioError naming the file)."""
+    import zipfile
+
+    from drake_el.scenario import ScenarioError
+
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: np.asarray(npz[k]) for k in network_laws.PACKET_ARRAYS}
+    except KeyError as e:
+        raise ScenarioError(f"{path}: has no array {e}") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        raise ScenarioError(f"{path}: not readable ({' '.join(str(e).split())})") from None
+    sizes = {a.shape for a in arrays.values()}
+    if len(sizes) != 1 or len(next(iter(sizes))) != 1:
+        raise ScenarioError(f"{path}: its arrays are not one entry per packet ({sorted(sizes)})")
+    return network_laws.PacketLog(**arrays)
 
 
 def write_events(path: Path, result: Result) -> None:
@@ -377,7 +432,8 @@ def write_run(
         diagram: a Diagram to export as diagram.dot (and .svg), or None.
         extra: more keys for summary.json.
         trajectories: whether to write trajectories.npz.
-        events: whether to write events.csv.
+        events: whether to write events.csv (and, with a network,
+            packets.npz).
 
     Returns:
         The summary written.
@@ -391,6 +447,9 @@ def write_run(
     if events:
         write_events(outdir / "events.csv", result)
         files.append("events.csv")
+    if events and result.packets is not None:  # with a network: every packet's fate
+        write_packets(outdir / "packets.npz", result.packets)
+        files.append("packets.npz")
     if figures:
         from drake_el import plots
 
@@ -494,6 +553,9 @@ def read_run(folder: Path) -> Result:
         raise ScenarioError(
             f"{npz_path}: trigger_state has shape {trigger_state.shape}, expected {(K, N)} + (size,)"
         )
+    packets = None
+    if scenario.network is not None and (folder / "packets.npz").is_file():
+        packets = read_packets(folder / "packets.npz")
     robot = data.get("robot", PLANAR_ARM)
     law = data.get("trigger", {}).get("law") if isinstance(data.get("trigger"), dict) else None
     return Result(
@@ -508,5 +570,6 @@ def read_run(folder: Path) -> Result:
         trigger_law=law if isinstance(law, str) else LETTER_TRIGGER_LAW,
         eta=eta,
         trigger_state=trigger_state,
+        packets=packets,
         **arrays,
     )

@@ -15,7 +15,11 @@ from drake_el.files import atomic_write_bytes, atomic_write_text
 from drake_el.text import number
 
 # The measured columns of a row, in order (per-follower event counts,
-# events_follower<i>, follow events_total).
+# events_follower<i>, follow events_total; with a network, transmissions
+# per follower, transmissions_follower<i>, follow transmissions_total).
+# time_to_consensus: the first time after which the largest position error
+# stays within the study's tolerance (NaN: not at the end). The network's
+# columns are NaN without a network.
 ROW_METRICS = (
     "ended",
     "complete",
@@ -31,6 +35,11 @@ ROW_METRICS = (
     "tracking_error_last_10pct",
     "consensus",
     "rms_observer_error",
+    "time_to_consensus",
+    "transmissions_total",
+    "packets_lost",
+    "mean_held_age",
+    "max_held_age",
     "wall_time_s",
     "worker",
 )
@@ -60,8 +69,9 @@ def case_metrics(outcome, tolerance: float) -> dict:
     largest position error over the last 10 % of the run and whether it is
     within ``tolerance`` (consensus, for a finished run only); the mean RMS
     observer error over the second half."""
+    from drake_el import network_laws
     from drake_el.claims import tracking_window
-    from drake_el.results import metrics
+    from drake_el.results import consensus_error, metrics, network_section
 
     r = outcome.result
     m = metrics(r)
@@ -71,6 +81,11 @@ def case_metrics(outcome, tolerance: float) -> dict:
     saved = [x for x in m["fraction_of_1khz_samples_saved"] if x is not None]
     window, _ = tracking_window(r)
     out = {f"events_follower{i + 1}": n for i, n in enumerate(m["events_per_follower"])}
+    net = network_section(r)
+    if net is not None:
+        for i, n in enumerate(net["transmissions_per_follower"]):
+            out[f"transmissions_follower{i + 1}"] = n
+    t_consensus = network_laws.consensus_time(r.t, consensus_error(r), tolerance)
     out.update(
         ended=r.stop_kind,
         complete=bool(r.complete),
@@ -86,6 +101,11 @@ def case_metrics(outcome, tolerance: float) -> dict:
         tracking_error_last_10pct=window,
         consensus=reached_consensus(bool(r.complete), float(window), tolerance),
         rms_observer_error=float(np.mean(m["rms_observer_error"])),
+        time_to_consensus=_nan_if_none(t_consensus if r.complete else None),
+        transmissions_total=_nan_if_none(net and sum(net["transmissions_per_follower"])),
+        packets_lost=_nan_if_none(net and net["packets_lost"]),
+        mean_held_age=_nan_if_none(net and net["mean_held_age"]),
+        max_held_age=_nan_if_none(net and net["max_held_age"]),
         wall_time_s=float(r.wall_time_s),
         worker=outcome.worker,
     )
@@ -136,11 +156,15 @@ def table(rows: list[dict], columns: list[str] | None = None):
         (c for c in df.columns if c.startswith("events_follower")),
         key=lambda c: int(c.removeprefix("events_follower")),
     )
+    sent = sorted(
+        (c for c in df.columns if c.startswith("transmissions_follower")),
+        key=lambda c: int(c.removeprefix("transmissions_follower")),
+    )
     first = ["case", "grid_point", "sample"]
-    known = set(first) | set(ROW_METRICS) | set(events)
+    known = set(first) | set(ROW_METRICS) | set(events) | set(sent)
     varied = [c for c in df.columns if c not in known]
     order = first + varied + ["ended", "complete", "reason", "t_reached"] + events
-    order += [c for c in ROW_METRICS if c not in order]
+    order += sent + [c for c in ROW_METRICS if c not in order]
     return df.reindex(columns=[c for c in order if c in df.columns])
 
 
@@ -177,11 +201,60 @@ def _letter_values(study) -> dict:
     return out
 
 
+def tolerated_delay(df, tolerance: float) -> float | None:
+    """The largest ``network.delay`` of the table at which every case (each
+    loss rate, each draw) reached consensus within ``tolerance``, all
+    smaller delays included; None when the smallest delay does not."""
+    best = None
+    for delay in sorted(set(df["network.delay"])):
+        if not df[df["network.delay"] == delay]["consensus"].astype(bool).all():
+            break
+        best = float(delay)
+    return best
+
+
+def network_figure(study, df, header: dict):
+    """A grid over ``network.delay``: the consensus error (max |q_i - q_0|
+    over the last 10 % of each run) against the delay, one line per value
+    of ``network.loss`` (or of the grid's other key), with the tolerance."""
+    import matplotlib.pyplot as plt
+
+    tol = study.settings.consensus_tolerance
+    others = [k for k in study.grid if k != "network.delay"]
+    line_key = "network.loss" if "network.loss" in study.grid else (others[0] if others else None)
+    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+    ok = df[df["ended"] != "failed"]
+    groups = [(None, ok)] if line_key is None else list(ok.groupby(line_key, sort=True))
+    for value, sel in groups:
+        sel = sel.groupby("network.delay")["tracking_error_last_10pct"].max().sort_index()
+        label = "all cases" if line_key is None else f"{line_key} = {value}"
+        ax.plot(1e3 * sel.index.to_numpy(dtype=float), sel.to_numpy(), marker="o", label=label)
+    ax.axhline(tol, color="red", ls="--", lw=0.9, label=f"tolerance {tol:g} rad")
+    ax.set_yscale("log")
+    ax.set_xlabel("network.delay [ms]")
+    ax.set_ylabel("max |q_i - q_0|, last 10 % of the run [rad]")
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    best = tolerated_delay(df, tol)
+    verdict = (
+        "no delay of the grid keeps every case within the tolerance"
+        if best is None
+        else f"every case within {tol:g} rad up to a delay of {1e3 * best:g} ms"
+    )
+    fig.suptitle(f"Delay and loss: {len(df)} cases, {horizon(header)}; {verdict}", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 def tradeoff_figure(study, df, header: dict):
     """Events against RMS tracking error, one marker per case, coloured by
     the first grid key (marker shape by the second); the cases at the
-    letter's values of the keys that vary ringed in red."""
+    letter's values of the keys that vary ringed in red. A grid over
+    ``network.delay`` gets :func:`network_figure` instead."""
     import matplotlib.pyplot as plt
+
+    if "network.delay" in study.grid and "network.delay" in df.columns:
+        return network_figure(study, df, header)
 
     keys = list(study.grid)
     fig, (ax_events, ax_saved) = plt.subplots(1, 2, figsize=(11, 4.6))

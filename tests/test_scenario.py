@@ -42,7 +42,7 @@ def test_letter_yaml_spells_out_every_key():
     assert list(missing(Scenario, raw, "")) == []
 
 
-STUDY_FILES = {"sigma_study.yaml", "robustness.yaml"}
+STUDY_FILES = {"sigma_study.yaml", "robustness.yaml", "network_study.yaml"}
 
 
 @pytest.mark.parametrize(

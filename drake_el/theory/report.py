@@ -15,6 +15,8 @@ from drake_el.scenario import (
     LETTER_DISTURBANCES,
     GraphConfig,
     Scenario,
+    scheduled_graphs,
+    union_graph,
     validate,
 )
 from drake_el.text import number
@@ -71,7 +73,58 @@ def departures_from_letter(scenario: Scenario) -> list[str]:
             f"observer.period = {number(scenario.observer.period)} s: the HODO is sampled "
             "(forward Euler), not continuous."
         )
+    if scenario.graph.schedule:
+        out.append(
+            f"graph.schedule: the graph switches ({len(scheduled_graphs(scenario.graph))} "
+            "graphs); the letter's graph is fixed. Lemma 1, Theorem 2 and eq. (10)'s "
+            "||WH|| are computed for the union of the graphs."
+        )
+    net = scenario.network
+    if net is not None:
+        delay = (
+            f"{number(net.delay)} s"
+            if net.delay_max is None
+            else f"uniform in [{number(net.delay)}, {number(net.delay_max)}] s"
+        )
+        out.append(
+            f"network: neighbours' states sampled every {number(net.sample_period)} s "
+            f"({net.transmit} transmission), delay {delay}, loss {number(net.loss)}, held "
+            "between packets; the letter's network is ideal."
+        )
     return out
+
+
+NOT_COVERED = (
+    "The letter's theorems cover a fixed graph and an ideal network only: with {what}, "
+    "the conditions below are those of the letter's setting, not a guarantee for this one."
+)
+
+
+def switching_section(scenario: Scenario) -> dict | None:
+    """Assumption 1 for every graph of the schedule and for their union over
+    one cycle (joint connectivity); None without a schedule."""
+    g = scenario.graph
+    if not g.schedule:
+        return None
+    graphs = scheduled_graphs(g)
+    return {
+        "period": float(g.schedule_period),
+        "graphs": [{"start": start, "assumption1": assumption1(a, b)} for start, a, b in graphs],
+        "union": assumption1(*union_graph(g)),
+    }
+
+
+def not_covered(scenario: Scenario) -> str | None:
+    """The sentence that the theorems do not cover a schedule or a network."""
+    what = [
+        name
+        for name, present in (
+            ("a switching graph", bool(scenario.graph.schedule)),
+            ("a sampled, delayed or lossy network", scenario.network is not None),
+        )
+        if present
+    ]
+    return NOT_COVERED.format(what=" and ".join(what)) if what else None
 
 
 def _scenario_section(scenario: Scenario, arm_factory=None) -> dict:
@@ -113,6 +166,8 @@ def theory_report(scenario: Scenario, arm_factory: arms.ArmFactory | None = None
     """
     validate(scenario)
     adj, pin = scenario.graph.adjacency, scenario.graph.pinning
+    if scenario.graph.schedule:  # the union of the schedule's graphs
+        adj, pin = union_graph(scenario.graph)
     lem = lemma1_report(adj, pin)
     a4 = leader_bounds(scenario.leader)
     ctl = scenario.controller
@@ -137,6 +192,8 @@ def theory_report(scenario: Scenario, arm_factory: arms.ArmFactory | None = None
         "trigger_parameters": trigger_parameters_report(scenario),
         "theorem3": theorem3_report(scenario),
         "departures": departures_from_letter(scenario),
+        "switching": switching_section(scenario),
+        "not_covered": not_covered(scenario),
     }
     return plain(report)
 
@@ -295,6 +352,27 @@ def format_report(report: dict) -> str:
             else f"FAILS: the leader cannot reach follower(s) {follower_list(a1['unreachable_followers'])}."
         ),
     ]
+    sw = report.get("switching")
+    if sw:
+        cycle = f"one cycle of {number(sw['period'])} s" if sw["period"] > 0 else "the schedule"
+        L[-1] = L[-1].replace("Assumption 1 (", f"Assumption 1 for the union over {cycle} (", 1)
+        for k, g in enumerate(sw["graphs"]):
+            a = g["assumption1"]
+            L.append(
+                f"  graph {k + 1} (from t = {number(g['start'])} s): "
+                + (
+                    "holds."
+                    if a["holds"]
+                    else "fails alone: the leader cannot reach follower(s) "
+                    f"{follower_list(a['unreachable_followers'])}."
+                )
+            )
+        L.append(
+            "  jointly connected: "
+            + ("yes (the union has a spanning tree)." if sw["union"]["holds"] else "NO.")
+        )
+    if report.get("not_covered"):
+        L.append("  " + report["not_covered"])
 
     lem = report["lemma1"]
     L.append("")
