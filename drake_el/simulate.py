@@ -20,7 +20,7 @@ from drake_el.builder import BuiltDiagram, build_diagram, log_rows, set_initial_
 from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.laws import TriggerLaw
 from drake_el.names import callable_name, check_call_signature
-from drake_el.scenario import Scenario, validate
+from drake_el.scenario import Scenario, replace, validate
 from drake_el.text import shown
 
 LETTER_TRIGGER_LAW = "eq. (10)"
@@ -428,7 +428,13 @@ def run(
     if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
     checked_progress(progress, "progress(t)")
-    built = build_diagram(scenario, trigger_law=trigger_law, arm_factory=arm_factory)
+    # The network keeps no packet due after the end of the run: its end is t_end.
+    network_end = scenario.network is not None and t_end != scenario.t_final
+    built = build_diagram(
+        replace(scenario, t_final=t_end) if network_end else scenario,
+        trigger_law=trigger_law,
+        arm_factory=arm_factory,
+    )
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
     bound = scenario.simulation.divergence_bound

@@ -356,3 +356,15 @@ def test_a_jointly_connected_schedule_is_accepted():
                 **{"graph.schedule": [], "graph.schedule_period": 0.0},
                 **{"graph.adjacency": phase.adjacency, "graph.pinning": phase.pinning},
             )
+
+
+def test_a_longer_run_than_t_final_keeps_its_late_packets():
+    """run(t_final=...) past the scenario's t_final: packets due after the
+    scenario's t_final but within the run are delivered, as in a scenario
+    with that t_final."""
+    s = periodic(0.02, network=NetworkConfig(delay=0.03))
+    a, b = run(s, t_final=0.06), run(replace(s, t_final=0.06))
+    assert np.any(a.packets.fate == nl.DELIVERED)
+    for ea, eb in zip(a.events, b.events):
+        np.testing.assert_array_equal(ea, eb)
+    np.testing.assert_array_equal(a.q, b.q)
