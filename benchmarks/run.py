@@ -111,7 +111,7 @@ CALLBACKS = {
     ],
     "drake_el.systems.observer.ContinuousHighOrderDisturbanceObserver": ["DoCalcTimeDerivatives"],
     "drake_el.systems.monitors.LumpedDisturbanceMonitor": ["_calc"],
-    "drake_el.systems.network.Network": ["_on_initialize", "_on_periodic", "_calc_received"],
+    "drake_el.systems.network.NetworkLinks": ["_on_initialize", "_on_periodic", "_calc_received"],
     "drake_el.systems.graph_mux.ScheduledGain": ["_calc"],
 }
 

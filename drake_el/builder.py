@@ -180,9 +180,13 @@ def build_diagram(
                 )
             )
             leader_sink = network
-            # Per step (every sample ends one): the send times of the run.
-            network_logger = LogVectorOutput(network.get_transmissions_output_port(), builder, 0.0)
-            network_logger.set_name("network/logger")
+            if scenario.network.transmit == "events":
+                # Per step (every sample ends one): the send times of the run
+                # (periodic transmission: the samples, known without a log).
+                network_logger = LogVectorOutput(
+                    network.get_transmissions_output_port(), builder, 0.0
+                )
+                network_logger.set_name("network/logger")
     if leader_sink is not None:
         builder.Connect(
             leader.get_position_output_port(), leader_sink.get_leader_position_input_port()

@@ -130,6 +130,23 @@ class PacketLog:
         return {k: getattr(self, k) for k in PACKET_ARRAYS}
 
 
+def packet_draws(
+    seed: int, link: int, count: int, delay: float, delay_max: float | None, loss: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(delays, lost) of packets 0 .. count - 1 of a link: the draws of
+    :func:`packet_draw`, as arrays."""
+    blocks = [_block(int(seed), int(link), b) for b in range(-(-int(count) // DRAW_BLOCK))]
+    if not blocks:
+        return np.zeros(0), np.zeros(0, dtype=bool)
+    u_delay = np.concatenate([b[0] for b in blocks])[:count]
+    u_loss = np.concatenate([b[1] for b in blocks])[:count]
+    if delay_max is None:
+        delays = np.full(count, float(delay))
+    else:
+        delays = float(delay) + (float(delay_max) - float(delay)) * u_delay
+    return delays, u_loss < loss
+
+
 def packet_log(
     send_times: dict[int, np.ndarray],
     all_links: list[tuple[int, int]],
@@ -142,33 +159,34 @@ def packet_log(
 ) -> PacketLog:
     """The fate of every packet sent at ``send_times[sender]`` (in order) on
     each link, for a run that ended at ``t_end``."""
-    rows = []
+    parts = []
     for link, (s, r) in enumerate(all_links):
-        times = np.asarray(send_times.get(s, []), dtype=float)
-        newest = -np.inf
-        entries = []
-        for p, ts in enumerate(times):
-            d, lost = packet_draw(seed, link, p, delay, delay_max, loss)
-            if lost:
-                entries.append([s, r, ts, np.nan, LOST])
-            elif ts + d > t_end:
-                entries.append([s, r, ts, ts + d, IN_FLIGHT])
-            else:
-                entries.append([s, r, ts, ts + d, DELIVERED])
-        # Out of order: a packet that arrives after one sent later is stale.
-        arrived = [e for e in entries if e[4] == DELIVERED]
-        for e in sorted(arrived, key=lambda e: (e[3], e[2])):
-            if e[2] <= newest:
-                e[4] = STALE
-            newest = max(newest, e[2])
-        rows += entries
-    table = np.array(rows, dtype=float).reshape(-1, 5)
+        sent = np.asarray(send_times.get(s, []), dtype=float)
+        delays, lost = packet_draws(seed, link, sent.size, delay, delay_max, loss)
+        arrival = sent + delays
+        fate = np.where(lost, LOST, np.where(arrival > t_end, IN_FLIGHT, DELIVERED)).astype(np.int8)
+        # Out of order: a packet that arrives after (or with) one sent later is stale.
+        arrived = np.flatnonzero(fate == DELIVERED)
+        order = arrived[np.lexsort((sent[arrived], arrival[arrived]))]
+        if order.size:
+            newest_before = np.maximum.accumulate(np.concatenate(([-np.inf], sent[order][:-1])))
+            fate[order[sent[order] <= newest_before]] = STALE
+        parts.append(
+            (
+                np.full(sent.size, s, dtype=np.int32),
+                np.full(sent.size, r, dtype=np.int32),
+                sent,
+                np.where(lost, np.nan, arrival),
+                fate,
+            )
+        )
+    columns = list(zip(*parts)) if parts else [[np.zeros(0)]] * 5
     return PacketLog(
-        sender=table[:, 0].astype(np.int32),
-        receiver=table[:, 1].astype(np.int32),
-        send_time=table[:, 2],
-        delivery_time=table[:, 3],
-        fate=table[:, 4].astype(np.int8),
+        sender=np.concatenate(columns[0]).astype(np.int32),
+        receiver=np.concatenate(columns[1]).astype(np.int32),
+        send_time=np.concatenate(columns[2]).astype(float),
+        delivery_time=np.concatenate(columns[3]).astype(float),
+        fate=np.concatenate(columns[4]).astype(np.int8),
     )
 
 
@@ -270,3 +288,39 @@ def network_metrics(log: PacketLog, all_links: list, times: np.ndarray, num_foll
         "mean_held_age": None if not np.isfinite(mean_age) else mean_age,
         "max_held_age": None if not np.isfinite(max_age) else max_age,
     }
+
+
+def network_mux_matrix(
+    graph: tuple[list, list], all_links: list, num_followers: int, n: int, *, ideal: bool
+) -> np.ndarray:
+    """The map to [x_11r; x_12r; x_21r; ...] (eq. (7), follower by
+    follower) from [x_1; ...; x_N; r_1; ...; r_N] (r_i: the held states of
+    the links into follower i, :func:`in_links` order), or with ``ideal``
+    from the senders' current states [x_1; ...; x_N; q_0; v_0], for one
+    graph (adjacency, pinning)."""
+    N, two_n = num_followers, 2 * n
+    adjacency, pinning = graph
+    orders = [in_links(all_links, i) for i in range(1, N + 1)]
+    K = sum(len(o) for o in orders)
+    M = np.zeros((two_n * N, two_n * (N + K)))
+    col = two_n * N
+    for i in range(1, N + 1):
+        block = view_matrix(view_weights(adjacency, pinning, all_links, i), n)
+        rows = slice(two_n * (i - 1), two_n * i)
+        M[rows, two_n * (i - 1) : two_n * i] += block[:, :two_n]
+        width = two_n * len(orders[i - 1])
+        M[rows, col : col + width] = block[:, two_n:]
+        col += width
+    if not ideal:
+        return M
+    # r = S [x_1; ...; x_N; x_0]: each link's sender's current state.
+    S = np.zeros((two_n * (N + K), two_n * (N + 1)))
+    S[: two_n * N, : two_n * N] = np.eye(two_n * N)
+    slot = N
+    for order in orders:
+        for k in order:
+            s = all_links[k][0]
+            src = N if s == 0 else s - 1
+            S[two_n * slot : two_n * (slot + 1), two_n * src : two_n * (src + 1)] = np.eye(two_n)
+            slot += 1
+    return M @ S

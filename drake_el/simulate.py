@@ -503,9 +503,8 @@ def run(
     if built.network is not None:
         from drake_el.systems.network import collect_packets
 
-        data["packets"] = collect_packets(
-            built.network, built.network_logger.FindLog(context), float(context.get_time())
-        )
+        log = None if built.network_logger is None else built.network_logger.FindLog(context)
+        data["packets"] = collect_packets(built.network, context, float(context.get_time()), log)
     return Result(
         scenario=scenario,
         complete=complete,

@@ -152,16 +152,12 @@ def drake_checks(network: NetworkConfig, graph, t_final: float, N: int = 4, n: i
     keep = times > 0  # the first record holds the state before any check
     diffs = data[1:, first[keep]].T.reshape(-1, N, 2 * n)
 
-    class Log:  # what collect_packets reads
-        def __init__(self, d):
-            self._d = d
-
-        def data(self):
-            return self._d
-
     from drake_el.systems.network import collect_packets
 
-    packets = collect_packets(net, Log(sent.FindLog(sim.get_context()).data()), t_final)
+    packets = collect_packets(net, sim.get_context(), t_final)
+    logged = collect_packets(net, sim.get_context(), t_final, sent.FindLog(sim.get_context()))
+    for key, value in packets.arrays().items():  # the samples, as the log has them
+        np.testing.assert_array_equal(logged.arrays()[key], value)
     return times[keep], diffs, packets, links
 
 

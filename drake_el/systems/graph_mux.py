@@ -7,7 +7,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from drake_el.graph import CommunicationGraph, mux_matrix
-from drake_el.network_laws import in_links, phase_at, view_matrix, view_weights
+from drake_el.network_laws import in_links, network_mux_matrix, phase_at
 from drake_el.scenario import JOINTS_RANGE, validate_graph
 from drake_el.systems.arguments import checked_name, shown
 
@@ -119,18 +119,21 @@ class NetworkGraphMux(Diagram):
     """Local differences of eq. (7) for every follower from its own current
     state and the states it holds from its in-links (a
     :class:`drake_el.systems.network.Network`'s ``received`` outputs), over
-    a fixed graph (one C++ MatrixGain per follower) or a switching schedule
-    (a :class:`ScheduledGain`). With ``ideal`` (a schedule without a network)
-    the held states are the senders' current ones (the inputs are
-    GraphMux's).
+    a fixed graph (one C++ MatrixGain) or a switching schedule (a
+    :class:`ScheduledGain`, the matrix of the phase in force). With
+    ``ideal`` (a schedule without a network) the held states are the
+    senders' current ones (the inputs are GraphMux's).
 
     .. pydrake_system::
 
         name: graph
         input_ports:
         - follower1/state
+        - ...
+        - followerN/state
         - follower1/received (not ideal)
         - ...
+        - followerN/received (not ideal)
         - leader_position (ideal)
         - leader_velocity (ideal)
         output_ports:
@@ -151,55 +154,33 @@ class NetworkGraphMux(Diagram):
     ):
         super().__init__()
         N = len(graphs[0][1])
+        two_n = 2 * n
+        matrices = [network_mux_matrix((a, b), all_links, N, n, ideal=ideal) for _, a, b in graphs]
+        sizes = [two_n * len(in_links(all_links, i)) for i in range(1, N + 1)]
         builder = DiagramBuilder()
-        self._state_inputs, self._received_inputs, self._local_outputs = [], [], []
+        mux = builder.AddNamedSystem("mux", Multiplexer([two_n] * N + ([n, n] if ideal else sizes)))
+        if len(matrices) == 1:
+            gain = builder.AddNamedSystem("local_differences", MatrixGain(matrices[0]))
+        else:
+            gain = builder.AddNamedSystem(
+                "local_differences",
+                ScheduledGain(matrices, [s for s, _, _ in graphs], period),
+            )
+        demux = builder.AddNamedSystem("demux", Demultiplexer(two_n * N, two_n))
+        builder.Connect(mux.get_output_port(), gain.get_input_port())
+        builder.Connect(gain.get_output_port(), demux.get_input_port())
+        for i in range(N):
+            builder.ExportInput(mux.get_input_port(i), f"follower{i + 1}/state")
+            builder.ExportOutput(demux.get_output_port(i), f"follower{i + 1}/local_differences")
         if ideal:
+            builder.ExportInput(mux.get_input_port(N), "leader_position")
+            builder.ExportInput(mux.get_input_port(N + 1), "leader_velocity")
+        else:
             for i in range(N):
-                self._state_inputs.append(f"follower{i + 1}/state")
-            sources = {}
-        for i in range(1, N + 1):
-            ks = in_links(all_links, i)
-            matrices = [view_matrix(view_weights(a, b, all_links, i), n) for _, a, b in graphs]
-            view = builder.AddNamedSystem(f"follower{i}/view", Multiplexer([2 * n] * (1 + len(ks))))
-            if len(matrices) == 1:
-                gain = builder.AddNamedSystem(
-                    f"follower{i}/local_differences", MatrixGain(matrices[0])
-                )
-            else:
-                gain = builder.AddNamedSystem(
-                    f"follower{i}/local_differences",
-                    ScheduledGain(matrices, [s for s, _, _ in graphs], period),
-                )
-            builder.Connect(view.get_output_port(), gain.get_input_port())
-            builder.ExportOutput(gain.get_output_port(), f"follower{i}/local_differences")
-            if not ideal:
-                received = builder.AddNamedSystem(
-                    f"follower{i}/held", Demultiplexer(len(ks) * 2 * n, 2 * n)
-                )
-                builder.ExportInput(view.get_input_port(0), f"follower{i}/state")
-                builder.ExportInput(received.get_input_port(), f"follower{i}/received")
-                for slot in range(len(ks)):
-                    builder.Connect(received.get_output_port(slot), view.get_input_port(1 + slot))
-            else:
-                sources.setdefault(i, []).append(view.get_input_port(0))
-                for slot, link in enumerate(ks):
-                    sources.setdefault(all_links[link][0], []).append(view.get_input_port(1 + slot))
-        if ideal:
-            for agent, ports in sources.items():
-                if agent == 0:
-                    leader = builder.AddNamedSystem("leader_state", Multiplexer([n, n]))
-                    builder.ExportInput(leader.get_input_port(0), "leader_position")
-                    builder.ExportInput(leader.get_input_port(1), "leader_velocity")
-                    for port in ports:
-                        builder.Connect(leader.get_output_port(), port)
-                else:
-                    builder.ExportInput(ports[0], f"follower{agent}/state")
-                    for port in ports[1:]:
-                        builder.ConnectInput(f"follower{agent}/state", port)
+                builder.ExportInput(mux.get_input_port(N + i), f"follower{i + 1}/received")
         builder.BuildInto(self)
         self.set_name(checked_name(name))
         self.ideal = ideal
-        self._N = N
 
     def get_state_input_port(self, follower: int):
         """x_i of follower ``follower`` (0-based)."""

@@ -3,15 +3,207 @@
 :mod:`drake_el.network_laws`."""
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from drake_el import network_laws as nl
 from drake_el.scenario import NetworkConfig
 
 
-class Network(LeafSystem):
-    """Every link of the graph (or of the union of a schedule's graphs), as
-    one system between the arms' states and the graph mux.
+class NetworkLinks(LeafSystem):
+    """Every link of the graph (or of the union of a schedule's graphs).
+
+    .. pydrake_system::
+
+        name: links
+        input_ports:
+        - senders
+        - follower1/trigger (transmit events only)
+        - ...
+        output_ports:
+        - received
+        - transmissions
+
+    ``senders`` is [x_1; ...; x_N; q_0; v_0] (x_j = [q_j; v_j]). Every
+    ``sample_period`` (an unrestricted update, offset 0, and at
+    initialization) each sender transmits its [q; v] on each of its links
+    (``transmit: events``: a follower only when the event count of its
+    ``trigger`` input has changed since its last sample, and at the first);
+    each packet gets a delay and a loss draw
+    (:func:`drake_el.network_laws.packet_draw`, from the seed alone).
+    ``received`` is, follower by follower, [y_1; ...; y_K]: the state held
+    from each link into follower i (in the order of
+    :func:`network_laws.in_links`): the
+    packet with the latest send time among those arrived, the receiver's own
+    initial state until the first arrives. The unrestricted update runs
+    before the controllers' discrete updates at the same instant, so a
+    packet that arrives at a sample instant is seen by a check there (a zero
+    delay is no delay). When arrivals can fall between samples (a random or
+    non-whole delay), the output applies the packets arrived by the
+    context's time itself.
+
+    Discrete state: ``received`` (the output), ``held_send`` (send time of
+    each link's held packet, -inf for none; not kept by ideal links, which
+    hold every packet at once), ``buffer`` (the packets in flight, per link;
+    none for ideal links), ``book`` ([samples taken; per sender: packets
+    sent, time of the last, last event count seen]).
+    ``transmissions`` is ``book`` (logged: the send times of the run).
+    """
+
+    def __init__(
+        self, network: NetworkConfig, all_links: list, num_followers: int, n: int, *, horizon: float
+    ):
+        super().__init__()
+        self.config = network
+        self._T = float(network.sample_period)
+        self.links = list(all_links)
+        self._n = n
+        self._N = num_followers
+        self._events = network.transmit == "events"
+        d_max = network.delay if network.delay_max is None else network.delay_max
+        self._horizon = float(horizon)
+        self._C = nl.buffer_capacity(self._T, float(d_max), self._horizon)
+        self._slack = nl.ARRIVAL_SLACK * self._T
+        self.senders = sorted({s for s, _ in self.links})
+        self._sender_index = {s: k for k, s in enumerate(self.senders)}
+        # Rows of the senders input (reshaped to (N + 1, 2 n)): the leader last.
+        self._row = {s: (s - 1 if s else num_followers) for s in self.senders}
+        self._sender_rows = np.array([self._row[s] for s in self.senders])
+        L = len(self.links)
+        # Ideal links (no delay, no loss, every sample): held = sent, no buffer.
+        self._ideal = (
+            float(network.delay) == 0.0
+            and network.delay_max in (None, 0.0)
+            and float(network.loss) == 0.0
+            and not self._events
+        )
+
+        self._senders_input = self.DeclareVectorInputPort("senders", 2 * n * (num_followers + 1))
+        self._trigger_inputs = {}
+        if self._events:
+            for j in self.senders:
+                if j:
+                    self._trigger_inputs[j] = self.DeclareVectorInputPort(f"follower{j}/trigger", 3)
+
+        self._in_links = {i: nl.in_links(self.links, i) for i in range(1, num_followers + 1)}
+        # The links in the order of the received output (follower by follower).
+        self._order = [k for i in range(1, num_followers + 1) for k in self._in_links[i]]
+        self._all_rows = np.array([self._row[self.links[k][0]] for k in self._order], dtype=int)
+        self.received_sizes = [len(self._in_links[i]) * 2 * n for i in range(1, num_followers + 1)]
+        self._received_index = self.DeclareDiscreteState(len(self._order) * 2 * n)
+        self._held_send_index = self.DeclareDiscreteState(np.full(L, -np.inf))
+        empty = np.zeros((L, 0 if self._ideal else self._C, 2 + 2 * n))
+        empty[:, :, 0] = -np.inf
+        empty[:, :, 1] = np.inf
+        self._buffer_index = self.DeclareDiscreteState(empty.ravel())
+        self.book_index = self.DeclareDiscreteState(np.zeros(1 + 3 * len(self.senders)))
+
+        self.on_grid = nl.arrivals_on_grid(self._T, float(network.delay), network.delay_max)
+        if self.on_grid:
+            self.DeclareStateOutputPort("received", self._received_index)
+        else:
+            self.DeclareVectorOutputPort(
+                "received",
+                len(self._order) * 2 * n,
+                self._calc_received,
+                prerequisites_of_calc={self.time_ticket(), self.xd_ticket()},
+            )
+        self.DeclareStateOutputPort("transmissions", self.book_index)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._on_initialize)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._T, 0.0, self._on_periodic)
+
+    # -- updates
+    def _on_initialize(self, context, state):
+        discrete = state.get_mutable_discrete_state()
+        X = self._senders_input.Eval(context).reshape(self._N + 1, -1)
+        # Nothing received yet: each receiver holds its own initial state.
+        receivers = np.array([self.links[k][1] - 1 for k in self._order], dtype=int)
+        discrete.get_mutable_value(self._received_index)[:] = X[receivers].ravel()
+        book = discrete.get_mutable_value(self.book_index)
+        self._sample(context, discrete, X, book, first=True)
+
+    def _on_periodic(self, context, state):
+        discrete = state.get_mutable_discrete_state()
+        book = discrete.get_mutable_value(self.book_index)
+        t = context.get_time()
+        if t < (book[0] - 0.5) * self._T:
+            return  # this instant's sample was taken at initialization
+        X = self._senders_input.Eval(context).reshape(self._N + 1, -1)
+        if self._ideal:  # every packet held at once
+            discrete.get_mutable_value(self._received_index)[:] = X[self._all_rows].ravel()
+            book[0] += 1
+            book[1::3] += 1
+            book[2::3] = t
+            return
+        self._sample(context, discrete, X, book, first=False)
+
+    def _sample(self, context, discrete, X, book, first: bool) -> None:
+        t = context.get_time()
+        book[0] += 1
+        senders = book[1:].reshape(-1, 3)
+        if self._ideal:
+            discrete.get_mutable_value(self._received_index)[:] = X[self._all_rows].ravel()
+            senders[:, 0] += 1
+            senders[:, 1] = t
+            return
+        held_send = discrete.get_mutable_value(self._held_send_index)
+        cfg = self.config
+        buffer = discrete.get_mutable_value(self._buffer_index).reshape(
+            len(self.links), self._C, -1
+        )
+        sent = {}
+        for s in self.senders:
+            row = senders[self._sender_index[s]]
+            if self._events and s:
+                count = self._trigger_inputs[s].Eval(context)[1]
+                if not first and count == row[2]:
+                    continue
+                row[2] = count
+            sent[s] = int(row[0])
+            row[0] += 1
+            row[1] = t
+        for link, (s, _) in enumerate(self.links):
+            if s in sent:
+                d, lost = nl.packet_draw(
+                    cfg.seed, link, sent[s], cfg.delay, cfg.delay_max, cfg.loss
+                )
+                if not lost and t + d <= self._horizon + self._slack:
+                    nl.put_packet(buffer[link], t, t + d, X[self._row[s]])
+        self._deliver(t, discrete, buffer, held_send)
+
+    def _deliver(self, t, discrete, buffer, held_send) -> None:
+        two_n = 2 * self._n
+        received = discrete.get_mutable_value(self._received_index)
+        for slot, link in enumerate(self._order):
+            k = nl.newest_arrived(buffer[link], held_send[link], t, self._slack)
+            if k >= 0:
+                received[slot * two_n : (slot + 1) * two_n] = buffer[link, k, 2:]
+                held_send[link] = buffer[link, k, 0]
+            nl.take_arrived(buffer[link], t, self._slack)
+
+    def _calc_received(self, context, output) -> None:
+        """The held states at the context's time: packets arrived since the
+        last sample replace the held ones (arrivals between samples)."""
+        t = context.get_time()
+        two_n = 2 * self._n
+        value = context.get_discrete_state(self._received_index).value().copy()
+        buffer = (
+            context.get_discrete_state(self._buffer_index)
+            .value()
+            .reshape(len(self.links), self._C, -1)
+        )
+        held_send = context.get_discrete_state(self._held_send_index).value()
+        for slot, link in enumerate(self._order):
+            k = nl.newest_arrived(buffer[link], held_send[link], t, self._slack)
+            if k >= 0:
+                value[slot * two_n : (slot + 1) * two_n] = buffer[link, k, 2:]
+        output.SetFromVector(value)
+
+
+class Network(Diagram):
+    """The network between the arms' states and the graph mux: the agents'
+    states stacked by a Multiplexer (``senders``) into :class:`NetworkLinks`
+    (``links``), whose docstring gives the model.
 
     .. pydrake_system::
 
@@ -29,220 +221,85 @@ class Network(LeafSystem):
         - ...
         - followerN/received
         - transmissions
-
-    Every ``sample_period`` (an unrestricted update, offset 0, and at
-    initialization) each sender transmits its [q; v] on each of its links
-    (``transmit: events``: a follower only when the event count of its
-    ``trigger`` input has changed since its last sample, and at the first);
-    each packet gets a delay and a loss draw
-    (:func:`drake_el.network_laws.packet_draw`, from the seed alone).
-    ``followeri/received`` is [y_1; ...; y_K], the state held from each link
-    into follower i (in the order of :func:`network_laws.in_links`): the
-    packet with the latest send time among those arrived, the receiver's own
-    initial state until the first arrives. The unrestricted update runs
-    before the controllers' discrete updates at the same instant, so a
-    packet that arrives at a sample instant is seen by a check there (a zero
-    delay is no delay). When arrivals can fall between samples (a random or
-    non-whole delay), the output applies the packets arrived by the
-    context's time itself.
-
-    Discrete state: ``received`` (one group per follower, the output),
-    ``held_send`` (send time of each link's held packet, -inf for none),
-    ``buffer`` (the packets in flight, per link), ``senders`` ([packets
-    sent, time of the last, last event count seen] per sender),
-    ``samples`` (samples taken).
-    ``transmissions`` is ``senders`` (logged: the send times of the run).
     """
 
     def __init__(
         self, network: NetworkConfig, all_links: list, num_followers: int, n: int, *, horizon: float
     ):
         super().__init__()
-        self.set_name("network")
-        self._config = network
-        self._T = float(network.sample_period)
-        self._links = list(all_links)
-        self._n = n
-        self._events = network.transmit == "events"
-        d_max = network.delay if network.delay_max is None else network.delay_max
-        self._horizon = float(horizon)
-        self._C = nl.buffer_capacity(self._T, float(d_max), self._horizon)
-        self._slack = nl.ARRIVAL_SLACK * self._T
-        self._senders = sorted({s for s, _ in self._links})
-        self._sender_index = {s: k for k, s in enumerate(self._senders)}
-        L = len(self._links)
-
-        self._state_inputs = {}
-        for j in range(1, num_followers + 1):
-            self._state_inputs[j] = self.DeclareVectorInputPort(f"follower{j}/state", 2 * n)
-        self._leader_position = self.DeclareVectorInputPort("leader/position", n)
-        self._leader_velocity = self.DeclareVectorInputPort("leader/velocity", n)
-        self._trigger_inputs = {}
-        if self._events:
-            for j in self._senders:
-                if j:
-                    self._trigger_inputs[j] = self.DeclareVectorInputPort(f"follower{j}/trigger", 3)
-
-        self._in_links = {i: nl.in_links(self._links, i) for i in range(1, num_followers + 1)}
-        self._received_index = {
-            i: self.DeclareDiscreteState(len(k) * 2 * n) for i, k in self._in_links.items()
-        }
-        self._held_send_index = self.DeclareDiscreteState(np.full(L, -np.inf))
-        empty = np.zeros((L, self._C, 2 + 2 * n))
-        empty[:, :, 0] = -np.inf
-        empty[:, :, 1] = np.inf
-        self._buffer_index = self.DeclareDiscreteState(empty.ravel())
-        self._senders_index = self.DeclareDiscreteState(np.zeros(3 * len(self._senders)))
-        self._samples_index = self.DeclareDiscreteState(1)
-
-        self.on_grid = nl.arrivals_on_grid(self._T, float(network.delay), network.delay_max)
-        self._received_outputs = {}
-        for i, k in self._in_links.items():
-            if self.on_grid:
-                port = self.DeclareStateOutputPort(f"follower{i}/received", self._received_index[i])
-            else:
-                port = self.DeclareVectorOutputPort(
-                    f"follower{i}/received",
-                    len(k) * 2 * n,
-                    lambda context, out, i=i: self._calc_received(context, out, i),
-                    prerequisites_of_calc={self.time_ticket(), self.xd_ticket()},
-                )
-            self._received_outputs[i] = port
-        self._transmissions_output = self.DeclareStateOutputPort(
-            "transmissions", self._senders_index
+        N = num_followers
+        builder = DiagramBuilder()
+        mux = builder.AddNamedSystem("senders", Multiplexer([2 * n] * N + [n, n]))
+        links = builder.AddNamedSystem(
+            "links", NetworkLinks(network, all_links, N, n, horizon=horizon)
         )
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._on_initialize)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self._T, 0.0, self._on_periodic)
+        builder.Connect(mux.get_output_port(), links.GetInputPort("senders"))
+        for j in range(1, N + 1):
+            builder.ExportInput(mux.get_input_port(j - 1), f"follower{j}/state")
+        builder.ExportInput(mux.get_input_port(N), "leader/position")
+        builder.ExportInput(mux.get_input_port(N + 1), "leader/velocity")
+        for j in links.senders:
+            if j and network.transmit == "events":
+                builder.ExportInput(
+                    links.GetInputPort(f"follower{j}/trigger"), f"follower{j}/trigger"
+                )
+        # One state (or calc) output of every link, split per follower in C++.
+        split = builder.AddNamedSystem("received", Demultiplexer(links.received_sizes))
+        builder.Connect(links.GetOutputPort("received"), split.get_input_port())
+        for i in range(1, N + 1):
+            builder.ExportOutput(split.get_output_port(i - 1), f"follower{i}/received")
+        builder.ExportOutput(links.GetOutputPort("transmissions"), "transmissions")
+        builder.BuildInto(self)
+        self.set_name("network")
+        self.links_system = links
+        self.config = network
+        self.links = links.links
+        self.senders = links.senders
+        self._events = network.transmit == "events"
 
-    # -- ports
     def get_state_input_port(self, follower: int):
         """x_j of follower ``follower`` (1-based)."""
-        return self._state_inputs[follower]
+        return self.GetInputPort(f"follower{follower}/state")
 
     def get_leader_position_input_port(self):
-        return self._leader_position
+        return self.GetInputPort("leader/position")
 
     def get_leader_velocity_input_port(self):
-        return self._leader_velocity
+        return self.GetInputPort("leader/velocity")
 
     def get_trigger_input_port(self, follower: int):
         """The controller's trigger output of follower ``follower`` (1-based;
         transmit events only, None otherwise)."""
-        return self._trigger_inputs.get(follower)
+        if self._events and self.HasInputPort(f"follower{follower}/trigger"):
+            return self.GetInputPort(f"follower{follower}/trigger")
+        return None
 
     def get_received_output_port(self, follower: int):
-        return self._received_outputs[follower]
+        return self.GetOutputPort(f"follower{follower}/received")
 
     def get_transmissions_output_port(self):
-        return self._transmissions_output
-
-    @property
-    def links(self) -> list:
-        return list(self._links)
-
-    @property
-    def senders(self) -> list:
-        """The agents that transmit (0 the leader), in the order of the
-        ``transmissions`` output."""
-        return list(self._senders)
-
-    # -- updates
-    def _state_of(self, context, agent: int) -> np.ndarray:
-        if agent == 0:
-            return np.concatenate(
-                (self._leader_position.Eval(context), self._leader_velocity.Eval(context))
-            )
-        return self._state_inputs[agent].Eval(context)
-
-    def _on_initialize(self, context, state):
-        discrete = state.get_mutable_discrete_state()
-        two_n = 2 * self._n
-        for i, ks in self._in_links.items():
-            own = self._state_inputs[i].Eval(context)
-            received = discrete.get_mutable_value(self._received_index[i])
-            for slot in range(len(ks)):
-                received[slot * two_n : (slot + 1) * two_n] = own
-        self._sample(context, discrete, first=True)
-
-    def _on_periodic(self, context, state):
-        discrete = state.get_mutable_discrete_state()
-        k = discrete.get_value(self._samples_index)[0]
-        if context.get_time() < (k - 0.5) * self._T:
-            return  # this instant's sample was taken at initialization
-        self._sample(context, discrete, first=False)
-
-    def _sample(self, context, discrete, first: bool) -> None:
-        t = context.get_time()
-        cfg = self._config
-        senders = discrete.get_mutable_value(self._senders_index).reshape(-1, 3)
-        buffer = discrete.get_mutable_value(self._buffer_index).reshape(
-            len(self._links), self._C, -1
-        )
-        held_send = discrete.get_mutable_value(self._held_send_index)
-        sent = {}
-        for s in self._senders:
-            row = senders[self._sender_index[s]]
-            if self._events and s and not first:
-                count = self._trigger_inputs[s].Eval(context)[1]
-                if count == row[2]:
-                    continue
-                row[2] = count
-            elif self._events and s:
-                row[2] = self._trigger_inputs[s].Eval(context)[1]
-            sent[s] = (int(row[0]), self._state_of(context, s))
-            row[0] += 1
-            row[1] = t
-        for link, (s, _) in enumerate(self._links):
-            if s in sent:
-                p, x = sent[s]
-                d, lost = nl.packet_draw(cfg.seed, link, p, cfg.delay, cfg.delay_max, cfg.loss)
-                if not lost and t + d <= self._horizon + self._slack:
-                    nl.put_packet(buffer[link], t, t + d, x)
-        self._deliver(t, discrete, buffer, held_send)
-        discrete.get_mutable_value(self._samples_index)[0] += 1
-
-    def _deliver(self, t, discrete, buffer, held_send) -> None:
-        two_n = 2 * self._n
-        for i, ks in self._in_links.items():
-            received = None
-            for slot, link in enumerate(ks):
-                k = nl.newest_arrived(buffer[link], held_send[link], t, self._slack)
-                if k >= 0:
-                    if received is None:
-                        received = discrete.get_mutable_value(self._received_index[i])
-                    received[slot * two_n : (slot + 1) * two_n] = buffer[link, k, 2:]
-                    held_send[link] = buffer[link, k, 0]
-                nl.take_arrived(buffer[link], t, self._slack)
-
-    def _calc_received(self, context, output, i: int) -> None:
-        """The held states at the context's time: packets arrived since the
-        last sample replace the held ones (arrivals between samples)."""
-        t = context.get_time()
-        two_n = 2 * self._n
-        value = context.get_discrete_state(self._received_index[i]).value().copy()
-        buffer = (
-            context.get_discrete_state(self._buffer_index)
-            .value()
-            .reshape(len(self._links), self._C, -1)
-        )
-        held_send = context.get_discrete_state(self._held_send_index).value()
-        for slot, link in enumerate(self._in_links[i]):
-            k = nl.newest_arrived(buffer[link], held_send[link], t, self._slack)
-            if k >= 0:
-                value[slot * two_n : (slot + 1) * two_n] = buffer[link, k, 2:]
-        output.SetFromVector(value)
+        return self.GetOutputPort("transmissions")
 
 
-def collect_packets(network: Network, log, t_end: float) -> nl.PacketLog:
-    """The fate of every packet of a run from the ``transmissions`` log
-    (``log``, a VectorLog per step) and the network's draws."""
-    data = log.data()
+def collect_packets(network: Network, context, t_end: float, log=None) -> nl.PacketLog:
+    """The fate of every packet of a run that ended at ``t_end`` with the
+    root ``context``, from the network's draws and its send times: those of
+    the ``transmissions`` log (``log``, a per-step VectorLog; needed with
+    ``transmit: events``), or in periodic mode the samples k x period (the
+    grid Drake's periodic events use), as many as the network took."""
+    cfg = network.config
+    links = network.links_system
     send_times = {}
-    for k, s in enumerate(network.senders):
-        counts, last = data[3 * k], data[3 * k + 1]
-        idx = np.flatnonzero(np.diff(np.concatenate(([0.0], counts))) > 0)
-        send_times[s] = last[idx].copy()
-    cfg = network._config
+    if log is None:
+        book = links.GetMyContextFromRoot(context).get_discrete_state(links.book_index).value()
+        for k, s in enumerate(network.senders):
+            send_times[s] = np.arange(int(book[1 + 3 * k])) * float(cfg.sample_period)
+    else:
+        data = log.data()
+        for k, s in enumerate(network.senders):
+            counts, last = data[1 + 3 * k], data[2 + 3 * k]  # after samples taken
+            idx = np.flatnonzero(np.diff(np.concatenate(([0.0], counts))) > 0)
+            send_times[s] = last[idx].copy()
     return nl.packet_log(
         send_times,
         network.links,
