@@ -364,3 +364,13 @@ def test_a_longer_run_than_t_final_keeps_its_late_packets():
     for ea, eb in zip(a.events, b.events):
         np.testing.assert_array_equal(ea, eb)
     np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_an_ideal_network_holds_information_of_age_zero():
+    """The held packets are sent at each sample: on the signals' grid their
+    age is 0, but at t_final, where the run ends before the sample due
+    then."""
+    r = run(periodic(0.05, network=NetworkConfig(), **{"simulation.log_period": 0.01}))
+    links = [(int(s), int(q)) for s, q in {*zip(r.packets.sender, r.packets.receiver)}]
+    assert nl.held_ages(r.packets, links, r.t[:-1]) == (0.0, 0.0)
+    assert nl.held_ages(r.packets, links, r.t[-1:]) == pytest.approx((0.001, 0.001))
