@@ -374,3 +374,40 @@ def test_an_ideal_network_holds_information_of_age_zero():
     links = [(int(s), int(q)) for s, q in {*zip(r.packets.sender, r.packets.receiver)}]
     assert nl.held_ages(r.packets, links, r.t[:-1]) == (0.0, 0.0)
     assert nl.held_ages(r.packets, links, r.t[-1:]) == pytest.approx((0.001, 0.001))
+
+
+# ------------------------------------------------------ check and studies
+
+
+def test_check_states_assumption1_per_graph_and_for_the_union():
+    from pathlib import Path
+
+    from drake_el.theory import format_report, theory_report
+
+    s = load_scenario(Path(__file__).resolve().parent.parent / "examples" / "switching.yaml")
+    report = theory_report(s)
+    assert [g["assumption1"]["holds"] for g in report["switching"]["graphs"]] == [False, False]
+    assert report["switching"]["union"]["holds"] and report["assumption1"]["holds"]
+    text = format_report(report)
+    assert "jointly connected: yes" in text
+    assert "fixed graph and an ideal network only: with a switching graph" in text
+    letter = theory_report(load_scenario())
+    assert letter["switching"] is None and letter["not_covered"] is None
+    networked = theory_report(replace(load_scenario(), network=NetworkConfig(delay=0.01)))
+    assert "a sampled, delayed or lossy network" in networked["not_covered"]
+    assert any(d.startswith("network:") for d in networked["departures"])
+
+
+def test_the_tolerated_delay_is_the_largest_with_every_case_in_tolerance():
+    import pandas as pd
+
+    from drake_el.study_report import tolerated_delay
+
+    df = pd.DataFrame(
+        {
+            "network.delay": [0.0, 0.0, 0.01, 0.01, 0.02, 0.02, 0.03],
+            "consensus": [True, True, True, True, True, False, True],
+        }
+    )
+    assert tolerated_delay(df, 0.05) == 0.01  # 0.03 passes, but 0.02 does not
+    assert tolerated_delay(df.assign(consensus=False), 0.05) is None
