@@ -34,6 +34,15 @@ class Variant:
     note: str = ""
 
 
+# Variant 2's trigger settings (the letter's with time regularization).
+REGULARIZED = {"trigger.mode": "witness", "trigger.min_interval": 1e-3}
+
+# The PD variants' relative trigger: sigma 0.05. With eq. (10)'s 0.3 it held
+# u_i too long for PD (the held gravity terms drift): over 5 s of the letter's
+# scenario, RMS tracking error 0.39-0.67 rad in each second after the first,
+# against 0.088 rad over [4, 5] s with 0.05 (and 0.075 for continuous PD).
+PD_TRIGGER = {"trigger.sigma": 0.05}
+
 # The dynamic variants' rule: lambda_i = 1 /s, theta_i = 1, eta_i(0) = 1.
 DYNAMIC_RULE = {
     "trigger.mode": "dynamic",
@@ -54,7 +63,7 @@ VARIANTS = (
     Variant(
         "regularized",
         "2. time regularization (min_interval 1 ms)",
-        {"trigger.mode": "witness", "trigger.min_interval": 1e-3},
+        dict(REGULARIZED),
     ),
     Variant(
         "saturation",
@@ -98,7 +107,86 @@ VARIANTS = (
         {**DYNAMIC_RULE, "controller.switching": "saturation", "trigger.min_interval": 0.0},
         "Girard's dynamic rule on variant 3",
     ),
+    # The letter's baselines: its sliding-mode law without and with a perfect
+    # estimate, and PD consensus, all on variant 2's trigger settings (the
+    # base's switching).
+    Variant(
+        "smc_no_observer",
+        "9. the letter's SMC without an observer (tau-hat = 0; as variant 2)",
+        {**REGULARIZED, "controller.law": "smc", "observer.kind": "none"},
+    ),
+    Variant(
+        "smc_ideal_observer",
+        "10. the letter's SMC with the ideal observer (tau-hat = tau; as variant 2)",
+        {**REGULARIZED, "controller.law": "smc", "observer.kind": "ideal"},
+        "the true lumped disturbance of eq. (3): what no observer can beat",
+    ),
+    Variant(
+        "pd_hodo",
+        "11. PD consensus (kp, kd of the scenario) with the HODO (as variant 2, sigma 0.05)",
+        {**REGULARIZED, **PD_TRIGGER, "controller.law": "pd", "observer.kind": "hodo"},
+        "no switching term; the relative trigger ||held - current|| >= sigma ||s|| + a e^(-ct), "
+        "sigma 0.05",
+    ),
+    Variant(
+        "pd_no_observer",
+        "12. PD consensus without an observer (as variant 2, sigma 0.05)",
+        {**REGULARIZED, **PD_TRIGGER, "controller.law": "pd", "observer.kind": "none"},
+    ),
 )
+
+#: (with the HODO, without an observer, with the ideal one): the rows the
+#: report's paragraph on what the observer buys compares.
+OBSERVER_ROWS = {
+    "smc": ("regularized", "smc_no_observer", "smc_ideal_observer"),
+    "pd": ("pd_hodo", "pd_no_observer", None),
+}
+
+
+OBSERVER_TITLE = "What the observer buys"
+
+
+def observer_paragraph(rows: list[dict]) -> list[str]:
+    """compare.md's lines on what the HODO buys over no observer and how
+    far it is from the ideal one, in RMS tracking error and events, from
+    the rows of :data:`OBSERVER_ROWS` that finished (none if none did)."""
+    by_key = {r["key"]: r for r in rows if r.get("complete")}
+    out = []
+    for law, (hodo, none, ideal) in OBSERVER_ROWS.items():
+        if hodo not in by_key or none not in by_key:
+            continue
+        h, z = by_key[hodo], by_key[none]
+
+        def events(r):
+            return number(float(np.mean(r["events_per_follower"])), 4)
+
+        text = (
+            f"- {'The letter' + chr(39) + 's SMC' if law == 'smc' else 'PD consensus'}: "
+            f"RMS tracking error {number(h['rms_tracking_error'])} rad with the HODO, "
+            f"{number(z['rms_tracking_error'])} rad without an observer "
+            f"({number(z['rms_tracking_error'] / h['rms_tracking_error'], 3)} x)"
+        )
+        if ideal in by_key:
+            text += (
+                f", {number(by_key[ideal]['rms_tracking_error'])} rad with the ideal one "
+                f"({number(h['rms_tracking_error'] / by_key[ideal]['rms_tracking_error'], 3)}"
+                " x the HODO's)"
+            )
+        text += f"; events per follower (mean) {events(h)} with the HODO, {events(z)} without"
+        if ideal in by_key:
+            text += f", {events(by_key[ideal])} with the ideal one"
+        out.append(text + ".")
+    if out:
+        out = [
+            f"## {OBSERVER_TITLE}",
+            "",
+            "Same horizon and trigger settings (variant 2's; PD with its relative trigger, "
+            "sigma 0.05); rows 2 and 9-12. The RMS error is over the whole run.",
+            "",
+            *out,
+            "",
+        ]
+    return out
 
 
 def variant_scenario(base: Scenario, variant: Variant) -> Scenario:
@@ -334,6 +422,7 @@ def compare(
         "",
         "Every other setting is the base's. The base scenario: " + choices_text(base),
         "",
+        *observer_paragraph(rows),
     ]
     atomic_write_text(outdir / "compare.md", "\n".join(lines))
     if figure:

@@ -7,8 +7,9 @@ import re
 import numpy as np
 import pytest
 
-from drake_el.compare import VARIANTS, compare, variant_scenario
+from drake_el.compare import VARIANTS, compare, observer_paragraph, variant_scenario
 from drake_el.scenario import ScenarioError, load_scenario, replace
+from drake_el.text import number
 
 
 @pytest.mark.parametrize(
@@ -214,6 +215,10 @@ def test_compare_variants_keep_base_switching(tmp_path, dask_client):
         "continuous": "saturation",
         "dynamic_sign": "sign",
         "dynamic_saturation": "saturation",
+        "smc_no_observer": "saturation",
+        "smc_ideal_observer": "saturation",
+        "pd_hodo": "saturation",  # (PD has no switching term)
+        "pd_no_observer": "saturation",
     }
     periodic_base = replace(base, **{"trigger.mode": "periodic"})
     variants = [v for v in VARIANTS if v.key in ("letter", "regularized")]
@@ -258,3 +263,49 @@ def test_compare_finished_run_not_na(tmp_path, dask_client):
     assert md_line(out, "| 2.").split(" | ")[cell] == "n/a (horizon 0.0005 s, under 1 ms)"
     assert md_line(out, "| 1.").split(" | ")[cell] == "n/a (stopped before 1 ms)"
     assert md_line(out, "| 6.").split(" | ")[cell] == "n/a (no sampling: continuous control)"
+
+
+def test_the_baselines_swap_the_observer_and_the_law(study):
+    out, data = study
+    rows = rows_by_key(data)
+    for key in ("smc_no_observer", "smc_ideal_observer", "pd_hodo", "pd_no_observer"):
+        assert rows[key]["complete"], rows[key]["reason"]
+    # The ideal observer's estimate is the true lumped disturbance; none's is 0.
+    assert rows["smc_ideal_observer"]["rms_observer_error"] < 1e-9
+    assert rows["smc_no_observer"]["rms_observer_error"] > 0.1
+    summary = json.loads((out / "variants" / "pd_hodo" / "summary.json").read_text())
+    assert summary["scenario"]["controller"]["law"] == "pd"
+    assert summary["scenario"]["observer"]["kind"] == "hodo"
+    text = (out / "compare.md").read_text()
+    assert "## What the observer buys" in text
+    h, z = rows["regularized"], rows["smc_no_observer"]
+    ratio = z["rms_tracking_error"] / h["rms_tracking_error"]
+    line = next(x for x in text.splitlines() if x.startswith("- The letter's SMC"))
+    assert f"({number(ratio, 3)} x)" in line
+    assert number(h["rms_tracking_error"]) in line
+
+
+def test_the_observer_paragraph_in_numbers():
+    def row(key, rms, events):
+        return {
+            "key": key,
+            "complete": True,
+            "rms_tracking_error": rms,
+            "events_per_follower": events,
+        }
+
+    rows = [
+        row("regularized", 0.02, [10, 12]),
+        row("smc_no_observer", 0.08, [30, 34]),
+        row("smc_ideal_observer", 0.01, [8, 8]),
+        row("pd_hodo", 0.5, [5, 5]),
+        {"key": "pd_no_observer", "complete": False},
+    ]
+    lines = observer_paragraph(rows)
+    assert lines[0] == "## What the observer buys"
+    smc = next(x for x in lines if x.startswith("- The letter's SMC"))
+    assert "0.02 rad with the HODO, 0.08 rad without an observer (4 x)" in smc
+    assert "0.01 rad with the ideal one (2 x the HODO's)" in smc
+    assert "events per follower (mean) 11 with the HODO, 32 without, 8 with the ideal one" in smc
+    assert not any(x.startswith("- PD") for x in lines)  # its no-observer run stopped
+    assert observer_paragraph(rows[3:]) == []
