@@ -20,10 +20,6 @@ STALE = 3  # arrived after a packet sent later (out of order): not held
 DRAW_BLOCK = 256  # packets drawn at once per link
 
 
-def agent_name(agent: int) -> str:
-    return "leader" if agent == 0 else f"follower{agent}"
-
-
 def links(graphs: list[tuple[list, list]]) -> list[tuple[int, int]]:
     """The links (sender, receiver) of the union of ``graphs`` ((adjacency,
     pinning) pairs), ordered by receiver, then sender (leader last)."""
