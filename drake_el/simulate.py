@@ -20,7 +20,7 @@ from drake_el.builder import BuiltDiagram, build_diagram, log_rows, set_initial_
 from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.laws import TriggerLaw
 from drake_el.names import callable_name, check_call_signature
-from drake_el.scenario import Scenario, validate
+from drake_el.scenario import Scenario, replace, validate
 from drake_el.text import shown
 
 LETTER_TRIGGER_LAW = "eq. (10)"
@@ -82,6 +82,8 @@ class Result:
     robot: str = PLANAR_ARM  # or a user's arm_factory, or model files (robot_name)
     eta: np.ndarray | None = None  # (K, N) in dynamic mode
     trigger_state: np.ndarray | None = None  # (K, N, S) with a StatefulTriggerLaw
+    # With a network: every packet's fate (drake_el.network_laws.PacketLog).
+    packets: object = None
 
     @property
     def num_followers(self) -> int:
@@ -430,8 +432,13 @@ def run(
     if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
     checked_progress(progress, "progress(t)")
+    # The network keeps no packet due after the end of the run: its end is t_end.
+    network_end = scenario.network is not None and t_end != scenario.t_final
     built = build_diagram(
-        scenario, trigger_law=trigger_law, arm_factory=arm_factory, control_law=control_law
+        replace(scenario, t_final=t_end) if network_end else scenario,
+        trigger_law=trigger_law,
+        arm_factory=arm_factory,
+        control_law=control_law,
     )
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
@@ -498,6 +505,11 @@ def run(
         trigger_gain=built.trigger_gain,
         max_steps_per_second=step_limit,  # the stall limit used (set or derived)
     )
+    if built.network is not None:
+        from drake_el.systems.network import collect_packets
+
+        log = None if built.network_logger is None else built.network_logger.FindLog(context)
+        data["packets"] = collect_packets(built.network, context, float(context.get_time()), log)
     return Result(
         scenario=scenario,
         complete=complete,
