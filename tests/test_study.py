@@ -119,7 +119,7 @@ def test_a_case_id_is_its_scenario():
         ("grid: {observer: [3]}\n", "grid.observer: expected a mapping, got 3"),
         (
             "grid: {observer: [{order: 1, gainz: [20]}]}\n",
-            "grid.observer.gainz: unknown key (allowed: order, gains, gain_matrices, period)",
+            "grid.observer.gainz: unknown key (allowed: kind, order, gains, gain_matrices, period)",
         ),
         ("grid: {followers: [[3]]}\n", "grid.followers[0]: expected a mapping, got 3"),
         ("grid: {observer.order: [1, 2]}\n", "vary the observer as a whole instead"),
