@@ -255,28 +255,7 @@ def test_a_users_3d_robot_gets_a_replay(tmp_path):
         from custom_robot import acrobot_arm
     finally:
         sys.path.pop(0)
-    scenario = load_scenario()
-    t = np.linspace(0.0, 1.0, 101)
-    q_leader = np.stack((np.sin(t), np.cos(t)), axis=1)
-    q = np.repeat(q_leader[:, None, :], scenario.num_followers, axis=1) + 0.1
-    zeros = np.zeros_like(q)
-    result = Result(
-        scenario=scenario,
-        t=t,
-        q=q,
-        v=zeros,
-        u=zeros,
-        tau=zeros,
-        tau_hat=zeros,
-        q_leader=q_leader,
-        v_leader=np.zeros_like(q_leader),
-        events=[np.zeros(0)] * scenario.num_followers,
-        complete=True,
-        reason="finished",
-        t_reached=1.0,
-        wall_time_s=0.0,
-        robot="custom_robot.acrobot_arm",
-    )
+    result = synthetic_run(load_scenario(), robot="custom_robot.acrobot_arm")
     path = replay.write_replay(result, tmp_path / "acrobot.html", arm_factory=acrobot_arm)
     data = b"".join(embedded_data(path.read_text()))
     assert b"/drake_el/follower4/leader/" in data
