@@ -38,6 +38,7 @@ from drake_el.scenario import (
     union_graph,
     validate,
 )
+from drake_el.scenario_types import TriggerMode, event_keys
 from drake_el.systems.controller import EventTriggeredSlidingModeController, make_controller
 from drake_el.systems.graph_mux import GraphMux, NetworkGraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
@@ -265,7 +266,7 @@ def build_diagram(
     # compared with one without the promise in tests/test_diagram.py).
     kind = observer_kind(scenario.observer.kind)
     zoh_at_every_check = (
-        kind.zero_order_hold and 0 < scenario.observer.period == scenario.trigger.period
+        kind.zero_order_hold and 0 < scenario.observer.period == event_keys(scenario.trigger).period
     )
     if control_law is None:  # one law for every follower (it keeps no state)
         control_law = control_laws.law_for(scenario.controller)
@@ -351,7 +352,7 @@ def build_diagram(
                 unrestricted_update_at_every_check=zoh_at_every_check,
                 dynamic=(
                     dynamic_parameters(scenario.trigger, i)
-                    if scenario.trigger.mode == "dynamic"
+                    if scenario.trigger.mode is TriggerMode.DYNAMIC
                     else None
                 ),
                 control_law=control_law,
@@ -410,7 +411,7 @@ def build_diagram(
                 builder, name, [signals[key] for key in FOLLOWER_LOG], log_period
             )
         }
-        if log_events and scenario.trigger.mode != "continuous":
+        if log_events and scenario.trigger.mode is not TriggerMode.CONTINUOUS:
             # Per-step log of [t_k, count, last check] (a step ends at every
             # event); none in continuous mode (no event).
             logger = LogVectorOutput(controller.get_trigger_output_port(), builder, 0.0)

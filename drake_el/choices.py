@@ -14,6 +14,7 @@ from drake_el.scenario import (
     LeaderConfig,
     Scenario,
 )
+from drake_el.scenario_types import TriggerMode
 from drake_el.text import number
 
 
@@ -65,7 +66,7 @@ def choices_text(
     if scenario.observer.period > 0:
         held = (
             ""
-            if scenario.trigger.mode == "continuous"
+            if scenario.trigger.mode is TriggerMode.CONTINUOUS
             else "; its first step is at t = 0, and the initial sample holds its estimate"
         )
         out.append(
@@ -80,18 +81,18 @@ def choices_text(
             f"sat(s / {number(scenario.controller.boundary_layer)}) replaces the letter's sign(s)"
         )
     mode = scenario.trigger.mode
-    if mode == "continuous":
+    if mode is TriggerMode.CONTINUOUS:
         out.append(
             "trigger.mode = continuous: no event trigger at all (u_i of eq. (11) on the "
             "current values), a baseline outside the letter"
         )
     else:
-        if mode == "periodic":
+        if mode is TriggerMode.PERIODIC:
             out.append(
                 f"trigger.mode = periodic: h_i is checked every {number(scenario.trigger.period)} s, "
                 "where the letter monitors it continuously"
             )
-        if mode == "dynamic":
+        if mode is TriggerMode.DYNAMIC:
             out.append(
                 "trigger.mode = dynamic: an event when theta_i h_i >= eta_i (Girard's dynamic "
                 "rule, eta_i integrated with the arms), where the letter's is h_i >= 0"
@@ -108,7 +109,7 @@ def choices_text(
             # until the next check.
             ratio = scenario.trigger.min_interval / scenario.trigger.period
             on_grid = abs(ratio - round(ratio)) <= laws.GRID_SLACK * max(1.0, ratio)
-            if mode in ("witness", "dynamic") or not on_grid:
+            if scenario.trigger.has_witness or not on_grid:
                 out.append(
                     "the blackout after an event ends at the first check at or after "
                     f"t_k + min_interval, up to trigger.period = {number(scenario.trigger.period)} s "

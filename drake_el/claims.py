@@ -8,6 +8,7 @@ import numpy as np
 from drake_el.choices import choices_text
 from drake_el.results import machine_description, metrics
 from drake_el.scenario import Scenario
+from drake_el.scenario_types import StopKind, TriggerMode, event_keys
 from drake_el.simulate import Result
 from drake_el.text import number
 
@@ -87,7 +88,7 @@ def _tracking_residue(scenario: Scenario) -> str:
             f"the sat(s / {number(ctl.boundary_layer)}) boundary layer leaves s_i in a layer "
             "of its width: practical consensus"
         )
-    if scenario.trigger.mode == "continuous":
+    if scenario.trigger.mode is TriggerMode.CONTINUOUS:
         return "the sign term chatters"
     return "the held sign term chatters"
 
@@ -159,8 +160,8 @@ def claims_report(
     events = m0["events_per_follower"]
     mins = m0["min_inter_event_time"]
     saved = m0["fraction_of_1khz_samples_saved"]
-    mi = main.scenario.trigger.min_interval
-    zeno = zeno_probe.stop_kind == "zeno"
+    mi = event_keys(main.scenario.trigger).min_interval
+    zeno = zeno_probe.stop_kind is StopKind.ZENO
     if zeno_probe.complete:
         probe = f"as written (min_interval 0): no pile-up within {number(zeno_probe.t_reached)} s"
     else:
@@ -181,7 +182,7 @@ def claims_report(
         verdict3 = (
             f"not judged: the probe of the trigger as written stopped ({zeno_probe.stop_kind})"
         )
-    if main.stop_kind == "zeno":
+    if main.stop_kind is StopKind.ZENO:
         verdict3 = f"does not hold: the run stopped by {main.reason}"
     elif not main.complete:
         verdict3 = f"run incomplete: {main.reason}"
@@ -204,7 +205,7 @@ def claims_report(
     )
 
     trg = main.scenario.trigger
-    if trg.mode == "continuous":
+    if trg.mode is TriggerMode.CONTINUOUS:
         regularization = "no trigger: continuous control, nothing held"
     elif mi > 0:
         regularization = f"min_interval {mi:g} s (time regularization, not in the letter)"

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from drake_el.command_folders import guarded
 from drake_el.interrupts import interrupted, load_libraries, sigterm_as_ctrl_c
+from drake_el.scenario_types import StopKind
 
 EXIT_OK, EXIT_CONDITION, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INTERNAL = 0, 1, 2, 3, 4
 EXIT_INTERRUPTED = 130
@@ -410,7 +411,7 @@ def cmd_simulate(args) -> int:
         print(f"simulated {t_final:g} s in {result.wall_time_s:.1f} s; results in {args.output}")
         return EXIT_OK
     print(f"stopped: {result.reason}; partial results in {args.output}", file=sys.stderr)
-    return EXIT_INTERRUPTED if result.stop_kind == "interrupted" else EXIT_STOPPED
+    return EXIT_INTERRUPTED if result.stop_kind is StopKind.INTERRUPTED else EXIT_STOPPED
 
 
 @guarded

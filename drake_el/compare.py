@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_el import keys
 from drake_el.choices import choices_text
 from drake_el.files import atomic_write_text, holds_folder_locks, lock_folder, write_json
 from drake_el.resources import check_memory
@@ -22,6 +23,7 @@ from drake_el.results import (
 )
 from drake_el.runner import Case, checked_jobs, checked_scheduler, run_cases
 from drake_el.scenario import Scenario, ScenarioError, replace, validate
+from drake_el.scenario_types import StopKind, TriggerMode
 from drake_el.simulate import positive_number
 from drake_el.text import number, shown
 
@@ -196,10 +198,7 @@ def variant_scenario(base: Scenario, variant: Variant) -> Scenario:
 
 
 def _setting(scenario: Scenario, dotted: str):
-    value = scenario
-    for part in dotted.split("."):
-        value = getattr(value, part)
-    return value
+    return keys.get_or_default(scenario, keys.parse_key(dotted))
 
 
 def _value_text(value) -> str:
@@ -261,14 +260,14 @@ def ended(result, failure: str | None = None) -> str:
         return f"failed: {failure}"
     if result.complete:
         return "finished"
-    if result.stop_kind == "zeno":
+    if result.stop_kind is StopKind.ZENO:
         return f"stopped by Zeno detection at t = {result.t_reached:.6g} s"
     return f"stopped ({result.stop_kind}) at t = {result.t_reached:.6g} s: {result.reason}"
 
 
-def _saved_text(row: dict, mode: str) -> str:
+def _saved_text(row: dict, mode: TriggerMode) -> str:
     """The "1 kHz samples saved" cell of a variant's row."""
-    if mode == "continuous":
+    if mode is TriggerMode.CONTINUOUS:
         return "n/a (no sampling: continuous control)"
     if row["t_reached"] < 1e-3:  # not one 1 kHz sample to compare with
         if row["complete"]:
@@ -284,7 +283,7 @@ def _failed_row(v: Variant, failure: str) -> dict:
         note=v.note,
         ended=ended(None, failure),
         complete=False,
-        stop_kind="failed",
+        stop_kind=StopKind.FAILED,
         reason=failure,
         t_reached=0.0,
     )
@@ -397,7 +396,7 @@ def compare(
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        if r["stop_kind"] == "failed":
+        if r["stop_kind"] is StopKind.FAILED:
             lines.append(f"| {r['label']} | {r['ended']} | n/a | n/a | n/a | n/a | n/a | n/a |")
             continue
         mins = "; ".join(
@@ -441,7 +440,7 @@ def compare(
         for r in rows
         if not r["complete"]
     ]
-    failed = [r["key"] for r in rows if r["stop_kind"] == "failed"]
+    failed = [r["key"] for r in rows if r["stop_kind"] is StopKind.FAILED]
     data = {
         "complete": not failed,
         "reason": "finished" if not failed else f"failed: variant(s) {', '.join(failed)}",

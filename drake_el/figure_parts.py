@@ -8,6 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from drake_el.laws import GRID_SLACK
+from drake_el.scenario_types import TriggerMode
 
 ORDER_NAMES = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth"}
 FOOT_FONTSIZE = 7
@@ -67,13 +68,13 @@ def short_reason(result, width: int = REASON_WIDTH) -> str:
 def trigger_note(scenario) -> str:
     """'trigger: <mode> ..., min_interval <x> s, switching <kind>'."""
     trg, ctl = scenario.trigger, scenario.controller
-    if trg.mode == "continuous":
+    if trg.mode is TriggerMode.CONTINUOUS:
         trig = "trigger: continuous (no holding)"
     else:
         trig = f"trigger: {trg.mode} (σ = {trg.sigma:g}, a = {trg.a:g}, c = {trg.c:g})"
-        if trg.mode == "periodic":
+        if trg.mode is TriggerMode.PERIODIC:
             trig += f", period {trg.period:g} s"
-        if trg.mode == "dynamic":
+        if trg.mode is TriggerMode.DYNAMIC:
             lists = [
                 ", ".join(f"{v:g}" for v in getattr(trg, k)) for k in ("rate", "theta", "eta0")
             ]
@@ -186,9 +187,11 @@ def plural(count: int, word: str) -> str:
 def max_rate(scenario) -> float | None:
     """The highest event rate the trigger allows [1/s], None if unbounded."""
     trg = scenario.trigger
-    if trg.mode == "continuous":
+    if trg.mode is TriggerMode.CONTINUOUS:
         return None
-    floor = max(trg.period, trg.min_interval) if trg.mode == "periodic" else trg.min_interval
+    floor = (
+        max(trg.period, trg.min_interval) if trg.mode is TriggerMode.PERIODIC else trg.min_interval
+    )
     return 1.0 / floor if floor > 0 else None
 
 

@@ -55,6 +55,7 @@ from drake_el.figure_parts import (
     use_log,
 )
 from drake_el.files import atomic_write_bytes
+from drake_el.scenario_types import TriggerMode, event_keys
 
 DPI = 150
 _LINESTYLES = ["-", "--", "-.", ":"]
@@ -322,7 +323,7 @@ def triggers_figure(result) -> Figure:
     )
     ax_ev, ax_cum, ax_dt = axes[:3]
     colors = follower_colors(N)
-    continuous = r.scenario.trigger.mode == "continuous"
+    continuous = r.scenario.trigger.mode is TriggerMode.CONTINUOUS
     events = [
         np.asarray(r.events[i], dtype=float) if i < len(r.events) else np.zeros(0) for i in range(N)
     ]
@@ -418,7 +419,7 @@ def triggers_figure(result) -> Figure:
     all_dt = np.concatenate(all_dt) if all_dt else np.zeros(0)
     if use_log(all_dt):
         ax_dt.set_yscale("log")
-    trg = r.scenario.trigger
+    trg = event_keys(r.scenario.trigger)
     if not continuous and trg.min_interval > 0 and all_dt.size:
         ax_dt.axhline(trg.min_interval, color="k", ls="--", lw=0.8)
         ax_dt.text(
@@ -502,7 +503,7 @@ def compare_figure(rows: list, follower: int | None = None) -> Figure:
     t_end = max([time_reached(r) for _, r in rows] or [0.0])
 
     for ax, (label, r), per in zip(axes, rows, data):
-        continuous = r.scenario.trigger.mode == "continuous"
+        continuous = r.scenario.trigger.mode is TriggerMode.CONTINUOUS
         counts = [ev.size for _, ev, _ in per]
         dts = np.concatenate([dt for _, _, dt in per] or [np.zeros(0)])
         if follower is None:
@@ -520,7 +521,7 @@ def compare_figure(rows: list, follower: int | None = None) -> Figure:
                 scatter_inter_event(ax, ev, dt, f"C{i % 10}", alpha=0.6, label=f"follower {i + 1}")
         if not dts.size:
             no_data(ax, "no events (continuous control)" if continuous else "no events")
-        trg = r.scenario.trigger
+        trg = event_keys(r.scenario.trigger)
         if not continuous and trg.min_interval > 0 and dts.size:
             ax.axhline(trg.min_interval, color="k", ls="--", lw=0.8)
         ax.text(

@@ -27,6 +27,7 @@ from drake_el.results import (
 )
 from drake_el.runner import Case, checked_jobs, checked_scheduler, run_cases
 from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, validate
+from drake_el.scenario_types import StopKind
 from drake_el.simulate import checked_progress, positive_number
 
 
@@ -229,7 +230,7 @@ def write_outcome(folder: Path, outcome, t_final: float | None) -> None:
     if outcome.result is None:
         write_json(
             folder / "summary.json",
-            {"complete": False, "stop_kind": "failed", "reason": outcome.failure},
+            {"complete": False, "stop_kind": StopKind.FAILED.value, "reason": outcome.failure},
         )
         return
     write_run(

@@ -10,6 +10,7 @@ import math
 import os
 
 from drake_el.scenario import Scenario, ScenarioError
+from drake_el.scenario_types import TriggerMode
 
 BYTES_PER_FLOAT = 8
 # Drake's VectorLog grows its storage by doubling, and the run copies the
@@ -26,10 +27,10 @@ STEPS_PER_MAX_STEP = 1.5
 # callback at every stage of the integrator; 0.3 s of the letter's scenario
 # with saturation took 13.5 s against 6.7 s).
 WALL_PER_FOLLOWER_SECOND = {
-    "periodic": 0.108,
-    "witness": 0.155,
-    "continuous": 0.155,
-    "dynamic": 0.33,
+    TriggerMode.PERIODIC: 0.108,
+    TriggerMode.WITNESS: 0.155,
+    TriggerMode.CONTINUOUS: 0.155,
+    TriggerMode.DYNAMIC: 0.33,
 }
 # The cost per follower grows with the followers (Drake's dependency
 # tracking): the benchmark's rings, periodic, 20 s, per follower against
@@ -70,10 +71,10 @@ def log_memory_estimate(scenario: Scenario, t_final: float) -> int:
     n, N = scenario.num_joints, scenario.num_followers
     samples = t_final / scenario.simulation.log_period + 2
     floats = samples * (1 + 2 * n + N * 5 * n)
-    if scenario.trigger.mode != "continuous":
+    if scenario.trigger.mode is not TriggerMode.CONTINUOUS:
         steps = STEPS_PER_MAX_STEP * t_final / scenario.simulation.max_step + 2
         floats += steps * N * 3  # time, event count, h_i
-    if scenario.trigger.mode == "dynamic":
+    if scenario.trigger.mode is TriggerMode.DYNAMIC:
         floats += samples * (1 + N)  # eta_i's log: t and eta_i
     return int(LOG_COPIES * BYTES_PER_FLOAT * floats)
 

@@ -22,6 +22,7 @@ import numpy as np
 from drake_el import network_laws
 from drake_el.choices import choices_text
 from drake_el.files import atomic_write_bytes, atomic_write_text, write_json
+from drake_el.scenario_types import StopKind, TriggerMode, event_keys
 from drake_el.simulate import LETTER_TRIGGER_LAW, PLANAR_ARM, Result
 
 # Every file name this program writes into a results folder (write_run,
@@ -220,7 +221,7 @@ def metrics(result: Result) -> dict:
         ep = ev = rms_obs = rms_track = np.full(N, np.nan)
     t_span = result.t_reached
     samples = t_span / 1e-3 if t_span > 0 else float("nan")
-    if result.scenario.trigger.mode == "continuous" or t_span < 1e-3:
+    if result.scenario.trigger.mode is TriggerMode.CONTINUOUS or t_span < 1e-3:
         # No sampling at all, or not one 1 kHz sample to compare with.
         saved = [None] * N
     else:
@@ -270,6 +271,17 @@ def robot_files_section(scenario) -> list | None:
     ]
 
 
+def stop_kind(value) -> StopKind:
+    """summary.json's ``stop_kind`` (absent in the oldest summaries:
+    finished) as a StopKind."""
+    try:
+        return StopKind(StopKind.FINISHED if value is None else value)
+    except ValueError:
+        raise ValueError(
+            f"stop_kind: {value!r} is not one of {', '.join(k.value for k in StopKind)}"
+        ) from None
+
+
 def run_scenario(result: Result, t_requested: float | None = None):
     """The scenario a run ran: ``result.scenario`` with its ``t_final`` the
     end the run was asked to reach (``t_requested``, e.g. a ``--t-final``
@@ -291,7 +303,7 @@ def summary(result: Result, checks: dict | None, scenario=None) -> dict:
     return {
         "complete": result.complete,
         "reason": result.reason,
-        "stop_kind": result.stop_kind,
+        "stop_kind": result.stop_kind.value,
         "t_final": result.t_reached,  # the end of the run (the requested end if complete)
         "t_requested": None,  # the end asked for: the CLI and reproduce fill it in
         "t_reached": result.t_reached,
@@ -299,12 +311,12 @@ def summary(result: Result, checks: dict | None, scenario=None) -> dict:
         **metrics(result),
         "wall_time_s": result.wall_time_s,
         "trigger": {
-            "mode": s.trigger.mode,
-            "min_interval": s.trigger.min_interval,
+            "mode": s.trigger.mode.value,
+            "min_interval": event_keys(s.trigger).min_interval,
             "switching": s.controller.switching,
             "law": result.trigger_law,
             "note": "min_interval > 0 is time regularization, not in the letter"
-            if s.trigger.min_interval > 0
+            if event_keys(s.trigger).min_interval > 0
             else "no time regularization (the letter as written)",
         },
         "network": network_section(result),
@@ -558,7 +570,7 @@ def read_run(folder: Path) -> Result:
         why = f" ({reason})" if isinstance(reason, str) else ""
         raise ScenarioError(f"{summary_path}: holds no scenario: not a finished run{why}")
     if scenario_path.is_file():
-        scenario = load_scenario(scenario_path)
+        scenario = load_scenario(scenario_path, older=True)
     elif isinstance(data.get("scenario"), dict):
         # A folder written before scenario.yaml was: summary.json's scenario,
         # where an arm with a model file also held the unused masses and lengths.
@@ -570,7 +582,7 @@ def read_run(folder: Path) -> Result:
                     arm.pop("masses", None)
                     arm.pop("lengths", None)
         try:
-            scenario = load_scenario(data=json.dumps(document))
+            scenario = load_scenario(data=json.dumps(document), older=True)
         except ScenarioError as e:
             raise ScenarioError(f"{summary_path}: its scenario: {e}") from None
     else:
@@ -616,7 +628,7 @@ def read_run(folder: Path) -> Result:
         events=[np.zeros(0) for _ in range(N)],
         complete=bool(data.get("complete", False)),
         reason=str(data.get("reason", "")),
-        stop_kind=str(data.get("stop_kind", "finished")),
+        stop_kind=stop_kind(data.get("stop_kind")),
         t_reached=float(data.get("t_reached") or (arrays["t"][-1] if K else 0.0)),
         wall_time_s=float(data.get("wall_time_s") or 0.0),
         robot=robot if isinstance(robot, str) else str(robot),

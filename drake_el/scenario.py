@@ -7,7 +7,7 @@ are checked; it raises :class:`ScenarioError` with a one-line message naming
 the offending key and the allowed range.
 
 Note: this module must not use ``from __future__ import annotations``:
-``yaml_load_typed`` reads the field types at run time.
+:func:`from_yaml` reads the field types at run time.
 """
 
 import copy
@@ -28,21 +28,30 @@ from drake_el.scenario_types import (  # noqa: F401 (the dataclasses, re-exporte
     ROBOT_ACTUATIONS,
     SWITCHING_KINDS,
     TRANSMIT_MODES,
+    TRIGGER_CLASSES,
     TRIGGER_MODES,
     ArmParameters,
+    ContinuousTrigger,
     ControllerConfig,
+    DynamicTrigger,
     FollowerConfig,
     GraphConfig,
     GraphPhase,
     LeaderConfig,
     NetworkConfig,
     ObserverConfig,
+    PeriodicTrigger,
     RobotFile,
     Scenario,
     SimulationConfig,
     Sinusoid,
+    StopKind,
     TriggerConfig,
+    TriggerMode,
+    WitnessTrigger,
     letter_followers,
+    trigger_keys,
+    trigger_with_mode,
 )
 from drake_el.text import number
 from drake_el.yaml_rules import HugeYamlInt, parse, read_text_file  # noqa: F401 (read_text_file re-exported)
@@ -136,7 +145,9 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
     import typing
 
     name = key or "scenario"
-    if dataclasses.is_dataclass(tp):
+    if tp == TriggerConfig:
+        _check_trigger_structure(value, key, from_yaml)
+    elif dataclasses.is_dataclass(tp):
         fields = {f.name: f.type for f in dataclasses.fields(tp)}
         if from_yaml:
             if not isinstance(value, dict):
@@ -188,6 +199,37 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
 
 
 check_yaml_structure = _check_structure  # for the other YAML files (study files)
+
+
+def _check_trigger_structure(value, key: str, from_yaml: bool) -> None:
+    """A trigger: one of the modes' dataclasses, or from YAML a mapping
+    whose ``mode`` (default witness) chooses the keys it may have."""
+    from drake_el import keys
+
+    name = key or "trigger"
+    if not from_yaml:
+        if not keys.is_trigger(value):
+            classes = ", ".join(cls.__name__ for cls in TRIGGER_CLASSES.values())
+            raise ScenarioError(f"{name}: expected one of {classes}, got {number(value, None)}")
+        _check_structure(type(value), value, key)
+        return
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{name}: expected a mapping, got {number(value, None)}")
+    mode = value.get("mode", TriggerMode.WITNESS.value)
+    if not isinstance(mode, str):
+        raise ScenarioError(f"{name}.mode: expected a string, got {number(mode, None)}")
+    cls = TRIGGER_CLASSES[keys.trigger_mode(mode, f"{name}.mode")]
+    rest = {k: v for k, v in value.items() if k != "mode"}
+    for k in rest:
+        if k in trigger_keys(cls.mode):
+            continue
+        if any(k in trigger_keys(m) for m in TriggerMode):
+            raise keys.other_mode_refusal(f"{name}.{k}", cls())
+        k_text = str(k) if len(str(k)) <= 80 else number(str(k), None)
+        raise ScenarioError(
+            f"{name}.{k_text}: unknown key (allowed: {', '.join(trigger_keys(cls.mode))})"
+        )
+    _check_structure(cls, rest, key, from_yaml=True)
 
 
 def _weight(key: str, value) -> float:
@@ -311,14 +353,15 @@ def validate_controller(ctl: ControllerConfig, key: str = "controller") -> Contr
 
 
 def validate_trigger(trg: TriggerConfig, key: str = "trigger") -> TriggerConfig:
-    """Checks the trigger of eq. (10) and its settings."""
+    """Checks the trigger of eq. (10) and the settings of its mode."""
     _check_structure(TriggerConfig, trg, key)
-    _choice(f"{key}.mode", trg.mode, TRIGGER_MODES)
     _finite(f"{key}.sigma", trg.sigma, low=0.0, high=1.0, low_open=True, high_open=True)
     _finite(f"{key}.a", trg.a, low=0.0, low_open=True)
     # c = 0 (a constant threshold) lies outside the letter (0 < c < 1) but is
     # allowed as a study variant; drake_el.theory reports it.
     _finite(f"{key}.c", trg.c, low=0.0, high=1.0, high_open=True)
+    if trg.mode is TriggerMode.CONTINUOUS:
+        return trg
     _finite(f"{key}.min_interval", trg.min_interval, low=0.0)
     _finite(f"{key}.period", trg.period, low=MIN_PERIOD)
     if not 2 <= trg.zeno_events <= MAX_ZENO_EVENTS:
@@ -327,6 +370,8 @@ def validate_trigger(trg: TriggerConfig, key: str = "trigger") -> TriggerConfig:
             f"[2, {MAX_ZENO_EVENTS}]"
         )
     _finite(f"{key}.zeno_window", trg.zeno_window, low=0.0, low_open=True)
+    if trg.mode is not TriggerMode.DYNAMIC:
+        return trg
     for name, bounds in DYNAMIC_BOUNDS.items():
         values = getattr(trg, name)
         if not values:
@@ -335,7 +380,7 @@ def validate_trigger(trg: TriggerConfig, key: str = "trigger") -> TriggerConfig:
     return trg
 
 
-# The dynamic rule's constants (TriggerConfig.rate, theta, eta0).
+# The dynamic rule's constants (DynamicTrigger.rate, theta, eta0).
 DYNAMIC_BOUNDS = {
     "rate": {"low": 0.0, "low_open": True},
     "theta": {"low": 0.0, "low_open": True},
@@ -344,7 +389,10 @@ DYNAMIC_BOUNDS = {
 
 
 def validate_dynamic_sizes(trg: TriggerConfig, num_followers: int, key: str = "trigger") -> None:
-    """Each of ``rate``, ``theta``, ``eta0`` has 1 value or ``num_followers``."""
+    """In dynamic mode, each of ``rate``, ``theta``, ``eta0`` has 1 value or
+    ``num_followers``."""
+    if trg.mode is not TriggerMode.DYNAMIC:
+        return
     for name in DYNAMIC_BOUNDS:
         got = len(getattr(trg, name))
         if got not in (1, num_followers):
@@ -353,7 +401,7 @@ def validate_dynamic_sizes(trg: TriggerConfig, num_followers: int, key: str = "t
             )
 
 
-def dynamic_parameters(trg: TriggerConfig, i: int):
+def dynamic_parameters(trg: DynamicTrigger, i: int):
     """Follower ``i``'s (0-based) constants of the dynamic rule, as
     :class:`drake_el.laws.DynamicTriggerParameters`."""
     from drake_el.laws import DynamicTriggerParameters
@@ -567,12 +615,14 @@ def validate_schedule(graph: GraphConfig, N: int, key: str = "graph") -> None:
         ) from None
 
 
-def validate_network(net: NetworkConfig, trigger_mode: str, key: str = "network") -> NetworkConfig:
+def validate_network(
+    net: NetworkConfig, trigger_mode: TriggerMode, key: str = "network"
+) -> NetworkConfig:
     """sample_period >= MIN_PERIOD; transmit periodic or events; delays
     >= 0 (delay_max >= delay); loss in [0, 1]; seed >= 0."""
     _finite(f"{key}.sample_period", net.sample_period, low=MIN_PERIOD)
     _choice(f"{key}.transmit", net.transmit, TRANSMIT_MODES)
-    if net.transmit == "events" and trigger_mode == "continuous":
+    if net.transmit == "events" and trigger_mode is TriggerMode.CONTINUOUS:
         raise ScenarioError(
             f"{key}.transmit: events needs trigger events; trigger.mode continuous has none"
         )
@@ -602,6 +652,7 @@ def load_scenario(
     *,
     data: str | None = None,
     folder: str | Path | None = None,
+    older: bool = False,
 ) -> Scenario:
     """Reads a scenario from a YAML file (or YAML text ``data``) over the
     letter's defaults, and validates it. ``filename=None`` and no data gives
@@ -616,6 +667,9 @@ def load_scenario(
         filename: The scenario file, or None.
         data: YAML text instead of a file, or None.
         folder: Where the relative model-file paths of ``data`` start.
+        older: The scenario.yaml of a run folder, maybe written by an older
+            drake_el: the keys it wrote that have since changed are mapped
+            (:func:`upgrade_document`).
 
     Returns:
         The validated Scenario.
@@ -623,8 +677,6 @@ def load_scenario(
     Raises:
         ScenarioError: a value is refused (one line naming the key).
     """
-    from pydrake.common.yaml import yaml_load_typed
-
     if filename is None and data is None:
         return validate(Scenario())
     if filename is not None and data is not None:
@@ -643,14 +695,13 @@ def load_scenario(
         where = "<yaml>"
         if not isinstance(data, str):
             raise ScenarioError(f"data: expected YAML text (str), got {type(data).__name__}")
-    raw = read_yaml(where, data, Scenario)
+    raw = read_yaml(where, data, None if older else Scenario)
+    if older and raw is not None:
+        raw = upgrade_document(raw)
+        read_yaml_structure(where, raw, Scenario)
     if raw is None:  # empty, or comments only
         return validate(Scenario())
-    try:
-        scenario = yaml_load_typed(schema=Scenario, data=data, defaults=Scenario())
-    except Exception as e:  # yaml_load_typed raises RuntimeError / yaml errors
-        msg = " ".join(str(e).split())
-        raise ScenarioError(f"{where}: {msg}") from None
+    scenario = from_yaml(Scenario, raw, Scenario())
     # A followers list given in YAML replaces the letter's; a disturbance
     # left out of an entry means "none" on each joint (the dataclass's
     # default has two joints). One written out is taken as written.
@@ -675,6 +726,34 @@ def load_scenario(
     return validate(scenario)
 
 
+def upgrade_document(raw):
+    """A scenario document an older drake_el wrote (a run folder's
+    scenario.yaml, summary.json's ``scenario``) in today's keys: a trigger
+    wrote every mode's keys (those of its mode are kept)."""
+    if not isinstance(raw, dict):
+        return raw
+    raw = copy.deepcopy(raw)
+    trigger = raw.get("trigger")
+    if isinstance(trigger, dict):
+        mode = trigger.get("mode", TriggerMode.WITNESS.value)
+        if isinstance(mode, str) and mode in TRIGGER_MODES:
+            known = {k for m in TriggerMode for k in trigger_keys(m)}
+            mine = trigger_keys(TriggerMode(mode))
+            raw["trigger"] = {k: v for k, v in trigger.items() if k in mine or k not in known}
+    return raw
+
+
+def read_yaml_structure(where: str, raw, schema) -> None:
+    """Refuses a wrong type or an unknown key of the raw document ``raw``
+    with its dotted key (``where`` names the file)."""
+    try:
+        _check_structure(schema, raw, "", from_yaml=True)
+    except RecursionError:
+        raise ScenarioError(
+            f"{where}: not a scenario: its lists or mappings nest too deeply"
+        ) from None
+
+
 def read_yaml(where: str, text: str, schema=None):
     """The raw YAML document of ``text`` (None when it is empty), read with
     the scenario files' rules (:func:`drake_el.yaml_rules.parse`). With
@@ -684,13 +763,66 @@ def read_yaml(where: str, text: str, schema=None):
     raw = parse(where, text)
     if raw is None or schema is None:
         return raw
-    try:
-        _check_structure(schema, raw, "", from_yaml=True)
-    except RecursionError:
-        raise ScenarioError(
-            f"{where}: not a scenario: its lists or mappings nest too deeply"
-        ) from None
+    read_yaml_structure(where, raw, schema)
     return raw
+
+
+def from_yaml(tp, raw, default=None):
+    """The typed value of ``raw`` (a YAML document's data, already checked
+    with :func:`read_yaml` against ``tp``) over ``default``: a mapping sets
+    the keys it gives of the section (the others keep ``default``'s), a
+    list replaces the list (its entries from their sections' defaults), an
+    integer of a float key is a float; a trigger's ``mode`` chooses its
+    dataclass (keeping ``default``'s keys the two modes share). What
+    pydrake's ``yaml_load_typed`` does, on the document read once."""
+    import types
+    import typing
+
+    if tp == TriggerConfig:
+        mode = TriggerMode(raw.get("mode", TriggerMode.WITNESS.value))
+        base = trigger_with_mode(default, mode) if default is not None else TRIGGER_CLASSES[mode]()
+        return from_yaml(type(base), {k: v for k, v in raw.items() if k != "mode"}, base)
+    if dataclasses.is_dataclass(tp):
+        obj = copy.deepcopy(default) if isinstance(default, tp) else tp()
+        fields = {f.name: f.type for f in dataclasses.fields(tp)}
+        for k, v in raw.items():
+            setattr(obj, k, from_yaml(fields[k], v, getattr(obj, k)))
+        return obj
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):  # Optional[X]
+        if raw is None:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return from_yaml(inner, raw, default)
+    if origin is list:
+        return [from_yaml(args[0], v) for v in raw]
+    if origin is dict:
+        out = dict(default or {})
+        out.update({k: from_yaml(args[1], v, out.get(k)) for k, v in raw.items()})
+        return out
+    if tp is float:
+        return float(raw)
+    return copy.deepcopy(raw)
+
+
+def trigger_config(mode: str = TriggerMode.WITNESS.value, **keys) -> TriggerConfig:
+    """The trigger of ``mode`` (``witness``, ``periodic``, ``continuous``,
+    ``dynamic``) with ``keys`` over its defaults, e.g.
+    ``trigger_config("periodic", period=0.002)``: a key that mode does not
+    have is refused (one line naming it and the mode)."""
+    from drake_el import keys as dotted
+
+    cls = TRIGGER_CLASSES[dotted.trigger_mode(mode)]
+    trg = cls()
+    for name, value in keys.items():
+        if name not in trigger_keys(cls.mode):
+            if any(name in trigger_keys(m) for m in TriggerMode):
+                raise dotted.other_mode_refusal(f"trigger.{name}", trg)
+            raise ScenarioError(
+                f"trigger.{name}: unknown key (allowed: {', '.join(trigger_keys(cls.mode))})"
+            )
+        setattr(trg, name, value)
+    return trg
 
 
 def _plain_value(value):
@@ -714,33 +846,46 @@ def replace(scenario: Scenario, **changes) -> Scenario:
     numpy values and tuples are taken as the lists and numbers they hold."""
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
+    from drake_el import keys
+
     out = copy.deepcopy(scenario)
-    for dotted, value in changes.items():
+    for dotted in keys.mode_keys_first(changes):
+        try:
+            steps = keys.parse_key(dotted)
+        except ScenarioError:
+            raise ScenarioError(f"{dotted}: no such scenario key") from None
         obj = out
-        parts = dotted.split(".")
-        for depth, p in enumerate(parts):
-            if not dataclasses.is_dataclass(obj) or p not in {
-                f.name for f in dataclasses.fields(obj)
-            }:
+        for depth, p in enumerate(steps):
+            if not isinstance(p, str) or not dataclasses.is_dataclass(obj):
                 raise ScenarioError(f"{dotted}: no such scenario key")
-            if depth < len(parts) - 1:
+            if p not in keys.key_names(obj):
+                if keys.is_trigger(obj) and any(p in trigger_keys(m) for m in TriggerMode):
+                    raise keys.other_mode_refusal(dotted, obj)
+                raise ScenarioError(f"{dotted}: no such scenario key")
+            if depth < len(steps) - 1:
                 obj = getattr(obj, p)
         # A copy: the result shares nothing with the caller's values either.
-        setattr(obj, parts[-1], copy.deepcopy(_plain_value(value)))
+        keys.set_value(out, steps, copy.deepcopy(_plain_value(changes[dotted])))
     return validate(out)
 
 
-def to_dict(scenario: Scenario) -> dict:
+def to_dict(scenario: Scenario | TriggerConfig) -> dict:
     """The scenario as plain data, every field of every dataclass (also
     ``masses`` and ``lengths`` of an arm with ``robot``, which
     :func:`load_scenario` refuses: see :func:`scenario_document`)."""
-    return dataclasses.asdict(scenario)
+    from drake_el import keys
+
+    if keys.is_trigger(scenario):  # a trigger alone
+        return {"mode": scenario.mode.value, **dataclasses.asdict(scenario)}
+    document = dataclasses.asdict(scenario)
+    document["trigger"] = to_dict(scenario.trigger)
+    return document
 
 
 def scenario_document(scenario: Scenario) -> dict:
     """The scenario as the plain YAML document that :func:`load_scenario`
-    reads back to an equal scenario: every key, converted by pydrake's
-    ``yaml_dump_typed`` (numbers of float keys as floats), except ``masses``
+    reads back to an equal scenario: every key (numbers of float keys as
+    floats, the trigger's ``mode`` first), except ``masses``
     and ``lengths`` of an arm whose ``robot`` names a model file: they do
     not apply, and a scenario file may not write them (their defaults are
     what a loaded scenario holds there). Model files keep the paths of the
@@ -750,10 +895,8 @@ def scenario_document(scenario: Scenario) -> dict:
     Raises:
         ScenarioError: the scenario is not valid (:func:`validate`).
     """
-    from pydrake.common.yaml import yaml_dump_typed, yaml_load_data
-
     validate(scenario)
-    document = yaml_load_data(yaml_dump_typed(scenario))
+    document = _document(Scenario, scenario)
     for follower in document["followers"]:
         for which in ("nominal", "actual"):
             arm = follower[which]
@@ -761,6 +904,40 @@ def scenario_document(scenario: Scenario) -> dict:
                 arm.pop("masses", None)
                 arm.pop("lengths", None)
     return document
+
+
+def _document(tp, value):
+    """``value`` (of declared type ``tp``) as plain YAML data: sections as
+    mappings of every field set (an optional key that is None left out), a trigger with its ``mode`` first, numbers of
+    float keys as floats."""
+    import types
+    import typing
+
+    if dataclasses.is_dataclass(value):
+        fields = {f.name: f.type for f in dataclasses.fields(value)}
+        out = {"mode": value.mode.value} if tp == TriggerConfig else {}
+        # An optional key left unset (None) is left out, as yaml_dump_typed does.
+        out.update(
+            {
+                k: _document(t, getattr(value, k))
+                for k, t in fields.items()
+                if getattr(value, k) is not None
+            }
+        )
+        return out
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if value is None:
+        return None
+    if origin in (typing.Union, types.UnionType):
+        (inner,) = [a for a in args if a is not type(None)]
+        return _document(inner, value)
+    if origin is list:
+        return [_document(args[0], v) for v in value]
+    if origin is dict:
+        return {k: _document(args[1], v) for k, v in value.items()}
+    if tp is float:
+        return float(value)
+    return value
 
 
 class _ScenarioDumper(yaml.SafeDumper):

@@ -6,12 +6,15 @@ the choices recorded in docs/modelling-choices.md where the letter is silent
 loads them.
 
 Note: this module must not use ``from __future__ import annotations``:
-``yaml_load_typed`` reads the field types at run time.
+``drake_el.scenario.from_yaml`` reads the field types at run time.
 """
 
 import copy
+import dataclasses
+import enum
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 HALF_PI = math.pi / 2
 
@@ -200,7 +203,6 @@ class ObserverConfig:
 
 SWITCHING_KINDS = ("sign", "saturation")
 OBSERVER_KINDS = ("hodo", "none", "ideal")  # built in; more through entry points
-TRIGGER_MODES = ("witness", "periodic", "continuous", "dynamic")
 INTEGRATORS = ("runge_kutta3", "runge_kutta5", "runge_kutta2", "radau3")
 
 
@@ -224,38 +226,138 @@ class ControllerConfig:
     kd: float = 10.0
 
 
+class TriggerMode(enum.StrEnum):
+    """``trigger.mode``: how the trigger of eq. (10) is evaluated (see
+    :class:`WitnessTrigger`, :class:`PeriodicTrigger`,
+    :class:`ContinuousTrigger`, :class:`DynamicTrigger`). Written as its
+    value (``witness``...) in scenario files and summary.json."""
+
+    WITNESS = "witness"
+    PERIODIC = "periodic"
+    CONTINUOUS = "continuous"
+    DYNAMIC = "dynamic"
+
+
+TRIGGER_MODES = tuple(m.value for m in TriggerMode)
+
+
+class StopKind(enum.StrEnum):
+    """How a run ended (``Result.stop_kind``; summary.json's ``stop_kind``
+    holds its value). ``failed``: a case of a batch without a result (its
+    worker died)."""
+
+    FINISHED = "finished"
+    ZENO = "zeno"
+    DIVERGENCE = "divergence"
+    STALLED = "stalled"
+    INTERRUPTED = "interrupted"
+    ERROR = "error"
+    FAILED = "failed"
+
+
 @dataclass
-class TriggerConfig:
-    """Event trigger, eqs. (9)-(10).
+class _TriggerConstants:
+    """The constants of eq. (10) every trigger mode shares: ``sigma`` weighs
+    |s_i|, ``a`` and ``c`` make the decaying threshold (see
+    :func:`drake_el.laws.trigger_function`)."""
 
-    mode: ``witness`` (the letter: h_i is a witness function), ``periodic``
-    (h_i checked every ``period``), ``continuous`` (no holding; baseline).
-    ``min_interval``: no event sooner than that after the previous one (time
-    regularization; 0 is the letter as written). Zeno detection stops a run
-    when ``zeno_events`` events of one follower fall within ``zeno_window``
-    seconds.
-
-    ``dynamic`` is the witness mode with the dynamic rule of Girard (IEEE
-    TAC 2015) in place of h_i >= 0: each follower integrates eta_i,
-    d/dt eta_i = -lambda_i eta_i - h_i (eta_i(0) = eta0_i), and an event
-    comes when theta_i h_i - eta_i reaches 0 (see
-    :func:`drake_el.laws.dynamic_trigger_function`); the periodic checks,
-    ``min_interval`` and Zeno detection work as in witness mode. ``rate``
-    (lambda_i > 0), ``theta`` (> 0) and ``eta0`` (>= 0) are lists of one
-    value (every follower) or one per follower; other modes ignore them.
-    """
-
-    mode: str = "witness"
+    mode: ClassVar[TriggerMode]
+    # Whether h_i (or the dynamic rule's w_i) is a witness function.
+    has_witness: ClassVar[bool] = False
     sigma: float = 0.3
     a: float = 1.0
     c: float = 0.5
+
+
+@dataclass
+class ContinuousTrigger(_TriggerConstants):
+    """``trigger: {mode: continuous}``: nothing is held, u_i uses the
+    current values (the baseline; ``sigma``, ``a``, ``c`` only enter the
+    reports)."""
+
+    mode: ClassVar[TriggerMode] = TriggerMode.CONTINUOUS
+
+
+@dataclass
+class _EventTrigger(_TriggerConstants):
+    """The keys of the modes with events. ``min_interval``: no event sooner
+    than that after the previous one (time regularization; 0 is the letter
+    as written). ``period``: the periodic checks of h_i. Zeno detection
+    stops a run when ``zeno_events`` events of one follower fall within
+    ``zeno_window`` seconds."""
+
     min_interval: float = 0.001
     period: float = 0.001
     zeno_events: int = 20
     zeno_window: float = 0.001
+
+
+@dataclass
+class WitnessTrigger(_EventTrigger):
+    """``trigger: {mode: witness}``, the letter, eqs. (9)-(10): h_i is a
+    witness function; a jump of h_i to >= 0 no witness sees is taken by a
+    check every ``period``."""
+
+    mode: ClassVar[TriggerMode] = TriggerMode.WITNESS
+    has_witness: ClassVar[bool] = True
+
+
+@dataclass
+class PeriodicTrigger(_EventTrigger):
+    """``trigger: {mode: periodic}``: h_i is checked every ``period`` only."""
+
+    mode: ClassVar[TriggerMode] = TriggerMode.PERIODIC
+
+
+@dataclass
+class DynamicTrigger(_EventTrigger):
+    """``trigger: {mode: dynamic}``: the witness mode with the dynamic rule
+    of Girard (IEEE TAC 2015) in place of h_i >= 0: each follower
+    integrates eta_i, d/dt eta_i = -lambda_i eta_i - h_i (eta_i(0) =
+    eta0_i), and an event comes when theta_i h_i - eta_i reaches 0 (see
+    :func:`drake_el.laws.dynamic_trigger_function`); the periodic checks,
+    ``min_interval`` and Zeno detection work as in witness mode. ``rate``
+    (lambda_i > 0), ``theta`` (> 0) and ``eta0`` (>= 0) are lists of one
+    value (every follower) or one per follower."""
+
+    mode: ClassVar[TriggerMode] = TriggerMode.DYNAMIC
+    has_witness: ClassVar[bool] = True
     rate: list[float] = field(default_factory=lambda: [1.0])
     theta: list[float] = field(default_factory=lambda: [1.0])
     eta0: list[float] = field(default_factory=lambda: [1.0])
+
+
+# The event trigger, eqs. (9)-(10): one dataclass per trigger.mode, each
+# with only its own keys (a scenario file names the mode with ``mode:``).
+TriggerConfig = WitnessTrigger | PeriodicTrigger | ContinuousTrigger | DynamicTrigger
+TRIGGER_CLASSES: dict[TriggerMode, type] = {
+    cls.mode: cls for cls in (WitnessTrigger, PeriodicTrigger, ContinuousTrigger, DynamicTrigger)
+}
+
+
+def event_keys(trigger) -> _EventTrigger:
+    """The event keys (min_interval, period, zeno_events, zeno_window) of
+    ``trigger``: its own, or for a continuous trigger, which has no events,
+    their defaults (the controller's state keeps one layout)."""
+    return trigger if isinstance(trigger, _EventTrigger) else _EventTrigger()
+
+
+def trigger_keys(mode: TriggerMode) -> tuple[str, ...]:
+    """The keys of ``trigger`` in ``mode``, ``mode`` first."""
+    return ("mode", *(f.name for f in dataclasses.fields(TRIGGER_CLASSES[mode])))
+
+
+def trigger_with_mode(trigger, mode: TriggerMode):
+    """A trigger of ``mode`` with the keys it shares with ``trigger``
+    (sigma, a, c, ...), the others at their defaults."""
+    cls = TRIGGER_CLASSES[TriggerMode(mode)]
+    names = {f.name for f in dataclasses.fields(cls)}
+    shared = {
+        f.name: copy.deepcopy(getattr(trigger, f.name))
+        for f in dataclasses.fields(trigger)
+        if f.name in names
+    }
+    return cls(**shared)
 
 
 @dataclass
@@ -291,7 +393,7 @@ class Scenario:
     followers: list[FollowerConfig] = field(default_factory=letter_followers)
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
-    trigger: TriggerConfig = field(default_factory=TriggerConfig)
+    trigger: TriggerConfig = field(default_factory=WitnessTrigger)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     network: NetworkConfig | None = None
 

@@ -21,6 +21,7 @@ from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.laws import TriggerLaw
 from drake_el.names import callable_name, check_call_signature
 from drake_el.scenario import Scenario, replace, validate
+from drake_el.scenario_types import StopKind, TriggerMode
 from drake_el.text import shown
 
 LETTER_TRIGGER_LAW = "eq. (10)"
@@ -76,7 +77,7 @@ class Result:
     t_reached: float
     wall_time_s: float
     stats: dict = field(default_factory=dict)
-    stop_kind: str = "finished"  # finished | zeno | divergence | stalled | interrupted | error
+    stop_kind: StopKind = StopKind.FINISHED
     trigger_law: str = LETTER_TRIGGER_LAW  # or the module.name of a user's law
     control_law: str = "smc"  # controller.law, or the name of run(..., control_law=law)
     robot: str = PLANAR_ARM  # or a user's arm_factory, or model files (robot_name)
@@ -85,6 +86,9 @@ class Result:
     # With a network: every packet's fate (drake_el.network_laws.PacketLog).
     packets: object = None
 
+    def __post_init__(self):
+        self.stop_kind = StopKind(self.stop_kind)  # also when given by its name
+
     @property
     def num_followers(self) -> int:
         return self.q.shape[1]
@@ -92,7 +96,7 @@ class Result:
     def inter_event_times(self, i: int) -> np.ndarray:
         """Intervals t_{k+1} - t_k of follower i (0-based), counting t_0 = 0."""
         ev = self.events[i]
-        if self.scenario.trigger.mode == "continuous":
+        if self.scenario.trigger.mode is TriggerMode.CONTINUOUS:
             return np.zeros(0)
         return np.diff(np.concatenate(([0.0], ev)))
 
@@ -178,7 +182,7 @@ def _collect(built: BuiltDiagram, context) -> dict:
             events.append(np.zeros(0))
     state = stack("state")
     extra = {}
-    if eta_logs and built.scenario.trigger.mode == "dynamic":
+    if eta_logs and built.scenario.trigger.mode is TriggerMode.DYNAMIC:
         extra["eta"] = np.stack([log.data()[0, :K] for log in eta_logs], axis=1)
     elif eta_logs:  # a StatefulTriggerLaw's state x, (K, N, S)
         extra["trigger_state"] = np.stack([log.data()[:, :K].T for log in eta_logs], axis=1)
@@ -223,12 +227,12 @@ def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
 
 
 def _divergence_or(built: BuiltDiagram, context, bound: float, note: str):
-    """(reason, "divergence") if a state is past the bound after another
+    """(reason, StopKind.DIVERGENCE) if a state is past the bound after another
     stop (``note`` says which), else (None, None)."""
     try:
         _check_divergence(built, context, bound)
     except DivergenceError as d:
-        return f"{d} ({note})", "divergence"
+        return f"{d} ({note})", StopKind.DIVERGENCE
     return None, None
 
 
@@ -272,12 +276,12 @@ def forced_step_rates(scenario: Scenario) -> dict[str, float]:
     and dynamic modes). Keys are the settings' dotted names."""
     trg, sim = scenario.trigger, scenario.simulation
     rates = {"simulation.max_step": 1.0 / sim.max_step}
-    if trg.mode in ("witness", "periodic", "dynamic"):
+    if trg.mode is not TriggerMode.CONTINUOUS:
         rates["trigger.period"] = 1.0 / trg.period
     if scenario.observer.period > 0:
         rates["observer.period"] = 1.0 / scenario.observer.period
     rates["simulation.log_period"] = 1.0 / sim.log_period
-    if trg.mode in ("witness", "dynamic") and trg.min_interval > 0:
+    if trg.has_witness and trg.min_interval > 0:
         rates["trigger.min_interval"] = STEPS_PER_EVENT * scenario.num_followers / trg.min_interval
     return rates
 
@@ -316,7 +320,7 @@ def stall_causes(scenario: Scenario) -> str:
     what the scenario's own settings ask for is named with those settings."""
     rate = step_rate_limit(scenario)
     causes = []
-    if scenario.trigger.mode == "continuous" and scenario.controller.switching == "sign":
+    if scenario.trigger.mode is TriggerMode.CONTINUOUS and scenario.controller.switching == "sign":
         causes.append(
             "sign(s) evaluated continuously chatters at the integrator's resolution (use "
             "controller.switching: saturation)"
@@ -454,7 +458,7 @@ def run(
             else "the default for this scenario",
         )
     )
-    complete, reason, kind = True, "finished", "finished"
+    complete, reason, kind = True, "finished", StopKind.FINISHED
     wall0 = time.perf_counter()
     try:
         simulator.Initialize()
@@ -466,32 +470,32 @@ def run(
             if progress is not None:
                 progress(context.get_time())
     except ZenoError as e:
-        complete, reason, kind = False, str(e), "zeno"
+        complete, reason, kind = False, str(e), StopKind.ZENO
     except DivergenceError as e:
-        complete, reason, kind = False, str(e), "divergence"
+        complete, reason, kind = False, str(e), StopKind.DIVERGENCE
     except StallError as e:
         # Steps shrink as a state blows up, too: a state past the bound is
         # a divergence, whatever the step size says.
         complete = False
         reason, kind = _divergence_or(built, context, bound, "the steps had stalled")
         if kind is None:
-            reason, kind = str(e), "stalled"
+            reason, kind = str(e), StopKind.STALLED
     except KeyboardInterrupt:
-        complete, reason, kind = False, "interrupted (Ctrl-C or SIGTERM)", "interrupted"
+        complete, reason, kind = False, "interrupted (Ctrl-C or SIGTERM)", StopKind.INTERRUPTED
     except RunStopped as e:
-        complete, reason, kind = False, str(e), "error"
+        complete, reason, kind = False, str(e), StopKind.ERROR
     except RuntimeError as e:
         msg = " ".join(str(e).split())
         complete = False
         reason, kind = _divergence_or(built, context, bound, f"integrator: {msg}")
         if kind is None:
-            reason, kind = f"simulation error: {msg}", "error"
+            reason, kind = f"simulation error: {msg}", StopKind.ERROR
     wall = time.perf_counter() - wall0
 
-    if kind == "finished":
+    if kind is StopKind.FINISHED:
         _log_final_sample(built, context)
     data = _collect(built, context)
-    if kind == "divergence":
+    if kind is StopKind.DIVERGENCE:
         reason += _first_logged_divergence(data, bound, chunk)
     integrator = simulator.get_integrator()
     stats = dict(

@@ -34,23 +34,28 @@ import itertools
 import json
 import math
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from drake_el.files import plain
+from drake_el.keys import get as _get
+from drake_el.keys import is_trigger, locations, parse_key, type_at
+from drake_el.keys import join as _join
+from drake_el.keys import set_value as _set
 from drake_el.scenario import (
     Scenario,
     ScenarioError,
     check_yaml_structure,
+    from_yaml,
     load_scenario,
     read_text_file,
     read_yaml,
     to_dict,
     validate,
 )
+from drake_el.scenario_types import TRIGGER_MODES, TriggerConfig, TriggerMode, trigger_with_mode
 from drake_el.text import shown
 
 DISTRIBUTIONS = ("uniform", "normal")
@@ -137,87 +142,6 @@ class StudyCase:
 
 
 # ------------------------------------------------------------------ keys
-
-_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[(?:\*|\d+)\])*)$")
-_INDEX = re.compile(r"\[(\*|\d+)\]")
-
-
-def parse_key(key: str) -> list:
-    """``followers[*].actual.masses`` -> ['followers', '*', 'actual',
-    'masses']: field names (str), list indices (int) and '*' (every
-    entry). ScenarioError for a key that is not of that form."""
-    if not isinstance(key, str) or not key:
-        raise ScenarioError(f"{key!r}: expected a dotted scenario key")
-    steps: list = []
-    for part in key.split("."):
-        m = _PART.match(part)
-        if m is None:
-            raise ScenarioError(
-                f"{key}: not a scenario key (names joined by '.', with [i] or [*] after a list)"
-            )
-        steps.append(m.group(1))
-        steps += [s if s == "*" else int(s) for s in _INDEX.findall(m.group(2))]
-    return steps
-
-
-def _join(path: list) -> str:
-    out = ""
-    for step in path:
-        out += f"[{step}]" if isinstance(step, int) else (f".{step}" if out else step)
-    return out
-
-
-def locations(scenario: Scenario, key: str) -> list[list]:
-    """The concrete paths (names and indices) that ``key`` addresses in
-    ``scenario``; ScenarioError naming the key when a name is not a
-    scenario key, an index is past the end, or nothing matches."""
-    steps = parse_key(key)
-    paths = [[]]
-    for step in steps:
-        new = []
-        for path in paths:
-            obj = _get(scenario, path)
-            if isinstance(step, str) and step != "*":
-                if not dataclasses.is_dataclass(obj):
-                    raise ScenarioError(f"{key}: {_join(path) or 'scenario'} has no key {step!r}")
-                names = [f.name for f in dataclasses.fields(obj)]
-                if step not in names:
-                    where = _join(path) or "scenario"
-                    raise ScenarioError(
-                        f"{key}: no such scenario key ({where} has {', '.join(names)})"
-                    )
-                new.append([*path, step])
-                continue
-            if not isinstance(obj, list):
-                raise ScenarioError(f"{key}: {_join(path)} is not a list")
-            if step == "*":
-                new += [[*path, i] for i in range(len(obj))]
-            elif step >= len(obj):
-                raise ScenarioError(
-                    f"{key}: index {step} is past the end of {_join(path)} "
-                    f"({len(obj)} entries in the base)"
-                )
-            else:
-                new.append([*path, step])
-        paths = new
-    if not paths:
-        raise ScenarioError(f"{key}: matches nothing in the base scenario (an empty list)")
-    return paths
-
-
-def _get(obj, path: list):
-    for step in path:
-        obj = obj[step] if isinstance(step, int) else getattr(obj, step)
-    return obj
-
-
-def _set(obj, path: list, value) -> None:
-    parent = _get(obj, path[:-1])
-    last = path[-1]
-    if isinstance(last, int):
-        parent[last] = value
-    else:
-        setattr(parent, last, value)
 
 
 # ------------------------------------------------------------------ loading
@@ -354,28 +278,6 @@ def _normal_mass(mean: float, std: float, lo: float, hi: float) -> float:
 # ------------------------------------------------------------------- cases
 
 
-def _type_at(path: list):
-    """The declared type of the scenario key at ``path`` (names and
-    indices); an optional key's type without its None."""
-    import types
-    import typing
-
-    def required(tp):
-        args = typing.get_args(tp)
-        if typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in args:
-            (tp,) = [a for a in args if a is not type(None)]
-        return tp
-
-    tp = Scenario
-    for step in path:
-        if isinstance(step, int):
-            (tp,) = typing.get_args(tp)
-        else:
-            tp = {f.name: f.type for f in dataclasses.fields(tp)}[step]
-        tp = required(tp)
-    return tp
-
-
 def _merged(base, value):
     """``value`` (plain data) over ``base`` (plain data): a mapping's keys
     replace the base mapping's, recursively; anything else replaces."""
@@ -384,28 +286,6 @@ def _merged(base, value):
         for k, v in value.items():
             out[k] = _merged(base.get(k), v)
         return out
-    return copy.deepcopy(value)
-
-
-def _from_plain(tp, value):
-    """Plain data checked against ``tp`` as the dataclasses hold it."""
-    import typing
-
-    if dataclasses.is_dataclass(tp):
-        fields = {f.name: f.type for f in dataclasses.fields(tp)}
-        return tp(**{k: _from_plain(fields[k], v) for k, v in value.items()})
-    origin, args = typing.get_origin(tp), typing.get_args(tp)
-    if origin is list:
-        return [_from_plain(args[0], v) for v in value]
-    if origin is dict:
-        return {k: _from_plain(args[1], v) for k, v in value.items()}
-    if type(None) in args:
-        if value is None:
-            return None
-        (inner,) = [a for a in args if a is not type(None)]
-        return _from_plain(inner, value)
-    if tp is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
     return copy.deepcopy(value)
 
 
@@ -439,13 +319,20 @@ def typed_value(base, tp, value, key: str, where: str = ""):
     ``where``), for a mapping that does not fit."""
     if not _holds_sections(tp) or _holds_instances(value):
         return copy.deepcopy(value)
-    if dataclasses.is_dataclass(tp) and isinstance(value, dict) and dataclasses.is_dataclass(base):
+    if is_trigger(base) and isinstance(value, dict):  # its mode may change
+        tp = TriggerConfig
+        if isinstance(value.get("mode"), str) and value["mode"] in TRIGGER_MODES:
+            base = trigger_with_mode(base, TriggerMode(value["mode"]))
+        value = _merged(to_dict(base), value)
+    elif (
+        dataclasses.is_dataclass(tp) and isinstance(value, dict) and dataclasses.is_dataclass(base)
+    ):
         value = _merged(plain(dataclasses.asdict(base)), value)
     try:
         check_yaml_structure(tp, value, key, from_yaml=True)
     except ScenarioError as e:
         raise ScenarioError(f"{where}{e}") from None
-    return _from_plain(tp, value)
+    return from_yaml(tp, value)
 
 
 def case_id(scenario: Scenario) -> str:
@@ -590,7 +477,7 @@ def study_cases(study: Study, t_final: float | None = None) -> list[StudyCase]:
                     path,
                     typed_value(
                         _get(point, path),
-                        _type_at(path),
+                        type_at(point, path),
                         value,
                         f"grid.{_join(path)}",
                         f"case grid point {g} ({label}): ",

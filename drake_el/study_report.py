@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_el.files import atomic_write_bytes, atomic_write_text
+from drake_el.scenario_types import StopKind
 from drake_el.text import number
 
 # The measured columns of a row, in order (per-follower event counts,
@@ -115,7 +116,13 @@ def case_metrics(outcome, tolerance: float) -> dict:
 def failed_metrics(outcome) -> dict:
     """The columns of a case without a result (its worker died)."""
     out = {k: float("nan") for k in ROW_METRICS}
-    out.update(ended="failed", complete=False, reason=outcome.failure, consensus=False, worker="")
+    out.update(
+        ended=StopKind.FAILED.value,
+        complete=False,
+        reason=outcome.failure,
+        consensus=False,
+        worker="",
+    )
     return out
 
 
@@ -223,7 +230,7 @@ def network_figure(study, df, header: dict):
     others = [k for k in study.grid if k != "network.delay"]
     line_key = "network.loss" if "network.loss" in study.grid else (others[0] if others else None)
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
-    ok = df[df["ended"] != "failed"]
+    ok = df[df["ended"] != StopKind.FAILED]
     groups = [(None, ok)] if line_key is None else list(ok.groupby(line_key, sort=True))
     for value, sel in groups:
         sel = sel.groupby("network.delay")["tracking_error_last_10pct"].max().sort_index()
@@ -258,7 +265,7 @@ def tradeoff_figure(study, df, header: dict):
 
     keys = list(study.grid)
     fig, (ax_events, ax_saved) = plt.subplots(1, 2, figsize=(11, 4.6))
-    ok = df[df["ended"] != "failed"]
+    ok = df[df["ended"] != StopKind.FAILED]
     colour_key = keys[0]
     values = list(dict.fromkeys(df[colour_key]))
     cmap = plt.get_cmap("viridis", max(len(values), 2))
@@ -324,7 +331,7 @@ def distributions_figure(study, df):
     import matplotlib.pyplot as plt
 
     tol = study.settings.consensus_tolerance
-    ok = df[df["ended"] != "failed"]
+    ok = df[df["ended"] != StopKind.FAILED]
     fig, (ax_err, ax_ev) = plt.subplots(1, 2, figsize=(11, 4.2))
     err = ok["tracking_error_last_10pct"].dropna()
     if len(err):
@@ -342,7 +349,7 @@ def distributions_figure(study, df):
         f"{len(df)} random draws: {frac:.0%} reached consensus within {tol:g} rad"
         + (
             f" ({(df['ended'] == 'failed').sum()} failed)"
-            if (df["ended"] == "failed").any()
+            if (df["ended"] == StopKind.FAILED).any()
             else ""
         )
     )
@@ -423,7 +430,7 @@ def markdown(study, rows: list[dict], header: dict) -> str:
         "",
     ]
     tol = study.settings.consensus_tolerance
-    ok = df[df["ended"] != "failed"]
+    ok = df[df["ended"] != StopKind.FAILED]
     for key in study.grid:
         lines += [
             f"## By `{key}`",

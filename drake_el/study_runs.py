@@ -31,6 +31,7 @@ from drake_el.resources import check_memory
 from drake_el.results import RUN_STARTED, machine_description, mark_started, write_run
 from drake_el.runner import Case, Outcome, checked_jobs, checked_scheduler, run_cases
 from drake_el.scenario import ScenarioError
+from drake_el.scenario_types import StopKind
 from drake_el.study import Study, StudyCase, load_study, study_cases
 from drake_el.text import shown
 
@@ -38,8 +39,17 @@ CASES = "cases"
 STUDY_FILES = ("study.json", "runs.csv", "runs.parquet", "study.md")
 FIGURES = ("tradeoff.png", "distributions.png")
 # A case's stop_kind that is a result of its simulation (kept on resume).
-RESULT_KINDS = ("finished", "zeno", "divergence", "stalled", "error")
-FAILED = "failed"  # stop_kind of a case without a result (its worker died)
+RESULT_KINDS = tuple(
+    k.value
+    for k in (
+        StopKind.FINISHED,
+        StopKind.ZENO,
+        StopKind.DIVERGENCE,
+        StopKind.STALLED,
+        StopKind.ERROR,
+    )
+)
+FAILED = StopKind.FAILED.value  # stop_kind of a case without a result (its worker died)
 
 
 def versions() -> dict:
@@ -201,7 +211,7 @@ def run_study(
     def on_outcome(outcome: Outcome) -> None:
         case = by_id[outcome.key]
         case_row = _write_case(outdir, case, outcome, study)
-        if outcome.result is None or outcome.result.stop_kind != "interrupted":
+        if outcome.result is None or outcome.result.stop_kind is not StopKind.INTERRUPTED:
             rows[case.case_id] = case_row
             counts["ended"] += 1
             counts["failed"] += outcome.result is None

@@ -23,9 +23,9 @@ from drake_el.scenario import (
     ArmParameters,
     ControllerConfig,
     ScenarioError,
-    TriggerConfig,
     load_scenario,
     replace,
+    trigger_config,
 )
 from drake_el.simulate import run
 from drake_el.systems.controller import make_controller
@@ -100,7 +100,7 @@ def pd_controller(mode="periodic", law=None):
     ctl = make_controller(
         model=MODEL,
         controller=ControllerConfig(law="pd", kp=10.0, kd=2.0),
-        trigger=TriggerConfig(mode=mode, min_interval=0.0),
+        trigger=trigger_config(mode=mode, min_interval=0.0),
         trigger_gain=18.0,
         label="f1",
         control_law=law,

@@ -13,9 +13,9 @@ from drake_el.scenario import (
     ControllerConfig,
     Scenario,
     ScenarioError,
-    TriggerConfig,
     dynamic_parameters,
     replace,
+    trigger_config,
     validate,
 )
 from drake_el.simulate import run
@@ -52,7 +52,7 @@ def test_dynamic_condition_implies_the_static_one_and_tends_to_it():
 
 
 def make_dynamic_controller(rate=2.0, theta=0.5, eta0=0.8, **trigger):
-    trg = TriggerConfig(mode="dynamic", min_interval=0.0, rate=[rate], theta=[theta], eta0=[eta0])
+    trg = trigger_config(mode="dynamic", min_interval=0.0, rate=[rate], theta=[theta], eta0=[eta0])
     trg = dataclasses.replace(trg, **trigger)
     ctl = make_controller(
         model=MODEL, controller=ControllerConfig(), trigger=trg, trigger_gain=18.0, label="f1"
@@ -90,14 +90,14 @@ def test_eta_derivative_and_witness_value_follow_the_formulas():
     assert ctl._guard(ctx) == pytest.approx(w, rel=1e-12)
     # The other modes have no continuous state.
     other = make_controller(
-        model=MODEL, controller=ControllerConfig(), trigger=TriggerConfig(), trigger_gain=18.0
+        model=MODEL, controller=ControllerConfig(), trigger=trigger_config(), trigger_gain=18.0
     )
     assert other.CreateDefaultContext().num_continuous_states() == 0
     assert other.get_eta_output_port().size() == 0
 
 
 def test_per_follower_values_are_picked_by_index():
-    trg = TriggerConfig(mode="dynamic", rate=[1.0, 2.0], theta=[3.0], eta0=[0.0, 0.5])
+    trg = trigger_config(mode="dynamic", rate=[1.0, 2.0], theta=[3.0], eta0=[0.0, 0.5])
     p = dynamic_parameters(trg, 1)
     assert (p.rate, p.theta, p.eta0) == (2.0, 3.0, 0.5)
     with pytest.raises(ScenarioError, match="one value per follower"):
@@ -233,7 +233,7 @@ def test_a_stateful_law_is_continuous_state_with_its_derivative_and_event():
     ctl = make_controller(
         model=MODEL,
         controller=ControllerConfig(),
-        trigger=TriggerConfig(min_interval=0.0),
+        trigger=trigger_config(min_interval=0.0),
         trigger_gain=18.0,
         trigger_law=law,
     )
@@ -268,7 +268,7 @@ def test_bad_stateful_laws_are_refused(change, fragment):
         make_controller(
             model=MODEL,
             controller=ControllerConfig(),
-            trigger=TriggerConfig(),
+            trigger=trigger_config(),
             trigger_gain=18.0,
             trigger_law=dataclasses.replace(law, **change),
         )
@@ -277,9 +277,10 @@ def test_bad_stateful_laws_are_refused(change, fragment):
 @pytest.mark.slow
 def test_the_dynamic_mode_through_the_stateful_law_api_gives_the_same_events():
     base = short("witness", t_final=0.05)
-    law = laws.dynamic_trigger_law(dynamic_parameters(base.trigger, 0))
+    dynamic = short("dynamic", t_final=0.05)
+    law = laws.dynamic_trigger_law(dynamic_parameters(dynamic.trigger, 0))
     through_api = run(base, trigger_law=law)
-    built_in = run(short("dynamic", t_final=0.05))
+    built_in = run(dynamic)
     tol = base.simulation.accuracy
     for a, b in zip(through_api.events, built_in.events):
         assert a.size == b.size and a.size > 0

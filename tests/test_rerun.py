@@ -137,14 +137,18 @@ def scenarios(draw):
         "graph.pinning": pinning,
         "controller.kappa": draw(st.floats(0.01, 10.0)),
         "controller.switching": draw(st.sampled_from(["sign", "saturation"])),
-        "trigger.mode": draw(st.sampled_from(["witness", "periodic", "continuous", "dynamic"])),
+        "trigger.mode": (
+            mode := draw(st.sampled_from(["witness", "periodic", "continuous", "dynamic"]))
+        ),
         "trigger.sigma": draw(st.floats(0.01, 0.99)),
-        "trigger.min_interval": draw(st.floats(0.0, 0.01)),
-        "trigger.rate": draw(st.lists(st.floats(0.1, 5.0), min_size=1, max_size=1)),
         "simulation.integrator": draw(st.sampled_from(["runge_kutta3", "runge_kutta5"])),
         "simulation.log_period": draw(st.floats(1e-3, 0.1)),
         "leader.phase": draw(st.lists(st.floats(-7.0, 7.0), min_size=2, max_size=2)),
     }
+    if mode != "continuous":  # the keys of the modes with events
+        changes["trigger.min_interval"] = draw(st.floats(0.0, 0.01))
+    if mode == "dynamic":
+        changes["trigger.rate"] = draw(st.lists(st.floats(0.1, 5.0), min_size=1, max_size=1))
     return replace(base, **changes)
 
 

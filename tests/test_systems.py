@@ -21,7 +21,7 @@ from drake_el.scenario import (
     LeaderConfig,
     ScenarioError,
     Sinusoid,
-    TriggerConfig,
+    trigger_config,
 )
 from drake_el.simulate import set_witness_isolation
 from drake_el.systems.controller import make_controller as build_controller
@@ -156,7 +156,9 @@ def test_observer_has_no_feedthrough_from_control():
 
 def make_controller(mode="witness", switching="sign", min_interval=0.0, **trigger):
     ctl_cfg = ControllerConfig(switching=switching)
-    trg = TriggerConfig(mode=mode, min_interval=min_interval, **trigger)
+    if mode != "continuous":  # a continuous trigger has no events, no min_interval
+        trigger["min_interval"] = min_interval
+    trg = trigger_config(mode=mode, **trigger)
     ctl = build_controller(
         model=MODEL, controller=ctl_cfg, trigger=trg, trigger_gain=18.0, label="f1"
     )
@@ -312,7 +314,7 @@ def test_controller_zeno_detection_raises():
     ],
 )
 def test_zeno_detection_possible(mode, min_interval, period, events, window, possible):
-    trg = TriggerConfig(
+    trg = trigger_config(
         mode=mode, min_interval=min_interval, period=period, zeno_events=events, zeno_window=window
     )
     assert zeno_detection_possible(trg) is possible
@@ -416,7 +418,7 @@ def test_custom_trigger_law_replaces_eq10(mode):
     # periodic: at the first check at or after it).
     ctl_cfg = ControllerConfig(switching="saturation")
     period = 0.01
-    trg = TriggerConfig(mode=mode, min_interval=0.0, period=period)
+    trg = trigger_config(mode=mode, min_interval=0.0, period=period)
     threshold = 0.05
     ctl = build_controller(
         model=MODEL,
@@ -459,7 +461,7 @@ def test_custom_trigger_law_must_return_a_finite_number(law, fragment):
     ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
-        trigger=TriggerConfig(),
+        trigger=trigger_config(),
         trigger_gain=18.0,
         label="f3",
         trigger_law=law,
@@ -478,7 +480,7 @@ def test_custom_trigger_law_may_return_any_real_scalar(value):
     ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
-        trigger=TriggerConfig(),
+        trigger=trigger_config(),
         trigger_gain=18.0,
         trigger_law=lambda *args: value,
     )
@@ -499,7 +501,7 @@ def test_a_trigger_law_with_the_wrong_signature_is_refused_at_once(law, fragment
         build_controller(
             model=MODEL,
             controller=ControllerConfig(),
-            trigger=TriggerConfig(),
+            trigger=trigger_config(),
             trigger_gain=18.0,
             trigger_law=law,
         )
@@ -516,7 +518,7 @@ def test_a_trigger_law_cannot_change_the_sample():
     ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
-        trigger=TriggerConfig(min_interval=0.0),
+        trigger=trigger_config(min_interval=0.0),
         trigger_gain=18.0,
         trigger_law=in_place,
     )
@@ -535,7 +537,7 @@ def test_no_event_at_the_instant_of_the_last_sample():
     ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
-        trigger=TriggerConfig(mode="periodic", min_interval=0.0),
+        trigger=trigger_config(mode="periodic", min_interval=0.0),
         trigger_gain=18.0,
         trigger_law=lambda *args: 1.0,
     )
@@ -607,7 +609,7 @@ def test_custom_trigger_law_is_given_eq9_terms_and_parameters():
     ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
-        trigger=TriggerConfig(),
+        trigger=trigger_config(),
         trigger_gain=18.0,
         label="f1",
         trigger_law=spy,
@@ -632,7 +634,7 @@ def test_controller_refuses_a_trigger_law_that_is_not_a_function():
         build_controller(
             model=MODEL,
             controller=ControllerConfig(),
-            trigger=TriggerConfig(),
+            trigger=trigger_config(),
             trigger_gain=18.0,
             trigger_law=0.3,
         )
@@ -643,7 +645,7 @@ def test_controller_refuses_a_trigger_law_in_continuous_mode():
         build_controller(
             model=MODEL,
             controller=ControllerConfig(switching="saturation"),
-            trigger=TriggerConfig(mode="continuous"),
+            trigger=trigger_config(mode="continuous"),
             trigger_gain=18.0,
             trigger_law=lambda *args: 0.0,
         )
@@ -734,24 +736,24 @@ def test_observer_accepts_scalar_gains():
 def test_controller_refuses_bad_arguments():
     with pytest.raises(ValueError, match="trigger_gain"):
         build_controller(
-            model=MODEL, controller=ControllerConfig(), trigger=TriggerConfig(), trigger_gain=-1.0
+            model=MODEL, controller=ControllerConfig(), trigger=trigger_config(), trigger_gain=-1.0
         )
     for gain in (np.int64(18), np.float32(18.0), 18):  # numpy numbers are numbers
         build_controller(
-            model=MODEL, controller=ControllerConfig(), trigger=TriggerConfig(), trigger_gain=gain
+            model=MODEL, controller=ControllerConfig(), trigger=trigger_config(), trigger_gain=gain
         )
     with pytest.raises(ValueError, match="trigger.mode"):
         build_controller(
             model=MODEL,
             controller=ControllerConfig(),
-            trigger=TriggerConfig(mode="often"),
+            trigger=trigger_config(mode="often"),
             trigger_gain=18.0,
         )
     with pytest.raises(ScenarioError, match="unrestricted_update_at_every_check: expected True"):
         build_controller(
             model=MODEL,
             controller=ControllerConfig(),
-            trigger=TriggerConfig(),
+            trigger=trigger_config(),
             trigger_gain=18.0,
             unrestricted_update_at_every_check=1,
         )
@@ -833,7 +835,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(kappa=float("nan")),
-                trigger=TriggerConfig(),
+                trigger=trigger_config(),
                 trigger_gain=18.0,
             ),
             "controller.kappa",
@@ -842,7 +844,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(k1=-5.0),
-                trigger=TriggerConfig(),
+                trigger=trigger_config(),
                 trigger_gain=18.0,
             ),
             "controller.k1",
@@ -851,7 +853,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(switching="saturation", boundary_layer=0.0),
-                trigger=TriggerConfig(),
+                trigger=trigger_config(),
                 trigger_gain=18.0,
             ),
             "controller.boundary_layer",
@@ -860,7 +862,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
-                trigger=TriggerConfig(),
+                trigger=trigger_config(),
                 trigger_gain="18",
             ),
             "trigger_gain",
@@ -964,7 +966,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
-                trigger=TriggerConfig(),
+                trigger=trigger_config(),
                 trigger_gain=18.0,
                 label="",
             ),
@@ -974,7 +976,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
-                trigger=TriggerConfig(),
+                trigger=trigger_config(),
                 trigger_gain=18.0,
                 label=1,
             ),
@@ -985,7 +987,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             lambda: build_controller(
                 model=None,
                 controller=ControllerConfig(),
-                trigger=TriggerConfig(),
+                trigger=trigger_config(),
                 trigger_gain=18.0,
             ),
             "model: expected a nominal model",
@@ -994,7 +996,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
-                trigger=TriggerConfig(),
+                trigger=trigger_config(),
                 trigger_gain=10**400,
             ),
             "trigger_gain: ||WH|| / k_m must be finite and > 0, got 1000",
@@ -1003,7 +1005,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
-                trigger=TriggerConfig(),
+                trigger=trigger_config(),
                 trigger_gain=10**5000,
             ),
             "trigger_gain: ||WH|| / k_m must be finite and > 0, got an integer of more than 4300",
@@ -1012,7 +1014,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
             lambda: build_controller(
                 model=MODEL,
                 controller=ControllerConfig(),
-                trigger=TriggerConfig(),
+                trigger=trigger_config(),
                 trigger_gain=np.True_,
             ),
             "trigger_gain: ||WH|| / k_m must be finite and > 0, got np.True_",
@@ -1074,7 +1076,7 @@ def test_a_silent_witness_is_left_out_only_where_promised(promised):
     ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(),
-        trigger=TriggerConfig(min_interval=0.01),
+        trigger=trigger_config(min_interval=0.01),
         trigger_gain=18.0,
         unrestricted_update_at_every_check=promised,
     )
@@ -1094,7 +1096,7 @@ def test_a_silent_witness_is_left_out_only_where_promised(promised):
 
 def test_the_controller_takes_its_arguments_by_keyword():
     with pytest.raises(TypeError, match="positional"):
-        build_controller(MODEL, ControllerConfig(), TriggerConfig(), 18.0)
+        build_controller(MODEL, ControllerConfig(), trigger_config(), 18.0)
 
 
 def _defines(cls, name: str) -> bool:
@@ -1129,7 +1131,7 @@ def test_each_mode_gets_its_class_and_only_the_witness_classes_override_the_quer
     ctl = build_controller(
         model=MODEL,
         controller=ControllerConfig(switching="saturation"),
-        trigger=TriggerConfig(mode=mode),
+        trigger=trigger_config(mode=mode),
         trigger_gain=18.0,
         trigger_law=trigger_law,
     )
@@ -1146,11 +1148,11 @@ def test_a_class_built_in_a_mode_it_does_not_serve_is_refused():
 
     args = dict(model=MODEL, controller=ControllerConfig(), trigger_gain=18.0)
     with pytest.raises(ScenarioError, match="trigger.mode: periodic needs PeriodicController"):
-        module.WitnessController(trigger=TriggerConfig(mode="periodic"), **args)
+        module.WitnessController(trigger=trigger_config(mode="periodic"), **args)
     with pytest.raises(ScenarioError, match="needs WitnessController"):
-        module.EventTriggeredSlidingModeController(trigger=TriggerConfig(), **args)
+        module.EventTriggeredSlidingModeController(trigger=trigger_config(), **args)
     with pytest.raises(ScenarioError, match="with a StatefulTriggerLaw needs StatefulWitness"):
-        module.WitnessController(trigger=TriggerConfig(), trigger_law=STATEFUL, **args)
+        module.WitnessController(trigger=trigger_config(), trigger_law=STATEFUL, **args)
 
 
 def test_a_subclass_of_a_mode_class_keeps_its_methods():
@@ -1163,7 +1165,7 @@ def test_a_subclass_of_a_mode_class_keeps_its_methods():
     ctl = Labelled(
         model=MODEL,
         controller=ControllerConfig(),
-        trigger=TriggerConfig(mode="periodic"),
+        trigger=trigger_config(mode="periodic"),
         trigger_gain=18.0,
     )
     assert ctl.extra() == "mine" and not _defines(Labelled, "DoGetWitnessFunctions")

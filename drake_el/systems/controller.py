@@ -12,13 +12,14 @@ from pydrake.systems.framework import (
 
 from drake_el import arms, control_laws, laws
 from drake_el.errors import ZenoError
+from drake_el.keys import is_trigger, trigger_mode
 from drake_el.scenario import (
-    TRIGGER_MODES,
     ControllerConfig,
     ScenarioError,
     TriggerConfig,
     validate_trigger,
 )
+from drake_el.scenario_types import TriggerMode, event_keys
 from drake_el.systems.arguments import checked_model, shown
 from drake_el.systems.controller_checks import checked_arguments
 
@@ -31,8 +32,10 @@ def zeno_detection_possible(trigger: TriggerConfig) -> bool:
     the controller keeps no record of recent events (a cost per event saved).
     A forced update ignores the blackout: forced events are checked only
     where simulated ones could pile up."""
+    if trigger.mode is TriggerMode.CONTINUOUS:
+        return False  # no events
     spacing = float(trigger.min_interval)
-    if trigger.mode == "periodic":
+    if trigger.mode is TriggerMode.PERIODIC:
         spacing = max(spacing, float(trigger.period))
     # The blackout ends up to 1e-9 periods early (see blackout_end): margin.
     return (int(trigger.zeno_events) - 1) * spacing * (1.0 - 1e-6) < float(trigger.zeno_window)
@@ -220,9 +223,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
         if smc is not None:
             self._switching = smc.switching
             self._boundary_layer = smc.boundary_layer
-        self._min_interval = float(trigger.min_interval)
-        self._zeno_events = int(trigger.zeno_events)
-        self._zeno_window = float(trigger.zeno_window)
+        events = event_keys(trigger)  # a continuous trigger's: the defaults
+        self._min_interval = float(events.min_interval)
+        self._zeno_events = int(events.zeno_events)
+        self._zeno_window = float(events.zeno_window)
         self._label = label
         # See WitnessController.DoGetWitnessFunctions.
         # (No effect without a witness, or with min_interval 0: never silent.)
@@ -298,23 +302,23 @@ class EventTriggeredSlidingModeController(LeafSystem):
             self._calc_eta,
             prerequisites_of_calc={self.xc_ticket()},
         )
-        self._check_period = float(trigger.period)
+        self._check_period = float(events.period)
         self._declare_trigger_events()
 
     # -- what each mode's class declares
     # The trigger modes the class serves, and whether it takes a
     # StatefulTriggerLaw (None: it builds its own, the dynamic rule).
-    trigger_modes: tuple[str, ...] = ()
+    trigger_modes: tuple[TriggerMode, ...] = ()
     stateful_trigger_law: bool | None = False
 
     def _check_class(self, trigger, trigger_law) -> None:
         """Refuses a mode this class does not serve (its overrides would be
         wrong: a witness never declared, a state never integrated)."""
-        mode = getattr(trigger, "mode", None)
-        if mode not in TRIGGER_MODES:
-            return  # refused with its range by the trigger's check
+        if not is_trigger(trigger):
+            return  # refused by the trigger's check
+        mode = trigger.mode
         stateful = isinstance(trigger_law, laws.StatefulTriggerLaw)
-        if mode in type(self).trigger_modes and (
+        if any(m is mode for m in type(self).trigger_modes) and (
             self.stateful_trigger_law is None or stateful == self.stateful_trigger_law
         ):
             return
@@ -635,7 +639,7 @@ class PeriodicController(EventTriggeredSlidingModeController):
         - eta
     """
 
-    trigger_modes = ("periodic",)
+    trigger_modes = (TriggerMode.PERIODIC,)
 
 
 class StatefulPeriodicController(PeriodicController):
@@ -685,7 +689,7 @@ class ContinuousController(EventTriggeredSlidingModeController):
         - eta
     """
 
-    trigger_modes = ("continuous",)
+    trigger_modes = (TriggerMode.CONTINUOUS,)
 
     def _declare_control_output(self, inputs):
         return self.DeclareVectorOutputPort(
@@ -726,7 +730,7 @@ class WitnessController(EventTriggeredSlidingModeController):
         - eta
     """
 
-    trigger_modes = ("witness",)
+    trigger_modes = (TriggerMode.WITNESS,)
 
     def _declare_trigger_events(self) -> None:
         self._witnesses = [  # kept on self: Drake holds no reference to them
@@ -838,11 +842,13 @@ class DynamicController(StatefulWitnessController):
         - eta
     """
 
-    trigger_modes = ("dynamic",)
+    trigger_modes = (TriggerMode.DYNAMIC,)
     stateful_trigger_law = None  # its own: the dynamic rule
 
 
-def controller_class(mode: str, trigger_law=None) -> type[EventTriggeredSlidingModeController]:
+def controller_class(
+    mode: TriggerMode, trigger_law=None
+) -> type[EventTriggeredSlidingModeController]:
     """The controller class for a trigger mode (``trigger.mode``) and
     trigger law: only the witness classes override DoGetWitnessFunctions,
     and only the classes with a trigger state DoCalcTimeDerivatives
@@ -852,15 +858,14 @@ def controller_class(mode: str, trigger_law=None) -> type[EventTriggeredSlidingM
     class this gives for its mode, e.g. ``class Mine(WitnessController)``;
     building it in another mode is refused."""
     stateful = isinstance(trigger_law, laws.StatefulTriggerLaw)
-    if mode == "witness":
+    mode = trigger_mode(mode)  # a TriggerMode, or the name of one
+    if mode is TriggerMode.WITNESS:
         return StatefulWitnessController if stateful else WitnessController
-    if mode == "periodic":
+    if mode is TriggerMode.PERIODIC:
         return StatefulPeriodicController if stateful else PeriodicController
-    if mode == "continuous":
+    if mode is TriggerMode.CONTINUOUS:
         return ContinuousController
-    if mode == "dynamic":
-        return DynamicController
-    raise ScenarioError(f"trigger.mode: {shown(mode)} is not one of {', '.join(TRIGGER_MODES)}")
+    return DynamicController
 
 
 def make_controller(**kwargs) -> EventTriggeredSlidingModeController:
@@ -868,7 +873,6 @@ def make_controller(**kwargs) -> EventTriggeredSlidingModeController:
     picks for ``trigger.mode`` and ``trigger_law``; the arguments (by
     keyword) are those of :class:`EventTriggeredSlidingModeController`."""
     trigger = kwargs.get("trigger")
-    mode = getattr(trigger, "mode", None)
-    if mode not in TRIGGER_MODES:
-        validate_trigger(trigger)  # refuses it with its range
-    return controller_class(mode, kwargs.get("trigger_law"))(**kwargs)
+    if not is_trigger(trigger):
+        validate_trigger(trigger)  # refuses it in one line
+    return controller_class(trigger.mode, kwargs.get("trigger_law"))(**kwargs)

@@ -24,6 +24,7 @@ from drake_el.scenario import (
     validate_controller,
     validate_trigger,
 )
+from drake_el.scenario_types import TriggerMode
 from drake_el.systems.arguments import shown
 
 
@@ -155,7 +156,7 @@ def checked_dynamic(
     trigger: TriggerConfig, dynamic: laws.DynamicTriggerParameters | None
 ) -> laws.DynamicTriggerParameters | None:
     """The dynamic rule's constants in dynamic mode (None otherwise)."""
-    if trigger.mode != "dynamic":
+    if trigger.mode is not TriggerMode.DYNAMIC:
         if dynamic is not None:
             raise ScenarioError(
                 f"dynamic: trigger.mode is {trigger.mode}, not dynamic: the constants of the "
@@ -322,7 +323,7 @@ def checked_arguments(
             "unrestricted_update_at_every_check: expected True or False, "
             f"got {shown(unrestricted_update_at_every_check)}"
         )
-    if trigger_law is not None and trigger.mode == "continuous":
+    if trigger_law is not None and trigger.mode is TriggerMode.CONTINUOUS:
         raise ScenarioError(
             "trigger_law: trigger.mode is continuous (nothing is held, no event): "
             "a trigger law would have no effect"

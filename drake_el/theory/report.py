@@ -19,6 +19,7 @@ from drake_el.scenario import (
     union_graph,
     validate,
 )
+from drake_el.scenario_types import StopKind, TriggerMode, event_keys
 from drake_el.text import number
 from drake_el.theory.assumptions import assumption2_report
 from drake_el.theory.common import follower_list, plural
@@ -45,18 +46,18 @@ def departures_from_letter(scenario: Scenario) -> list[str]:
     """
     out = []
     trg, ctl = scenario.trigger, scenario.controller
-    if trg.min_interval > 0:
+    if event_keys(trg).min_interval > 0:
         out.append(
-            f"trigger.min_interval = {number(trg.min_interval)} s: time regularization (no "
+            f"trigger.min_interval = {number(event_keys(trg).min_interval)} s: time regularization (no "
             "event sooner than that after the previous one), not in the letter."
         )
-    if trg.mode == "periodic":
+    if trg.mode is TriggerMode.PERIODIC:
         out.append(
             f"trigger.mode = periodic: h_i checked every {number(trg.period)} s, not continuously."
         )
-    elif trg.mode == "continuous":
+    elif trg.mode is TriggerMode.CONTINUOUS:
         out.append("trigger.mode = continuous: no holding (continuous-communication baseline).")
-    elif trg.mode == "dynamic":
+    elif trg.mode is TriggerMode.DYNAMIC:
         out.append(
             "trigger.mode = dynamic: an event when theta_i h_i >= eta_i (Girard's dynamic "
             "rule), not when h_i >= 0."
@@ -307,8 +308,9 @@ def add_run_measurements(
     ]
     smallest = min(measured_mins, default=None)
     zeno_free = not zero
-    stop_kind, stop_reason = stop if stop is not None else ("finished", "")
-    if stop_kind == "zeno":
+    stop_kind, stop_reason = stop if stop is not None else (StopKind.FINISHED, "")
+    stop_kind = StopKind(stop_kind)  # also when given by its name
+    if stop_kind is StopKind.ZENO:
         zeno_free = False
         verdict = f"Not Zeno-free in this run: it stopped by {stop_reason}."
     elif zeno_free and smallest is None:
@@ -335,14 +337,14 @@ def add_run_measurements(
             if at_floor
             else "."
         )
-    if stop_kind not in ("finished", "zeno"):
+    if stop_kind not in (StopKind.FINISHED, StopKind.ZENO):
         verdict += (
             f" The run stopped early ({stop_kind}): the measures cover [0, {number(t_final)}] s."
         )
     t3["measured"] = plain(
         {
             "t_final": float(t_final),
-            "stop_kind": stop_kind,
+            "stop_kind": stop_kind.value,
             "followers": rows,
             "smallest_inter_event_time": smallest,
             "zeno_free_in_run": zeno_free,

@@ -18,6 +18,7 @@ from drake_el.scenario import (
     Scenario,
     observer_gains,
 )
+from drake_el.scenario_types import TriggerMode, event_keys
 from drake_el.text import number
 from drake_el.theory.common import golden_max
 
@@ -375,7 +376,7 @@ def trigger_parameters_report(scenario: Scenario) -> dict:
             "c = 0 gives the constant threshold a: a study variant, outside the letter's 0 < c < 1."
         )
     report = {**rows, "holds": all(r["holds"] for r in rows.values())}
-    if trg.mode == "dynamic":
+    if trg.mode is TriggerMode.DYNAMIC:
         report["dynamic"] = dynamic_rule_report(scenario)
         report["holds"] = report["holds"] and report["dynamic"]["holds"]
     return plain(report)
@@ -475,17 +476,17 @@ def theorem3_report(scenario: Scenario) -> dict:
             "amount). The law is no longer the letter's (11); Theorem 2 then gives at best "
             "practical consensus (s_i ultimately in an O(eps) layer)."
         )
-    if trg.min_interval > 0:
+    if event_keys(trg).min_interval > 0:
         notes.append(
-            f"min_interval = {number(trg.min_interval)} s enforces inter-event times >= "
+            f"min_interval = {number(event_keys(trg).min_interval)} s enforces inter-event times >= "
             "that floor by construction (time regularization)."
         )
-    if trg.mode == "periodic":
+    if trg.mode is TriggerMode.PERIODIC:
         notes.append(
             f"mode = periodic: events only at multiples of {number(trg.period)} s; Zeno "
             "behaviour is excluded by construction."
         )
-    elif trg.mode == "continuous":
+    elif trg.mode is TriggerMode.CONTINUOUS:
         notes.append("mode = continuous: no events (baseline); Theorem 3 does not apply.")
     return {
         "assumption3": {
@@ -498,8 +499,8 @@ def theorem3_report(scenario: Scenario) -> dict:
         "proof_in_letter": False,
         "usual_argument_applies": not sign,
         "switching": ctl.switching,
-        "trigger_mode": trg.mode,
-        "min_interval": float(trg.min_interval),
+        "trigger_mode": trg.mode.value,
+        "min_interval": float(event_keys(trg).min_interval),
         "note": " ".join(notes),
         "measured": None,
     }
