@@ -33,13 +33,7 @@ def make_planar_arm(params: ArmParameters, plant=None):
     revolute joint about +z at the end of the previous link, every joint
     actuated: actuation input = joint torques). With two links it is the
     letter's two-link arm."""
-    from pydrake.math import RigidTransform
     from pydrake.multibody.plant import MultibodyPlant
-    from pydrake.multibody.tree import (
-        RevoluteJoint,
-        RotationalInertia,
-        SpatialInertia,
-    )
 
     validate_arm(params, "params")
     if params.robot is not None:
@@ -58,6 +52,20 @@ def make_planar_arm(params: ArmParameters, plant=None):
                 f"plant: already has a body link{k} or joint joint{k}; make_planar_arm adds "
                 f"link1..link{len(params.masses)} and joint1..joint{len(params.masses)}"
             )
+    add_planar_arm(plant, params)
+    plant.mutable_gravity_field().set_gravity_vector([0.0, -float(params.gravity), 0.0])
+    plant.Finalize()
+    return plant
+
+
+def add_planar_arm(plant, params: ArmParameters, model_instance=None) -> None:
+    """Adds the links, joints and actuators of the planar arm of ``params``
+    (as :func:`make_planar_arm` builds it) to ``plant``, in ``model_instance``
+    (None: the default instance); gravity and Finalize are the caller's."""
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.tree import RevoluteJoint, RotationalInertia, SpatialInertia
+
+    instance = () if model_instance is None else (model_instance,)
     z = np.array([0.0, 0.0, 1.0])
     parent = plant.world_frame()
     joints = []
@@ -68,7 +76,7 @@ def make_planar_arm(params: ArmParameters, plant=None):
             p_PScm_E=np.array([length / 2, 0.0, 0.0]),
             I_SScm_E=RotationalInertia(0.0, m * length**2 / 12, m * length**2 / 12),
         )
-        body = plant.AddRigidBody(f"link{k}", inertia)
+        body = plant.AddRigidBody(f"link{k}", *instance, inertia)
         joints.append(
             plant.AddJoint(RevoluteJoint(f"joint{k}", parent, body.body_frame(), z, damping=0.0))
         )
@@ -78,9 +86,6 @@ def make_planar_arm(params: ArmParameters, plant=None):
         )
     for j in joints:
         plant.AddJointActuator(f"{j.name()}_actuator", j)
-    plant.mutable_gravity_field().set_gravity_vector([0.0, -float(params.gravity), 0.0])
-    plant.Finalize()
-    return plant
 
 
 def _fixed_offset_frame(name, parent, X):

@@ -26,7 +26,7 @@ from pydrake.systems.primitives import (
     Multiplexer,
 )
 
-from drake_el import arms, control_laws, laws, observer_kinds
+from drake_el import arms, control_laws, laws, layouts, observer_kinds
 from drake_el import network_laws as nl
 from drake_el.graph import CommunicationGraph
 from drake_el.scenario import (
@@ -75,6 +75,10 @@ class BuiltDiagram:
     k_m_lower: float
     network: Network | None = None
     network_logger: object = None
+    # simulation.layout as run: "per_follower", or "team" with the team's
+    # handles (drake_el.team_builder.TeamParts).
+    layout: str = "per_follower"
+    team: object = None
 
     @property
     def trigger_gain(self) -> float:
@@ -269,6 +273,22 @@ def build_diagram(
     )
     if control_law is None:  # one law for every follower (it keeps no state)
         control_law = control_laws.law_for(scenario.controller)
+    if layouts.layout_for(scenario, trigger_law=trigger_law, arm_factory=arm_factory) == "team":
+        from drake_el.team_builder import build_team_diagram
+
+        return build_team_diagram(
+            scenario,
+            graph=graph,
+            lemma=lemma,
+            k_m_lower=k_m_lower,
+            trigger_gain=trigger_gain,
+            log_events=log_events,
+            trigger_law=trigger_law,
+            control_law=control_law,
+            zoh_at_every_check=zoh_at_every_check,
+            leader_log=LEADER_LOG,
+            follower_log=FOLLOWER_LOG,
+        )
 
     builder = DiagramBuilder()
     leader = builder.AddSystem(LeaderTrajectory(scenario.leader, name="leader"))
@@ -448,6 +468,13 @@ def build_diagram(
 
 def set_initial_conditions(built: BuiltDiagram, context) -> None:
     """Writes q_i(0), v_i(0) of the scenario into a diagram Context."""
+    if built.team is not None:
+        plant = built.team.plant
+        plant_context = plant.GetMyMutableContextFromRoot(context)
+        for instance, fc in zip(built.team.instances, built.scenario.followers):
+            plant.SetPositions(plant_context, instance, np.array(fc.q0, dtype=float))
+            plant.SetVelocities(plant_context, instance, np.array(fc.v0, dtype=float))
+        return
     for part, fc in zip(built.followers, built.scenario.followers):
         plant_context = part.plant.GetMyMutableContextFromRoot(context)
         part.plant.SetPositions(plant_context, np.array(fc.q0, dtype=float))

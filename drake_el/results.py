@@ -309,6 +309,7 @@ def summary(result: Result, checks: dict | None, scenario=None) -> dict:
         },
         "network": network_section(result),
         "robot": result.robot,
+        "layout": getattr(result, "layout", "per_follower"),
         "robot_files": robot_files_section(s),
         "stats": result.stats,
         "checks": checks,

@@ -491,6 +491,13 @@ def validate(scenario: Scenario) -> Scenario:
         _finite("simulation.max_steps_per_second", sim.max_steps_per_second, low=1.0)
     if scenario.network is not None:
         validate_network(scenario.network, scenario.trigger.mode)
+    from drake_el import layouts
+
+    _choice("simulation.layout", sim.layout, layouts.LAYOUTS)
+    if sim.layout == "team":
+        why = layouts.team_refusal(scenario)
+        if why:
+            raise ScenarioError(f"simulation.layout: team {why}; use per_follower (or auto)")
     return scenario
 
 

@@ -279,6 +279,9 @@ class SimulationConfig:
     integrator: str = "runge_kutta3"
     divergence_bound: float = 1.0e3
     max_steps_per_second: float | None = None
+    # per_follower (the letter's diagram) | team (one plant, one system per
+    # kind, drake_el.layouts) | auto (team from LAYOUT_CROSSOVER followers).
+    layout: str = "per_follower"
 
 
 @dataclass

@@ -84,6 +84,7 @@ class Result:
     trigger_state: np.ndarray | None = None  # (K, N, S) with a StatefulTriggerLaw
     # With a network: every packet's fate (drake_el.network_laws.PacketLog).
     packets: object = None
+    layout: str = "per_follower"  # simulation.layout as run: per_follower or team
 
     @property
     def num_followers(self) -> int:
@@ -149,8 +150,53 @@ def make_simulator(built: BuiltDiagram) -> Simulator:
     return simulator
 
 
+def _team_collect(built: BuiltDiagram, context) -> dict:
+    """Reads the team layout's loggers into the per-follower arrays of
+    :func:`_collect` (the same shapes and meanings)."""
+    team = built.team
+    N, n = built.scenario.num_followers, built.scenario.num_joints
+    leader_log = built.leader_loggers["signals"].FindLog(context)
+    log = team.loggers["signals"].FindLog(context)
+    eta_log = team.loggers["eta"].FindLog(context) if "eta" in team.loggers else None
+    K = min(
+        [leader_log.num_samples(), log.num_samples()] + ([eta_log.num_samples()] if eta_log else [])
+    )
+    t = leader_log.sample_times()[:K].copy()
+    d = log.data()[:, :K]
+    width = team.plant.num_multibody_states()
+    x = d[:width].T[:, team.state_index]  # (K, N, 2n)
+    rest = d[width:].T.reshape(K, 3, N, n)  # u, tau-hat, tau (FOLLOWER_LOG after state)
+    events = []
+    if "trigger" in team.loggers:
+        trig = team.loggers["trigger"].FindLog(context).data()
+        for i in range(N):
+            counts = trig[3 * i + 1]
+            idx = np.flatnonzero(np.diff(np.concatenate(([0.0], counts))) > 0)
+            events.append(trig[3 * i, idx].copy())
+    else:
+        events = [np.zeros(0) for _ in range(N)]
+    leader_rows = log_rows("leader", n)
+    extra = {}
+    if eta_log is not None:
+        extra["eta"] = eta_log.data()[:, :K].T.copy()
+    return dict(
+        **extra,
+        t=t,
+        q=x[:, :, :n].copy(),
+        v=x[:, :, n:].copy(),
+        u=rest[:, 0].copy(),
+        tau_hat=rest[:, 1].copy(),
+        tau=rest[:, 2].copy(),
+        q_leader=leader_log.data()[leader_rows["position"]].T[:K].copy(),
+        v_leader=leader_log.data()[leader_rows["velocity"]].T[:K].copy(),
+        events=events,
+    )
+
+
 def _collect(built: BuiltDiagram, context) -> dict:
     """Reads the loggers into arrays."""
+    if built.team is not None:
+        return _team_collect(built, context)
     parts = built.followers
     n = built.scenario.num_joints
     leader_log = built.leader_loggers["signals"].FindLog(context)
@@ -204,8 +250,14 @@ def _log_final_sample(built: BuiltDiagram, context) -> None:
     can leave the context inside a step.)"""
     t = context.get_time()
     slack = laws.GRID_SLACK * min(built.scenario.simulation.log_period, t)
-    loggers = [built.leader_loggers["signals"], *(p.loggers["signals"] for p in built.followers)]
-    loggers += [p.loggers["eta"] for p in built.followers if "eta" in p.loggers]
+    if built.team is not None:
+        team = built.team.loggers
+        loggers = [built.leader_loggers["signals"], team["signals"]]
+        loggers += [team["eta"]] if "eta" in team else []
+    else:
+        loggers = [built.leader_loggers["signals"]]
+        loggers += [p.loggers["signals"] for p in built.followers]
+        loggers += [p.loggers["eta"] for p in built.followers if "eta" in p.loggers]
     for logger in loggers:
         log = logger.FindLog(context)
         if log.num_samples() == 0 or log.sample_times()[-1] < t - slack:
@@ -213,6 +265,21 @@ def _log_final_sample(built: BuiltDiagram, context) -> None:
 
 
 def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
+    if built.team is not None:
+        plant = built.team.plant
+        X = plant.get_state_output_port().Eval(plant.GetMyContextFromRoot(context))
+        X = X[built.team.state_index]
+        bad = ~np.isfinite(X).all(axis=1) | (
+            np.abs(np.nan_to_num(X, nan=np.inf)).max(axis=1) > bound
+        )
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise DivergenceError(
+                f"divergence: {built.followers[i].name} state "
+                f"{np.array2string(X[i], precision=3)} is past the bound "
+                f"simulation.divergence_bound = {bound:g} at t = {context.get_time():.6g} s"
+            )
+        return
     for p in built.followers:
         x = p.plant.get_state_output_port().Eval(p.plant.GetMyContextFromRoot(context))
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > bound:
@@ -523,6 +590,7 @@ def run(
         ),
         control_law=built.followers[0].controller.control_law.name,
         robot=robot_name(scenario, arm_factory),
+        layout=built.layout,
         t_reached=float(context.get_time()),
         wall_time_s=wall,
         stats=stats,

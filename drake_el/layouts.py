@@ -1,0 +1,68 @@
+"""simulation.layout: how the followers are laid out in the Diagram.
+
+``per_follower`` (the default, the letter's diagram): each follower its own
+MultibodyPlant, HODO and controller. ``team``: one MultibodyPlant holding
+every follower as a model instance (``follower<i>``), one LeafSystem for the
+team's HODOs and one for its controllers, vectorized over the followers
+(drake_el.systems.team; the local differences of eq. (7) from the graph's
+edges). ``auto``: team from LAYOUT_CROSSOVER followers on, where the team
+layout is measured faster (docs/performance.md), when the scenario allows it.
+"""
+
+LAYOUTS = ("per_follower", "team", "auto")
+
+#: ``auto`` picks the team layout from this many followers on
+#: (docs/performance.md, "The team layout": the crossover measured there).
+LAYOUT_CROSSOVER = 4
+
+TEAM_OBSERVER_KINDS = ("hodo", "none", "ideal")
+
+
+def team_refusal(scenario) -> str | None:
+    """Why the team layout cannot run ``scenario`` (a phrase), or None."""
+    if scenario.network is not None:
+        return "does not model a network section (network: null)"
+    if scenario.graph.schedule:
+        return "does not switch graphs (graph.schedule: [])"
+    if scenario.observer.kind not in TEAM_OBSERVER_KINDS:
+        return (
+            f"has the observer kinds {', '.join(TEAM_OBSERVER_KINDS)} only, "
+            f"not {scenario.observer.kind}"
+        )
+    if scenario.observer.kind == "hodo" and scenario.observer.period == 0:
+        return "needs the discrete HODO (observer.period > 0)"
+    if any(f.actual.robot is not None or f.nominal.robot is not None for f in scenario.followers):
+        return "builds planar arms of rods only (no robot: model files)"
+    if len({float(f.actual.gravity) for f in scenario.followers}) > 1:
+        return "needs one gravity for every actual arm (one plant)"
+    return None
+
+
+def run_refusal(*, trigger_law=None, arm_factory=None) -> str | None:
+    """Why the team layout cannot take these arguments of a run (a phrase), or None."""
+    from drake_el import laws
+
+    if arm_factory is not None:
+        return "builds the arms itself (no arm_factory)"
+    if isinstance(trigger_law, laws.StatefulTriggerLaw):
+        return "takes no StatefulTriggerLaw (trigger.mode: dynamic is supported)"
+    return None
+
+
+def layout_for(scenario, *, trigger_law=None, arm_factory=None) -> str:
+    """The layout a run of ``scenario`` uses: "per_follower" or "team"
+    (``auto``: team from LAYOUT_CROSSOVER followers on, when nothing refuses
+    it). A study's case goes by the same rule."""
+    from drake_el.scenario import ScenarioError
+
+    asked = scenario.simulation.layout
+    if asked == "per_follower":
+        return asked
+    why = team_refusal(scenario) or run_refusal(trigger_law=trigger_law, arm_factory=arm_factory)
+    if asked == "team":
+        if why:
+            raise ScenarioError(f"simulation.layout: team {why}; use per_follower (or auto)")
+        return "team"
+    if why or scenario.num_followers < LAYOUT_CROSSOVER:
+        return "per_follower"
+    return "team"
