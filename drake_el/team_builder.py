@@ -16,7 +16,6 @@ from pydrake.systems.primitives import (
     ConstantVectorSource,
     Demultiplexer,
     LogVectorOutput,
-    MatrixGain,
     Sine,
 )
 
@@ -97,10 +96,13 @@ def _add_team_disturbance(builder, scenario, v_index):
             np.array([s.phase for _, s in flat], dtype=float),
         ),
     )
-    S = np.zeros((N * n, len(flat)))
-    for k, (row, _) in enumerate(flat):
-        S[row, k] = 1.0
-    total = builder.AddNamedSystem("team/disturbance", MatrixGain(S))
+    from pydrake.systems.primitives import SparseMatrixGain
+    from scipy.sparse import csc_matrix
+
+    # A sparse gain: a dense one would cost O(N^2) at every integrator stage.
+    rows = np.array([row for row, _ in flat])
+    S = csc_matrix((np.ones(len(flat)), (rows, np.arange(len(flat)))), shape=(N * n, len(flat)))
+    total = builder.AddNamedSystem("team/disturbance", SparseMatrixGain(S))
     builder.Connect(sine.get_output_port(0), total.get_input_port())
     return total
 
