@@ -60,6 +60,21 @@ CASES = {
     # per follower grows with N; 2 s only (N = 64 would take hours).
     "ring_witness_N4": dict(kind="ring", N=4, t=2.0, mode="witness"),
     "ring_witness_N16": dict(kind="ring", N=16, t=2.0, mode="witness"),
+    # simulation.layout: team (one plant, one vectorized system per kind),
+    # beside the per-follower rings above; ring_periodic_N256_2s is the
+    # per-follower N = 256 over 2 s, scaled to 20 s in the ratio.
+    "team_periodic_1ms": dict(
+        kind="simulate", changes={"trigger.mode": "periodic"}, t=100.0, layout="team"
+    ),
+    "team_witness_1ms": dict(kind="simulate", changes={}, t=100.0, layout="team"),
+    "ring_team_periodic_N4": dict(kind="ring", N=4, t=20.0, mode="periodic", layout="team"),
+    "ring_team_periodic_N16": dict(kind="ring", N=16, t=20.0, mode="periodic", layout="team"),
+    "ring_team_periodic_N64": dict(kind="ring", N=64, t=20.0, mode="periodic", layout="team"),
+    "ring_team_periodic_N256": dict(kind="ring", N=256, t=20.0, mode="periodic", layout="team"),
+    "ring_team_periodic_N1024": dict(
+        kind="ring", N=1024, t=20.0, mode="periodic", layout="team", count=False
+    ),
+    "ring_periodic_N256_2s": dict(kind="ring", N=256, t=2.0, mode="periodic", count=False),
 }
 TARGETS = {
     "numpy_bar": "(the bar: the same loop in plain NumPy)",
@@ -70,6 +85,10 @@ TARGETS = {
     "ring_periodic_N4_network": "wall <= 1.1 x ring_periodic_N4",
     "ring_periodic_N64": "per-follower wall <= 1.3 x N=4",
     "ring_periodic_N256": "per-follower wall <= 1.6 x N=4; peak RSS < 1 GiB",
+    "team_periodic_1ms": "wall <= periodic_1ms",
+    "team_witness_1ms": "wall <= witness_1ms",
+    "ring_team_periodic_N256": ">= 20 x faster than per_follower; per follower <= 1.3 x N=4",
+    "ring_team_periodic_N1024": "finishes; peak RSS < 4 GiB",
 }
 # case -> (its floor, the target ratio).
 FLOOR_TARGETS = {
@@ -116,6 +135,21 @@ CALLBACKS = {
     "drake_el.systems.monitors.LumpedDisturbanceMonitor": ["_calc"],
     "drake_el.systems.network.NetworkLinks": ["_on_initialize", "_on_periodic", "_calc_received"],
     "drake_el.systems.graph_mux.ScheduledGain": ["_calc"],
+    "drake_el.systems.team.TeamController": [
+        "_on_check",
+        "_calc_trigger_function",
+        "_calc_terms",
+        "_initialize",
+        "_calc_mixed_control",
+    ],
+    "drake_el.systems.team.TeamContinuousController": ["_calc_continuous_control"],
+    "drake_el.systems.team.TeamWitnessController": [
+        "DoGetWitnessFunctions",
+        "_calc_witness_values",
+    ],
+    "drake_el.systems.team.TeamDynamicController": ["DoCalcTimeDerivatives"],
+    "drake_el.systems.team.TeamObserver": ["_zoh_update", "_calc_estimate", "_initialize"],
+    "drake_el.systems.team.TeamLumpedDisturbanceMonitor": ["_calc"],
 }
 
 
@@ -243,9 +277,12 @@ def run_case(name: str, quick: bool, t_final: float | None = None) -> dict:
             period = scenario.trigger.period
             scenario = replace(scenario, network=NetworkConfig(sample_period=period))
         out["N"] = case["N"]
-        out["mode"] = case["mode"]
+        out["mode"] = case["mode"] if "layout" not in case else f"team_{case['mode']}"
     else:
         scenario = replace(load_scenario(), **case["changes"])
+    if "layout" in case:
+        scenario = replace(scenario, **{"simulation.layout": case["layout"]})
+    out["layout"] = scenario.simulation.layout
     t0 = time.perf_counter()
     result = run(scenario, t_final=t_final)
     out["wall_s"] = time.perf_counter() - t0
@@ -253,8 +290,9 @@ def run_case(name: str, quick: bool, t_final: float | None = None) -> dict:
     out["steps"] = result.stats["steps"]
     out["events"] = int(sum(len(e) for e in result.events))
     out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    t_count = min(1.0, t_final)
-    out["python_calls_per_sim_s"] = count_callbacks(scenario, t_count) / t_count
+    if case.get("count", True):
+        t_count = min(1.0, t_final)
+        out["python_calls_per_sim_s"] = count_callbacks(scenario, t_count) / t_count
     if "N" in out:
         out["wall_per_follower_s"] = out["wall_s"] / out["N"]
     return out
@@ -360,9 +398,30 @@ def main(argv=None) -> int:
                 r["t_sim"] == bar["t_sim"]
             ):
                 print(f"{r['case']}: {r['wall_s'] / bar['wall_s']:.2f} x the NumPy bar's wall time")
-    for mode in ("periodic", "witness", "floor"):
-        rings = {r["N"]: r for r in rows if r.get("mode") == mode}
-        for big in (16, 64, 256):
+    pairs = (
+        ("team_periodic_1ms", "periodic_1ms"),
+        ("team_witness_1ms", "witness_1ms"),
+        ("ring_team_periodic_N4", "ring_periodic_N4"),
+        ("ring_team_periodic_N16", "ring_periodic_N16"),
+        ("ring_team_periodic_N64", "ring_periodic_N64"),
+        ("ring_team_periodic_N256", "ring_periodic_N256"),
+        ("ring_team_periodic_N256", "ring_periodic_N256_2s"),
+    )
+    for team, per in pairs:
+        if team in by_case and per in by_case:
+            a, b = by_case[team], by_case[per]
+            scale = a["t_sim"] / b["t_sim"]  # per-follower measured over less, scaled
+            note = f" (per_follower over {b['t_sim']:g} s, scaled x{scale:g})" if scale != 1 else ""
+            print(f"{per} / {team}: {b['wall_s'] * scale / a['wall_s']:.2f} x faster{note}")
+    for mode in ("periodic", "witness", "floor", "team_periodic"):
+        rings = {
+            r["N"]: r
+            for r in rows
+            if r.get("mode") == mode
+            and r["t_sim"] >= 20
+            or (r.get("mode") == mode and mode in ("witness", "floor"))
+        }
+        for big in (16, 64, 256, 1024):
             if 4 in rings and big in rings:
                 small, large = rings[4], rings[big]
                 ratio = large["wall_per_follower_s"] / small["wall_per_follower_s"]
