@@ -35,6 +35,19 @@ WALL_PER_FOLLOWER_SECOND = {
 # tracking): the benchmark's rings, periodic, 20 s, per follower against
 # N = 4. Interpolated in log N; held beyond the last.
 GROWTH_PER_FOLLOWER = ((4, 1.0), (16, 1.74), (64, 2.34), (256, 2.91))
+# simulation.layout: team (drake_el.layouts), the same measures: at N = 4,
+# per follower and simulated second, from the CPU-time ratios to the
+# per-follower layout in one run of `python benchmarks/run.py` (2026-12-25,
+# load 14: ring_team_periodic_N4 5.6 s against ring_periodic_N4 6.9 s; 0.3 s
+# of the letter in witness mode 8.6 s against 5.1 s, dynamic 6.2 s against
+# 7.5 s), and the growth of the cost per follower with N (rings, periodic).
+TEAM_WALL_PER_FOLLOWER_SECOND = {
+    "periodic": 0.088,
+    "witness": 0.26,
+    "continuous": 0.155,
+    "dynamic": 0.27,
+}
+TEAM_GROWTH_PER_FOLLOWER = ((4, 1.0), (256, 1.0))
 # Runs expected to take longer than this (wall seconds) are announced.
 LONG_RUN_S = 600.0
 
@@ -99,16 +112,17 @@ def check_memory(scenario: Scenario, t_final: float, limit: int | None = None) -
     return need
 
 
-def growth_per_follower(followers: int) -> float:
-    """The cost per follower of ``followers`` against that of four
-    (GROWTH_PER_FOLLOWER, interpolated in log N; 1 below four)."""
-    if followers <= GROWTH_PER_FOLLOWER[0][0]:
+def growth_per_follower(followers: int, table=GROWTH_PER_FOLLOWER) -> float:
+    """The cost per follower of ``followers`` against that of four (``table``,
+    GROWTH_PER_FOLLOWER or TEAM_GROWTH_PER_FOLLOWER, interpolated in log N;
+    1 below four)."""
+    if followers <= table[0][0]:
         return 1.0
-    for (n0, g0), (n1, g1) in zip(GROWTH_PER_FOLLOWER, GROWTH_PER_FOLLOWER[1:]):
+    for (n0, g0), (n1, g1) in zip(table, table[1:]):
         if followers <= n1:
             w = math.log(followers / n0) / math.log(n1 / n0)
             return g0 + w * (g1 - g0)
-    return GROWTH_PER_FOLLOWER[-1][1]
+    return table[-1][1]
 
 
 def wall_time_estimate(scenario: Scenario, t_final: float) -> float:
@@ -116,7 +130,18 @@ def wall_time_estimate(scenario: Scenario, t_final: float) -> float:
     WALL_PER_FOLLOWER_SECOND x followers x simulated seconds x the growth
     of the cost per follower with the followers (measured in periodic mode;
     the witness mode's events grow with the followers too, so a lower
-    bound there)."""
-    per = WALL_PER_FOLLOWER_SECOND[scenario.trigger.mode]
+    bound there). The layout is the one the run will use
+    (:func:`drake_el.layouts.layout_for`, ``auto`` included), with its
+    own measured costs (TEAM_WALL_PER_FOLLOWER_SECOND for team)."""
+    from drake_el.layouts import layout_for
+
     N = scenario.num_followers
+    try:
+        team = layout_for(scenario) == "team"
+    except ScenarioError:  # refused: the run says why
+        team = False
+    if team:
+        per = TEAM_WALL_PER_FOLLOWER_SECOND[scenario.trigger.mode]
+        return per * N * t_final * growth_per_follower(N, TEAM_GROWTH_PER_FOLLOWER)
+    per = WALL_PER_FOLLOWER_SECOND[scenario.trigger.mode]
     return per * N * t_final * growth_per_follower(N)

@@ -155,3 +155,13 @@ def test_auto_picks_team_from_the_crossover_on(letter):
     assert layouts.layout_for(big) == "per_follower"  # the default
     with pytest.raises(ScenarioError, match="simulation.layout"):
         replace(letter, **{"simulation.layout": "teams"})
+
+
+def test_resources_estimate_each_layout_with_its_own_costs():
+    from drake_el import resources
+
+    big = ring(64, "periodic")
+    per = resources.wall_time_estimate(big, 20.0)
+    team = resources.wall_time_estimate(replace(big, **{"simulation.layout": "team"}), 20.0)
+    auto = resources.wall_time_estimate(replace(big, **{"simulation.layout": "auto"}), 20.0)
+    assert team < per and auto == team
