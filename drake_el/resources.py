@@ -43,10 +43,10 @@ GROWTH_PER_FOLLOWER = ((4, 1.0), (16, 1.74), (64, 2.34), (256, 2.91))
 # of the letter in witness mode 8.6 s against 5.1 s, dynamic 6.2 s against
 # 7.5 s), and the growth of the cost per follower with N (rings, periodic).
 TEAM_WALL_PER_FOLLOWER_SECOND = {
-    "periodic": 0.088,
-    "witness": 0.26,
-    "continuous": 0.155,
-    "dynamic": 0.27,
+    TriggerMode.PERIODIC: 0.088,
+    TriggerMode.WITNESS: 0.26,
+    TriggerMode.CONTINUOUS: 0.155,
+    TriggerMode.DYNAMIC: 0.27,
 }
 TEAM_GROWTH_PER_FOLLOWER = ((4, 1.0), (256, 1.0))
 # Runs expected to take longer than this (wall seconds) are announced.

@@ -743,7 +743,7 @@ def upgrade_document(raw):
     trigger = raw.get("trigger")
     if isinstance(trigger, dict):
         mode = trigger.get("mode", TriggerMode.WITNESS.value)
-        if isinstance(mode, str) and mode in TRIGGER_MODES:
+        if isinstance(mode, str) and TRIGGER_MODES.count(mode):
             known = {k for m in TriggerMode for k in trigger_keys(m)}
             mine = trigger_keys(TriggerMode(mode))
             raw["trigger"] = {k: v for k, v in trigger.items() if k in mine or k not in known}

@@ -22,6 +22,7 @@ from pydrake.systems.primitives import (
 from drake_el import arms
 from drake_el import team_laws as tl
 from drake_el.scenario import ScenarioError, dynamic_parameters, observer_gains
+from drake_el.scenario_types import TriggerMode
 from drake_el.systems.sources import LeaderTrajectory
 from drake_el.systems.team import (
     TeamLumpedDisturbanceMonitor,
@@ -161,7 +162,7 @@ def build_team_diagram(
             control_law=control_law,
             dynamic=(
                 [dynamic_parameters(scenario.trigger, i) for i in range(N)]
-                if mode == "dynamic"
+                if mode is TriggerMode.DYNAMIC
                 else None
             ),
             unrestricted_update_at_every_check=zoh_at_every_check,
@@ -219,7 +220,7 @@ def build_team_diagram(
             builder, "team", [team_signals[key] for key in follower_log], log_period
         )
     }
-    if log_events and mode != "continuous":
+    if log_events and mode is not TriggerMode.CONTINUOUS:
         logger = LogVectorOutput(controller.get_trigger_output_port(), builder, 0.0)
         logger.set_name("team/trigger_logger")
         loggers["trigger"] = logger

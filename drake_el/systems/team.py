@@ -21,7 +21,9 @@ from pydrake.systems.framework import (
 from drake_el import arms, control_laws, laws, observer_laws
 from drake_el import team_laws as tl
 from drake_el.errors import ZenoError
+from drake_el.keys import trigger_mode
 from drake_el.scenario import ScenarioError, TriggerConfig
+from drake_el.scenario_types import TriggerMode, event_keys
 from drake_el.systems.controller import zeno_detection_possible
 from drake_el.systems.controller_checks import checked_arguments
 
@@ -220,7 +222,7 @@ class TeamController(LeafSystem):
     (the same check, blackout, Zeno detection and initial sample, row by row).
     """
 
-    trigger_modes: tuple[str, ...] = ()
+    trigger_modes: tuple[TriggerMode, ...] = ()
     has_eta = False
 
     def __init__(
@@ -239,7 +241,7 @@ class TeamController(LeafSystem):
         unrestricted_update_at_every_check: bool = False,
     ):
         super().__init__()
-        if trigger.mode not in self.trigger_modes:
+        if not any(m is trigger.mode for m in self.trigger_modes):
             raise ScenarioError(
                 f"trigger.mode: {trigger.mode} needs another team controller class "
                 f"than {type(self).__name__} (see team_controller_class)"
@@ -293,11 +295,12 @@ class TeamController(LeafSystem):
             self._theta = np.array([d.theta for d in dynamic])
             eta0 = np.array([d.eta0 for d in dynamic])
         self._dynamic = dynamic
-        self._min_interval = float(trigger.min_interval)
-        self._zeno_events = int(trigger.zeno_events)
-        self._zeno_window = float(trigger.zeno_window)
+        events = event_keys(trigger)  # a continuous trigger's: the defaults
+        self._min_interval = float(events.min_interval)
+        self._zeno_events = int(events.zeno_events)
+        self._zeno_window = float(events.zeno_window)
         self._zeno_possible = zeno_detection_possible(trigger)
-        self._check_period = float(trigger.period)
+        self._check_period = float(events.period)
         self._witness_left_out_while_silent = unrestricted_update_at_every_check
 
         self._state_input = self.DeclareVectorInputPort("state", int(self._index.max()) + 1)
@@ -580,7 +583,7 @@ class TeamPeriodicController(TeamController):
         - eta
     """
 
-    trigger_modes = ("periodic",)
+    trigger_modes = (TriggerMode.PERIODIC,)
 
 
 class TeamContinuousController(TeamController):
@@ -602,7 +605,7 @@ class TeamContinuousController(TeamController):
         - eta
     """
 
-    trigger_modes = ("continuous",)
+    trigger_modes = (TriggerMode.CONTINUOUS,)
 
     def _declare_control_output(self, inputs):
         return self.DeclareVectorOutputPort(
@@ -644,7 +647,7 @@ class TeamWitnessController(TeamController):
         - witness_values
     """
 
-    trigger_modes = ("witness",)
+    trigger_modes = (TriggerMode.WITNESS,)
 
     def _declare_trigger_events(self, rule_deps) -> None:
         # Every follower's witness value at once, cached: the N witnesses
@@ -727,7 +730,7 @@ class TeamDynamicController(TeamWitnessController):
         - witness_values
     """
 
-    trigger_modes = ("dynamic",)
+    trigger_modes = (TriggerMode.DYNAMIC,)
     has_eta = True
 
     def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
@@ -739,14 +742,13 @@ class TeamDynamicController(TeamWitnessController):
         derivatives.get_mutable_vector().SetFromVector(-self._rate * eta - h)
 
 
-def team_controller_class(mode: str) -> type[TeamController]:
-    """The team controller class of a trigger mode."""
+def team_controller_class(mode: TriggerMode) -> type[TeamController]:
+    """The team controller class of a trigger mode (a TriggerMode, or the
+    name of one)."""
     classes = {
-        "periodic": TeamPeriodicController,
-        "witness": TeamWitnessController,
-        "continuous": TeamContinuousController,
-        "dynamic": TeamDynamicController,
+        TriggerMode.PERIODIC: TeamPeriodicController,
+        TriggerMode.WITNESS: TeamWitnessController,
+        TriggerMode.CONTINUOUS: TeamContinuousController,
+        TriggerMode.DYNAMIC: TeamDynamicController,
     }
-    if mode not in classes:
-        raise ScenarioError(f"trigger.mode: {mode!r} is not one of {', '.join(classes)}")
-    return classes[mode]
+    return classes[trigger_mode(mode)]
