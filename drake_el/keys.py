@@ -14,8 +14,10 @@ import re
 
 from drake_el.scenario_error import ScenarioError
 from drake_el.scenario_types import (
+    RENAMED_SIMULATION_KEYS,
     TRIGGER_CLASSES,
     TRIGGER_MODES,
+    SimulationConfig,
     TriggerMode,
     trigger_with_mode,
 )
@@ -24,6 +26,11 @@ from drake_el.text import number
 _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[(?:\*|\d+)\])*)$")
 _INDEX = re.compile(r"\[(\*|\d+)\]")
 MODE = "mode"
+# The older spellings of simulation keys (Drake's SimulatorConfig names
+# them otherwise), taken by scenario.replace for their new names.
+OLDER_SPELLINGS = {
+    f"simulation.{old}": f"simulation.{new}" for old, new in RENAMED_SIMULATION_KEYS.items()
+}
 
 
 def parse_key(key: str) -> list:
@@ -72,6 +79,16 @@ def other_mode_refusal(key: str, trigger) -> ScenarioError:
     )
 
 
+def renamed_refusal(key: str) -> ScenarioError:
+    """The refusal of an older spelling of a simulation key (``key``: its
+    dotted key, ending in the old name)."""
+    head, _, old = key.rpartition(".")
+    return ScenarioError(
+        f"{key}: renamed {head}.{RENAMED_SIMULATION_KEYS[old]} "
+        "(the key of Drake's SimulatorConfig); write that instead"
+    )
+
+
 def _is_other_modes_key(obj, name: str) -> bool:
     return is_trigger(obj) and any(
         name in {f.name for f in dataclasses.fields(cls)} for cls in TRIGGER_CLASSES.values()
@@ -96,6 +113,8 @@ def locations(scenario, key: str) -> list[list]:
                 if step not in names:
                     if _is_other_modes_key(obj, step):
                         raise other_mode_refusal(key, obj)
+                    if isinstance(obj, SimulationConfig) and step in RENAMED_SIMULATION_KEYS:
+                        raise renamed_refusal(join([*path, step]))
                     where = join(path) or "scenario"
                     raise ScenarioError(
                         f"{key}: no such scenario key ({where} has {', '.join(names)})"

@@ -85,7 +85,7 @@ def log_memory_estimate(scenario: Scenario, t_final: float) -> int:
     samples = t_final / scenario.simulation.log_period + 2
     floats = samples * (1 + 2 * n + N * 5 * n)
     if scenario.trigger.mode is not TriggerMode.CONTINUOUS:
-        steps = STEPS_PER_MAX_STEP * t_final / scenario.simulation.max_step + 2
+        steps = STEPS_PER_MAX_STEP * t_final / scenario.simulation.max_step_size + 2
         floats += steps * N * 3  # time, event count, h_i
     if scenario.trigger.mode is TriggerMode.DYNAMIC:
         floats += samples * (1 + N)  # eta_i's log: t and eta_i
@@ -104,7 +104,7 @@ def check_memory(scenario: Scenario, t_final: float, limit: int | None = None) -
     need = log_memory_estimate(scenario, t_final)
     if limit is not None and need > limit:
         raise ScenarioError(
-            f"t_final, simulation.log_period, simulation.max_step and the number of followers: "
+            f"t_final, simulation.log_period, simulation.max_step_size and the number of followers: "
             f"{t_final:g} s logged every {scenario.simulation.log_period:g} s for "
             f"{scenario.num_followers} followers needs about {_gib(need)} of memory, more than "
             f"the limit {_gib(limit)} (half this machine's); shorten t_final or raise "

@@ -19,12 +19,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from drake_el import keys
 from drake_el.scenario_error import ScenarioError  # defined apart: robot_files raises it too
 from drake_el.scenario_types import (  # noqa: F401 (the dataclasses, re-exported)
     HALF_PI,
     INTEGRATORS,
     LETTER_ACTUAL_MASSES,
     LETTER_DISTURBANCES,
+    RENAMED_SIMULATION_KEYS,
     ROBOT_ACTUATIONS,
     SWITCHING_KINDS,
     TRANSMIT_MODES,
@@ -161,6 +163,8 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
             k_text = str(k) if len(str(k)) <= 80 else number(str(k), None)
             sub = f"{key}.{k_text}" if key else k_text
             if k not in fields:
+                if tp is SimulationConfig and k in RENAMED_SIMULATION_KEYS:
+                    raise keys.renamed_refusal(sub)
                 raise ScenarioError(f"{sub}: unknown key (allowed: {', '.join(fields)})")
             _check_structure(fields[k], v, sub, from_yaml=from_yaml)
     elif typing.get_origin(tp) in (typing.Union, types.UnionType):  # Optional[X]
@@ -204,8 +208,6 @@ check_yaml_structure = _check_structure  # for the other YAML files (study files
 def _check_trigger_structure(value, key: str, from_yaml: bool) -> None:
     """A trigger: one of the modes' dataclasses, or from YAML a mapping
     whose ``mode`` (default witness) chooses the keys it may have."""
-    from drake_el import keys
-
     name = key or "trigger"
     if not from_yaml:
         if not keys.is_trigger(value):
@@ -530,10 +532,10 @@ def validate(scenario: Scenario) -> Scenario:
     validate_dynamic_sizes(scenario.trigger, N)
 
     sim = scenario.simulation
+    _choice("simulation.integration_scheme", sim.integration_scheme, INTEGRATORS)
+    _finite("simulation.max_step_size", sim.max_step_size, low=0.0, low_open=True)
     _finite("simulation.accuracy", sim.accuracy, low=0.0, high=0.1, low_open=True)
-    _finite("simulation.max_step", sim.max_step, low=0.0, low_open=True)
     _finite("simulation.log_period", sim.log_period, low=MIN_LOG_PERIOD)
-    _choice("simulation.integrator", sim.integrator, INTEGRATORS)
     _finite("simulation.divergence_bound", sim.divergence_bound, low=0.0, low_open=True)
     if sim.max_steps_per_second is not None:  # None: derived from the scenario
         _finite("simulation.max_steps_per_second", sim.max_steps_per_second, low=1.0)
@@ -736,7 +738,9 @@ def load_scenario(
 def upgrade_document(raw):
     """A scenario document an older drake_el wrote (a run folder's
     scenario.yaml, summary.json's ``scenario``) in today's keys: a trigger
-    wrote every mode's keys (those of its mode are kept)."""
+    wrote every mode's keys (those of its mode are kept); ``simulation``
+    had ``integrator`` and ``max_step`` (now ``integration_scheme`` and
+    ``max_step_size``, Drake's SimulatorConfig's keys)."""
     if not isinstance(raw, dict):
         return raw
     raw = copy.deepcopy(raw)
@@ -747,6 +751,9 @@ def upgrade_document(raw):
             known = {k for m in TriggerMode for k in trigger_keys(m)}
             mine = trigger_keys(TriggerMode(mode))
             raw["trigger"] = {k: v for k, v in trigger.items() if k in mine or k not in known}
+    simulation = raw.get("simulation")
+    if isinstance(simulation, dict):
+        raw["simulation"] = {RENAMED_SIMULATION_KEYS.get(k, k): v for k, v in simulation.items()}
     return raw
 
 
@@ -812,19 +819,17 @@ def from_yaml(tp, raw, default=None):
     return copy.deepcopy(raw)
 
 
-def trigger_config(mode: str = TriggerMode.WITNESS.value, **keys) -> TriggerConfig:
+def trigger_config(mode: str = TriggerMode.WITNESS.value, **values) -> TriggerConfig:
     """The trigger of ``mode`` (``witness``, ``periodic``, ``continuous``,
     ``dynamic``) with ``keys`` over its defaults, e.g.
     ``trigger_config("periodic", period=0.002)``: a key that mode does not
     have is refused (one line naming it and the mode)."""
-    from drake_el import keys as dotted
-
-    cls = TRIGGER_CLASSES[dotted.trigger_mode(mode)]
+    cls = TRIGGER_CLASSES[keys.trigger_mode(mode)]
     trg = cls()
-    for name, value in keys.items():
+    for name, value in values.items():
         if name not in trigger_keys(cls.mode):
             if any(name in trigger_keys(m) for m in TriggerMode):
-                raise dotted.other_mode_refusal(f"trigger.{name}", trg)
+                raise keys.other_mode_refusal(f"trigger.{name}", trg)
             raise ScenarioError(
                 f"trigger.{name}: unknown key (allowed: {', '.join(trigger_keys(cls.mode))})"
             )
@@ -848,40 +853,37 @@ def _plain_value(value):
 
 def replace(scenario: Scenario, **changes) -> Scenario:
     """A deep copy of ``scenario`` with dotted-key changes, e.g.
-    ``replace(s, **{"trigger.mode": "periodic"})`` (the values copied too);
-    the result is validated.
+    ``replace(s, **{"trigger.mode": "periodic"})`` or
+    ``{"followers[2].q0[1]": 0.5}`` (the values copied too; see
+    :mod:`drake_el.keys`); the result is validated. A change of
+    ``trigger.mode`` applies first and keeps the keys the two modes share.
+    The older ``simulation.integrator`` and ``simulation.max_step`` are
+    taken as ``simulation.integration_scheme`` and
+    ``simulation.max_step_size``.
     numpy values and tuples are taken as the lists and numbers they hold."""
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
-    from drake_el import keys
-
     out = copy.deepcopy(scenario)
     for dotted in keys.mode_keys_first(changes):
+        key = keys.OLDER_SPELLINGS.get(dotted, dotted)
         try:
-            steps = keys.parse_key(dotted)
+            keys.parse_key(key)
         except ScenarioError:
-            raise ScenarioError(f"{dotted}: no such scenario key") from None
-        obj = out
-        for depth, p in enumerate(steps):
-            if not isinstance(p, str) or not dataclasses.is_dataclass(obj):
-                raise ScenarioError(f"{dotted}: no such scenario key")
-            if p not in keys.key_names(obj):
-                if keys.is_trigger(obj) and any(p in trigger_keys(m) for m in TriggerMode):
-                    raise keys.other_mode_refusal(dotted, obj)
-                raise ScenarioError(f"{dotted}: no such scenario key")
-            if depth < len(steps) - 1:
-                obj = getattr(obj, p)
-        # A copy: the result shares nothing with the caller's values either.
-        keys.set_value(out, steps, copy.deepcopy(_plain_value(changes[dotted])))
+            raise ScenarioError(
+                f"{dotted}: no such scenario key (names joined by '.', with [i] or [*] "
+                "after a list)"
+            ) from None
+        for path in keys.locations(out, key):
+            # A copy: the result shares nothing with the caller's values either.
+            keys.set_value(out, path, copy.deepcopy(_plain_value(changes[dotted])))
     return validate(out)
 
 
 def to_dict(scenario: Scenario | TriggerConfig) -> dict:
     """The scenario as plain data, every field of every dataclass (also
     ``masses`` and ``lengths`` of an arm with ``robot``, which
-    :func:`load_scenario` refuses: see :func:`scenario_document`)."""
-    from drake_el import keys
-
+    :func:`load_scenario` refuses: see :func:`scenario_document`), the
+    trigger's ``mode`` first in its mapping."""
     if keys.is_trigger(scenario):  # a trigger alone
         return {"mode": scenario.mode.value, **dataclasses.asdict(scenario)}
     document = dataclasses.asdict(scenario)

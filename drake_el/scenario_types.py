@@ -362,8 +362,15 @@ def trigger_with_mode(trigger, mode: TriggerMode):
 
 @dataclass
 class SimulationConfig:
-    """Integrator settings. ``accuracy`` is also the witness isolation
-    accuracy; ``log_period`` the sampling period of the logged signals.
+    """How a run is simulated. The first four keys are those of Drake's
+    ``pydrake.systems.analysis.SimulatorConfig``, with Drake's meaning
+    (applied with ``ApplySimulatorConfig``): ``integration_scheme``,
+    ``max_step_size`` (the largest step [s]), ``accuracy`` (the
+    integrator's target accuracy under error control; drake_el also
+    isolates witness crossings to within ``accuracy`` seconds),
+    ``use_error_control`` (false: fixed steps of ``max_step_size``; the
+    ``runge_kutta2`` scheme has none). The other keys are drake_el's own:
+    ``log_period`` is the sampling period of the logged signals.
     A run stops as diverged when |q| or |v| exceeds ``divergence_bound``,
     and as stalled when the simulator takes more than
     ``max_steps_per_second`` steps per simulated second (over 1000 of its
@@ -371,19 +378,38 @@ class SimulationConfig:
     a chattering discontinuous law (sign in continuous mode) would otherwise
     run for hours. ``max_steps_per_second`` None (the default) derives it
     from the scenario: 10 times the steps per second that its periods,
-    ``max_step`` and ``min_interval`` ask for, and at least 1e5
+    ``max_step_size`` and ``min_interval`` ask for, and at least 1e5
     (:func:`drake_el.simulate.step_rate_limit`; summary.json's
     ``stats.max_steps_per_second`` is the value used)."""
 
+    integration_scheme: str = "runge_kutta3"
+    max_step_size: float = 0.001
     accuracy: float = 1.0e-6
-    max_step: float = 0.001
+    use_error_control: bool = True
     log_period: float = 0.01
-    integrator: str = "runge_kutta3"
     divergence_bound: float = 1.0e3
     max_steps_per_second: float | None = None
     # per_follower (the letter's diagram) | team (one plant, one system per
     # kind, drake_el.layouts) | auto (team from LAYOUT_CROSSOVER followers).
     layout: str = "per_follower"
+
+    def simulator_config(self):
+        """Drake's SimulatorConfig of these keys (the others at Drake's
+        defaults: no real-time pacing, no publish at every step)."""
+        from pydrake.systems.analysis import SimulatorConfig
+
+        return SimulatorConfig(
+            integration_scheme=self.integration_scheme,
+            max_step_size=self.max_step_size,
+            accuracy=self.accuracy,
+            use_error_control=self.use_error_control,
+        )
+
+
+# Keys of simulation: that Drake's SimulatorConfig names otherwise (their
+# older spellings, refused in scenario files; an older run folder's
+# scenario.yaml is read with them mapped).
+RENAMED_SIMULATION_KEYS = {"integrator": "integration_scheme", "max_step": "max_step_size"}
 
 
 @dataclass

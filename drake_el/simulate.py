@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_el import laws, resources
 from drake_el.arms import ArmFactory
@@ -144,11 +144,8 @@ def make_simulator(built: BuiltDiagram) -> Simulator:
     sim_cfg = built.scenario.simulation
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()
+    ApplySimulatorConfig(sim_cfg.simulator_config(), simulator)
     set_initial_conditions(built, context)
-    ResetIntegratorFromFlags(simulator, sim_cfg.integrator, sim_cfg.max_step)
-    integrator = simulator.get_mutable_integrator()
-    if not integrator.get_fixed_step_mode():  # runge_kutta2: no error estimate
-        integrator.set_target_accuracy(sim_cfg.accuracy)
     # Events to within simulation.accuracy seconds, whatever the integrator.
     set_witness_isolation(simulator, sim_cfg.accuracy)
     return simulator
@@ -338,11 +335,11 @@ def forced_step_rates(scenario: Scenario) -> dict[str, float]:
     ``scenario`` asks for on its own: a step ends at each periodic event
     (``trigger.period`` in the modes with checks, ``observer.period`` when
     > 0, ``simulation.log_period``), no step is longer than
-    ``simulation.max_step``, and ``trigger.min_interval`` > 0 lets each
+    ``simulation.max_step_size``, and ``trigger.min_interval`` > 0 lets each
     follower have an event, of STEPS_PER_EVENT steps, that often (witness
     and dynamic modes). Keys are the settings' dotted names."""
     trg, sim = scenario.trigger, scenario.simulation
-    rates = {"simulation.max_step": 1.0 / sim.max_step}
+    rates = {"simulation.max_step_size": 1.0 / sim.max_step_size}
     if trg.mode is not TriggerMode.CONTINUOUS:
         rates["trigger.period"] = 1.0 / trg.period
     if scenario.observer.period > 0:

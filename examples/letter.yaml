@@ -46,6 +46,7 @@ controller: {law: smc, kappa: 0.1, k1: 0.9, k2: 1.2, switching: sign, boundary_l
              kp: 25.0, kd: 10.0}
 trigger: {mode: witness, sigma: 0.3, a: 1.0, c: 0.5, min_interval: 0.001, period: 0.001,
           zeno_events: 20, zeno_window: 0.001}
-simulation: {accuracy: 1.0e-6, max_step: 0.001, log_period: 0.01, integrator: runge_kutta3,
-             divergence_bound: 1000.0, max_steps_per_second: null, layout: per_follower}
+simulation: {integration_scheme: runge_kutta3, max_step_size: 0.001, accuracy: 1.0e-6,
+             use_error_control: true, log_period: 0.01, divergence_bound: 1000.0,
+             max_steps_per_second: null, layout: per_follower}
 network: null   # the letter's ideal network (docs/modelling-choices.md, "The network")

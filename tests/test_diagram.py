@@ -363,33 +363,39 @@ def test_log_events_false_leaves_the_trigger_loggers_out():
 
 
 @pytest.mark.parametrize(
-    "integrator, accuracy, max_step, fixed_step",
+    "integrator, accuracy, max_step, error_control, fixed_step",
     [
-        ("runge_kutta3", 1e-6, 1e-3, False),
-        ("runge_kutta5", 1e-5, 2e-3, False),
-        ("radau3", 1e-4, 1e-3, False),
-        ("runge_kutta2", 1e-6, 1e-3, True),
-        ("runge_kutta2", 1e-5, 5e-4, True),
+        ("runge_kutta3", 1e-6, 1e-3, True, False),
+        ("runge_kutta5", 1e-5, 2e-3, True, False),
+        ("radau3", 1e-4, 1e-3, True, False),
+        ("runge_kutta2", 1e-6, 1e-3, True, True),
+        ("runge_kutta2", 1e-5, 5e-4, True, True),
+        ("runge_kutta3", 1e-6, 1e-3, False, True),
+        ("runge_kutta5", 1e-5, 5e-4, False, True),
     ],
 )
 def test_make_simulator_isolates_witnesses_to_the_accuracy(
-    integrator, accuracy, max_step, fixed_step
+    integrator, accuracy, max_step, error_control, fixed_step
 ):
     """docs/scenario.md: simulation.accuracy is the witness isolation window in
     seconds, with every integrator. Drake's window (Simulator::
     GetCurrentWitnessTimeIsolation) is 0.01 x the context accuracy under
-    error control, 0.01 x it x the maximum step in fixed-step mode."""
+    error control, 0.01 x it x the maximum step in fixed-step mode
+    (runge_kutta2, or use_error_control: false)."""
     from drake_el.simulate import make_simulator
 
     changes = {
-        "simulation.integrator": integrator,
+        "simulation.integration_scheme": integrator,
         "simulation.accuracy": accuracy,
-        "simulation.max_step": max_step,
+        "simulation.max_step_size": max_step,
+        "simulation.use_error_control": error_control,
     }
     sim = make_simulator(build_diagram(replace(LETTER, **changes)))
     integ = sim.get_integrator()
     assert integ.get_fixed_step_mode() is fixed_step
     assert integ.get_maximum_step_size() == max_step
+    if not fixed_step:  # the integrator's own accuracy is Drake's SimulatorConfig's
+        assert integ.get_target_accuracy() == accuracy
     window = 0.01 * sim.get_context().get_accuracy() * (max_step if fixed_step else 1.0)
     np.testing.assert_allclose(window, accuracy, rtol=1e-12)
 

@@ -141,7 +141,7 @@ def scenarios(draw):
             mode := draw(st.sampled_from(["witness", "periodic", "continuous", "dynamic"]))
         ),
         "trigger.sigma": draw(st.floats(0.01, 0.99)),
-        "simulation.integrator": draw(st.sampled_from(["runge_kutta3", "runge_kutta5"])),
+        "simulation.integration_scheme": draw(st.sampled_from(["runge_kutta3", "runge_kutta5"])),
         "simulation.log_period": draw(st.floats(1e-3, 0.1)),
         "leader.phase": draw(st.lists(st.floats(-7.0, 7.0), min_size=2, max_size=2)),
     }

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from drake_el.results import metrics, read_run, write_run
-from drake_el.scenario import load_scenario, replace, to_dict
+from drake_el.scenario import ScenarioError, load_scenario, replace, to_dict
 from drake_el.simulate import Result
 
 N, n = 4, 2
@@ -137,3 +137,38 @@ def test_a_folder_without_scenario_yaml_reads_summary_jsons_scenario(tmp_path):
     assert "masses" in summary["scenario"]["followers"][0]["nominal"]
     (tmp_path / "summary.json").write_text(json.dumps(summary))
     assert read_run(tmp_path).scenario == team
+
+
+def _as_an_older_drake_el_wrote_it(document: dict) -> dict:
+    """A scenario document in the keys an older drake_el wrote: every
+    mode's trigger keys, simulation's integrator and max_step (no
+    use_error_control)."""
+    old = json.loads(json.dumps(document))
+    old["trigger"] = {"rate": [1.0], "theta": [1.0], "eta0": [1.0], **old["trigger"]}
+    old["trigger"].setdefault("min_interval", 0.001)
+    sim = old["simulation"]
+    sim["integrator"] = sim.pop("integration_scheme")
+    sim["max_step"] = sim.pop("max_step_size")
+    del sim["use_error_control"]
+    return old
+
+
+@pytest.mark.parametrize("where", ["scenario.yaml", "summary.json"])
+def test_a_run_folder_an_older_drake_el_wrote_still_loads(tmp_path, where):
+    import yaml
+
+    from drake_el.scenario import scenario_document
+
+    r = made_up_result("periodic")
+    write_run(tmp_path, r, figures=False)
+    old = _as_an_older_drake_el_wrote_it(scenario_document(r.scenario))
+    if where == "scenario.yaml":
+        (tmp_path / "scenario.yaml").write_text(yaml.safe_dump(old))
+    else:
+        (tmp_path / "scenario.yaml").unlink()
+        summary = json.loads((tmp_path / "summary.json").read_text())
+        summary["scenario"] = old
+        (tmp_path / "summary.json").write_text(json.dumps(summary))
+    assert read_run(tmp_path).scenario == r.scenario
+    with pytest.raises(ScenarioError, match="simulation.integrator: renamed simulation.integ"):
+        load_scenario(data=yaml.safe_dump(old))  # a user's file: refused

@@ -287,7 +287,7 @@ def test_a_diverging_run_with_a_plant_based_model_stops_as_divergence():
     with pytest.raises(RuntimeError, match=re.escape("non-finite state (q [nan  0.  0.])")):
         model.f(np.array([np.nan, 0.0, 0.0]), np.zeros(3))
     s = load_scenario(EXAMPLES / "three_link.yaml")
-    s = replace(s, **{"simulation.integrator": "runge_kutta2", "controller.k1": 5000.0})
+    s = replace(s, **{"simulation.integration_scheme": "runge_kutta2", "controller.k1": 5000.0})
     r = run(s, t_final=0.1)
     assert r.stop_kind == "divergence" and not r.complete
     # Where the state is when the run stops (nan, or huge numbers just

@@ -10,7 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_el.scenario import FollowerConfig, Scenario, ScenarioError, load_scenario, replace
+from drake_el.scenario import (
+    ContinuousTrigger,
+    FollowerConfig,
+    PeriodicTrigger,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    replace,
+    trigger_config,
+)
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -118,7 +127,22 @@ def test_the_dynamic_example_runs_the_dynamic_rule():
         ("observer: {order: 3, gains: [20.0, 100.0, -50.0]}", "Hurwitz"),
         ("observer: {period: -1}", "observer.period"),
         ("simulation: {accuracy: 0}", "simulation.accuracy"),
-        ("simulation: {integrator: euler}", "simulation.integrator"),
+        ("simulation: {integration_scheme: euler}", "simulation.integration_scheme: 'euler'"),
+        (
+            "simulation: {integrator: runge_kutta3}",
+            "simulation.integrator: renamed simulation.integration_scheme",
+        ),
+        ("simulation: {max_step: 0.001}", "simulation.max_step: renamed simulation.max_step_size"),
+        ("simulation: {use_error_control: 1}", "simulation.use_error_control: expected true or"),
+        (
+            "trigger: {mode: continuous, period: 0.002}",
+            "trigger.period: not a key of trigger.mode continuous (its keys: mode, sigma, a, c)",
+        ),
+        (
+            "trigger: {mode: periodic, rate: [1.0]}",
+            "trigger.rate: not a key of trigger.mode periodic",
+        ),
+        ("trigger: {mode: often}", "trigger.mode: 'often' is not one of witness, periodic"),
         ("leader: {amplitude: [1.0]}", "leader.frequency: expected 1 values, got 2"),
         (
             "leader: {amplitude: [1, 1, 1, 1, 1, 1, 1, 1]}",
@@ -389,6 +413,34 @@ def test_dev_null_is_the_letter():
 def test_replace_refuses_unknown_keys():
     with pytest.raises(ScenarioError, match="trigger.bogus"):
         replace(Scenario(), **{"trigger.bogus": 1})
+
+
+def test_a_change_of_trigger_mode_keeps_the_shared_keys_and_refuses_the_others():
+    s = replace(Scenario(), **{"trigger.sigma": 0.2, "trigger.min_interval": 0.0})
+    periodic = replace(s, **{"trigger.period": 0.002, "trigger.mode": "periodic"})
+    assert isinstance(periodic.trigger, PeriodicTrigger) and periodic.trigger.mode == "periodic"
+    assert (periodic.trigger.sigma, periodic.trigger.min_interval) == (0.2, 0.0)
+    assert periodic.trigger.period == 0.002  # the mode applies first
+    continuous = replace(periodic, **{"trigger.mode": "continuous"})
+    assert continuous.trigger == ContinuousTrigger(sigma=0.2)
+    with pytest.raises(ScenarioError, match="trigger.period: not a key of trigger.mode continuous"):
+        replace(continuous, **{"trigger.period": 0.002})
+    with pytest.raises(ScenarioError, match="trigger.mode: 'often' is not one of witness"):
+        replace(s, **{"trigger.mode": "often"})
+    with pytest.raises(ScenarioError, match="trigger.rate: not a key of trigger.mode witness"):
+        trigger_config("witness", rate=[2.0])
+
+
+def test_replace_takes_indexed_keys_and_the_older_simulation_spellings():
+    s = replace(Scenario(), **{"followers[2].q0[1]": 0.5, "followers[*].v0[0]": 0.0})
+    assert s.followers[2].q0 == [-1.1, 0.5] and [f.v0[0] for f in s.followers] == [0.0] * 4
+    older = replace(
+        Scenario(), **{"simulation.integrator": "runge_kutta5", "simulation.max_step": 0.01}
+    )
+    assert (older.simulation.integration_scheme, older.simulation.max_step_size) == (
+        "runge_kutta5",
+        0.01,
+    )
 
 
 def test_gain_matrices_override_scalars():
