@@ -10,7 +10,6 @@ report it); 130 interrupted.
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -34,13 +33,17 @@ class _Parser(argparse.ArgumentParser):
 
 def positive_time(text: str) -> float:
     """An argparse type: a finite number > 0 (also for the examples' flags)."""
+    from drake_el import number_check
+    from drake_el.errors import ScenarioError
+
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return value
+    try:
+        return number_check.positive("time", value)
+    except ScenarioError:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}") from None
 
 
 MAX_DEPTH_RANGE = (0, 100)  # Graphviz nesting; the diagram is 3 levels deep

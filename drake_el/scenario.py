@@ -12,14 +12,13 @@ Note: this module must not use ``from __future__ import annotations``:
 
 import copy
 import dataclasses
-import math
 import os
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from drake_el import keys
+from drake_el import keys, number_check
 from drake_el.scenario_error import ScenarioError  # defined apart: robot_files raises it too
 from drake_el.scenario_types import (  # noqa: F401 (the dataclasses, re-exported)
     HALF_PI,
@@ -61,40 +60,10 @@ from drake_el.yaml_rules import HugeYamlInt, parse, read_text_file  # noqa: F401
 # ---------------------------------------------------------------- validation
 
 
-def _refuse_huge(key: str, value) -> None:
-    """An int too large for a float (math.isfinite and float() raise
-    OverflowError on it) is refused as not finite."""
-    if isinstance(value, HugeYamlInt):
-        raise ScenarioError(f"{key}: too large, got {value!r}")
-    if isinstance(value, int) and not isinstance(value, bool):
-        try:
-            float(value)
-        except OverflowError:
-            raise ScenarioError(
-                f"{key}: must be finite, got {number(value, None)} (too large for a float)"
-            ) from None
-
-
-def _finite(key: str, value, *, low=None, high=None, low_open=False, high_open=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{key}: expected a number, got {number(value, None)}")
-    _refuse_huge(key, value)
-    if not math.isfinite(value):
-        raise ScenarioError(f"{key}: must be finite, got {value!r}")
-    bad = False
-    if low is not None:
-        bad |= value <= low if low_open else value < low
-    if high is not None:
-        bad |= value >= high if high_open else value > high
-    if bad:
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        lb = "(" if low_open or low is None else "["
-        hb = ")" if high_open or high is None else "]"
-        raise ScenarioError(
-            f"{key}: {number(value, None)} is outside the allowed range {lb}{lo}, {hi}{hb}"
-        )
-    return float(value)
+# The one number check (drake_el.number_check), under the names this
+# module's validators use.
+_finite = number_check.finite
+_refuse_huge = number_check.refuse_huge
 
 
 def _vector(key: str, values, size: int | None = None, **bounds) -> np.ndarray:
@@ -117,7 +86,7 @@ MASS_RANGE = (1.0e-4, 1.0e4)  # kg
 LENGTH_RANGE = (1.0e-3, 1.0e3)  # m
 GRAVITY_RANGE = (0.0, 1.0e3)  # m/s^2
 WEIGHT_RANGE = (1.0e-6, 1.0e6)  # a non-zero a_ij or b_i
-MIN_PERIOD = 1.0e-5  # s: trigger.period, observer.period (if > 0)
+MIN_PERIOD = number_check.MIN_PERIOD  # s: trigger.period, observer.period (if > 0)
 MIN_LOG_PERIOD = 1.0e-4  # s
 MASS_SCALE_RANGE = (1.0e-3, 1.0e3)  # robot.mass_scale
 MAX_ZENO_EVENTS = 10_000
@@ -416,10 +385,7 @@ def dynamic_parameters(trg: DynamicTrigger, i: int):
 
 def validate_observer_period(period, key: str = "observer.period") -> float:
     """0 (continuous) or a zero-order-hold period >= MIN_PERIOD."""
-    period = _finite(key, period, low=0.0)
-    if 0.0 < period < MIN_PERIOD:
-        raise ScenarioError(f"{key}: {period!r} is neither 0 nor >= {MIN_PERIOD:g}")
-    return period
+    return number_check.period_or_zero(key, period)
 
 
 def validate_graph(adjacency, pinning, key: str = "graph") -> None:

@@ -441,20 +441,11 @@ def _stall_monitor(
 def positive_number(name: str, value) -> float:
     """``value`` as a float if it is a finite number > 0, else ScenarioError
     naming ``name`` (run's t_final and chunk; compare and reproduce check
-    their t_final with it before writing anything)."""
-    from drake_el.errors import ScenarioError
+    their t_final with it before writing anything):
+    :func:`drake_el.number_check.positive`."""
+    from drake_el import number_check
 
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ScenarioError(f"{name}: expected a number, got {value!r}")
-    try:
-        finite = math.isfinite(value)
-    except OverflowError:  # an int too large for a float
-        raise ScenarioError(
-            f"{name}: must be a finite number > 0, got an integer too large for a float"
-        ) from None
-    if not (finite and value > 0):
-        raise ScenarioError(f"{name}: must be a finite number > 0, got {value!r}")
-    return float(value)
+    return number_check.positive(name, value)
 
 
 def checked_progress(progress, signature: str) -> None:

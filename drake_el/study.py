@@ -24,7 +24,7 @@ own. ``apply``: ``value`` (the draw is the value), ``relative`` (base x
 (1 + draw)) or ``offset`` (base + draw). Library code: no printing.
 
 Note: this module must not use ``from __future__ import annotations``:
-``yaml_load_typed`` reads the field types at run time.
+``drake_el.scenario.from_yaml`` reads the field types at run time.
 """
 
 import copy
@@ -151,7 +151,6 @@ def load_study(filename=None, *, data: str | None = None) -> Study:
     """Reads and checks a study file (or YAML text ``data``; a relative
     ``base`` file is then relative to the current folder). Every case is
     generated and validated later, by :func:`study_cases`."""
-    from pydrake.common.yaml import yaml_load_typed
 
     if (filename is None) == (data is None):
         raise ScenarioError("load_study: give a study file or YAML data")
@@ -178,10 +177,7 @@ def load_study(filename=None, *, data: str | None = None) -> Study:
         check_yaml_structure(StudySettings, rest, "", from_yaml=True)  # types, dotted keys
     except ScenarioError as e:
         raise ScenarioError(f"{where}: {e}") from None
-    try:
-        settings = yaml_load_typed(schema=StudySettings, data=json.dumps(rest))
-    except Exception as e:
-        raise ScenarioError(f"{where}: {' '.join(str(e).split())}") from None
+    settings = from_yaml(StudySettings, rest)  # the document read once
     _check_settings(settings, where)
     if not grid and settings.random.samples == 0:
         raise ScenarioError(f"{where}: grid and random: the study varies nothing (give either)")

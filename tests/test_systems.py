@@ -825,7 +825,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
 @pytest.mark.parametrize(
     "make, fragment",
     [
-        (lambda: make_controller(sigma=5.0), "trigger.sigma"),
+        (lambda: make_controller(sigma=float("nan")), "trigger.sigma"),
         (lambda: make_controller(min_interval=-1.0), "trigger.min_interval"),
         (lambda: make_controller(period=0.0), "trigger.period"),
         (lambda: make_controller(zeno_events=0), "trigger.zeno_events"),
@@ -843,7 +843,7 @@ def test_port_diagrams_list_the_declared_ports_in_order(make):
         (
             lambda: build_controller(
                 model=MODEL,
-                controller=ControllerConfig(k1=-5.0),
+                controller=ControllerConfig(k1=float("inf")),
                 trigger=trigger_config(),
                 trigger_gain=18.0,
             ),

@@ -17,11 +17,10 @@ from drake_el.scenario import (
     ControllerConfig,
     ScenarioError,
     TriggerConfig,
-    validate_trigger,
 )
 from drake_el.scenario_types import TriggerMode, event_keys
 from drake_el.systems.arguments import checked_model, shown
-from drake_el.systems.controller_checks import checked_arguments
+from drake_el.systems.controller_checks import checked_arguments, checked_settings
 
 
 def zeno_detection_possible(trigger: TriggerConfig) -> bool:
@@ -171,10 +170,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
         Args:
             model: The follower's nominal model (drake_el.arms.nominal_model),
                 giving M-hat_i and C-hat_i v + G-hat_i.
-            controller: Gains and switching of eq. (11) (validated as in a
-                scenario).
-            trigger: Parameters and mode of the trigger of eq. (10)
-                (validated as in a scenario).
+            controller: Gains and switching of eq. (11) (checked briefly:
+                types, finite numbers; a scenario validates its ranges).
+            trigger: The trigger of eq. (10), a dataclass of its mode
+                (:func:`drake_el.scenario.trigger_config`; checked briefly).
             trigger_gain: ||WH|| / k_m-lower of eq. (10), finite and > 0.
             label: The follower's name in error messages.
             trigger_law: A function replacing eq. (10) (see the class
@@ -874,5 +873,5 @@ def make_controller(**kwargs) -> EventTriggeredSlidingModeController:
     keyword) are those of :class:`EventTriggeredSlidingModeController`."""
     trigger = kwargs.get("trigger")
     if not is_trigger(trigger):
-        validate_trigger(trigger)  # refuses it in one line
+        checked_settings(kwargs.get("controller"), trigger)  # refuses it in one line
     return controller_class(trigger.mode, kwargs.get("trigger_law"))(**kwargs)

@@ -7,24 +7,25 @@ stops the run with a :class:`drake_el.errors.TriggerLawError` naming the
 follower, the law and the time.
 """
 
-import math
+import dataclasses
 import numbers
 
 import numpy as np
 
-from drake_el import control_laws, laws
+from drake_el import control_laws, laws, number_check
 from drake_el.errors import ControlLawError, TriggerLawError
+from drake_el.keys import is_trigger
 from drake_el.names import callable_name, check_call_signature
 from drake_el.scenario import (
     DYNAMIC_BOUNDS,
+    SWITCHING_KINDS,
+    TRIGGER_CLASSES,
     ControllerConfig,
     ScenarioError,
     TriggerConfig,
     dynamic_parameters,
-    validate_controller,
-    validate_trigger,
 )
-from drake_el.scenario_types import TriggerMode
+from drake_el.scenario_types import TriggerMode, event_keys
 from drake_el.systems.arguments import shown
 
 
@@ -75,18 +76,7 @@ def checked_trigger_law(law, label: str) -> laws.TriggerLaw:
     return checked
 
 
-def finite_value(h) -> float | None:
-    """``h`` as a float when it is one finite real number (a Python or
-    numpy scalar, or a 0-d array), else None."""
-    if isinstance(h, np.ndarray) and h.ndim == 0:
-        h = h[()]
-    if isinstance(h, (bool, np.bool_)) or not isinstance(h, (int, float, np.floating, np.integer)):
-        return None
-    try:
-        value = float(h)
-    except OverflowError:
-        return None
-    return value if math.isfinite(value) else None
+finite_value = number_check.finite_or_none  # a law's h: one finite real number, else None
 
 
 def checked_stateful_law(law: laws.StatefulTriggerLaw, label: str) -> laws.StatefulTriggerLaw:
@@ -177,11 +167,57 @@ def checked_dynamic(
         )
     for name, bounds in DYNAMIC_BOUNDS.items():
         value = getattr(dynamic, name)
-        ok = isinstance(value, (int, float)) and math.isfinite(value)
-        ok = ok and (value > bounds["low"] if bounds.get("low_open") else value >= bounds["low"])
-        if not ok:
-            raise ScenarioError(f"dynamic.{name}: {shown(value)} is outside the allowed range")
+        try:
+            number_check.finite(f"dynamic.{name}", value, **bounds)
+        except ScenarioError:
+            raise ScenarioError(
+                f"dynamic.{name}: {shown(value)} is outside the allowed range"
+            ) from None
     return dynamic
+
+
+def checked_settings(controller: ControllerConfig, trigger: TriggerConfig) -> None:
+    """The controller's and the trigger's settings, briefly, for a
+    controller built by hand (a scenario's are validated with it): their
+    types, every number finite (:mod:`drake_el.number_check`), the sizes
+    the controller's state needs (the trigger's period, boundary layer and
+    Zeno window > 0, zeno_events >= 2, the dynamic lists not empty). The
+    ranges the letter asks for (0 < sigma < 1, ...) are the scenario's."""
+    if not isinstance(controller, ControllerConfig):
+        raise ScenarioError(f"controller: expected a ControllerConfig, got {shown(controller)}")
+    if not is_trigger(trigger):
+        classes = ", ".join(cls.__name__ for cls in TRIGGER_CLASSES.values())
+        raise ScenarioError(f"trigger: expected one of {classes}, got {shown(trigger)}")
+    for section, obj in (("controller", controller), ("trigger", trigger)):
+        for f in dataclasses.fields(obj):
+            key, value = f"{section}.{f.name}", getattr(obj, f.name)
+            if f.type is float:
+                number_check.finite(key, value)
+            elif f.type is int and (isinstance(value, bool) or not isinstance(value, int)):
+                raise ScenarioError(f"{key}: expected an integer, got {shown(value)}")
+            elif f.type is str and not isinstance(value, str):
+                raise ScenarioError(f"{key}: expected a string, got {shown(value)}")
+            elif f.type == list[float]:
+                if not isinstance(value, (list, tuple, np.ndarray)) or len(value) == 0:
+                    raise ScenarioError(f"{key}: expected a list of numbers, got {shown(value)}")
+                for i, v in enumerate(value):
+                    number_check.finite(f"{key}[{i}]", v)
+    if controller.switching not in SWITCHING_KINDS:
+        raise ScenarioError(
+            f"controller.switching: {shown(controller.switching)} is not one of "
+            + ", ".join(SWITCHING_KINDS)
+        )
+    number_check.finite(
+        "controller.boundary_layer", controller.boundary_layer, low=0.0, low_open=True
+    )
+    if trigger.mode is TriggerMode.CONTINUOUS:
+        return
+    events = event_keys(trigger)
+    number_check.finite("trigger.period", events.period, low=0.0, low_open=True)
+    number_check.finite("trigger.min_interval", events.min_interval, low=0.0)
+    number_check.finite("trigger.zeno_window", events.zeno_window, low=0.0, low_open=True)
+    if events.zeno_events < 2:
+        raise ScenarioError(f"trigger.zeno_events: expected 2 or more, got {events.zeno_events}")
 
 
 # drake_el's own control laws: used as they are (no wrapper).
@@ -298,22 +334,13 @@ def checked_arguments(
         ValueError: An argument is refused (a ScenarioError, itself a
             ValueError, for all but ``trigger_gain``).
     """
-    # The scenario's own checks (one place), for a controller built by hand.
-    validate_controller(controller)
-    validate_trigger(trigger)
+    checked_settings(controller, trigger)  # briefly: a scenario's were validated
     try:
-        gain_ok = (
-            not isinstance(trigger_gain, (bool, np.bool_))
-            and isinstance(trigger_gain, numbers.Real)
-            and math.isfinite(float(trigger_gain))
-            and trigger_gain > 0
-        )
-    except OverflowError:  # an int beyond floats
-        gain_ok = False
-    if not gain_ok:
+        number_check.positive("trigger_gain", trigger_gain)
+    except ScenarioError:
         raise ValueError(
             f"trigger_gain: ||WH|| / k_m must be finite and > 0, got {shown(trigger_gain)}"
-        )
+        ) from None
     if not isinstance(label, str) or not label:  # as arguments.checked_name
         raise ScenarioError(f"label: expected a non-empty string, got {shown(label)}")
     if not isinstance(fast_path, bool):
@@ -330,7 +357,7 @@ def checked_arguments(
         )
     stateful = None
     if isinstance(trigger_law, laws.StatefulTriggerLaw):
-        if trigger.mode not in ("witness", "periodic"):
+        if trigger.mode is not TriggerMode.WITNESS and trigger.mode is not TriggerMode.PERIODIC:
             raise ScenarioError(
                 f"trigger_law: a StatefulTriggerLaw needs trigger.mode witness or periodic, "
                 f"not {trigger.mode}"

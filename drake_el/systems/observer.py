@@ -5,8 +5,8 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_el import arms, observer_laws
-from drake_el.scenario import MAX_OBSERVER_ORDER, ScenarioError, validate_observer_period
+from drake_el import arms, number_check, observer_laws
+from drake_el.scenario import MAX_OBSERVER_ORDER, ScenarioError
 from drake_el.systems.arguments import checked_model, shown
 
 
@@ -104,7 +104,7 @@ class HighOrderDisturbanceObserver(LeafSystem):
         super().__init__()
         n = checked_model(model).num_joints
         self._model = model
-        period = validate_observer_period(period, "period")  # the scenario's rule
+        period = number_check.period_or_zero("period", period)
         if (period == 0) != self.continuous:
             raise ScenarioError(
                 f"period: {period:g} needs {'the continuous' if period == 0 else 'the discrete'} "
