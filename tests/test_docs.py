@@ -138,3 +138,12 @@ def test_every_docs_snippet_runs_as_a_script(code, tmp_path):
         complete, ran, resumed = proc.stdout.split()[-3:]
         assert complete == "True" and int(ran) == 9, proc.stdout
         assert (tmp_path / "results" / "sigma" / "study.json").is_file()
+
+
+def test_the_departures_table_of_the_docs_is_the_code_s():
+    """docs/modelling-choices.md's table is drake_el.choices.DEPARTURES."""
+    from drake_el.choices import departures_table
+
+    text = (ROOT / "docs" / "modelling-choices.md").read_text()
+    block = re.search(r"<!-- departures: begin -->\n(.*?)\n<!-- departures: end -->", text, re.S)
+    assert block is not None and block.group(1) == departures_table()

@@ -8,7 +8,7 @@ import copy
 from collections.abc import Sequence
 
 from drake_el import arms
-from drake_el.choices import arms_are_our_default, choices_text, model_files
+from drake_el.choices import arms_are_our_default, choices_text, departures, model_files
 from drake_el.files import plain
 from drake_el.names import callable_name
 from drake_el.scenario import (
@@ -19,7 +19,7 @@ from drake_el.scenario import (
     union_graph,
     validate,
 )
-from drake_el.scenario_types import StopKind, TriggerMode, event_keys
+from drake_el.scenario_types import StopKind
 from drake_el.text import number
 from drake_el.theory.assumptions import assumption2_report
 from drake_el.theory.common import follower_list, plural
@@ -36,7 +36,9 @@ from drake_el.theory.verdicts import failed_conditions
 
 
 def departures_from_letter(scenario: Scenario) -> list[str]:
-    """Settings of the scenario that change the letter's scheme itself.
+    """Settings of the scenario that change the letter's scheme itself, one
+    sentence each (:func:`drake_el.choices.departures`, whose table is the
+    one record of drake_el's departures).
 
     Args:
         scenario: The scenario (validated).
@@ -44,59 +46,7 @@ def departures_from_letter(scenario: Scenario) -> list[str]:
     Returns:
         One sentence per departure.
     """
-    out = []
-    trg, ctl = scenario.trigger, scenario.controller
-    if event_keys(trg).min_interval > 0:
-        out.append(
-            f"trigger.min_interval = {number(event_keys(trg).min_interval)} s: time regularization (no "
-            "event sooner than that after the previous one), not in the letter."
-        )
-    if trg.mode is TriggerMode.PERIODIC:
-        out.append(
-            f"trigger.mode = periodic: h_i checked every {number(trg.period)} s, not continuously."
-        )
-    elif trg.mode is TriggerMode.CONTINUOUS:
-        out.append("trigger.mode = continuous: no holding (continuous-communication baseline).")
-    elif trg.mode is TriggerMode.DYNAMIC:
-        out.append(
-            "trigger.mode = dynamic: an event when theta_i h_i >= eta_i (Girard's dynamic "
-            "rule), not when h_i >= 0."
-        )
-    if ctl.switching == "saturation":
-        out.append(
-            f"controller.switching = saturation: sat(s / {number(ctl.boundary_layer)}) in "
-            "place of sign(s)."
-        )
-    if trg.c == 0:
-        out.append("trigger.c = 0: constant threshold, outside 0 < c < 1.")
-    if ctl.law != "smc":
-        out.append(f"controller.law = {ctl.law}: not the letter's sliding-mode law of eq. (11).")
-    if scenario.observer.kind != "hodo":
-        out.append(f"observer.kind = {scenario.observer.kind}: not the letter's HODO of eq. (5).")
-    if scenario.observer.period > 0 and scenario.observer.kind == "hodo":
-        out.append(
-            f"observer.period = {number(scenario.observer.period)} s: the HODO is sampled "
-            "(forward Euler), not continuous."
-        )
-    if scenario.graph.schedule:
-        out.append(
-            f"graph.schedule: the graph switches ({len(scheduled_graphs(scenario.graph))} "
-            "graphs); the letter's graph is fixed. Lemma 1, Theorem 2 and eq. (10)'s "
-            "||WH|| are computed for the union of the graphs."
-        )
-    net = scenario.network
-    if net is not None:
-        delay = (
-            f"{number(net.delay)} s"
-            if net.delay_max is None
-            else f"uniform in [{number(net.delay)}, {number(net.delay_max)}] s"
-        )
-        out.append(
-            f"network: neighbours' states sampled every {number(net.sample_period)} s "
-            f"({net.transmit} transmission), delay {delay}, loss {number(net.loss)}, held "
-            "between packets; the letter's network is ideal."
-        )
-    return out
+    return departures(scenario)
 
 
 NOT_COVERED = (
