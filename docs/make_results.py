@@ -136,9 +136,8 @@ def results_markdown(
 
 
 def run_and_write(t_final: float, workdir: Path, output: Path, jobs: int | None) -> str:
-    from drake_el.compare import VARIANTS, compare
+    from drake_el.compare import compare
     from drake_el.reproduce import reproduce
-    from drake_el.runner import max_jobs
     from drake_el.scenario import load_scenario
 
     t0 = time.perf_counter()
@@ -147,7 +146,7 @@ def run_and_write(t_final: float, workdir: Path, output: Path, jobs: int | None)
         workdir / "compare",
         load_scenario(),
         t_final=t_final,
-        jobs=jobs or min(len(VARIANTS), max_jobs()),
+        jobs=jobs,
         figure=False,
     )
     run = {

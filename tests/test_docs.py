@@ -65,6 +65,8 @@ def test_make_results_writes_the_tables(tmp_path):
             str(out),
             "--workdir",
             str(tmp_path / "runs"),
+            "--jobs",
+            "2",
         ],
         capture_output=True,
         text=True,
