@@ -15,7 +15,7 @@ link's sampled, delayed, lossy packets; drake_el.systems.network).
 """
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, System
@@ -28,6 +28,14 @@ from pydrake.systems.primitives import (
 
 from drake_el import arms, control_laws, laws, layouts, observer_kinds
 from drake_el import network_laws as nl
+from drake_el.built_diagram import (  # noqa: F401  (re-exported: builder's own names)
+    FOLLOWER_LOG,
+    LEADER_LOG,
+    BuiltDiagram,
+    FollowerParts,
+    add_signal_logger,
+    log_rows,
+)
 from drake_el.graph import CommunicationGraph
 from drake_el.scenario import (
     Scenario,
@@ -38,79 +46,13 @@ from drake_el.scenario import (
     union_graph,
     validate,
 )
-from drake_el.systems.controller import EventTriggeredSlidingModeController, make_controller
+from drake_el.systems.controller import make_controller
 from drake_el.systems.graph_mux import GraphMux, NetworkGraphMux
 from drake_el.systems.monitors import LumpedDisturbanceMonitor
 from drake_el.systems.network import Network
 from drake_el.systems.observer import make_observer
 from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory
 from drake_el.text import shown
-
-
-@dataclass
-class FollowerParts:
-    """Handles to one follower's subsystems and loggers."""
-
-    name: str
-    plant: object
-    observer: object  # a HighOrderDisturbanceObserver (kind hodo), a user's system, or None
-    controller: EventTriggeredSlidingModeController
-    monitor: LumpedDisturbanceMonitor
-    disturbance: ExternalDisturbance
-    loggers: dict = field(default_factory=dict)
-
-
-@dataclass
-class BuiltDiagram:
-    """The Diagram and named handles to its parts."""
-
-    diagram: object
-    scenario: Scenario
-    graph: CommunicationGraph
-    leader: LeaderTrajectory
-    graph_mux: GraphMux
-    followers: list[FollowerParts]
-    leader_loggers: dict
-    norm_WH: float
-    k_m_lower: float
-    network: Network | None = None
-    network_logger: object = None
-    # simulation.layout as run: "per_follower", or "team" with the team's
-    # handles (drake_el.team_builder.TeamParts).
-    layout: str = "per_follower"
-    team: object = None
-
-    @property
-    def trigger_gain(self) -> float:
-        """||WH|| / k_m of eq. (10)."""
-        return self.norm_WH / self.k_m_lower
-
-
-# What one logger per agent records, in this order (every log_period): one
-# logger through a Multiplexer costs less per step than one logger per signal.
-FOLLOWER_LOG = ("state", "u", "tau_hat", "tau")
-LEADER_LOG = ("position", "velocity")
-
-
-def log_rows(agent: str, n: int) -> dict[str, slice]:
-    """Rows of each signal in the log of ``agent`` ("leader" or a follower)."""
-    sizes = {"state": 2 * n, "u": n, "tau_hat": n, "tau": n, "position": n, "velocity": n}
-    keys = LEADER_LOG if agent == "leader" else FOLLOWER_LOG
-    rows, start = {}, 0
-    for key in keys:
-        rows[key] = slice(start, start + sizes[key])
-        start += sizes[key]
-    return rows
-
-
-def _add_signal_logger(builder, agent: str, ports, log_period: float):
-    """[agent/log_mux] stacks ``ports``; [agent/logger] records it."""
-    mux = builder.AddNamedSystem(f"{agent}/log_mux", Multiplexer([p.size() for p in ports]))
-    for k, port in enumerate(ports):
-        builder.Connect(port, mux.get_input_port(k))
-    logger = LogVectorOutput(mux.get_output_port(), builder, log_period)
-    logger.set_name(f"{agent}/logger")
-    return logger
 
 
 @dataclass(frozen=True)
@@ -340,7 +282,7 @@ def build_diagram(
         "velocity": leader.get_velocity_output_port(),
     }
     leader_loggers = {
-        "signals": _add_signal_logger(
+        "signals": add_signal_logger(
             builder, "leader", [leader_ports[key] for key in LEADER_LOG], log_period
         )
     }
@@ -426,7 +368,7 @@ def build_diagram(
         tau = monitor.get_lumped_disturbance_output_port()
         signals = {"state": state, "u": u, "tau_hat": tau_hat, "tau": tau}
         loggers = {
-            "signals": _add_signal_logger(
+            "signals": add_signal_logger(
                 builder, name, [signals[key] for key in FOLLOWER_LOG], log_period
             )
         }

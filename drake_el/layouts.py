@@ -9,6 +9,8 @@ edges). ``auto``: team from LAYOUT_CROSSOVER followers on, where the team
 layout is measured faster (docs/performance.md), when the scenario allows it.
 """
 
+from drake_el.scenario_error import ScenarioError
+
 LAYOUTS = ("per_follower", "team", "auto")
 
 #: ``auto`` picks the team layout from this many followers on
@@ -53,8 +55,6 @@ def layout_for(scenario, *, trigger_law=None, arm_factory=None) -> str:
     """The layout a run of ``scenario`` uses: "per_follower" or "team"
     (``auto``: team from LAYOUT_CROSSOVER followers on, when nothing refuses
     it). A study's case goes by the same rule."""
-    from drake_el.scenario import ScenarioError
-
     asked = scenario.simulation.layout
     if asked == "per_follower":
         return asked

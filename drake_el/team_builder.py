@@ -21,6 +21,7 @@ from pydrake.systems.primitives import (
 
 from drake_el import arms
 from drake_el import team_laws as tl
+from drake_el.built_diagram import BuiltDiagram, FollowerParts, add_signal_logger
 from drake_el.scenario import ScenarioError, dynamic_parameters, observer_gains
 from drake_el.systems.sources import LeaderTrajectory
 from drake_el.systems.team import (
@@ -122,7 +123,6 @@ def build_team_diagram(
     follower_log,
 ):
     """The team layout's BuiltDiagram (arguments computed by build_diagram)."""
-    from drake_el.builder import BuiltDiagram, FollowerParts, _add_signal_logger
 
     N, n = scenario.num_followers, scenario.num_joints
     log_period = scenario.simulation.log_period
@@ -134,7 +134,7 @@ def build_team_diagram(
         "velocity": leader.get_velocity_output_port(),
     }
     leader_loggers = {
-        "signals": _add_signal_logger(
+        "signals": add_signal_logger(
             builder, "leader", [leader_ports[key] for key in leader_log], log_period
         )
     }
@@ -215,7 +215,7 @@ def build_team_diagram(
 
     team_signals = {"state": state, "u": u, "tau_hat": tau_hat, "tau": tau}
     loggers = {
-        "signals": _add_signal_logger(
+        "signals": add_signal_logger(
             builder, "team", [team_signals[key] for key in follower_log], log_period
         )
     }
