@@ -1,6 +1,6 @@
 """Ctrl-C and SIGTERM in the command line: what counts as an interrupt,
-holding Ctrl-C while pydrake's C++ libraries load, and SIGTERM taken as
-Ctrl-C (partial results kept, exit code 130)."""
+holding Ctrl-C (while pydrake's C++ libraries load, while a batch's runs
+stop), and SIGTERM taken as Ctrl-C (partial results kept, exit code 130)."""
 
 import contextlib
 import importlib
@@ -26,7 +26,11 @@ def interrupted(error: BaseException) -> bool:
 def interrupts_deferred():
     """Holds a Ctrl-C until the block ends, then raises KeyboardInterrupt.
     Only where Python's own handler is installed (the main thread, SIGINT
-    not ignored): otherwise the block runs as it is."""
+    not ignored): otherwise the block runs as it is. The one deferral of
+    drake_el: while pydrake loads (:func:`load_libraries`), and while the
+    runner answers a first Ctrl-C (stops its runs, or abandons a local
+    cluster's start), where a second one is held rather than cutting the
+    answer short; the block then ends in KeyboardInterrupt all the same."""
     if (
         threading.current_thread() is not threading.main_thread()
         or signal.getsignal(signal.SIGINT) is not signal.default_int_handler

@@ -48,6 +48,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 from drake_el.errors import ScenarioError
+from drake_el.interrupts import interrupts_deferred
 
 # After a Ctrl-C, how long the engine waits for the runs in progress to stop
 # (each at its next chunk, 0.1 s of simulated time) and come back.
@@ -304,7 +305,7 @@ def _start_local_cluster(workers: int):
         while thread.is_alive():
             thread.join(POLL_S)
     except KeyboardInterrupt:
-        with _deferred_interrupts():
+        with interrupts_deferred():
             _abandon_start(thread, box, before)
         raise
     if "error" in box:
@@ -516,28 +517,9 @@ def _submit_and_collect(client, cases, on_outcome, on_progress, jobs, token, mes
         # Runs in progress stop at their next report and come back with
         # what they logged; nothing more is submitted.
         waiting.clear()
-        with _deferred_interrupts():
+        with interrupts_deferred():
             _stop_and_collect(client, token, running, collect, drain_progress)
         raise
-
-
-@contextlib.contextmanager
-def _deferred_interrupts() -> Iterator[None]:
-    """A second Ctrl-C while the runs stop is ignored (the first is being
-    answered); only in the main thread with Python's own handler."""
-    import threading
-
-    if (
-        threading.current_thread() is not threading.main_thread()
-        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
-    ):
-        yield
-        return
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _stop_and_collect(client, token, running, collect, drain_progress) -> None:
