@@ -358,7 +358,6 @@ def _note_slow_checks(scenario) -> None:
 
 @guarded
 def cmd_simulate(args) -> int:
-    from drake_el.builder import build_diagram
     from drake_el.files import lock_folder
     from drake_el.results import mark_started, metrics, write_run
     from drake_el.scenario import load_scenario
@@ -382,8 +381,9 @@ def cmd_simulate(args) -> int:
         if bar is not None:
             bar.update(t - bar.n)
 
+    built = []  # the diagram run() simulates: diagram.dot draws that one
     try:
-        result = run(scenario, t_final=t_final, progress=progress)
+        result = run(scenario, t_final=t_final, progress=progress, on_built=built.append)
     finally:
         if bar is not None:
             bar.close()
@@ -400,7 +400,7 @@ def cmd_simulate(args) -> int:
         result,
         checks,
         figures=not args.no_figures,
-        diagram=build_diagram(scenario).diagram,
+        diagram=built[0].diagram,
         extra={"t_requested": t_final},
     )
     for line in data.get("replay") or []:

@@ -412,6 +412,7 @@ def run(
     arm_factory: ArmFactory | None = None,
     memory_limit: int | None = None,
     control_law=None,
+    on_built: Callable[[BuiltDiagram], None] | None = None,
 ) -> Result:
     """Builds and simulates ``scenario`` to ``t_final`` (default: the
     scenario's). Never raises on Zeno, divergence or Ctrl-C: the Result says
@@ -422,7 +423,10 @@ def run(
     names (see :func:`drake_el.builder.build_diagram`).
     A run whose logs would need more than ``memory_limit`` bytes (default:
     half this machine's memory; :func:`drake_el.resources.check_memory`) is
-    refused with ScenarioError before anything is built."""
+    refused with ScenarioError before anything is built. ``on_built``, if
+    given, receives the :class:`drake_el.builder.BuiltDiagram` that is
+    simulated, once it is built (``drake-el simulate`` writes its
+    diagram.dot from it rather than building the scenario again)."""
     from drake_el.errors import ScenarioError
 
     validate(scenario)
@@ -432,6 +436,8 @@ def run(
     if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
     checked_progress(progress, "progress(t)")
+    if on_built is not None and not callable(on_built):
+        raise ScenarioError(f"on_built: expected a callable, got {shown(on_built)}")
     # The network keeps no packet due after the end of the run: its end is t_end.
     network_end = scenario.network is not None and t_end != scenario.t_final
     built = build_diagram(
@@ -440,6 +446,8 @@ def run(
         arm_factory=arm_factory,
         control_law=control_law,
     )
+    if on_built is not None:
+        on_built(built)
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
     bound = scenario.simulation.divergence_bound

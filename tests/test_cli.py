@@ -119,10 +119,23 @@ def test_bad_yaml_value_from_the_shell(tmp_path):
     assert "trigger.sigma" in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_simulate_writes_a_consistent_results_folder(tmp_path):
+def test_simulate_writes_a_consistent_results_folder(tmp_path, monkeypatch):
+    import drake_el.builder
+    import drake_el.simulate
+
+    built = []  # every diagram built: one, the one simulated, whose export diagram.dot is
+
+    def counted(*args, **kwargs):
+        built.append(build_diagram(*args, **kwargs))
+        return built[-1]
+
+    monkeypatch.setattr(drake_el.builder, "build_diagram", counted)
+    monkeypatch.setattr(drake_el.simulate, "build_diagram", counted)
     out = tmp_path / "run"
     code = cli.main(["simulate", "--output", str(out), "--t-final", "0.2"])
     assert code == 0
+    assert len(built) == 1
+    assert (out / "diagram.dot").read_text() == stable_graphviz(built[0].diagram, 1)
     summary = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
     assert summary["complete"] is True and summary["num_followers"] == 4

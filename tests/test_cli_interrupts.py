@@ -35,7 +35,7 @@ def import_failure_from_ctrl_c(name):
 
 
 def test_ctrl_c_inside_an_import_exits_130(tmp_path, monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "drake_el.builder", import_failure_from_ctrl_c("builder"))
+    monkeypatch.setitem(sys.modules, "drake_el.theory", import_failure_from_ctrl_c("theory"))
     out = tmp_path / "out"
     assert cli.main(["simulate", "--output", str(out), "--t-final", "0.05"]) == 130
     assert capsys.readouterr().err.splitlines() == ["drake-el: interrupted"]
