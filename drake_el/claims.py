@@ -9,14 +9,9 @@ from drake_el.choices import choices_text
 from drake_el.results import machine_description, metrics
 from drake_el.scenario import Scenario
 from drake_el.simulate import Result
-from drake_el.text import number
+from drake_el.text import markdown_cell, markdown_table, number
 
 ZENO_PROBE_T = 1.0  # s: reproduce's probe of the letter's trigger as written (at most)
-
-
-def _cell(text: str) -> str:
-    """Text for a Markdown table cell (a bare | would end the cell)."""
-    return text.replace("|", "\\|")
 
 
 def tracking_window(result: Result, fraction: float = 0.1) -> tuple[float, float]:
@@ -218,25 +213,21 @@ def claims_report(
         f"switching `{main.scenario.controller.switching}`, {regularization}.",
         *_short_horizon_note(main),
         "",
-        "| claim of the letter | measured here | verdict |",
-        "|---|---|---|",
-    ]
-    for r in rows:
-        cells = (_cell(r["claim"]), _cell(r["measured"]), _cell(r["verdict"]))
-        lines.append("| " + " | ".join(cells) + " |")
-    lines += [
+        *markdown_table(
+            ("claim of the letter", "measured here", "verdict"),
+            ([markdown_cell(r[k]) for k in ("claim", "measured", "verdict")] for r in rows),
+        ),
         "",
         "## Runs",
         "",
-        "| order | complete | wall time [s] | events |",
-        "|---|---|---|---|",
+        *markdown_table(
+            ("order", "complete", "wall time [s]", "events"),
+            (
+                (m, r.complete, number(r.wall_time_s, 3), metrics(r)["events_per_follower"])
+                for m, r in ((m, by_order[m]) for m in orders)
+            ),
+        ),
     ]
-    for m in orders:
-        r = by_order[m]
-        lines.append(
-            f"| {m} | {r.complete} | {number(r.wall_time_s, 3)} | "
-            f"{metrics(r)['events_per_follower']} |"
-        )
     if checks is not None:
         from drake_el.theory import failed_conditions
 

@@ -23,7 +23,7 @@ from drake_el.results import (
 from drake_el.runner import Case, checked_jobs, checked_scheduler, run_cases
 from drake_el.scenario import Scenario, ScenarioError, replace, validate
 from drake_el.simulate import positive_number
-from drake_el.text import number, shown
+from drake_el.text import markdown_table, number, shown
 
 
 @dataclass(frozen=True)
@@ -144,6 +144,18 @@ OBSERVER_ROWS = {
 
 
 OBSERVER_TITLE = "What the observer buys"
+
+#: The columns of compare.md's table, one row per variant.
+COMPARE_COLUMNS = (
+    "variant",
+    "ended",
+    "events per follower",
+    "min / median inter-event [s]",
+    "1 kHz samples saved",
+    "RMS / final tracking error [rad]",
+    "RMS observer error, 2nd half",
+    "wall [s]",
+)
 
 
 def observer_paragraph(rows: list[dict]) -> list[str]:
@@ -390,15 +402,11 @@ def compare(
         "(negative: more updates than 1 kHz sampling).",
         "Rows of a stopped run cover [0, t reached].",
         "",
-        "| variant | ended | events per follower | min / median inter-event [s] | "
-        "1 kHz samples saved | RMS / final tracking error [rad] | "
-        "RMS observer error, 2nd half | "
-        "wall [s] |",
-        "|---|---|---|---|---|---|---|---|",
     ]
+    table = []
     for r in rows:
         if r["stop_kind"] == "failed":
-            lines.append(f"| {r['label']} | {r['ended']} | n/a | n/a | n/a | n/a | n/a | n/a |")
+            table.append((r["label"], r["ended"], *["n/a"] * 6))
             continue
         mins = "; ".join(
             f"{number(a, 3)} / {number(b, 3)}"
@@ -412,10 +420,19 @@ def compare(
             errors += f" (over [0, {number(t, 3)}] s)"
             observer += f" (over [{number(t / 2, 3)}, {number(t, 3)}] s)"
         note = f" ({r['note']})" if r["note"] else ""
-        lines.append(
-            f"| {r['label']}{note} | {r['ended']} | {r['events_per_follower']} | {mins} | "
-            f"{saved} | {errors} | {observer} | {number(r['wall_time_s'], 3)} |"
+        table.append(
+            (
+                f"{r['label']}{note}",
+                r["ended"],
+                r["events_per_follower"],
+                mins,
+                saved,
+                errors,
+                observer,
+                number(r["wall_time_s"], 3),
+            )
         )
+    lines += markdown_table(COMPARE_COLUMNS, table)
     lines += ["", "## What each variant sets", ""]
     lines += [f"- {v.label}: {changes_text(base, v)}" for v in variants]
     lines += [

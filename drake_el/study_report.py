@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_el.files import atomic_write_bytes, atomic_write_text
-from drake_el.text import number
+from drake_el.text import markdown_cell, markdown_table, number
 
 # The measured columns of a row, in order (per-follower event counts,
 # events_follower<i>, follow events_total; with a network, transmissions
@@ -390,7 +390,7 @@ def _fmt(x, digits: int = 3) -> str:
     """A Markdown table cell: text escaped, a bool as yes/no, an integer
     whole, a number by :func:`drake_el.text.number`."""
     if isinstance(x, str):
-        return x.replace("|", "\\|")
+        return markdown_cell(x)
     if isinstance(x, (bool, np.bool_)):
         return "yes" if x else "no"
     if isinstance(x, (int, np.integer)):
@@ -425,21 +425,30 @@ def markdown(study, rows: list[dict], header: dict) -> str:
     tol = study.settings.consensus_tolerance
     ok = df[df["ended"] != "failed"]
     for key in study.grid:
-        lines += [
-            f"## By `{key}`",
-            "",
-            "| value | cases | events (all followers), mean | fraction saved, mean | "
-            "RMS tracking error [rad], mean | last-10 % error [rad], max | consensus |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for v, sel in ok.groupby(key, sort=False):
-            lines.append(
-                f"| {_fmt(v)} | {len(sel)} | {_fmt(sel['events_total'].mean())} | "
-                f"{_fmt(sel['fraction_saved'].mean())} | "
-                f"{_fmt(sel['rms_tracking_error'].mean())} | "
-                f"{_fmt(sel['tracking_error_last_10pct'].max())} | "
-                f"{int(sel['consensus'].sum())} of {len(sel)} |"
-            )
+        lines += [f"## By `{key}`", ""]
+        lines += markdown_table(
+            (
+                "value",
+                "cases",
+                "events (all followers), mean",
+                "fraction saved, mean",
+                "RMS tracking error [rad], mean",
+                "last-10 % error [rad], max",
+                "consensus",
+            ),
+            (
+                (
+                    _fmt(v),
+                    len(sel),
+                    _fmt(sel["events_total"].mean()),
+                    _fmt(sel["fraction_saved"].mean()),
+                    _fmt(sel["rms_tracking_error"].mean()),
+                    _fmt(sel["tracking_error_last_10pct"].max()),
+                    f"{int(sel['consensus'].sum())} of {len(sel)}",
+                )
+                for v, sel in ok.groupby(key, sort=False)
+            ),
+        )
         lines.append("")
     if study.settings.random.samples:
         lines += [
@@ -447,36 +456,51 @@ def markdown(study, rows: list[dict], header: dict) -> str:
             "",
             "Median [5 %, 95 %] over the cases that have a result.",
             "",
-            "| quantity | value |",
-            "|---|---|",
-            f"| RMS tracking error [rad] | {_spread(ok['rms_tracking_error'])} |",
-            f"| max error over the last 10 % [rad] | {_spread(ok['tracking_error_last_10pct'])} |",
-            f"| events, all followers | {_spread(ok['events_total'])} |",
-            f"| fraction of 1 kHz samples saved | {_spread(ok['fraction_saved'])} |",
-            f"| RMS observer error | {_spread(ok['rms_observer_error'])} |",
-            f"| reached consensus (last-10 % error <= {tol:g} rad, run finished) | "
-            f"{int(df['consensus'].sum())} of {n} ({_fmt(100 * consensus_fraction(df))} %) |",
+            *markdown_table(
+                ("quantity", "value"),
+                (
+                    ("RMS tracking error [rad]", _spread(ok["rms_tracking_error"])),
+                    (
+                        "max error over the last 10 % [rad]",
+                        _spread(ok["tracking_error_last_10pct"]),
+                    ),
+                    ("events, all followers", _spread(ok["events_total"])),
+                    ("fraction of 1 kHz samples saved", _spread(ok["fraction_saved"])),
+                    ("RMS observer error", _spread(ok["rms_observer_error"])),
+                    (
+                        f"reached consensus (last-10 % error <= {tol:g} rad, run finished)",
+                        f"{int(df['consensus'].sum())} of {n} "
+                        f"({_fmt(100 * consensus_fraction(df))} %)",
+                    ),
+                ),
+            ),
             "",
         ]
-    lines += [
-        "## Cases",
-        "",
-        "| case | varied | ended | events | RMS tracking error [rad] | consensus | wall [s] |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    lines += ["## Cases", ""]
     metric_cols = set(ROW_METRICS) | {"case", "grid_point", "sample"}
     varied_cols = [c for c in df.columns if c not in metric_cols and not c.startswith("events_")]
+    cases = []
     for _, r in df.head(200).iterrows():
         varied = "; ".join(f"{c} = {_fmt(r[c], 4)}" for c in varied_cols[:4])
         if len(varied_cols) > 4:
             varied += f"; ... ({len(varied_cols)} values, see runs.csv)"
-        lines.append(
-            f"| {r['case']} | {varied} | {_fmt(r['ended'])} | {_fmt(r['events_total'])} | "
-            f"{_fmt(r['rms_tracking_error'])} | {_fmt(r['consensus'])} | "
-            f"{_fmt(r['wall_time_s'])} |"
+        cases.append(
+            (
+                r["case"],
+                varied,
+                _fmt(r["ended"]),
+                _fmt(r["events_total"]),
+                _fmt(r["rms_tracking_error"]),
+                _fmt(r["consensus"]),
+                _fmt(r["wall_time_s"]),
+            )
         )
     if n > 200:
-        lines.append(f"| ... | {n - 200} more cases in runs.csv | | | | | |")
+        cases.append(("...", f"{n - 200} more cases in runs.csv", *[""] * 5))
+    lines += markdown_table(
+        ("case", "varied", "ended", "events", "RMS tracking error [rad]", "consensus", "wall [s]"),
+        cases,
+    )
     lines.append("")
     return "\n".join(lines)
 

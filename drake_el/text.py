@@ -1,5 +1,6 @@
 """Values written as text, for reports and messages: one number formatter
-(:func:`number`) and the one-line repr of a value (:func:`shown`).
+(:func:`number`), the one-line repr of a value (:func:`shown`) and the
+Markdown tables of the reports (:func:`markdown_table`).
 
 A neutral module: the standard library only (no NumPy, no pydrake, nothing
 of drake_el), so that the math (laws.py, theory/), the systems and the
@@ -98,3 +99,39 @@ def number(
     if not math.isfinite(x) and non_finite is not None:
         return non_finite
     return f"{x:.{digits}g}"
+
+
+def markdown_cell(text: str) -> str:
+    """Text for a Markdown table cell: a bare ``|`` would end the cell."""
+    return text.replace("|", "\\|")
+
+
+def markdown_table(header, rows) -> list[str]:
+    """A Markdown table as lines: the header row, its ``|---|`` rule and
+    one line per row, each cell written as ``str(cell)`` between ``| ``
+    and `` |`` (an empty cell as ``| |``). The cells are taken as given:
+    escape a ``|`` in a text first (:func:`markdown_cell`). Every report
+    that writes a table (report.md, compare.md, study.md) writes it so.
+
+    Args:
+        header: The column titles.
+        rows: The rows, each with one cell per column.
+
+    Returns:
+        The table's lines, without a blank line around them.
+
+    Raises:
+        ValueError: a row whose cells are not one per column.
+    """
+    header = [str(c) for c in header]
+
+    def line(cells) -> str:
+        return "|" + "|".join(f" {c} " if c else " " for c in cells) + "|"
+
+    lines = [line(header), "|" + "---|" * len(header)]
+    for cells in rows:
+        cells = [str(c) for c in cells]
+        if len(cells) != len(header):
+            raise ValueError(f"markdown_table: a row of {len(cells)} cells, {len(header)} columns")
+        lines.append(line(cells))
+    return lines

@@ -1,11 +1,11 @@
-"""drake_el.text: the one number formatter and the one-line repr."""
+"""drake_el.text: the one number formatter, the one-line repr and the Markdown tables."""
 
 import math
 
 import numpy as np
 import pytest
 
-from drake_el.text import number, shown
+from drake_el.text import markdown_cell, markdown_table, number, shown
 
 
 @pytest.mark.parametrize(
@@ -60,3 +60,26 @@ def test_an_integer_python_refuses_to_write_is_described():
 def test_shown_is_one_line():
     assert "\n" not in shown(np.eye(3))
     assert shown([10**5000]) == "a list holding an integer of more than 4300 digits"
+
+
+@pytest.mark.parametrize(
+    "header, rows, expected",
+    [
+        (("a", "b"), [], ["| a | b |", "|---|---|"]),
+        (("a", "b"), [(1, [2, 3])], ["| a | b |", "|---|---|", "| 1 | [2, 3] |"]),
+        # an empty cell is "| |", as study.md's last row of a long study
+        (("a", "b", "c"), [("...", "", "")], ["| a | b | c |", "|---|---|---|", "| ... | | |"]),
+        (("x",), [(False,), (0,)], ["| x |", "|---|", "| False |", "| 0 |"]),
+    ],
+)
+def test_markdown_table(header, rows, expected):
+    assert markdown_table(header, rows) == expected
+
+
+def test_markdown_table_refuses_a_row_of_another_width():
+    with pytest.raises(ValueError, match="a row of 1 cells, 2 columns"):
+        markdown_table(("a", "b"), [("only",)])
+
+
+def test_markdown_cell_escapes_the_bar():
+    assert markdown_cell("|q_i - q_0|") == "\\|q_i - q_0\\|"
