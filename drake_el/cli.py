@@ -356,7 +356,27 @@ def _note_slow_checks(scenario) -> None:
         )
 
 
-@guarded
+# The folders the guarded commands write, each as its own module lays it
+# out (imported when the command runs: the parser needs no pydrake).
+def _run_layout():
+    from drake_el.results import RUN_LAYOUT
+
+    return RUN_LAYOUT
+
+
+def _reproduce_layout():
+    from drake_el.reproduce import folder_layout
+
+    return folder_layout((1, 2, 3))
+
+
+def _compare_layout():
+    from drake_el.compare import folder_layout
+
+    return folder_layout()
+
+
+@guarded(_run_layout)
 def cmd_simulate(args) -> int:
     from drake_el.files import lock_folder
     from drake_el.results import mark_started, metrics, write_run
@@ -413,7 +433,7 @@ def cmd_simulate(args) -> int:
     return EXIT_INTERRUPTED if result.stop_kind == "interrupted" else EXIT_STOPPED
 
 
-@guarded
+@guarded(_reproduce_layout)
 def cmd_reproduce(args) -> int:
     from drake_el.reproduce import reproduce
     from drake_el.scenario import load_scenario
@@ -492,7 +512,7 @@ def cmd_check(args) -> int:
     return EXIT_CONDITION if failed_conditions(report) else EXIT_OK
 
 
-@guarded
+@guarded(_compare_layout)
 def cmd_compare(args) -> int:
     from drake_el.compare import compare
     from drake_el.scenario import load_scenario

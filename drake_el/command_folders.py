@@ -2,7 +2,10 @@
 is written, and marked incomplete (summary.json, complete: false) when the
 command fails or is interrupted after it started writing."""
 
+import functools
 import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from drake_el.files import holds_folder_locks, lock_folder
@@ -94,47 +97,62 @@ def check_output_file(path: Path, key: str = "--output") -> None:
     check_output_folder(path.parent, ())
 
 
-def folder_layout(command: str):
-    """What ``command`` writes: (files at the top, {subfolder: files})."""
-    from drake_el.results import ONE_RUN
+@dataclass(frozen=True)
+class FolderLayout:
+    """What a command writes into its results folder, checked before it
+    writes anything there.
 
-    if command == "reproduce":
-        from drake_el.reproduce import folder_layout
+    Attributes:
+        kind: the command (simulate, reproduce, compare, study): the kind of
+            folder it writes (:func:`drake_el.folder_kinds.check_folder_kind`).
+        files: the files at the top.
+        subfolders: {relative folder: its files} (a batch's run folders).
+        marker: the top file that says whether the command finished
+            (summary.json; a study's study.json).
+    """
 
-        return folder_layout((1, 2, 3))
-    if command == "compare":
-        from drake_el.compare import folder_layout
+    kind: str
+    files: tuple[str, ...]
+    subfolders: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    marker: str = "summary.json"
 
-        return folder_layout()
-    return ONE_RUN, {}
+    def check(self, outdir: Path, key: str = "--output") -> None:
+        """Refuses (ScenarioError naming ``key``) a folder this command
+        cannot fill (:func:`drake_el.results.check_output_folder`)."""
+        from drake_el.results import check_output_folder
+
+        check_output_folder(Path(outdir), self.files, self.subfolders, key, kind=self.kind)
 
 
-def guarded(fn):
-    """Runs a command; if it fails after starting to write its folder, marks
-    the folder incomplete. A command starts a folder with
+def guarded(layout: Callable[[], FolderLayout]):
+    """Decorates a command that writes ``args.output``, laid out as
+    ``layout()`` says (each command hands its own): the folder is checked
+    and locked before the command runs, and if the command fails after
+    starting to write it, marked incomplete. A command starts a folder with
     results.mark_started, which replaces summary.json (a new file: atomic
     rename); a summary.json still the same file as before the command ran
     belongs to an earlier run, which a refused input must not touch."""
 
-    @holds_folder_locks
-    def wrapper(args):
-        out = getattr(args, "output", None)
-        summary = Path(out) / "summary.json" if out is not None else None
-        before = file_identity(summary) if summary is not None else None
-        if out is not None:
-            from drake_el.results import check_output_folder
+    def decorate(fn):
+        @functools.wraps(fn)
+        @holds_folder_locks
+        def wrapper(args):
+            out = getattr(args, "output", None)
+            summary = Path(out) / "summary.json" if out is not None else None
+            before = file_identity(summary) if summary is not None else None
+            if out is not None:
+                layout().check(Path(out))  # before any write
+                if Path(out).is_dir():  # else the command locks the folder it creates
+                    lock_folder(out)
+            try:
+                return fn(args)
+            except BaseException as e:
+                if summary is not None:
+                    after = file_identity(summary)
+                    if after is not None and after != before:
+                        mark_failed(Path(out), e)
+                raise
 
-            # before any write
-            check_output_folder(Path(out), *folder_layout(args.command), kind=args.command)
-            if Path(out).is_dir():  # else the command locks the folder it creates
-                lock_folder(out)
-        try:
-            return fn(args)
-        except BaseException as e:
-            if summary is not None:
-                after = file_identity(summary)
-                if after is not None and after != before:
-                    mark_failed(Path(out), e)
-            raise
+        return wrapper
 
-    return wrapper
+    return decorate

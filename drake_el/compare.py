@@ -8,19 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_el.batch import BatchCase, checked_engine, run_batch
 from drake_el.choices import choices_text
-from drake_el.files import atomic_write_text, holds_folder_locks, lock_folder, write_json
+from drake_el.command_folders import FolderLayout
+from drake_el.files import atomic_write_text
 from drake_el.resources import check_memory
-from drake_el.results import (
-    REPLAY_FILES,
-    RUN_FILES,
-    RUN_QUEUED,
-    check_output_folder,
-    machine_description,
-    mark_started,
-    metrics,
-)
-from drake_el.runner import Case, checked_jobs, checked_scheduler, run_cases
+from drake_el.results import REPLAY_FILES, RUN_FILES, machine_description, metrics
 from drake_el.scenario import Scenario, ScenarioError, replace, validate
 from drake_el.simulate import positive_number
 from drake_el.text import markdown_table, number, shown
@@ -261,11 +254,13 @@ def checked_variants(variants) -> tuple[Variant, ...]:
     return tuple(variants)
 
 
-def folder_layout(variants=VARIANTS) -> tuple[tuple[str, ...], dict[str, tuple[str, ...]]]:
-    """What compare writes: (files at the top, {variants/<key>: its run's files})."""
-    return ("summary.json", "compare.md", "compare.png"), {
-        f"variants/{v.key}": RUN_FILES + REPLAY_FILES for v in variants
-    }
+def folder_layout(variants=VARIANTS) -> FolderLayout:
+    """What compare writes: files at the top, {variants/<key>: its run's files}."""
+    return FolderLayout(
+        "compare",
+        ("summary.json", "compare.md", "compare.png"),
+        {f"variants/{v.key}": RUN_FILES + REPLAY_FILES for v in variants},
+    )
 
 
 def ended(result, failure: str | None = None) -> str:
@@ -302,7 +297,6 @@ def _failed_row(v: Variant, failure: str) -> dict:
     )
 
 
-@holds_folder_locks
 def compare(
     outdir: Path,
     base: Scenario,
@@ -331,38 +325,32 @@ def compare(
         result (stopped early or not; ``stopped_variants`` lists those that
         stopped), False when a variant's worker died.
     """
-    from drake_el.reproduce import write_outcome
-
     # Bad input is refused before any file is written.
     validate(base)
     if t_final is not None:
         t_final = positive_number("t_final", t_final)
-    jobs = checked_jobs(jobs, local=scheduler is None and client is None)
-    scheduler = checked_scheduler(scheduler)
+    jobs, scheduler = checked_engine(jobs, scheduler, client)
     variants = checked_variants(variants)
     outdir = Path(outdir)
-    check_output_folder(outdir, *folder_layout(variants), "outdir", kind="compare")
+    layout = folder_layout(variants)
+    layout.check(outdir, "outdir")
     scenarios = {v.key: variant_scenario(base, v) for v in variants}
     for s in scenarios.values():
         check_memory(s, t_final or s.t_final)
-    lock_folder(outdir, "outdir")  # one writer at a time
-    mark_started(outdir, "compare")
-    folders = {v.key: outdir / "variants" / v.key for v in variants}
-    for folder in folders.values():
-        mark_started(folder, "run", reason=RUN_QUEUED)
-    outcomes = {}
+    cases = [
+        BatchCase(v.key, scenarios[v.key], t_final, outdir / "variants" / v.key) for v in variants
+    ]
 
-    def on_outcome(outcome) -> None:
-        outcomes[outcome.key] = outcome
-        write_outcome(folders[outcome.key], outcome, t_final)
+    def report(outcomes: dict) -> dict:
+        return _report(outdir, base, t_final, variants, outcomes, figure)
 
-    run_cases(
-        [Case(key, s, t_final) for key, s in scenarios.items()],
-        on_outcome=on_outcome,
-        client=client,
-        scheduler=scheduler,
-        jobs=jobs,
+    return run_batch(
+        outdir, layout, cases, report=report, client=client, scheduler=scheduler, jobs=jobs
     )
+
+
+def _report(outdir: Path, base: Scenario, t_final, variants, outcomes: dict, figure: bool) -> dict:
+    """compare.md, compare.png and summary.json's content from the outcomes."""
     results = {k: o.result for k, o in outcomes.items()}
     rows = []
     for v in variants:
@@ -466,5 +454,4 @@ def compare(
         "variants": rows,
         "choices": choices_text(base),
     }
-    write_json(outdir / "summary.json", data)
     return data

@@ -1,5 +1,6 @@
 """The letter's simulation with HODO orders 1, 2, 3, and the claims report
-(drake-el reproduce): a batch of fixed cases on the runner's Dask engine.
+(drake-el reproduce): a batch of fixed cases (drake_el.batch.run_batch) on
+the runner's Dask engine.
 
 Library code: no printing, no exit codes (cli.py does that).
 """
@@ -10,22 +11,13 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from drake_el.batch import BatchCase, checked_engine, run_batch
 from drake_el.choices import choices_text
 from drake_el.claims import ZENO_PROBE_T, claims_report
-from drake_el.files import atomic_write_text, holds_folder_locks, lock_folder, write_json
+from drake_el.command_folders import FolderLayout
+from drake_el.files import atomic_write_text
 from drake_el.resources import check_memory
-from drake_el.results import (
-    DIAGRAM_FILES,
-    FIGURE_FILES,
-    REPLAY_FILES,
-    RUN_FILES,
-    RUN_QUEUED,
-    RUN_STARTED,
-    mark_started,
-    metrics,
-    write_run,
-)
-from drake_el.runner import Case, checked_jobs, checked_scheduler, run_cases
+from drake_el.results import DIAGRAM_FILES, FIGURE_FILES, REPLAY_FILES, RUN_FILES, metrics
 from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, validate
 from drake_el.simulate import checked_progress, positive_number
 
@@ -67,16 +59,15 @@ def order_scenario(base: Scenario, order: int) -> Scenario:
         ) from None
 
 
-def folder_layout(orders) -> tuple[tuple[str, ...], dict[str, tuple[str, ...]]]:
-    """What reproduce writes: (files at the top, {order<m>: its run's files})."""
+def folder_layout(orders) -> FolderLayout:
+    """What reproduce writes: files at the top, {order<m>: its run's files}."""
     top = ("summary.json", "report.md", *FIGURE_FILES, *DIAGRAM_FILES)
-    return top, {f"order{m}": RUN_FILES + REPLAY_FILES for m in orders}
+    return FolderLayout("reproduce", top, {f"order{m}": RUN_FILES + REPLAY_FILES for m in orders})
 
 
 ZENO_PROBE = "zeno_probe"
 
 
-@holds_folder_locks
 def reproduce(
     outdir: Path,
     *,
@@ -110,17 +101,15 @@ def reproduce(
         KeyboardInterrupt: after Ctrl-C, with every run's partial results
             written and the folder marked incomplete (by the caller).
     """
-    from drake_el import plots
     from drake_el.builder import build_diagram
-    from drake_el.results import check_output_folder, write_diagram
-    from drake_el.theory import add_run_measurements, theory_report
+    from drake_el.results import write_diagram
+    from drake_el.theory import theory_report
 
     base = load_scenario() if base is None else validate(base)
     if t_final is not None:
         t_final = positive_number("t_final", t_final)  # bad input before any file
     checked_progress(progress, "progress(key, t)")
-    jobs = checked_jobs(jobs, local=scheduler is None and client is None)
-    scheduler = checked_scheduler(scheduler)
+    jobs, scheduler = checked_engine(jobs, scheduler, client)
     outdir = Path(outdir)
     orders = tuple(orders)
     if not orders:
@@ -128,43 +117,37 @@ def reproduce(
     order_scenario(base, max(orders))  # names the gains it needs: all of the highest order
     scenarios = {m: order_scenario(base, m) for m in orders}  # bad input before any file
     check_memory(scenarios[max(orders)], t_final or base.t_final)
-    check_output_folder(outdir, *folder_layout(orders), "outdir", kind="reproduce")
-    lock_folder(outdir, "outdir")  # one writer at a time
-    mark_started(outdir, "reproduce")
     main_order = max(orders)
-    folders = {f"order{m}": outdir / f"order{m}" for m in orders}
-    for folder in folders.values():
-        mark_started(folder, "run", reason=RUN_QUEUED)
-    cases = [Case(f"order{m}", scenarios[m], t_final) for m in orders]
-    cases.append(Case(ZENO_PROBE, zeno_probe_scenario(base, t_final)))  # its own t_final
-    outcomes: dict = {}
-    started: set = set()
-
-    def on_outcome(outcome) -> None:
-        outcomes[outcome.key] = outcome
-        if outcome.key in folders:
-            write_outcome(folders[outcome.key], outcome, t_final)
+    cases = [BatchCase(f"order{m}", scenarios[m], t_final, outdir / f"order{m}") for m in orders]
+    cases.append(BatchCase(ZENO_PROBE, zeno_probe_scenario(base, t_final)))  # its own t_final
+    side_jobs = {}
 
     def on_progress(key: str, t: float) -> None:
-        if key not in folders:
-            return
-        if key not in started:
-            started.add(key)
-            write_json(folders[key] / "summary.json", {"complete": False, "reason": RUN_STARTED})
-        if progress is not None:
+        if progress is not None and key != ZENO_PROBE:
             progress(int(key.removeprefix("order")), t)
 
     # What needs no run (Theorems 1-3, the diagram) is done in a thread
-    # while the runs go on in their workers.
+    # while the runs go on in their workers, once the folder is marked.
     with ThreadPoolExecutor(max_workers=1) as side:
-        theory = side.submit(theory_report, scenarios[main_order])
-        diagram_files = side.submit(
-            lambda: write_diagram(outdir, build_diagram(scenarios[main_order]).diagram)
-        )
+
+        def before_runs() -> None:
+            side_jobs["theory"] = side.submit(theory_report, scenarios[main_order])
+            side_jobs["diagram"] = side.submit(
+                lambda: write_diagram(outdir, build_diagram(scenarios[main_order]).diagram)
+            )
+
+        def report(outcomes: dict) -> dict:
+            theory_checks = side_jobs["theory"].result()
+            side_jobs["diagram"].result()
+            return _report(outdir, orders, outcomes, theory_checks)
+
         try:
-            run_cases(
+            return run_batch(
+                outdir,
+                folder_layout(orders),
                 cases,
-                on_outcome=on_outcome,
+                report=report,
+                before_runs=before_runs,
                 on_progress=on_progress,
                 client=client,
                 scheduler=scheduler,
@@ -173,15 +156,19 @@ def reproduce(
         except BaseException:  # e.g. Ctrl-C: the side jobs not started are dropped
             side.shutdown(wait=False, cancel_futures=True)
             raise
-        theory_checks = theory.result()
-        diagram_files.result()
+
+
+def _report(outdir: Path, orders: tuple, outcomes: dict, theory_checks: dict) -> dict:
+    """Figs. 3-5, report.md and summary.json's content from the outcomes;
+    when a run's worker died, no report: a summary saying so."""
+    from drake_el import plots
+    from drake_el.theory import add_run_measurements
 
     failed = {k: o.failure for k, o in outcomes.items() if o.result is None}
     if failed:
         reason = "; ".join(f"{k}: {why}" for k, why in failed.items())
-        data = {"complete": False, "reason": f"failed: {reason}", "failed": failed}
-        write_json(outdir / "summary.json", data)
-        return data
+        return {"complete": False, "reason": f"failed: {reason}", "failed": failed}
+    main_order = max(orders)
     by_order = {m: outcomes[f"order{m}"].result for m in orders}
     zeno_probe = outcomes[ZENO_PROBE].result
     main = by_order[main_order]
@@ -199,7 +186,7 @@ def reproduce(
     report, rows = claims_report(by_order, zeno_probe, checks, time.strftime("%Y-%m-%d"))
     atomic_write_text(outdir / "report.md", report)
     complete = all(r.complete for r in by_order.values())
-    data = {
+    return {
         "complete": complete,
         "reason": "finished"
         if complete
@@ -218,24 +205,3 @@ def reproduce(
         "choices": choices_text(main.scenario),
         "stop_kinds": {k: r.stop_kind for k, r in by_order.items()},
     }
-    write_json(outdir / "summary.json", data)
-    return data
-
-
-def write_outcome(folder: Path, outcome, t_final: float | None) -> None:
-    """A run's folder from its outcome: its files (no figures), or, when
-    its worker died, a summary saying so (stop_kind "failed"). A run's
-    folder holds its trajectories, so it gets its replay.html too."""
-    if outcome.result is None:
-        write_json(
-            folder / "summary.json",
-            {"complete": False, "stop_kind": "failed", "reason": outcome.failure},
-        )
-        return
-    write_run(
-        folder,
-        outcome.result,
-        figures=False,
-        replay=True,
-        extra={"t_requested": t_final, "worker": outcome.worker},
-    )

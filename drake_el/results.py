@@ -21,6 +21,7 @@ import numpy as np
 
 from drake_el import network_laws
 from drake_el.choices import choices_text
+from drake_el.command_folders import FolderLayout
 from drake_el.files import atomic_write_bytes, atomic_write_text, write_json
 from drake_el.simulate import LETTER_TRIGGER_LAW, PLANAR_ARM, Result
 
@@ -87,6 +88,8 @@ def remove_stale_files(outdir: Path) -> None:
 # What a single run's folder holds (simulate, and each run folder of
 # reproduce, compare and study).
 ONE_RUN = RUN_FILES + FIGURE_FILES + REPLAY_FILES + DIAGRAM_FILES
+#: drake-el simulate's folder.
+RUN_LAYOUT = FolderLayout("simulate", ONE_RUN)
 
 
 def check_output_folder(

@@ -26,10 +26,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from drake_el.batch import BatchCase, checked_engine, run_batch
+from drake_el.command_folders import FolderLayout
 from drake_el.files import holds_folder_locks, lock_folder, write_json
 from drake_el.resources import check_memory
-from drake_el.results import RUN_STARTED, machine_description, mark_started, write_run
-from drake_el.runner import Case, Outcome, checked_jobs, checked_scheduler, run_cases
+from drake_el.results import machine_description, mark_started, write_run
+from drake_el.runner import Outcome
 from drake_el.scenario import ScenarioError
 from drake_el.study import Study, StudyCase, load_study, study_cases
 from drake_el.text import shown
@@ -102,14 +104,18 @@ def stored_case(outdir: Path, case: StudyCase, study: Study) -> dict | None:
     return data
 
 
+def folder_layout() -> FolderLayout:
+    """What a study writes: its tables and figures at the top, its cases
+    under cases/, and study.json, which says whether it finished."""
+    return FolderLayout("study", STUDY_FILES + FIGURES, {CASES: ()}, marker="study.json")
+
+
 def check_study_folder(outdir: Path) -> None:
     """Refuses (ScenarioError naming --output) a folder a study cannot use:
     not a folder, one of another command's kind (a run's, reproduce's or
     compare's: see folder_kinds.folder_kinds) or inside one's, or one
     where a study's file name is a folder, a FIFO or a device."""
-    from drake_el.results import check_output_folder
-
-    check_output_folder(Path(outdir), STUDY_FILES + FIGURES, {CASES: ()}, "--output", kind="study")
+    folder_layout().check(Path(outdir), "--output")
 
 
 @holds_folder_locks
@@ -159,8 +165,7 @@ def run_study(
         from drake_el.simulate import positive_number
 
         t_final = positive_number("t_final", t_final)
-    jobs = checked_jobs(jobs, local=scheduler is None and client is None)
-    scheduler = checked_scheduler(scheduler)
+    jobs, scheduler = checked_engine(jobs, scheduler, client)
     cases = study_cases(study, t_final)  # every case validated before anything runs
     for c in cases:
         try:
@@ -169,6 +174,7 @@ def run_study(
             raise ScenarioError(f"case {c.case_id} ({shown(c.varied)}): {e}") from None
     outdir = Path(outdir)
     check_study_folder(outdir)
+    # Locked before the done cases are read (run_batch holds it from here on).
     lock_folder(outdir, "--output")  # one study writing it at a time
     horizons = sorted({c.scenario.t_final for c in cases})
     header = {
@@ -191,15 +197,11 @@ def run_study(
     }
     todo = [c for c in cases if rows[c.case_id] is None]
     columns = study_report.columns(cases)
-    write_json(
-        outdir / "study.json",
-        {"complete": False, "reason": "study started and has not finished", **header},
-    )
     by_id = {c.case_id: c for c in cases}
     counts = {"ended": 0, "failed": 0}
 
-    def on_outcome(outcome: Outcome) -> None:
-        case = by_id[outcome.key]
+    def write_case(batch_case: BatchCase, outcome: Outcome) -> None:
+        case = by_id[batch_case.key]
         case_row = _write_case(outdir, case, outcome, study)
         if outcome.result is None or outcome.result.stop_kind != "interrupted":
             rows[case.case_id] = case_row
@@ -208,66 +210,67 @@ def run_study(
         if on_case is not None:
             on_case(counts["ended"], len(todo), counts["failed"])
 
-    started = set()
-
-    def on_progress(key: str, t: float) -> None:
-        if key not in started:  # its folder says so while it runs
-            started.add(key)
-            mark_started(case_folder(outdir, by_id[key]), "case", reason=RUN_STARTED)
-
-    try:
+    def before_runs() -> None:
         for c in cases:  # a done case's summary says this study's consensus
             data = stored[c.case_id]
             if data is not None and data.pop("stale"):
                 write_json(case_folder(outdir, c) / "summary.json", data)
         if on_start is not None:
             on_start(len(todo), len(cases) - len(todo))
-        run_cases(  # each case to its own t_final
-            [Case(c.case_id, c.scenario, c.scenario.t_final) for c in todo],
-            on_outcome=on_outcome,
-            on_progress=on_progress,
-            client=client,
-            scheduler=scheduler,
-            jobs=jobs,
-        )
-    except BaseException as e:
+
+    def on_failure(e: BaseException) -> dict:
         table = [rows[c.case_id] for c in cases if rows[c.case_id] is not None]
         study_report.write_tables(outdir, table, columns)
         interrupted = isinstance(e, KeyboardInterrupt)
         why = "interrupted (Ctrl-C or SIGTERM)" if interrupted else f"failed: {type(e).__name__}"
-        write_json(
-            outdir / "study.json",
-            {
-                "complete": False,
-                "reason": f"{why}; {len(table)} of {len(cases)} cases done; "
-                "the same command resumes it",
-                **header,
-            },
-        )
-        raise
-    table = [rows[c.case_id] for c in cases]
-    failed = sum(r["ended"] == FAILED for r in table)
-    study_report.write_tables(outdir, table, columns)
-    files = study_report.write_figures(outdir, study, table, header)
-    study_report.write_markdown(outdir, study, table, header)
-    data = {
-        # A failed case has no result: the study is not complete until the
-        # same command has run it again.
-        "complete": not failed,
-        "reason": "finished"
-        if not failed
-        else f"{failed} of {len(cases)} case(s) failed (no result); the same command "
-        "runs them again",
-        **header,
-        "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
-        "ran_now": len(todo),
-        "resumed": len(cases) - len(todo),
-        "failed": failed,
-        "stopped_early": sum(r["ended"] not in ("finished", FAILED) for r in table),
-        "files": [*STUDY_FILES, *files],
-    }
-    write_json(outdir / "study.json", data)
-    return data
+        return {
+            "complete": False,
+            "reason": f"{why}; {len(table)} of {len(cases)} cases done; "
+            "the same command resumes it",
+            **header,
+        }
+
+    def report(outcomes: dict) -> dict:
+        table = [rows[c.case_id] for c in cases]
+        failed = sum(r["ended"] == FAILED for r in table)
+        study_report.write_tables(outdir, table, columns)
+        files = study_report.write_figures(outdir, study, table, header)
+        study_report.write_markdown(outdir, study, table, header)
+        return {
+            # A failed case has no result: the study is not complete until the
+            # same command has run it again.
+            "complete": not failed,
+            "reason": "finished"
+            if not failed
+            else f"{failed} of {len(cases)} case(s) failed (no result); the same command "
+            "runs them again",
+            **header,
+            "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "ran_now": len(todo),
+            "resumed": len(cases) - len(todo),
+            "failed": failed,
+            "stopped_early": sum(r["ended"] not in ("finished", FAILED) for r in table),
+            "files": [*STUDY_FILES, *files],
+        }
+
+    return run_batch(  # each case to its own t_final
+        outdir,
+        folder_layout(),
+        [
+            BatchCase(c.case_id, c.scenario, c.scenario.t_final, case_folder(outdir, c))
+            for c in todo
+        ],
+        report=report,
+        write_case=write_case,
+        started={"complete": False, "reason": "study started and has not finished", **header},
+        on_failure=on_failure,
+        before_runs=before_runs,
+        mark_queued=False,  # a case's folder is left as it is until its run starts
+        key="--output",
+        client=client,
+        scheduler=scheduler,
+        jobs=jobs,
+    )
 
 
 def _write_case(outdir: Path, case: StudyCase, outcome: Outcome, study: Study) -> dict:

@@ -540,15 +540,15 @@ def _fake_engine(fail: int):
 
 
 def test_failed_case_marks_study_incomplete(tmp_path, monkeypatch):
-    import drake_el.study_runs as study_runs
+    import drake_el.batch as batch  # the skeleton every batch runs its cases through
 
     out = tmp_path / "failed"
-    monkeypatch.setattr(study_runs, "run_cases", _fake_engine(fail=0))
+    monkeypatch.setattr(batch, "run_cases", _fake_engine(fail=0))
     data = run_study(load_study(data=SHORT), out)
     assert data["complete"] is False and data["failed"] == 1
     assert "1 of 2 case(s) failed" in data["reason"]
     assert json.loads((out / "study.json").read_text())["complete"] is False
-    monkeypatch.setattr(study_runs, "run_cases", _fake_engine(fail=-1))
+    monkeypatch.setattr(batch, "run_cases", _fake_engine(fail=-1))
     again = run_study(load_study(data=SHORT), out)
     assert again["complete"] is True and again["ran_now"] == 1 and again["failed"] == 0
 
