@@ -21,9 +21,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from drake_el.command_folders import FolderLayout
 from drake_el.files import holds_folder_locks, lock_folder, write_json
-from drake_el.results import RUN_QUEUED, RUN_STARTED, mark_started, write_run
+from drake_el.results import RUN_QUEUED, RUN_STARTED, FolderLayout, mark_started, write_run
 from drake_el.runner import Case, Outcome, checked_jobs, checked_scheduler, run_cases
 
 

@@ -5,7 +5,6 @@ command fails or is interrupted after it started writing."""
 import functools
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from drake_el.files import holds_folder_locks, lock_folder
@@ -97,36 +96,10 @@ def check_output_file(path: Path, key: str = "--output") -> None:
     check_output_folder(path.parent, ())
 
 
-@dataclass(frozen=True)
-class FolderLayout:
-    """What a command writes into its results folder, checked before it
-    writes anything there.
-
-    Attributes:
-        kind: the command (simulate, reproduce, compare, study): the kind of
-            folder it writes (:func:`drake_el.folder_kinds.check_folder_kind`).
-        files: the files at the top.
-        subfolders: {relative folder: its files} (a batch's run folders).
-        marker: the top file that says whether the command finished
-            (summary.json; a study's study.json).
-    """
-
-    kind: str
-    files: tuple[str, ...]
-    subfolders: dict[str, tuple[str, ...]] = field(default_factory=dict)
-    marker: str = "summary.json"
-
-    def check(self, outdir: Path, key: str = "--output") -> None:
-        """Refuses (ScenarioError naming ``key``) a folder this command
-        cannot fill (:func:`drake_el.results.check_output_folder`)."""
-        from drake_el.results import check_output_folder
-
-        check_output_folder(Path(outdir), self.files, self.subfolders, key, kind=self.kind)
-
-
-def guarded(layout: Callable[[], FolderLayout]):
+def guarded(layout: Callable[[], object]):
     """Decorates a command that writes ``args.output``, laid out as
-    ``layout()`` says (each command hands its own): the folder is checked
+    ``layout()`` says (a :class:`drake_el.results.FolderLayout`; each
+    command hands its own): the folder is checked
     and locked before the command runs, and if the command fails after
     starting to write it, marked incomplete. A command starts a folder with
     results.mark_started, which replaces summary.json (a new file: atomic

@@ -10,10 +10,9 @@ import numpy as np
 
 from drake_el.batch import BatchCase, checked_engine, run_batch
 from drake_el.choices import choices_text
-from drake_el.command_folders import FolderLayout
 from drake_el.files import atomic_write_text
 from drake_el.resources import check_memory
-from drake_el.results import REPLAY_FILES, RUN_FILES, machine_description, metrics
+from drake_el.results import REPLAY_FILES, RUN_FILES, FolderLayout, machine_description, metrics
 from drake_el.scenario import Scenario, ScenarioError, replace, validate
 from drake_el.simulate import positive_number
 from drake_el.text import markdown_table, number, shown

@@ -14,10 +14,16 @@ from pathlib import Path
 from drake_el.batch import BatchCase, checked_engine, run_batch
 from drake_el.choices import choices_text
 from drake_el.claims import ZENO_PROBE_T, claims_report
-from drake_el.command_folders import FolderLayout
 from drake_el.files import atomic_write_text
 from drake_el.resources import check_memory
-from drake_el.results import DIAGRAM_FILES, FIGURE_FILES, REPLAY_FILES, RUN_FILES, metrics
+from drake_el.results import (
+    DIAGRAM_FILES,
+    FIGURE_FILES,
+    REPLAY_FILES,
+    RUN_FILES,
+    FolderLayout,
+    metrics,
+)
 from drake_el.scenario import Scenario, ScenarioError, load_scenario, replace, validate
 from drake_el.simulate import checked_progress, positive_number
 

@@ -15,13 +15,13 @@ import platform
 import re
 import shutil
 import subprocess
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from drake_el import network_laws
 from drake_el.choices import choices_text
-from drake_el.command_folders import FolderLayout
 from drake_el.files import atomic_write_bytes, atomic_write_text, write_json
 from drake_el.simulate import LETTER_TRIGGER_LAW, PLANAR_ARM, Result
 
@@ -85,11 +85,34 @@ def remove_stale_files(outdir: Path) -> None:
     _remove_if_empty(outdir / "variants")
 
 
+@dataclass(frozen=True)
+class FolderLayout:
+    """What a command writes into its results folder, checked before it
+    writes anything there.
+
+    Attributes:
+        kind: the command (simulate, reproduce, compare, study): the kind of
+            folder it writes (:func:`drake_el.folder_kinds.check_folder_kind`).
+        files: the files at the top.
+        subfolders: {relative folder: its files} (a batch's run folders).
+        marker: the top file that says whether the command finished
+            (summary.json; a study's study.json).
+    """
+
+    kind: str
+    files: tuple[str, ...]
+    subfolders: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    marker: str = "summary.json"
+
+    def check(self, outdir: Path, key: str = "--output") -> None:
+        """Refuses (ScenarioError naming ``key``) a folder this command
+        cannot fill (:func:`drake_el.results.check_output_folder`)."""
+        check_output_folder(Path(outdir), self.files, self.subfolders, key, kind=self.kind)
+
+
 # What a single run's folder holds (simulate, and each run folder of
 # reproduce, compare and study).
 ONE_RUN = RUN_FILES + FIGURE_FILES + REPLAY_FILES + DIAGRAM_FILES
-#: drake-el simulate's folder.
-RUN_LAYOUT = FolderLayout("simulate", ONE_RUN)
 
 
 def check_output_folder(
@@ -143,6 +166,10 @@ def check_output_folder(
         from drake_el.folder_kinds import check_folder_kind
 
         check_folder_kind(outdir, kind, key)
+
+
+#: drake-el simulate's folder.
+RUN_LAYOUT = FolderLayout("simulate", ONE_RUN)
 
 
 def _parents(sub: str) -> list[str]:

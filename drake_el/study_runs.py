@@ -27,10 +27,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from drake_el.batch import BatchCase, checked_engine, run_batch
-from drake_el.command_folders import FolderLayout
 from drake_el.files import holds_folder_locks, lock_folder, write_json
 from drake_el.resources import check_memory
-from drake_el.results import machine_description, mark_started, write_run
+from drake_el.results import FolderLayout, machine_description, mark_started, write_run
 from drake_el.runner import Outcome
 from drake_el.scenario import ScenarioError
 from drake_el.study import Study, StudyCase, load_study, study_cases

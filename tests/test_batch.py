@@ -7,8 +7,7 @@ import json
 import pytest
 
 from drake_el.batch import BatchCase, run_batch
-from drake_el.command_folders import FolderLayout
-from drake_el.results import RUN_FILES, RUN_QUEUED
+from drake_el.results import RUN_FILES, RUN_QUEUED, FolderLayout
 from drake_el.scenario import ScenarioError, load_scenario, replace
 
 LAYOUT = FolderLayout(
