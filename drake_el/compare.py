@@ -8,22 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_el.batch import BatchCase, checked_engine, run_batch
 from drake_el.choices import choices_text
-from drake_el.files import atomic_write_text, holds_folder_locks, lock_folder, write_json
+from drake_el.files import atomic_write_text
 from drake_el.resources import check_memory
-from drake_el.results import (
-    REPLAY_FILES,
-    RUN_FILES,
-    RUN_QUEUED,
-    check_output_folder,
-    machine_description,
-    mark_started,
-    metrics,
-)
-from drake_el.runner import Case, checked_jobs, checked_scheduler, run_cases
+from drake_el.results import REPLAY_FILES, RUN_FILES, FolderLayout, machine_description, metrics
 from drake_el.scenario import Scenario, ScenarioError, replace, validate
 from drake_el.simulate import positive_number
-from drake_el.text import number, shown
+from drake_el.text import markdown_table, number, shown
 
 
 @dataclass(frozen=True)
@@ -145,6 +137,18 @@ OBSERVER_ROWS = {
 
 OBSERVER_TITLE = "What the observer buys"
 
+#: The columns of compare.md's table, one row per variant.
+COMPARE_COLUMNS = (
+    "variant",
+    "ended",
+    "events per follower",
+    "min / median inter-event [s]",
+    "1 kHz samples saved",
+    "RMS / final tracking error [rad]",
+    "RMS observer error, 2nd half",
+    "wall [s]",
+)
+
 
 def observer_paragraph(rows: list[dict]) -> list[str]:
     """compare.md's lines on what the HODO buys over no observer and how
@@ -249,11 +253,13 @@ def checked_variants(variants) -> tuple[Variant, ...]:
     return tuple(variants)
 
 
-def folder_layout(variants=VARIANTS) -> tuple[tuple[str, ...], dict[str, tuple[str, ...]]]:
-    """What compare writes: (files at the top, {variants/<key>: its run's files})."""
-    return ("summary.json", "compare.md", "compare.png"), {
-        f"variants/{v.key}": RUN_FILES + REPLAY_FILES for v in variants
-    }
+def folder_layout(variants=VARIANTS) -> FolderLayout:
+    """What compare writes: files at the top, {variants/<key>: its run's files}."""
+    return FolderLayout(
+        "compare",
+        ("summary.json", "compare.md", "compare.png"),
+        {f"variants/{v.key}": RUN_FILES + REPLAY_FILES for v in variants},
+    )
 
 
 def ended(result, failure: str | None = None) -> str:
@@ -290,7 +296,6 @@ def _failed_row(v: Variant, failure: str) -> dict:
     )
 
 
-@holds_folder_locks
 def compare(
     outdir: Path,
     base: Scenario,
@@ -319,38 +324,32 @@ def compare(
         result (stopped early or not; ``stopped_variants`` lists those that
         stopped), False when a variant's worker died.
     """
-    from drake_el.reproduce import write_outcome
-
     # Bad input is refused before any file is written.
     validate(base)
     if t_final is not None:
         t_final = positive_number("t_final", t_final)
-    jobs = checked_jobs(jobs, local=scheduler is None and client is None)
-    scheduler = checked_scheduler(scheduler)
+    jobs, scheduler = checked_engine(jobs, scheduler, client)
     variants = checked_variants(variants)
     outdir = Path(outdir)
-    check_output_folder(outdir, *folder_layout(variants), "outdir", kind="compare")
+    layout = folder_layout(variants)
+    layout.check(outdir, "outdir")
     scenarios = {v.key: variant_scenario(base, v) for v in variants}
     for s in scenarios.values():
         check_memory(s, t_final or s.t_final)
-    lock_folder(outdir, "outdir")  # one writer at a time
-    mark_started(outdir, "compare")
-    folders = {v.key: outdir / "variants" / v.key for v in variants}
-    for folder in folders.values():
-        mark_started(folder, "run", reason=RUN_QUEUED)
-    outcomes = {}
+    cases = [
+        BatchCase(v.key, scenarios[v.key], t_final, outdir / "variants" / v.key) for v in variants
+    ]
 
-    def on_outcome(outcome) -> None:
-        outcomes[outcome.key] = outcome
-        write_outcome(folders[outcome.key], outcome, t_final)
+    def report(outcomes: dict) -> dict:
+        return _report(outdir, base, t_final, variants, outcomes, figure)
 
-    run_cases(
-        [Case(key, s, t_final) for key, s in scenarios.items()],
-        on_outcome=on_outcome,
-        client=client,
-        scheduler=scheduler,
-        jobs=jobs,
+    return run_batch(
+        outdir, layout, cases, report=report, client=client, scheduler=scheduler, jobs=jobs
     )
+
+
+def _report(outdir: Path, base: Scenario, t_final, variants, outcomes: dict, figure: bool) -> dict:
+    """compare.md, compare.png and summary.json's content from the outcomes."""
     results = {k: o.result for k, o in outcomes.items()}
     rows = []
     for v in variants:
@@ -390,15 +389,11 @@ def compare(
         "(negative: more updates than 1 kHz sampling).",
         "Rows of a stopped run cover [0, t reached].",
         "",
-        "| variant | ended | events per follower | min / median inter-event [s] | "
-        "1 kHz samples saved | RMS / final tracking error [rad] | "
-        "RMS observer error, 2nd half | "
-        "wall [s] |",
-        "|---|---|---|---|---|---|---|---|",
     ]
+    table = []
     for r in rows:
         if r["stop_kind"] == "failed":
-            lines.append(f"| {r['label']} | {r['ended']} | n/a | n/a | n/a | n/a | n/a | n/a |")
+            table.append((r["label"], r["ended"], *["n/a"] * 6))
             continue
         mins = "; ".join(
             f"{number(a, 3)} / {number(b, 3)}"
@@ -412,10 +407,19 @@ def compare(
             errors += f" (over [0, {number(t, 3)}] s)"
             observer += f" (over [{number(t / 2, 3)}, {number(t, 3)}] s)"
         note = f" ({r['note']})" if r["note"] else ""
-        lines.append(
-            f"| {r['label']}{note} | {r['ended']} | {r['events_per_follower']} | {mins} | "
-            f"{saved} | {errors} | {observer} | {number(r['wall_time_s'], 3)} |"
+        table.append(
+            (
+                f"{r['label']}{note}",
+                r["ended"],
+                r["events_per_follower"],
+                mins,
+                saved,
+                errors,
+                observer,
+                number(r["wall_time_s"], 3),
+            )
         )
+    lines += markdown_table(COMPARE_COLUMNS, table)
     lines += ["", "## What each variant sets", ""]
     lines += [f"- {v.label}: {changes_text(base, v)}" for v in variants]
     lines += [
@@ -449,5 +453,4 @@ def compare(
         "variants": rows,
         "choices": choices_text(base),
     }
-    write_json(outdir / "summary.json", data)
     return data

@@ -15,6 +15,7 @@ import platform
 import re
 import shutil
 import subprocess
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -84,6 +85,31 @@ def remove_stale_files(outdir: Path) -> None:
     _remove_if_empty(outdir / "variants")
 
 
+@dataclass(frozen=True)
+class FolderLayout:
+    """What a command writes into its results folder, checked before it
+    writes anything there.
+
+    Attributes:
+        kind: the command (simulate, reproduce, compare, study): the kind of
+            folder it writes (:func:`drake_el.folder_kinds.check_folder_kind`).
+        files: the files at the top.
+        subfolders: {relative folder: its files} (a batch's run folders).
+        marker: the top file that says whether the command finished
+            (summary.json; a study's study.json).
+    """
+
+    kind: str
+    files: tuple[str, ...]
+    subfolders: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    marker: str = "summary.json"
+
+    def check(self, outdir: Path, key: str = "--output") -> None:
+        """Refuses (ScenarioError naming ``key``) a folder this command
+        cannot fill (:func:`drake_el.results.check_output_folder`)."""
+        check_output_folder(Path(outdir), self.files, self.subfolders, key, kind=self.kind)
+
+
 # What a single run's folder holds (simulate, and each run folder of
 # reproduce, compare and study).
 ONE_RUN = RUN_FILES + FIGURE_FILES + REPLAY_FILES + DIAGRAM_FILES
@@ -140,6 +166,10 @@ def check_output_folder(
         from drake_el.folder_kinds import check_folder_kind
 
         check_folder_kind(outdir, kind, key)
+
+
+#: drake-el simulate's folder.
+RUN_LAYOUT = FolderLayout("simulate", ONE_RUN)
 
 
 def _parents(sub: str) -> list[str]:
