@@ -24,6 +24,7 @@ from pathlib import Path
 from drake_el.files import holds_folder_locks, lock_folder, write_json
 from drake_el.results import RUN_QUEUED, RUN_STARTED, FolderLayout, mark_started, write_run
 from drake_el.runner import Case, Outcome, checked_jobs, checked_scheduler, run_cases
+from drake_el.scenario_types import StopKind
 
 
 @dataclass(frozen=True)
@@ -56,7 +57,7 @@ def write_run_outcome(case: BatchCase, outcome: Outcome) -> None:
     if outcome.result is None:
         write_json(
             case.folder / "summary.json",
-            {"complete": False, "stop_kind": "failed", "reason": outcome.failure},
+            {"complete": False, "stop_kind": StopKind.FAILED.value, "reason": outcome.failure},
         )
         return
     write_run(

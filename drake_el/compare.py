@@ -8,12 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_el import keys
 from drake_el.batch import BatchCase, checked_engine, run_batch
 from drake_el.choices import choices_text
 from drake_el.files import atomic_write_text
 from drake_el.resources import check_memory
 from drake_el.results import REPLAY_FILES, RUN_FILES, FolderLayout, machine_description, metrics
 from drake_el.scenario import Scenario, ScenarioError, replace, validate
+from drake_el.scenario_types import StopKind, TriggerMode
 from drake_el.simulate import positive_number
 from drake_el.text import markdown_table, number, shown
 
@@ -200,10 +202,7 @@ def variant_scenario(base: Scenario, variant: Variant) -> Scenario:
 
 
 def _setting(scenario: Scenario, dotted: str):
-    value = scenario
-    for part in dotted.split("."):
-        value = getattr(value, part)
-    return value
+    return keys.get_or_default(scenario, keys.parse_key(dotted))
 
 
 def _value_text(value) -> str:
@@ -267,14 +266,14 @@ def ended(result, failure: str | None = None) -> str:
         return f"failed: {failure}"
     if result.complete:
         return "finished"
-    if result.stop_kind == "zeno":
+    if result.stop_kind is StopKind.ZENO:
         return f"stopped by Zeno detection at t = {result.t_reached:.6g} s"
     return f"stopped ({result.stop_kind}) at t = {result.t_reached:.6g} s: {result.reason}"
 
 
-def _saved_text(row: dict, mode: str) -> str:
+def _saved_text(row: dict, mode: TriggerMode) -> str:
     """The "1 kHz samples saved" cell of a variant's row."""
-    if mode == "continuous":
+    if mode is TriggerMode.CONTINUOUS:
         return "n/a (no sampling: continuous control)"
     if row["t_reached"] < 1e-3:  # not one 1 kHz sample to compare with
         if row["complete"]:
@@ -290,7 +289,7 @@ def _failed_row(v: Variant, failure: str) -> dict:
         note=v.note,
         ended=ended(None, failure),
         complete=False,
-        stop_kind="failed",
+        stop_kind=StopKind.FAILED,
         reason=failure,
         t_reached=0.0,
     )
@@ -392,7 +391,7 @@ def _report(outdir: Path, base: Scenario, t_final, variants, outcomes: dict, fig
     ]
     table = []
     for r in rows:
-        if r["stop_kind"] == "failed":
+        if r["stop_kind"] is StopKind.FAILED:
             table.append((r["label"], r["ended"], *["n/a"] * 6))
             continue
         mins = "; ".join(
@@ -445,7 +444,7 @@ def _report(outdir: Path, base: Scenario, t_final, variants, outcomes: dict, fig
         for r in rows
         if not r["complete"]
     ]
-    failed = [r["key"] for r in rows if r["stop_kind"] == "failed"]
+    failed = [r["key"] for r in rows if r["stop_kind"] is StopKind.FAILED]
     data = {
         "complete": not failed,
         "reason": "finished" if not failed else f"failed: variant(s) {', '.join(failed)}",
