@@ -49,7 +49,7 @@ def load_module():
 _CLUSTER: dict = {}  # the test process's one local cluster, made on first use
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def dask_client():
     """One local Dask cluster (two worker processes) for the tests of a
     test process that run batches in Python, made by the first test that

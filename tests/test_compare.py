@@ -3,9 +3,11 @@
 import csv
 import json
 import re
+import shutil
 
 import numpy as np
 import pytest
+from support import REPO, check_results_markdown, load_module
 
 from drake_el.compare import VARIANTS, compare, observer_paragraph, variant_scenario
 from drake_el.scenario import ScenarioError, load_scenario, replace
@@ -65,9 +67,9 @@ def test_compare_refuses_a_base_that_is_not_a_scenario(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
+def study(tmp_path_factory, dask_client):
     out = tmp_path_factory.mktemp("compare")
-    data = compare(out, load_scenario(), t_final=0.1, jobs=1)
+    data = compare(out, load_scenario(), t_final=0.1, client=dask_client)
     return out, data
 
 
@@ -309,3 +311,43 @@ def test_the_observer_paragraph_in_numbers():
     assert "events per follower (mean) 11 with the HODO, 32 without, 8 with the ideal one" in smc
     assert not any(x.startswith("- PD") for x in lines)  # its no-observer run stopped
     assert observer_paragraph(rows[3:]) == []
+
+
+def test_make_results_writes_the_page_from_a_reproduce_and_a_compare(
+    study, tmp_path, dask_client, monkeypatch
+):
+    """docs/make_results.py end to end at 0.1 s: a real reproduce (on the
+    shared cluster) and this module's compare (copied where make_results
+    asks for it, with the arguments it passes checked), then the page from
+    them, and the same page again from its --workdir."""
+    import drake_el.compare
+    import drake_el.reproduce
+
+    out, _ = study
+    real_reproduce = drake_el.reproduce.reproduce
+    asked = {}
+
+    def reproduce_on_the_shared_cluster(outdir, **kwargs):
+        asked["reproduce"] = kwargs
+        return real_reproduce(outdir, t_final=kwargs["t_final"], client=dask_client)
+
+    def compare_done_already(outdir, base, **kwargs):
+        asked["compare"] = (base, kwargs)
+        shutil.copytree(out, outdir)
+
+    monkeypatch.setattr(drake_el.reproduce, "reproduce", reproduce_on_the_shared_cluster)
+    monkeypatch.setattr(drake_el.compare, "compare", compare_done_already)
+    make_results = load_module(REPO / "docs" / "make_results.py")
+    page, workdir = tmp_path / "results.md", tmp_path / "runs"
+    args = ["--t-final", "0.1", "--workdir", str(workdir), "--jobs", "2"]
+    assert make_results.main([*args, "--output", str(page)]) == 0
+    assert asked["reproduce"] == {"t_final": 0.1, "jobs": 2}
+    base, kwargs = asked["compare"]
+    assert base == load_scenario() and kwargs == {"t_final": 0.1, "jobs": 2, "figure": False}
+    text = page.read_text()
+    check_results_markdown(text)
+    assert "- horizon: 0.1 s" in text
+    assert (workdir / "reproduce" / "report.md").is_file()
+    again = tmp_path / "again.md"
+    assert make_results.main(["--from-workdir", str(workdir), "--output", str(again)]) == 0
+    assert again.read_text() == text

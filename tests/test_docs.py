@@ -1,5 +1,6 @@
-"""docs/make_results.py writes docs/results.md's tables from a short run;
-every Python snippet of docs/ runs as a script."""
+"""docs/results.md has its tables (docs/make_results.py writes them from a
+short run in tests/test_compare.py); every Python snippet of docs/ runs as a
+script."""
 
 import os
 import re
@@ -8,78 +9,9 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from drake_el.compare import VARIANTS
+from support import check_results_markdown
 
 ROOT = Path(__file__).resolve().parent.parent
-SCRIPT = ROOT / "docs" / "make_results.py"
-CLAIMS_HEADER = "| claim of the letter | measured here | verdict |"
-VARIANTS_HEADER = "| variant | ended | events per follower |"
-
-
-def table_after(lines: list[str], header_start: str) -> list[str]:
-    """The rows (header and separator left out) of the table whose header
-    line starts with ``header_start``."""
-    start = next(i for i, line in enumerate(lines) if line.startswith(header_start))
-    assert lines[start + 1].startswith("|---"), lines[start + 1]
-    rows = []
-    for line in lines[start + 2 :]:
-        if not line.startswith("|"):
-            break
-        rows.append(line)
-    return rows
-
-
-def check_results_markdown(text: str) -> None:
-    lines = text.splitlines()
-    assert lines[0] == "# Results"
-    for key in ("- date: ", "- horizon: ", "- drake_el ", "- machine: "):
-        assert any(line.startswith(key) for line in lines), key
-    assert any(", drake " in line for line in lines if line.startswith("- drake_el "))
-    assert any(" cores" in line for line in lines if line.startswith("- machine: "))
-    claims = table_after(lines, CLAIMS_HEADER)
-    assert [r.split("|")[1].strip().split(":")[0] for r in claims] == [
-        "Fig. 3",
-        "Fig. 4",
-        "Fig. 5 / Theorem 3",
-        "Event triggering reduces the update frequency",
-    ]
-    variants = table_after(lines, VARIANTS_HEADER)
-    assert len(variants) == len(VARIANTS)
-    for row, v in zip(variants, VARIANTS):
-        assert row.startswith(f"| {v.label}"), (row, v.label)
-
-
-def test_make_results_writes_the_tables(tmp_path):
-    out = tmp_path / "results.md"
-    env = dict(
-        os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
-    )
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(SCRIPT),
-            "--t-final",
-            "0.02",
-            "--output",
-            str(out),
-            "--workdir",
-            str(tmp_path / "runs"),
-            "--jobs",
-            "2",
-        ],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd=tmp_path,
-        timeout=900,
-    )
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    text = out.read_text()
-    check_results_markdown(text)
-    assert "- horizon: 0.02 s" in text
-    assert (tmp_path / "runs" / "reproduce" / "report.md").is_file()
-    assert (tmp_path / "runs" / "compare" / "compare.md").is_file()
 
 
 def test_committed_results_have_the_tables():

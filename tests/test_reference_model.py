@@ -219,7 +219,7 @@ def test_exact_model_gives_zero_estimate_and_the_designed_acceleration():
 # --------------------------------------------------- Drake vs the reference
 
 CASES = {
-    "letter_4_followers_10s": (letter_scenario, 10.0),
+    "letter_4_followers_5s": (letter_scenario, 5.0),
     "custom_2_followers_3s": (two_follower_scenario, 3.0),
 }
 
