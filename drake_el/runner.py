@@ -309,8 +309,30 @@ def _start_local_cluster(workers: int):
             _abandon_start(thread, box, before)
         raise
     if "error" in box:
-        raise box["error"]
+        error = box["error"]
+        if isinstance(error, RuntimeError) and "failed to start" in str(error):
+            raise RuntimeError(_workers_did_not_start()) from error
+        raise error
     return box["cluster"]
+
+
+def _workers_did_not_start() -> str:
+    """Why a local cluster's worker processes may not start, in one line:
+    each is a new Python process that imports the main script again."""
+    import sys
+
+    main_file = getattr(sys.modules.get("__main__"), "__file__", None)
+    if main_file is not None and not os.path.isfile(main_file):
+        return (
+            f"the local Dask workers did not start: they import the main script, and "
+            f"{main_file} is not a file (run the script from a file, or pass client= or "
+            "scheduler=)"
+        )
+    return (
+        "the local Dask workers did not start: a script that runs batches needs "
+        'its code under if __name__ == "__main__": (docs/studies.md), since each '
+        "worker imports it again"
+    )
 
 
 def _kill_new_children(before: set) -> None:

@@ -157,3 +157,39 @@ def test_the_wall_time_estimate_grows_per_follower_as_the_benchmark_measured(fol
 
     assert growth_per_follower(followers) == pytest.approx(growth)
     assert 1.0 < growth_per_follower(8) < 1.74  # interpolated between the measured rings
+
+
+SCRIPT_WITHOUT_GUARD = """\
+from drake_el.runner import Case, run_cases
+from drake_el.scenario import load_scenario, replace
+
+s = replace(load_scenario(), **{"trigger.mode": "periodic", "t_final": 0.01})
+run_cases([Case("a", s)], jobs=1, on_outcome=lambda *a: None)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", ["file", "stdin"])
+def test_workers_that_cannot_import_the_main_script_say_why(how, tmp_path):
+    """A script without the __main__ guard (each worker would run it again)
+    or read from stdin (no file to import): a RuntimeError saying so, not
+    Dask's "Nanny failed to start"."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "batch.py"
+    script.write_text(SCRIPT_WITHOUT_GUARD)
+    args, stdin = ([str(script)], None) if how == "file" else (["-"], SCRIPT_WITHOUT_GUARD)
+    proc = subprocess.run(
+        [sys.executable, *args],
+        input=stdin,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 1
+    last = proc.stderr.strip().splitlines()[-1]
+    want = "needs its code under if __name__" if how == "file" else "<stdin> is not a file"
+    assert last.startswith("RuntimeError: the local Dask workers did not start: "), last
+    assert want in last
