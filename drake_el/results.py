@@ -349,6 +349,7 @@ def summary(result: Result, checks: dict | None, scenario=None) -> dict:
             if event_keys(s.trigger).min_interval > 0
             else "no time regularization (the letter as written)",
         },
+        "controller": {"law": result.control_law},  # controller.law, or run(control_law=)'s name
         "network": network_section(result),
         "robot": result.robot,
         "layout": getattr(result, "layout", "per_follower"),
@@ -654,6 +655,9 @@ def read_run(folder: Path) -> Result:
         packets = read_packets(folder / "packets.npz")
     robot = data.get("robot", PLANAR_ARM)
     law = data.get("trigger", {}).get("law") if isinstance(data.get("trigger"), dict) else None
+    controller = data.get("controller") if isinstance(data.get("controller"), dict) else {}
+    control_law = controller.get("law", scenario.controller.law)
+    layout = data.get("layout", "per_follower")
     return Result(
         scenario=scenario,
         events=[np.zeros(0) for _ in range(N)],
@@ -664,6 +668,8 @@ def read_run(folder: Path) -> Result:
         wall_time_s=float(data.get("wall_time_s") or 0.0),
         robot=robot if isinstance(robot, str) else str(robot),
         trigger_law=law if isinstance(law, str) else LETTER_TRIGGER_LAW,
+        control_law=control_law if isinstance(control_law, str) else scenario.controller.law,
+        layout=layout if isinstance(layout, str) else "per_follower",
         eta=eta,
         trigger_state=trigger_state,
         packets=packets,

@@ -137,3 +137,16 @@ def test_a_folder_without_scenario_yaml_reads_summary_jsons_scenario(tmp_path):
     assert "masses" in summary["scenario"]["followers"][0]["nominal"]
     (tmp_path / "summary.json").write_text(json.dumps(summary))
     assert read_run(tmp_path).scenario == team
+
+
+@pytest.mark.parametrize("law, layout", [("smc", "per_follower"), ("my_law", "team")])
+def test_the_control_law_and_the_layout_are_written_and_read_back(tmp_path, law, layout):
+    import dataclasses
+
+    from drake_el.results import read_run
+
+    r = dataclasses.replace(made_up_result("periodic"), control_law=law, layout=layout)
+    summary = write_run(tmp_path, r, figures=False)
+    assert summary["controller"] == {"law": law} and summary["layout"] == layout
+    back = read_run(tmp_path)
+    assert (back.control_law, back.layout) == (law, layout)
