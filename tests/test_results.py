@@ -172,3 +172,16 @@ def test_a_run_folder_an_older_drake_el_wrote_still_loads(tmp_path, where):
     assert read_run(tmp_path).scenario == r.scenario
     with pytest.raises(ScenarioError, match="simulation.integrator: renamed simulation.integ"):
         load_scenario(data=yaml.safe_dump(old))  # a user's file: refused
+
+
+@pytest.mark.parametrize("law, layout", [("smc", "per_follower"), ("my_law", "team")])
+def test_the_control_law_and_the_layout_are_written_and_read_back(tmp_path, law, layout):
+    import dataclasses
+
+    from drake_el.results import read_run
+
+    r = dataclasses.replace(made_up_result("periodic"), control_law=law, layout=layout)
+    summary = write_run(tmp_path, r, figures=False)
+    assert summary["controller"] == {"law": law} and summary["layout"] == layout
+    back = read_run(tmp_path)
+    assert (back.control_law, back.layout) == (law, layout)
