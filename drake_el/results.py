@@ -316,12 +316,12 @@ def run_scenario(result: Result, t_requested: float | None = None):
     """The scenario a run ran: ``result.scenario`` with its ``t_final`` the
     end the run was asked to reach (``t_requested``, e.g. a ``--t-final``
     override; None: the scenario's own), whether it reached it or not."""
-    from drake_el.scenario import replace
-
     s = result.scenario
     if t_requested is None or t_requested == s.t_final:
         return s
-    return replace(s, t_final=float(t_requested))
+    from drake_el.scenario import with_end
+
+    return with_end(s, float(t_requested))
 
 
 def summary(result: Result, checks: dict | None, scenario=None) -> dict:

@@ -404,11 +404,71 @@ def validate_graph(adjacency, pinning, key: str = "graph") -> None:
         raise ScenarioError(f"{key}: {e}") from None
 
 
+# Fingerprints of the scenarios validate() has passed (most recent last).
+_PASSED: dict[bytes, None] = {}
+_PASSED_KEPT = 64
+
+
+def _fingerprint(scenario: Scenario) -> bytes | None:
+    """What a scenario's checks depend on: its every value, and the size and
+    time of change of each model file it names (a file edited on disk is
+    checked again). None when the scenario cannot be pickled (it holds
+    something no scenario file could give: the checks then refuse it)."""
+    import hashlib
+    import pickle
+
+    try:
+        data = pickle.dumps(scenario, protocol=5)
+    except Exception:
+        return None
+    digest = hashlib.sha256(data)
+    for fol in scenario.followers if isinstance(scenario.followers, list) else []:
+        for arm in (getattr(fol, "nominal", None), getattr(fol, "actual", None)):
+            robot = getattr(arm, "robot", None)
+            path = getattr(robot, "file", None)
+            if isinstance(path, str) and os.path.isfile(path):
+                st = os.stat(path)
+                digest.update(f"{path}\0{st.st_size}\0{st.st_mtime_ns}".encode())
+    return digest.digest()
+
+
 def validate(scenario: Scenario) -> Scenario:
     """Checks every value of ``scenario``; returns it unchanged or raises
-    :class:`ScenarioError` with a one-line message naming the key."""
+    :class:`ScenarioError` with a one-line message naming the key.
+
+    A scenario equal to one that passed before (every value, and its model
+    files unchanged on disk) passes at once: each command checks its
+    scenario once, at its boundary (load_scenario, replace, run, the
+    command line), and the functions it then calls (build_diagram, the
+    theory report, the results' writers) take it as checked."""
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
+    key = _fingerprint(scenario)
+    if key is not None and key in _PASSED:
+        return scenario
+    _check_scenario(scenario)
+    if key is not None:
+        _PASSED[key] = None
+        while len(_PASSED) > _PASSED_KEPT:
+            del _PASSED[next(iter(_PASSED))]
+    return scenario
+
+
+def with_end(scenario: Scenario, t_final: float) -> Scenario:
+    """A copy of ``scenario``, which validate() has passed, ending at
+    ``t_final`` (a finite number > 0): the only value that changes is the
+    one checked here, so the copy passes validate() at once (the scenario a
+    run was asked to reach, written to its folder)."""
+    t_final = number_check.positive("t_final", t_final)
+    out = dataclasses.replace(scenario, t_final=t_final)
+    key = _fingerprint(out)
+    if key is not None and _fingerprint(scenario) in _PASSED:
+        _PASSED[key] = None
+    return out
+
+
+def _check_scenario(scenario: Scenario) -> None:
+    """validate()'s checks, every one, every time."""
     _check_structure(Scenario, scenario, "")
     _finite("t_final", scenario.t_final, low=0.0, low_open=True)
 
@@ -514,7 +574,6 @@ def validate(scenario: Scenario) -> Scenario:
         why = layouts.team_refusal(scenario)
         if why:
             raise ScenarioError(f"simulation.layout: team {why}; use per_follower (or auto)")
-    return scenario
 
 
 def _graph_weights(adjacency, pinning, N: int, key: str) -> None:

@@ -677,3 +677,69 @@ def test_max_steps_per_second_left_out_or_null_is_derived():
     assert s.simulation.max_steps_per_second == 2e5
     with pytest.raises(ScenarioError, match=r"^simulation\.max_steps_per_second: 0\.5 is outside"):
         load_scenario(data="simulation: {max_steps_per_second: 0.5}")
+
+
+# ------------------------------------------------- one validation per command
+
+
+@pytest.fixture
+def checks_run(monkeypatch):
+    """How many times validate()'s checks ran (their results memo emptied)."""
+    import drake_el.scenario as scenario_module
+
+    monkeypatch.setattr(scenario_module, "_PASSED", {})
+    calls = []
+    real = scenario_module._check_scenario
+
+    def counted(s):
+        calls.append(s)
+        return real(s)
+
+    monkeypatch.setattr(scenario_module, "_check_scenario", counted)
+    return calls
+
+
+def test_a_simulate_command_checks_its_scenario_once(checks_run, tmp_path, capsys):
+    from drake_el.cli import main
+
+    assert main(["simulate", "--output", str(tmp_path / "r"), "--t-final", "0.01"]) == 0
+    assert len(checks_run) == 1
+
+
+def test_a_scenario_changed_after_it_passed_is_checked_again(checks_run):
+    from drake_el.scenario import validate
+
+    s = load_scenario()
+    validate(s)
+    validate(s)
+    assert len(checks_run) == 1
+    s.trigger.sigma = -1.0  # changed in place: no longer the scenario that passed
+    with pytest.raises(ScenarioError, match="^trigger.sigma: "):
+        validate(s)
+    assert len(checks_run) == 2
+    with pytest.raises(ScenarioError, match="^trigger.sigma: "):
+        validate(s)  # a refusal is not remembered
+
+
+def test_a_model_file_edited_on_disk_is_checked_again(checks_run, tmp_path):
+    import shutil
+
+    from drake_el.scenario import validate
+
+    urdf = tmp_path / "arm.urdf"
+    shutil.copy(
+        Path(__file__).resolve().parent.parent / "examples" / "models" / "two_link.urdf", urdf
+    )
+    robot = {"file": str(urdf)}
+    s = load_scenario(
+        data=f"followers: [{{nominal: {{robot: {json.dumps(robot)}}}, "
+        f"actual: {{robot: {json.dumps(robot)}}}}}]\n"
+        "graph: {adjacency: [[0]], pinning: [1]}\n"
+    )
+    assert len(checks_run) == 1
+    validate(s)
+    assert len(checks_run) == 1
+    urdf.write_text(urdf.read_text() + "\n")
+    os.utime(urdf, ns=(0, 10**18))
+    validate(s)
+    assert len(checks_run) == 2
