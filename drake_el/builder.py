@@ -387,6 +387,10 @@ def build_diagram(
                 builder.Connect(
                     controller.get_trigger_output_port(), network.get_trigger_input_port(i + 1)
                 )
+                builder.Connect(
+                    controller.get_sampled_state_output_port(),
+                    network.get_sampled_state_input_port(i + 1),
+                )
             builder.Connect(network.get_received_output_port(i + 1), mux.get_received_input_port(i))
         builder.Connect(state, controller.get_state_input_port())
         builder.Connect(

@@ -490,7 +490,7 @@ def validate(scenario: Scenario) -> Scenario:
     if sim.max_steps_per_second is not None:  # None: derived from the scenario
         _finite("simulation.max_steps_per_second", sim.max_steps_per_second, low=1.0)
     if scenario.network is not None:
-        validate_network(scenario.network, scenario.trigger.mode)
+        validate_network(scenario.network, scenario.trigger.mode, trigger=scenario.trigger)
     return scenario
 
 
@@ -567,8 +567,12 @@ def validate_schedule(graph: GraphConfig, N: int, key: str = "graph") -> None:
         ) from None
 
 
-def validate_network(net: NetworkConfig, trigger_mode: str, key: str = "network") -> NetworkConfig:
-    """sample_period >= MIN_PERIOD; transmit periodic or events; delays
+def validate_network(
+    net: NetworkConfig, trigger_mode: str, key: str = "network", trigger=None
+) -> NetworkConfig:
+    """sample_period >= MIN_PERIOD; transmit periodic or events (events:
+    trigger events, at most one per sample_period: ``trigger``'s
+    min_interval, or its period in periodic mode, >= sample_period); delays
     >= 0 (delay_max >= delay); loss in [0, 1]; seed >= 0."""
     _finite(f"{key}.sample_period", net.sample_period, low=MIN_PERIOD)
     _choice(f"{key}.transmit", net.transmit, TRANSMIT_MODES)
@@ -576,6 +580,17 @@ def validate_network(net: NetworkConfig, trigger_mode: str, key: str = "network"
         raise ScenarioError(
             f"{key}.transmit: events needs trigger events; trigger.mode continuous has none"
         )
+    if net.transmit == "events" and trigger is not None:
+        spacing = float(getattr(trigger, "min_interval", 0.0) or 0.0)
+        if trigger_mode == "periodic":
+            spacing = max(spacing, float(trigger.period))
+        if spacing < float(net.sample_period) * (1.0 - 1e-9):
+            raise ScenarioError(
+                f"{key}.transmit: events sends one packet per sample_period "
+                f"({float(net.sample_period):g} s) at most: needs trigger.min_interval"
+                f"{' or trigger.period' if trigger_mode == 'periodic' else ''} >= it, "
+                f"got {spacing:g} s"
+            )
     delay = _finite(f"{key}.delay", net.delay, low=0.0)
     if net.delay_max is not None:
         _finite(f"{key}.delay_max", net.delay_max, low=delay)

@@ -84,8 +84,8 @@ class NetworkConfig:
 
     Every ``sample_period`` each sender (a follower, or the leader towards
     the followers it pins) transmits its (q, v) on each of its links;
-    ``transmit: events``: a follower transmits only at the sample that
-    follows each of its trigger events (and at t = 0; the leader stays
+    ``transmit: events``: a follower transmits only at its trigger events,
+    the state its controller sampled there (and at t = 0; the leader stays
     periodic). Per packet and per link: a delay, ``delay`` or, with
     ``delay_max``, drawn uniformly in [delay, delay_max]; lost with
     probability ``loss``. The draws come from ``seed`` alone.

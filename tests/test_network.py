@@ -288,17 +288,90 @@ def test_packets_are_written_and_read_back(tmp_path):
         np.testing.assert_array_equal(back.packets.arrays()[key], value)
 
 
-def test_events_mode_transmits_at_events():
-    """transmit: events: a follower sends at t = 0 and at the sample after
-    each of its events, nothing else; the leader every sample."""
-    r = run(periodic(0.1, network=NetworkConfig(transmit="events")))
+@pytest.mark.parametrize("mode", ["periodic", "witness"])
+def test_events_mode_transmits_at_events(mode):
+    """transmit: events: a follower sends at t = 0 and at each of its
+    events (in witness mode between the samples), nothing else; the leader
+    every sample; each packet arrives its delay after its event."""
+    s = replace(
+        periodic(0.1 if mode == "periodic" else 0.03),
+        network=NetworkConfig(transmit="events", delay=0.002, loss=0.2, seed=3),
+        **{"trigger.mode": mode},
+    )
+    r = run(s)
+    assert r.complete, r.reason
     T = r.scenario.network.sample_period
+    off_grid = 0
     for i, events in enumerate(r.events):
-        sent = np.unique(r.packets.send_time[r.packets.sender == i + 1])
-        expected = np.concatenate(([0.0], events + T))
-        expected = expected[expected < r.t_reached - 0.5 * T]
-        np.testing.assert_allclose(sent, expected, atol=1e-9)
-    assert np.unique(r.packets.send_time[r.packets.sender == 0]).size == 100
+        mine = r.packets.sender == i + 1
+        np.testing.assert_allclose(
+            np.unique(r.packets.send_time[mine]), np.concatenate(([0.0], events)), atol=1e-12
+        )
+        off_grid += np.sum(np.abs(events / T - np.round(events / T)) > 1e-6)
+    assert (off_grid > 0) == (mode == "witness")
+    sent = r.packets.fate != nl.LOST
+    np.testing.assert_allclose(
+        r.packets.delivery_time[sent], r.packets.send_time[sent] + 0.002, atol=1e-12
+    )
+    assert np.unique(r.packets.send_time[r.packets.sender == 0]).size == round(s.t_final / T)
+
+
+def test_events_mode_holds_the_sample_of_each_event_from_its_arrival():
+    """Witness mode, a delay below the sample period, losses: stopped every
+    0.25 ms, each follower's received state of each link is the sender's
+    sample (its controller's sampled_state) at the newest of its events
+    t_k (or t = 0) whose packet is not lost and has arrived (t_k + delay
+    <= t), its own initial state before any."""
+    from drake_el.builder import build_diagram
+    from drake_el.simulate import make_simulator
+    from drake_el.systems.network import collect_packets
+
+    d, t_final = 0.0004, 0.025  # most arrive before the sample that books them
+    s = replace(
+        periodic(t_final),
+        network=NetworkConfig(transmit="events", delay=d, loss=0.3, seed=5),
+        **{"trigger.mode": "witness"},
+    )
+    built = build_diagram(s)
+    sim = make_simulator(built)
+    ctx = sim.get_mutable_context()
+    N = s.num_followers
+    links = built.network.links
+    samples = {j: [] for j in range(1, N + 1)}  # (t_k, x_j(t_k)) per follower
+    stops = []  # (t, received per follower)
+    for t in np.arange(0.0, t_final + 1e-12, 0.00025):
+        sim.AdvanceTo(t)
+        for j, part in enumerate(built.followers, start=1):
+            c = part.controller.GetMyContextFromRoot(ctx)
+            t_k, count, _ = part.controller.get_trigger_output_port().Eval(c)
+            x = part.controller.get_sampled_state_output_port().Eval(c)
+            if not samples[j] or samples[j][-1][0] != t_k:
+                samples[j].append((t_k, x.copy()))
+        received = [
+            built.network.get_received_output_port(i).Eval(built.network.GetMyContextFromRoot(ctx))
+            for i in range(1, N + 1)
+        ]
+        stops.append((t, received))
+    log = collect_packets(built.network, ctx, t_final, built.network_logger.FindLog(ctx))
+    assert 0 < np.sum(log.fate == nl.LOST) < len(log.fate)
+    x0 = {j: samples[j][0][1] for j in samples}
+    checked = 0
+    for t, received in stops:
+        for i in range(1, N + 1):
+            for slot, k in enumerate(nl.in_links(links, i)):
+                j = links[k][0]
+                if j == 0:
+                    continue  # the leader: periodic
+                mine = (log.sender == j) & (log.receiver == i)
+                expected = x0[i]
+                for p, (t_k, x) in enumerate(samples[j]):
+                    np.testing.assert_allclose(log.send_time[mine][p], t_k, atol=1e-12)
+                    if log.fate[mine][p] != nl.LOST and t_k + d <= t + 1e-12:
+                        expected = x
+                np.testing.assert_allclose(received[i - 1][4 * slot : 4 * slot + 4], expected)
+                checked += 1
+    assert checked > 100
+    assert sum(len(v) for v in samples.values()) > 3 * N  # events, not only t = 0
 
 
 # -------------------------------------------------------------- refusals
@@ -315,6 +388,11 @@ def test_events_mode_transmits_at_events():
         ("network: {transmit: sometimes}", "network.transmit"),
         ("network: {seed: -3}", "network.seed"),
         ("network: {transmit: events}\ntrigger: {mode: continuous}", "network.transmit"),
+        ("network: {transmit: events}\ntrigger: {min_interval: 0}", "network.transmit"),
+        (
+            "network: {transmit: events, sample_period: 0.002}\ntrigger: {mode: periodic}",
+            "network.transmit",
+        ),
         (
             f"graph: {{schedule: [{{start: 0.2, adjacency: {RING}, pinning: [1, 0, 1, 0]}}, "
             f"{{start: 0.1, adjacency: {RING}, pinning: [1, 0, 1, 0]}}]}}",

@@ -55,6 +55,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         - current_terms
         - trigger_function
         - eta
+        - sampled_state
 
     Inputs: x_i = [q_i; v_i]; [x_i1r; x_i2r] of eq. (7); tau-hat_i.
     ``control`` is u_i; ``trigger`` is [t_k, number of events, time of the
@@ -66,6 +67,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
     and tests: the check and the witness compute the terms themselves.
     ``eta`` is eta_i, the dynamic rule's continuous state, in dynamic mode
     (size 1), and empty (size 0) in the other modes.
+    ``sampled_state`` is x_i(t_k) = [q_i; v_i] at the last sample (what the
+    follower transmits at its events with ``network.transmit: events``).
     ``label`` (the follower's name) appears in error messages.
     ``unrestricted_update_at_every_check``: True promises that the diagram
     applies an unrestricted update at every check time (see
@@ -95,7 +98,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
     for the letter's law) compares the held terms with the current ones.
     None is the law ``controller.law`` names (default: the letter's).
 
-    Discrete state (zero-order hold), four groups:
+    Discrete state (zero-order hold), five groups:
       ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
       ``u``      u_i(t_k) of eq. (11);
       ``trigger`` [t_k, events so far (the sample at t = 0 is not counted),
@@ -103,7 +106,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
                  one since initialization)];
       ``recent`` the last ``zeno_events`` event times (Zeno detection;
                  written only where it can fire, see
-                 :func:`zeno_detection_possible`).
+                 :func:`zeno_detection_possible`);
+      ``sampled_state`` x_i(t_k) (the ``sampled_state`` output).
 
     This class holds what every mode shares (the terms, the held sample,
     the check, the blackout, Zeno detection); each trigger mode has a class
@@ -269,6 +273,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._u_index = self.DeclareDiscreteState(n)
         self._trigger_index = self.DeclareDiscreteState(3)
         self._recent_index = self.DeclareDiscreteState(np.full(self._zeno_events, -np.inf))
+        self._sampled_index = self.DeclareDiscreteState(2 * n)
         if self._stateful is not None:
             # The trigger law's state (eta_i in dynamic mode): continuous
             # state, integrated by the simulator; its default value is the
@@ -298,6 +303,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
             self._calc_eta,
             prerequisites_of_calc={self.xc_ticket()},
         )
+        self._sampled_output = self.DeclareStateOutputPort("sampled_state", self._sampled_index)
         self._check_period = float(trigger.period)
         self._declare_trigger_events()
 
@@ -375,6 +381,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
     def get_trigger_output_port(self):
         return self._trigger_output
 
+    def get_sampled_state_output_port(self):
+        return self._sampled_output
+
     def get_trigger_function_output_port(self):
         return self._h_output
 
@@ -403,13 +412,14 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return 0 if self._stateful is None else self._stateful.size
 
     def discrete_state_index(self, group: str) -> int:
-        """The index of a discrete-state group: "held", "u", "trigger" or
-        "recent" (see the class docstring)."""
+        """The index of a discrete-state group: "held", "u", "trigger",
+        "recent" or "sampled_state" (see the class docstring)."""
         groups = {
             "held": self._held_index,
             "u": self._u_index,
             "trigger": self._trigger_index,
             "recent": self._recent_index,
+            "sampled_state": self._sampled_index,
         }
         if group not in groups:
             raise ValueError(f"group: {shown(group)} is not one of {', '.join(groups)}")
@@ -534,6 +544,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
             u[:] = self._law.control(current, current)
         count = float(trigger[1]) + (1.0 if count_event else 0.0)
         trigger[:] = (t, count, t if t_check is None else t_check)
+        discrete.get_mutable_value(self._sampled_index)[:] = self._state_input.Eval(context)
         if count_event and self._zeno_possible:
             recent = discrete.get_mutable_value(self._recent_index)
             span = t - float(recent[1])
@@ -633,6 +644,7 @@ class PeriodicController(EventTriggeredSlidingModeController):
         - current_terms
         - trigger_function
         - eta
+        - sampled_state
     """
 
     trigger_modes = ("periodic",)
@@ -657,6 +669,7 @@ class StatefulPeriodicController(PeriodicController):
         - current_terms
         - trigger_function
         - eta
+        - sampled_state
     """
 
     stateful_trigger_law = True
@@ -683,6 +696,7 @@ class ContinuousController(EventTriggeredSlidingModeController):
         - current_terms
         - trigger_function
         - eta
+        - sampled_state
     """
 
     trigger_modes = ("continuous",)
@@ -724,6 +738,7 @@ class WitnessController(EventTriggeredSlidingModeController):
         - current_terms
         - trigger_function
         - eta
+        - sampled_state
     """
 
     trigger_modes = ("witness",)
@@ -808,6 +823,7 @@ class StatefulWitnessController(WitnessController):
         - current_terms
         - trigger_function
         - eta
+        - sampled_state
     """
 
     stateful_trigger_law = True
@@ -836,6 +852,7 @@ class DynamicController(StatefulWitnessController):
         - current_terms
         - trigger_function
         - eta
+        - sampled_state
     """
 
     trigger_modes = ("dynamic",)

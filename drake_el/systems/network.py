@@ -19,6 +19,7 @@ class NetworkLinks(LeafSystem):
         input_ports:
         - senders
         - follower1/trigger (transmit events only)
+        - follower1/sampled_state (transmit events only)
         - ...
         output_ports:
         - received
@@ -26,11 +27,23 @@ class NetworkLinks(LeafSystem):
 
     ``senders`` is [x_1; ...; x_N; q_0; v_0] (x_j = [q_j; v_j]). Every
     ``sample_period`` (an unrestricted update, offset 0, and at
-    initialization) each sender transmits its [q; v] on each of its links
-    (``transmit: events``: a follower only when the event count of its
-    ``trigger`` input has changed since its last sample, and at the first);
+    initialization) each sender transmits its [q; v] on each of its links;
     each packet gets a delay and a loss draw
     (:func:`drake_el.network_laws.packet_draw`, from the seed alone).
+
+    ``transmit: events``: a follower transmits at t = 0 (its initial state)
+    and at each of its events, the packet it sends at its event t_k being
+    its controller's sample: ``follower<j>/trigger`` ([t_k, events so far,
+    ...]) and ``follower<j>/sampled_state`` (x_j(t_k)), the controller's
+    state outputs. Its send time is t_k and its arrival t_k + delay. The
+    network books it at its first sample after t_k (Drake runs the
+    network's sample and the checks of one instant together, and an event
+    between samples is an update of the controller alone); until then the
+    ``received`` output takes it from those inputs, so it is held from
+    t_k + delay on, as if it had been booked at t_k. Only one event of a
+    follower may fall between two samples (refused otherwise by
+    :func:`drake_el.scenario.validate_network`).
+
     ``received`` is, follower by follower, [y_1; ...; y_K]: the state held
     from each link into follower i (in the order of
     :func:`network_laws.in_links`): the
@@ -39,8 +52,8 @@ class NetworkLinks(LeafSystem):
     before the controllers' discrete updates at the same instant, so a
     packet that arrives at a sample instant is seen by a check there (a zero
     delay is no delay). When arrivals can fall between samples (a random or
-    non-whole delay), the output applies the packets arrived by the
-    context's time itself.
+    non-whole delay, or transmit events), the output applies the packets
+    arrived by the context's time itself.
 
     Discrete state: ``received`` (the output), ``held_send`` (send time of
     each link's held packet, -inf for none; not kept by ideal links, which
@@ -80,10 +93,18 @@ class NetworkLinks(LeafSystem):
 
         self._senders_input = self.DeclareVectorInputPort("senders", 2 * n * (num_followers + 1))
         self._trigger_inputs = {}
+        self._sampled_inputs = {}
         if self._events:
             for j in self.senders:
                 if j:
                     self._trigger_inputs[j] = self.DeclareVectorInputPort(f"follower{j}/trigger", 3)
+                    self._sampled_inputs[j] = self.DeclareVectorInputPort(
+                        f"follower{j}/sampled_state", 2 * n
+                    )
+        # Per events sender: the links out of it.
+        self._out_links = {
+            j: [k for k, (s, _) in enumerate(self.links) if s == j] for j in self._trigger_inputs
+        }
 
         self._in_links = {i: nl.in_links(self.links, i) for i in range(1, num_followers + 1)}
         # The links in the order of the received output (follower by follower).
@@ -98,15 +119,22 @@ class NetworkLinks(LeafSystem):
         self._buffer_index = self.DeclareDiscreteState(empty.ravel())
         self.book_index = self.DeclareDiscreteState(np.zeros(1 + 3 * len(self.senders)))
 
-        self.on_grid = nl.arrivals_on_grid(self._T, float(network.delay), network.delay_max)
+        self.on_grid = (
+            nl.arrivals_on_grid(self._T, float(network.delay), network.delay_max)
+            and not self._events
+        )
+        self._slot_of = {link: slot for slot, link in enumerate(self._order)}
         if self.on_grid:
             self.DeclareStateOutputPort("received", self._received_index)
         else:
+            tickets = {self.time_ticket(), self.xd_ticket()}
+            for port in [*self._trigger_inputs.values(), *self._sampled_inputs.values()]:
+                tickets.add(self.input_port_ticket(port.get_index()))
             self.DeclareVectorOutputPort(
                 "received",
                 len(self._order) * 2 * n,
                 self._calc_received,
-                prerequisites_of_calc={self.time_ticket(), self.xd_ticket()},
+                prerequisites_of_calc=tickets,
             )
         self.DeclareStateOutputPort("transmissions", self.book_index)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._on_initialize)
@@ -151,24 +179,33 @@ class NetworkLinks(LeafSystem):
         buffer = discrete.get_mutable_value(self._buffer_index).reshape(
             len(self.links), self._C, -1
         )
-        sent = {}
+        sent = {}  # sender: (packet number, send time, state sent)
         for s in self.senders:
             row = senders[self._sender_index[s]]
+            t_send, x = t, X[self._row[s]]
             if self._events and s:
-                count = self._trigger_inputs[s].Eval(context)[1]
-                if not first and count == row[2]:
-                    continue
+                trigger = self._trigger_inputs[s].Eval(context)
+                count = trigger[1]
+                if not first:
+                    if count == row[2]:
+                        continue
+                    if count > row[2] + 1:
+                        raise RuntimeError(
+                            f"network: follower{s} had {count - row[2]:g} events within one "
+                            f"sample_period ({self._T:g} s); transmit events sends one"
+                        )
+                    # The controller's sample at its event t_k (since the last sample).
+                    t_send, x = float(trigger[0]), self._sampled_inputs[s].Eval(context)
                 row[2] = count
-            sent[s] = int(row[0])
+            sent[s] = (int(row[0]), t_send, x)
             row[0] += 1
-            row[1] = t
+            row[1] = t_send
         for link, (s, _) in enumerate(self.links):
             if s in sent:
-                d, lost = nl.packet_draw(
-                    cfg.seed, link, sent[s], cfg.delay, cfg.delay_max, cfg.loss
-                )
-                if not lost and t + d <= self._horizon + self._slack:
-                    nl.put_packet(buffer[link], t, t + d, X[self._row[s]])
+                number, t_send, x = sent[s]
+                d, lost = nl.packet_draw(cfg.seed, link, number, cfg.delay, cfg.delay_max, cfg.loss)
+                if not lost and t_send + d <= self._horizon + self._slack:
+                    nl.put_packet(buffer[link], t_send, t_send + d, x)
         self._deliver(t, discrete, buffer, held_send)
 
     def _deliver(self, t, discrete, buffer, held_send) -> None:
@@ -197,7 +234,38 @@ class NetworkLinks(LeafSystem):
             k = nl.newest_arrived(buffer[link], held_send[link], t, self._slack)
             if k >= 0:
                 value[slot * two_n : (slot + 1) * two_n] = buffer[link, k, 2:]
+        if self._events:
+            self._apply_unbooked(context, t, value)
         output.SetFromVector(value)
+
+    def unbooked_events(self, context) -> dict[int, tuple[float, int]]:
+        """transmit events: per follower whose last event came after the
+        last sample, (its t_k, the number its packet gets)."""
+        book = context.get_discrete_state(self.book_index).value()
+        out = {}
+        for j, port in self._trigger_inputs.items():
+            k = self._sender_index[j]
+            number = int(book[1 + 3 * k])
+            t_k, count, _ = port.Eval(context)
+            if number > 0 and count != book[3 + 3 * k]:  # nothing booked yet: not started
+                out[j] = (float(t_k), number)
+        return out
+
+    def _apply_unbooked(self, context, t: float, value: np.ndarray) -> None:
+        """transmit events: the packet of an event since the last sample
+        (not booked yet: the count the ``trigger`` input gives is not the
+        one ``book`` saw) holds from t_k + delay on, unless lost. It is the
+        newest of its sender's packets."""
+        two_n = 2 * self._n
+        cfg = self.config
+        for j, (t_k, number) in self.unbooked_events(context).items():
+            for link in self._out_links[j]:
+                d, lost = nl.packet_draw(cfg.seed, link, number, cfg.delay, cfg.delay_max, cfg.loss)
+                arrival = t_k + d
+                if lost or arrival > t + self._slack or arrival > self._horizon + self._slack:
+                    continue
+                slot = self._slot_of[link]
+                value[slot * two_n : (slot + 1) * two_n] = self._sampled_inputs[j].Eval(context)
 
 
 class Network(Diagram):
@@ -215,6 +283,7 @@ class Network(Diagram):
         - leader/position
         - leader/velocity
         - follower1/trigger (transmit events only)
+        - follower1/sampled_state (transmit events only)
         - ...
         output_ports:
         - follower1/received
@@ -240,9 +309,8 @@ class Network(Diagram):
         builder.ExportInput(mux.get_input_port(N + 1), "leader/velocity")
         for j in links.senders:
             if j and network.transmit == "events":
-                builder.ExportInput(
-                    links.GetInputPort(f"follower{j}/trigger"), f"follower{j}/trigger"
-                )
+                for name in (f"follower{j}/trigger", f"follower{j}/sampled_state"):
+                    builder.ExportInput(links.GetInputPort(name), name)
         # One state (or calc) output of every link, split per follower in C++.
         split = builder.AddNamedSystem("received", Demultiplexer(links.received_sizes))
         builder.Connect(links.GetOutputPort("received"), split.get_input_port())
@@ -274,6 +342,13 @@ class Network(Diagram):
             return self.GetInputPort(f"follower{follower}/trigger")
         return None
 
+    def get_sampled_state_input_port(self, follower: int):
+        """The controller's sampled_state output of follower ``follower``
+        (1-based; transmit events only, None otherwise)."""
+        if self._events and self.HasInputPort(f"follower{follower}/sampled_state"):
+            return self.GetInputPort(f"follower{follower}/sampled_state")
+        return None
+
     def get_received_output_port(self, follower: int):
         return self.GetOutputPort(f"follower{follower}/received")
 
@@ -285,8 +360,9 @@ def collect_packets(network: Network, context, t_end: float, log=None) -> nl.Pac
     """The fate of every packet of a run that ended at ``t_end`` with the
     root ``context``, from the network's draws and its send times: those of
     the ``transmissions`` log (``log``, a per-step VectorLog; needed with
-    ``transmit: events``), or in periodic mode the samples k x period (the
-    grid Drake's periodic events use), as many as the network took."""
+    ``transmit: events``, with the event the run ended before a sample
+    booked it), or in periodic mode the samples k x period (the grid
+    Drake's periodic events use), as many as the network took."""
     cfg = network.config
     links = network.links_system
     send_times = {}
@@ -300,6 +376,10 @@ def collect_packets(network: Network, context, t_end: float, log=None) -> nl.Pac
             counts, last = data[1 + 3 * k], data[2 + 3 * k]  # after samples taken
             idx = np.flatnonzero(np.diff(np.concatenate(([0.0], counts))) > 0)
             send_times[s] = last[idx].copy()
+        # An event after the last sample (not booked): sent at its t_k all the same.
+        for j, (t_k, _) in links.unbooked_events(links.GetMyContextFromRoot(context)).items():
+            if t_k <= t_end:
+                send_times[j] = np.append(send_times[j], t_k)
     return nl.packet_log(
         send_times,
         network.links,
