@@ -115,13 +115,15 @@ class ReferenceModel:
     y = [q (N, n); v (N, n); z (N, m, n)] flattened in that order.
     """
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, *, held_control: bool = False):
         sc = scenario
         self.N = N = len(sc.followers)
         self.n = n = len(sc.leader.amplitude)
         if n != 2:
             raise ValueError("the reference model is the two-link arm (n = 2)")
-        if sc.trigger.mode != "continuous":
+        # held_control: the plant and the HODO only (rhs_with_control), for
+        # a loop that holds u_i itself (tests/reference_network_model.py).
+        if sc.trigger.mode != "continuous" and not held_control:
             raise ValueError("the reference models trigger.mode = continuous only")
         if sc.observer.period != 0:
             raise ValueError("the reference models the continuous-time HODO (period 0) only")
@@ -232,6 +234,17 @@ class ReferenceModel:
         h11, h12, h22, hb1, hb2 = self.nominal.terms(trig, v)
         u1 = h11 * inner[:, 0] + h12 * inner[:, 1] + hb1
         u2 = h12 * inner[:, 0] + h22 * inner[:, 1] + hb2
+        return self.rhs_with_control(t, y, np.column_stack((u1, u2)))
+
+    def rhs_with_control(self, t, y, u):
+        """y' for the control ``u`` (N, n): the plant, eq. (1), and the
+        HODO, eq. (5), given u_i (a held control, or the current one)."""
+        q, v, z = self.unpack(y)
+        est = self.estimates(v, z)
+        tau_hat = est[:, 0]
+        trig = TwoLinkArms.trig(q)
+        u1, u2 = u[:, 0], u[:, 1]
+        h11, h12, h22, hb1, hb2 = self.nominal.terms(trig, v)
         # Plant, eq. (1): M qdd + C qd + G = u + tau*.
         a11, a12, a22, ab1, ab2 = self.actual.terms(trig, v)
         d = self.tau_star(t)

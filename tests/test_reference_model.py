@@ -17,6 +17,14 @@ max abs errors against the reference (on a loaded 2-core machine):
                               tau-hat 3.4e-6 (|tau-hat| peaks at 18)
 
 For scale: k1 changed by 0.1 % moves the reference's q by 1e-4 to 2e-4.
+
+Over a network: tests/reference_network_model.py is the loop in periodic
+mode (held u_i, eq. (10) checked every 1 ms, the continuous HODO) over a
+network sampled every 1 ms with a constant delay, the run's loss pattern
+and a switching graph. Drake at runge_kutta3, accuracy 1e-8 (0.2 s, 5 s
+of wall time on the loaded 2-core machine, 2026-12-25) gives its events
+exactly and q within 2.1e-12 rad, v within 2.0e-11 rad/s (accuracy 1e-6:
+1.8e-10 rad, 1.8e-9 rad/s; 1e-10: 1.4e-14 rad over 0.1 s).
 """
 
 import math
@@ -248,3 +256,68 @@ def test_drake_matches_reference(comparison, key):
     drake = getattr(result, key)
     assert drake.shape == reference[key].shape
     np.testing.assert_allclose(drake, reference[key], rtol=0, atol=ATOL[key])
+
+
+# ------------------------------ over a sampled, delayed, lossy network
+
+SWITCHING_NETWORK = """
+t_final: 0.2
+trigger: {mode: periodic}
+observer: {period: 0.0}
+simulation: {log_period: 0.001, accuracy: 1.0e-8, max_step: 0.001}
+network: {sample_period: 0.001, delay: 0.002, loss: 0.2, seed: 4}
+graph:
+  schedule:
+  - {start: 0.0, adjacency: [[0, 0, 0, 0], [1, 0, 0, 0], [0, 0, 0, 0], [0, 0, 1, 0]],
+     pinning: [1, 0, 1, 0]}
+  - {start: 0.0105, adjacency: [[0, 0, 0, 1], [0, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 0]],
+     pinning: [0, 1, 0, 1]}
+  schedule_period: 0.02
+"""
+
+
+@pytest.fixture(scope="module")
+def network_comparison():
+    """A Drake run in periodic mode over a network (a delay of two samples,
+    20 % loss, a graph switching off the sample grid every 10 ms) and the
+    reference loop of tests/reference_network_model.py with the run's loss
+    pattern."""
+    from reference_network_model import SampledNetworkLoop
+
+    from drake_el import network_laws as nl
+    from drake_el.builder import build_diagram
+
+    scenario = load_scenario(data=SWITCHING_NETWORK)
+    result = run(scenario)
+    T = scenario.network.sample_period
+    p = result.packets
+    lost = {
+        (int(j), int(i), round(float(ts) / T)): fate == nl.LOST
+        for j, i, ts, fate in zip(p.sender, p.receiver, p.send_time, p.fate)
+    }
+    gain = build_diagram(scenario).trigger_gain
+    loop = SampledNetworkLoop(scenario, gain, lambda j, i, k: lost[(j, i, k)])
+    return result, loop, loop.simulate(scenario.t_final), lost
+
+
+def test_drake_matches_the_network_reference_event_for_event(network_comparison):
+    """The same events (periodic checks: on the same grid) and trajectories
+    within 1e-9 rad (measured here: 2e-12 rad, 2e-11 rad/s)."""
+    result, _, (t, q, v, events), lost = network_comparison
+    assert result.complete, result.reason
+    assert 0.1 < np.mean(list(lost.values())) < 0.3
+    assert all(len(e) > 50 for e in events)
+    for drake_events, reference_events in zip(result.events, events):
+        np.testing.assert_allclose(drake_events, reference_events, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(result.t, t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(result.q, q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(result.v, v, rtol=0, atol=1e-8)
+
+
+def test_the_network_reference_depends_on_the_loss_pattern(network_comparison):
+    """Every packet delivered, the reference's events are not the run's:
+    the comparison above reads the network."""
+    result, loop, _, _ = network_comparison
+    loop.lost = lambda j, i, k: False
+    _, _, _, events = loop.simulate(0.05)
+    assert any(not np.array_equal(e, d[d < 0.05]) for e, d in zip(events, result.events))
