@@ -273,6 +273,17 @@ def build_diagram(
     builder = DiagramBuilder()
     leader = builder.AddSystem(LeaderTrajectory(scenario.leader, name="leader"))
     network = network_logger = None
+    outbox = 1  # the samples each controller keeps for a network transmitting at events
+    if scenario.network is not None and scenario.network.transmit == "events":
+        t = scenario.trigger
+        outbox = nl.outbox_size(
+            scenario.network.sample_period,
+            t.mode,
+            t.min_interval,
+            t.period,
+            t.zeno_events,
+            t.zeno_window,
+        )
     if scenario.network is None and not switching:
         mux = builder.AddSystem(GraphMux(graph, n, name="graph"))
         leader_sink = mux
@@ -298,15 +309,14 @@ def build_diagram(
                     scenario.num_followers,
                     n,
                     horizon=float(scenario.t_final),
+                    outbox=outbox,
                 )
             )
             leader_sink = network
             if scenario.network.transmit == "events":
-                # Per step (every sample ends one): the send times of the run
+                # Per step (every event ends one): the send times of the run
                 # (periodic transmission: the samples, known without a log).
-                network_logger = LogVectorOutput(
-                    network.get_transmissions_output_port(), builder, 0.0
-                )
+                network_logger = LogVectorOutput(network.get_events_output_port(), builder, 0.0)
                 network_logger.set_name("network/logger")
     if leader_sink is not None:
         builder.Connect(
@@ -355,6 +365,7 @@ def build_diagram(
                     else None
                 ),
                 control_law=control_law,
+                outbox=outbox,
             ),
         )
         if kind.needs_held_control and controller.HasDirectFeedthrough(
@@ -388,8 +399,7 @@ def build_diagram(
                     controller.get_trigger_output_port(), network.get_trigger_input_port(i + 1)
                 )
                 builder.Connect(
-                    controller.get_sampled_state_output_port(),
-                    network.get_sampled_state_input_port(i + 1),
+                    controller.get_samples_output_port(), network.get_samples_input_port(i + 1)
                 )
             builder.Connect(network.get_received_output_port(i + 1), mux.get_received_input_port(i))
         builder.Connect(state, controller.get_state_input_port())

@@ -7,6 +7,7 @@ some graph of the schedule: a_ij > 0 (sender j) or b_i > 0 (the leader).
 """
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -320,3 +321,33 @@ def network_mux_matrix(
             S[two_n * slot : two_n * (slot + 1), two_n * src : two_n * (src + 1)] = np.eye(two_n)
             slot += 1
     return M @ S
+
+
+MAX_OUTBOX = 1000  # events of one follower between two samples, at most
+
+
+def outbox_size(
+    sample_period: float,
+    mode: str,
+    min_interval: float,
+    period: float,
+    zeno_events: int,
+    zeno_window: float,
+) -> int:
+    """``transmit: events``: the most events of one follower that can fall
+    between two of the network's samples (in a half-open interval of
+    ``sample_period``), hence the samples its controller keeps for the
+    network. Events are at least ``min_interval`` apart (and ``period`` in
+    periodic mode: only at checks), less the blackout's rounding margin;
+    Zeno detection (``zeno_events`` within ``zeno_window`` stop the run)
+    bounds them when that spacing does not."""
+    spacing = float(min_interval)
+    if mode == "periodic":
+        spacing = max(spacing, float(period))
+    spacing *= 1.0 - 1e-6  # the blackout may end up to 1e-9 periods early
+    bounds = []
+    if spacing > 0:
+        bounds.append(math.ceil(float(sample_period) / spacing))
+    if (int(zeno_events) - 1) * spacing < float(zeno_window):  # Zeno detection can fire
+        bounds.append(math.ceil(float(sample_period) / float(zeno_window)) * (int(zeno_events) - 1))
+    return max(1, min(bounds))

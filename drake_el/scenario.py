@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from drake_el.network_laws import MAX_OUTBOX, outbox_size
 from drake_el.scenario_error import ScenarioError  # defined apart: robot_files raises it too
 from drake_el.scenario_types import (  # noqa: F401 (the dataclasses, re-exported)
     HALF_PI,
@@ -571,8 +572,8 @@ def validate_network(
     net: NetworkConfig, trigger_mode: str, key: str = "network", trigger=None
 ) -> NetworkConfig:
     """sample_period >= MIN_PERIOD; transmit periodic or events (events:
-    trigger events, at most one per sample_period: ``trigger``'s
-    min_interval, or its period in periodic mode, >= sample_period); delays
+    trigger events, at most MAX_OUTBOX of them per sample_period under
+    ``trigger``, see :func:`drake_el.network_laws.outbox_size`); delays
     >= 0 (delay_max >= delay); loss in [0, 1]; seed >= 0."""
     _finite(f"{key}.sample_period", net.sample_period, low=MIN_PERIOD)
     _choice(f"{key}.transmit", net.transmit, TRANSMIT_MODES)
@@ -581,15 +582,20 @@ def validate_network(
             f"{key}.transmit: events needs trigger events; trigger.mode continuous has none"
         )
     if net.transmit == "events" and trigger is not None:
-        spacing = float(getattr(trigger, "min_interval", 0.0) or 0.0)
-        if trigger_mode == "periodic":
-            spacing = max(spacing, float(trigger.period))
-        if spacing < float(net.sample_period) * (1.0 - 1e-9):
+        most = outbox_size(
+            net.sample_period,
+            trigger_mode,
+            trigger.min_interval,
+            trigger.period,
+            trigger.zeno_events,
+            trigger.zeno_window,
+        )
+        if most > MAX_OUTBOX:
             raise ScenarioError(
-                f"{key}.transmit: events sends one packet per sample_period "
-                f"({float(net.sample_period):g} s) at most: needs trigger.min_interval"
-                f"{' or trigger.period' if trigger_mode == 'periodic' else ''} >= it, "
-                f"got {spacing:g} s"
+                f"{key}.transmit: events keeps at most {MAX_OUTBOX} events of a follower "
+                f"between two samples; this trigger allows {most} within sample_period "
+                f"{float(net.sample_period):g} s (raise trigger.min_interval or lower "
+                "network.sample_period)"
             )
     delay = _finite(f"{key}.delay", net.delay, low=0.0)
     if net.delay_max is not None:

@@ -288,15 +288,25 @@ def test_packets_are_written_and_read_back(tmp_path):
         np.testing.assert_array_equal(back.packets.arrays()[key], value)
 
 
-@pytest.mark.parametrize("mode", ["periodic", "witness"])
-def test_events_mode_transmits_at_events(mode):
+@pytest.mark.parametrize(
+    "mode, changes",
+    [
+        ("periodic", {}),
+        ("witness", {}),
+        # checks every 0.5 ms, no time regularization: events 0.5 ms apart
+        ("periodic", {"trigger.period": 0.0005, "trigger.min_interval": 0.0}),
+    ],
+    ids=["periodic", "witness", "two checks per sample"],
+)
+def test_events_mode_transmits_at_events(mode, changes):
     """transmit: events: a follower sends at t = 0 and at each of its
-    events (in witness mode between the samples), nothing else; the leader
-    every sample; each packet arrives its delay after its event."""
+    events (in witness mode between the samples; with two checks per
+    sample, two events between samples), nothing else; the leader every
+    sample; each packet arrives its delay after its event."""
     s = replace(
         periodic(0.1 if mode == "periodic" else 0.03),
         network=NetworkConfig(transmit="events", delay=0.002, loss=0.2, seed=3),
-        **{"trigger.mode": mode},
+        **{"trigger.mode": mode, **changes},
     )
     r = run(s)
     assert r.complete, r.reason
@@ -308,7 +318,9 @@ def test_events_mode_transmits_at_events(mode):
             np.unique(r.packets.send_time[mine]), np.concatenate(([0.0], events)), atol=1e-12
         )
         off_grid += np.sum(np.abs(events / T - np.round(events / T)) > 1e-6)
-    assert (off_grid > 0) == (mode == "witness")
+    assert (off_grid > 0) == (mode == "witness" or bool(changes))
+    if changes:  # some events 0.5 ms apart: two between two samples
+        assert any(np.any(np.diff(e) < 0.75 * T) for e in r.events)
     sent = r.packets.fate != nl.LOST
     np.testing.assert_allclose(
         r.packets.delivery_time[sent], r.packets.send_time[sent] + 0.002, atol=1e-12
@@ -316,10 +328,19 @@ def test_events_mode_transmits_at_events(mode):
     assert np.unique(r.packets.send_time[r.packets.sender == 0]).size == round(s.t_final / T)
 
 
-def test_events_mode_holds_the_sample_of_each_event_from_its_arrival():
-    """Witness mode, a delay below the sample period, losses: stopped every
-    0.25 ms, each follower's received state of each link is the sender's
-    sample (its controller's sampled_state) at the newest of its events
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"trigger.mode": "witness"},
+        {"trigger.mode": "periodic", "trigger.period": 0.0005, "trigger.min_interval": 0.0},
+    ],
+    ids=["witness", "two checks per sample"],
+)
+def test_events_mode_holds_the_sample_of_each_event_from_its_arrival(changes):
+    """Witness mode (events between samples) or two checks per sample (two
+    events between samples), a delay below the sample period, losses:
+    stopped every 0.25 ms, each follower's received state of each link is the sender's
+    sample (its controller's samples output) at the newest of its events
     t_k (or t = 0) whose packet is not lost and has arrived (t_k + delay
     <= t), its own initial state before any."""
     from drake_el.builder import build_diagram
@@ -330,7 +351,7 @@ def test_events_mode_holds_the_sample_of_each_event_from_its_arrival():
     s = replace(
         periodic(t_final),
         network=NetworkConfig(transmit="events", delay=d, loss=0.3, seed=5),
-        **{"trigger.mode": "witness"},
+        **changes,
     )
     built = build_diagram(s)
     sim = make_simulator(built)
@@ -343,8 +364,9 @@ def test_events_mode_holds_the_sample_of_each_event_from_its_arrival():
         sim.AdvanceTo(t)
         for j, part in enumerate(built.followers, start=1):
             c = part.controller.GetMyContextFromRoot(ctx)
-            t_k, count, _ = part.controller.get_trigger_output_port().Eval(c)
-            x = part.controller.get_sampled_state_output_port().Eval(c)
+            _, count, _ = part.controller.get_trigger_output_port().Eval(c)
+            outbox = part.controller.get_samples_output_port().Eval(c).reshape(-1, 5)
+            t_k, x = outbox[int(count) % len(outbox)][0], outbox[int(count) % len(outbox)][1:]
             if not samples[j] or samples[j][-1][0] != t_k:
                 samples[j].append((t_k, x.copy()))
         received = [
@@ -388,9 +410,8 @@ def test_events_mode_holds_the_sample_of_each_event_from_its_arrival():
         ("network: {transmit: sometimes}", "network.transmit"),
         ("network: {seed: -3}", "network.seed"),
         ("network: {transmit: events}\ntrigger: {mode: continuous}", "network.transmit"),
-        ("network: {transmit: events}\ntrigger: {min_interval: 0}", "network.transmit"),
         (
-            "network: {transmit: events, sample_period: 0.002}\ntrigger: {mode: periodic}",
+            "network: {transmit: events, sample_period: 1.0}\ntrigger: {min_interval: 0}",
             "network.transmit",
         ),
         (

@@ -265,11 +265,11 @@ def test_controller_state_groups_by_name():
     ctl, ctx = make_controller()
     sizes = {
         g: ctx.get_discrete_state(ctl.discrete_state_index(g)).size()
-        for g in ("held", "u", "trigger", "recent", "sampled_state")
+        for g in ("held", "u", "trigger", "recent", "samples")
     }
-    assert sizes == {"held": 10, "u": 2, "trigger": 3, "recent": 20, "sampled_state": 4}
+    assert sizes == {"held": 10, "u": 2, "trigger": 3, "recent": 20, "samples": 5}
     with pytest.raises(
-        ValueError, match="group: 'z' is not one of held, u, trigger, recent, sampled_state"
+        ValueError, match="group: 'z' is not one of held, u, trigger, recent, samples"
     ):
         ctl.discrete_state_index("z")
 

@@ -55,7 +55,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         - current_terms
         - trigger_function
         - eta
-        - sampled_state
+        - samples
 
     Inputs: x_i = [q_i; v_i]; [x_i1r; x_i2r] of eq. (7); tau-hat_i.
     ``control`` is u_i; ``trigger`` is [t_k, number of events, time of the
@@ -67,8 +67,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
     and tests: the check and the witness compute the terms themselves.
     ``eta`` is eta_i, the dynamic rule's continuous state, in dynamic mode
     (size 1), and empty (size 0) in the other modes.
-    ``sampled_state`` is x_i(t_k) = [q_i; v_i] at the last sample (what the
-    follower transmits at its events with ``network.transmit: events``).
+    ``samples`` holds the last ``outbox`` samples, slot c mod ``outbox``
+    for the sample of event number c (0: the initial one): [t_c; q_i(t_c);
+    v_i(t_c)] each (what the follower transmits at its events with
+    ``network.transmit: events``; the network books them at its samples).
     ``label`` (the follower's name) appears in error messages.
     ``unrestricted_update_at_every_check``: True promises that the diagram
     applies an unrestricted update at every check time (see
@@ -107,7 +109,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
       ``recent`` the last ``zeno_events`` event times (Zeno detection;
                  written only where it can fire, see
                  :func:`zeno_detection_possible`);
-      ``sampled_state`` x_i(t_k) (the ``sampled_state`` output).
+      ``samples`` the last ``outbox`` samples [t_c; x_i(t_c)] (the
+                 ``samples`` output).
 
     This class holds what every mode shares (the terms, the held sample,
     the check, the blackout, Zeno detection); each trigger mode has a class
@@ -166,6 +169,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         fast_path: bool = True,
         dynamic: laws.DynamicTriggerParameters | None = None,
         control_law: control_laws.ControlLaw | None = None,
+        outbox: int = 1,
     ):
         """Builds the controller of one follower; every argument by keyword.
 
@@ -191,6 +195,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 takes them from ``trigger`` when it gives one value of each.
             control_law: A control law replacing eq. (11) (see the class
                 docstring), or None for the one ``controller.law`` names.
+            outbox: The samples kept in ``samples`` (an integer >= 1; the
+                network's :func:`drake_el.network_laws.outbox_size`).
 
         Raises:
             ValueError: An argument is refused (a ScenarioError, itself a
@@ -199,6 +205,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         """
         super().__init__()
         self._check_class(trigger, trigger_law)
+        if isinstance(outbox, bool) or not isinstance(outbox, int | np.integer) or outbox < 1:
+            raise ScenarioError(f"outbox: expected an integer >= 1, got {shown(outbox)}")
         n = checked_model(model).num_joints
         stateful, static_law, dynamic, law, sizes = checked_arguments(
             controller=controller,
@@ -273,7 +281,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._u_index = self.DeclareDiscreteState(n)
         self._trigger_index = self.DeclareDiscreteState(3)
         self._recent_index = self.DeclareDiscreteState(np.full(self._zeno_events, -np.inf))
-        self._sampled_index = self.DeclareDiscreteState(2 * n)
+        self._outbox = int(outbox)
+        self._samples_index = self.DeclareDiscreteState(self._outbox * (1 + 2 * n))
         if self._stateful is not None:
             # The trigger law's state (eta_i in dynamic mode): continuous
             # state, integrated by the simulator; its default value is the
@@ -303,7 +312,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
             self._calc_eta,
             prerequisites_of_calc={self.xc_ticket()},
         )
-        self._sampled_output = self.DeclareStateOutputPort("sampled_state", self._sampled_index)
+        self._samples_output = self.DeclareStateOutputPort("samples", self._samples_index)
         self._check_period = float(trigger.period)
         self._declare_trigger_events()
 
@@ -381,8 +390,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
     def get_trigger_output_port(self):
         return self._trigger_output
 
-    def get_sampled_state_output_port(self):
-        return self._sampled_output
+    def get_samples_output_port(self):
+        return self._samples_output
 
     def get_trigger_function_output_port(self):
         return self._h_output
@@ -413,13 +422,13 @@ class EventTriggeredSlidingModeController(LeafSystem):
 
     def discrete_state_index(self, group: str) -> int:
         """The index of a discrete-state group: "held", "u", "trigger",
-        "recent" or "sampled_state" (see the class docstring)."""
+        "recent" or "samples" (see the class docstring)."""
         groups = {
             "held": self._held_index,
             "u": self._u_index,
             "trigger": self._trigger_index,
             "recent": self._recent_index,
-            "sampled_state": self._sampled_index,
+            "samples": self._samples_index,
         }
         if group not in groups:
             raise ValueError(f"group: {shown(group)} is not one of {', '.join(groups)}")
@@ -544,7 +553,10 @@ class EventTriggeredSlidingModeController(LeafSystem):
             u[:] = self._law.control(current, current)
         count = float(trigger[1]) + (1.0 if count_event else 0.0)
         trigger[:] = (t, count, t if t_check is None else t_check)
-        discrete.get_mutable_value(self._sampled_index)[:] = self._state_input.Eval(context)
+        slot = (int(count) % self._outbox) * (1 + 2 * self._n)
+        samples = discrete.get_mutable_value(self._samples_index)
+        samples[slot] = t
+        samples[slot + 1 : slot + 1 + 2 * self._n] = self._state_input.Eval(context)
         if count_event and self._zeno_possible:
             recent = discrete.get_mutable_value(self._recent_index)
             span = t - float(recent[1])
@@ -644,7 +656,7 @@ class PeriodicController(EventTriggeredSlidingModeController):
         - current_terms
         - trigger_function
         - eta
-        - sampled_state
+        - samples
     """
 
     trigger_modes = ("periodic",)
@@ -669,7 +681,7 @@ class StatefulPeriodicController(PeriodicController):
         - current_terms
         - trigger_function
         - eta
-        - sampled_state
+        - samples
     """
 
     stateful_trigger_law = True
@@ -696,7 +708,7 @@ class ContinuousController(EventTriggeredSlidingModeController):
         - current_terms
         - trigger_function
         - eta
-        - sampled_state
+        - samples
     """
 
     trigger_modes = ("continuous",)
@@ -738,7 +750,7 @@ class WitnessController(EventTriggeredSlidingModeController):
         - current_terms
         - trigger_function
         - eta
-        - sampled_state
+        - samples
     """
 
     trigger_modes = ("witness",)
@@ -823,7 +835,7 @@ class StatefulWitnessController(WitnessController):
         - current_terms
         - trigger_function
         - eta
-        - sampled_state
+        - samples
     """
 
     stateful_trigger_law = True
@@ -852,7 +864,7 @@ class DynamicController(StatefulWitnessController):
         - current_terms
         - trigger_function
         - eta
-        - sampled_state
+        - samples
     """
 
     trigger_modes = ("dynamic",)

@@ -19,11 +19,12 @@ class NetworkLinks(LeafSystem):
         input_ports:
         - senders
         - follower1/trigger (transmit events only)
-        - follower1/sampled_state (transmit events only)
+        - follower1/samples (transmit events only)
         - ...
         output_ports:
         - received
         - transmissions
+        - events
 
     ``senders`` is [x_1; ...; x_N; q_0; v_0] (x_j = [q_j; v_j]). Every
     ``sample_period`` (an unrestricted update, offset 0, and at
@@ -32,17 +33,19 @@ class NetworkLinks(LeafSystem):
     (:func:`drake_el.network_laws.packet_draw`, from the seed alone).
 
     ``transmit: events``: a follower transmits at t = 0 (its initial state)
-    and at each of its events, the packet it sends at its event t_k being
+    and at each of its events, the packet it sends at its event t_c being
     its controller's sample: ``follower<j>/trigger`` ([t_k, events so far,
-    ...]) and ``follower<j>/sampled_state`` (x_j(t_k)), the controller's
-    state outputs. Its send time is t_k and its arrival t_k + delay. The
-    network books it at its first sample after t_k (Drake runs the
-    network's sample and the checks of one instant together, and an event
-    between samples is an update of the controller alone); until then the
-    ``received`` output takes it from those inputs, so it is held from
-    t_k + delay on, as if it had been booked at t_k. Only one event of a
-    follower may fall between two samples (refused otherwise by
-    :func:`drake_el.scenario.validate_network`).
+    ...]) and ``follower<j>/samples`` (its last ``outbox`` samples [t_c;
+    x_j(t_c)], slot c mod ``outbox``), the controller's state outputs. Its
+    send time is t_c and its arrival t_c + delay. The network books the
+    packets of the events since its last sample at its next one (Drake
+    runs the network's sample and the checks of one instant together, and
+    an event between samples is an update of the controller alone); until
+    then the ``received`` output takes them from those inputs, so each is
+    held from t_c + delay on, as if it had been booked at t_c. ``outbox``
+    (:func:`drake_el.network_laws.outbox_size`) bounds the events of a
+    follower between two samples. ``events`` is the ``trigger`` inputs'
+    [t_k, events so far] per follower (logged every step: the send times).
 
     ``received`` is, follower by follower, [y_1; ...; y_K]: the state held
     from each link into follower i (in the order of
@@ -64,7 +67,14 @@ class NetworkLinks(LeafSystem):
     """
 
     def __init__(
-        self, network: NetworkConfig, all_links: list, num_followers: int, n: int, *, horizon: float
+        self,
+        network: NetworkConfig,
+        all_links: list,
+        num_followers: int,
+        n: int,
+        *,
+        horizon: float,
+        outbox: int = 1,
     ):
         super().__init__()
         self.config = network
@@ -93,13 +103,14 @@ class NetworkLinks(LeafSystem):
 
         self._senders_input = self.DeclareVectorInputPort("senders", 2 * n * (num_followers + 1))
         self._trigger_inputs = {}
-        self._sampled_inputs = {}
+        self._samples_inputs = {}
+        self.outbox = int(outbox)
         if self._events:
             for j in self.senders:
                 if j:
                     self._trigger_inputs[j] = self.DeclareVectorInputPort(f"follower{j}/trigger", 3)
-                    self._sampled_inputs[j] = self.DeclareVectorInputPort(
-                        f"follower{j}/sampled_state", 2 * n
+                    self._samples_inputs[j] = self.DeclareVectorInputPort(
+                        f"follower{j}/samples", self.outbox * (1 + 2 * n)
                     )
         # Per events sender: the links out of it.
         self._out_links = {
@@ -128,7 +139,7 @@ class NetworkLinks(LeafSystem):
             self.DeclareStateOutputPort("received", self._received_index)
         else:
             tickets = {self.time_ticket(), self.xd_ticket()}
-            for port in [*self._trigger_inputs.values(), *self._sampled_inputs.values()]:
+            for port in [*self._trigger_inputs.values(), *self._samples_inputs.values()]:
                 tickets.add(self.input_port_ticket(port.get_index()))
             self.DeclareVectorOutputPort(
                 "received",
@@ -137,6 +148,16 @@ class NetworkLinks(LeafSystem):
                 prerequisites_of_calc=tickets,
             )
         self.DeclareStateOutputPort("transmissions", self.book_index)
+        self.event_followers = list(self._trigger_inputs)
+        self.DeclareVectorOutputPort(
+            "events",
+            2 * len(self.event_followers),
+            self._calc_events,
+            prerequisites_of_calc={
+                self.input_port_ticket(p.get_index()) for p in self._trigger_inputs.values()
+            }
+            or {self.nothing_ticket()},
+        )
         self.DeclareInitializationUnrestrictedUpdateEvent(self._on_initialize)
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._T, 0.0, self._on_periodic)
 
@@ -179,30 +200,26 @@ class NetworkLinks(LeafSystem):
         buffer = discrete.get_mutable_value(self._buffer_index).reshape(
             len(self.links), self._C, -1
         )
-        sent = {}  # sender: (packet number, send time, state sent)
+        sent = {}  # sender: [(packet number, send time, state sent)]
         for s in self.senders:
             row = senders[self._sender_index[s]]
-            t_send, x = t, X[self._row[s]]
             if self._events and s:
-                trigger = self._trigger_inputs[s].Eval(context)
-                count = trigger[1]
-                if not first:
-                    if count == row[2]:
-                        continue
-                    if count > row[2] + 1:
-                        raise RuntimeError(
-                            f"network: follower{s} had {count - row[2]:g} events within one "
-                            f"sample_period ({self._T:g} s); transmit events sends one"
-                        )
-                    # The controller's sample at its event t_k (since the last sample).
-                    t_send, x = float(trigger[0]), self._sampled_inputs[s].Eval(context)
+                count = self._trigger_inputs[s].Eval(context)[1]
+                if first:
+                    packets = [(t, X[self._row[s]])]
+                else:
+                    # The controller's samples of its events since the last sample.
+                    packets = self._event_samples(context, s, row[2], count)
                 row[2] = count
-            sent[s] = (int(row[0]), t_send, x)
-            row[0] += 1
-            row[1] = t_send
+            else:
+                packets = [(t, X[self._row[s]])]
+            sent[s] = []
+            for t_send, x in packets:
+                sent[s].append((int(row[0]), t_send, x))
+                row[0] += 1
+                row[1] = t_send
         for link, (s, _) in enumerate(self.links):
-            if s in sent:
-                number, t_send, x = sent[s]
+            for number, t_send, x in sent.get(s, ()):
                 d, lost = nl.packet_draw(cfg.seed, link, number, cfg.delay, cfg.delay_max, cfg.loss)
                 if not lost and t_send + d <= self._horizon + self._slack:
                     nl.put_packet(buffer[link], t_send, t_send + d, x)
@@ -238,34 +255,58 @@ class NetworkLinks(LeafSystem):
             self._apply_unbooked(context, t, value)
         output.SetFromVector(value)
 
-    def unbooked_events(self, context) -> dict[int, tuple[float, int]]:
-        """transmit events: per follower whose last event came after the
-        last sample, (its t_k, the number its packet gets)."""
+    def _event_samples(self, context, j: int, seen: float, count: float) -> list:
+        """[(t_c, x_j(t_c))] of follower j's events seen + 1 .. count, from
+        its controller's ``samples``."""
+        if count - seen > self.outbox:
+            raise RuntimeError(
+                f"network: follower{j} had {count - seen:g} events between two samples, "
+                f"more than the {self.outbox} its controller keeps"
+            )
+        slots = self._samples_inputs[j].Eval(context).reshape(self.outbox, -1)
+        out = []
+        for c in range(int(seen) + 1, int(count) + 1):
+            row = slots[c % self.outbox]
+            out.append((float(row[0]), row[1:].copy()))
+        return out
+
+    def unbooked_events(self, context) -> dict[int, list[tuple[int, float, np.ndarray]]]:
+        """transmit events: per follower with events since the last sample
+        (not booked yet: the count its ``trigger`` input gives is not the one
+        ``book`` saw), [(the number its packet gets, t_c, x_j(t_c))]."""
         book = context.get_discrete_state(self.book_index).value()
         out = {}
         for j, port in self._trigger_inputs.items():
             k = self._sender_index[j]
             number = int(book[1 + 3 * k])
-            t_k, count, _ = port.Eval(context)
+            count = port.Eval(context)[1]
             if number > 0 and count != book[3 + 3 * k]:  # nothing booked yet: not started
-                out[j] = (float(t_k), number)
+                samples = self._event_samples(context, j, book[3 + 3 * k], count)
+                out[j] = [(number + m, t_c, x) for m, (t_c, x) in enumerate(samples)]
         return out
 
     def _apply_unbooked(self, context, t: float, value: np.ndarray) -> None:
-        """transmit events: the packet of an event since the last sample
-        (not booked yet: the count the ``trigger`` input gives is not the
-        one ``book`` saw) holds from t_k + delay on, unless lost. It is the
-        newest of its sender's packets."""
+        """transmit events: the packets of the events since the last sample
+        hold from t_c + delay on, unless lost; they are the newest of their
+        sender's, the last the newest."""
         two_n = 2 * self._n
         cfg = self.config
-        for j, (t_k, number) in self.unbooked_events(context).items():
+        for j, packets in self.unbooked_events(context).items():
             for link in self._out_links[j]:
-                d, lost = nl.packet_draw(cfg.seed, link, number, cfg.delay, cfg.delay_max, cfg.loss)
-                arrival = t_k + d
-                if lost or arrival > t + self._slack or arrival > self._horizon + self._slack:
-                    continue
-                slot = self._slot_of[link]
-                value[slot * two_n : (slot + 1) * two_n] = self._sampled_inputs[j].Eval(context)
+                for number, t_c, x in reversed(packets):  # the newest first
+                    d, lost = nl.packet_draw(
+                        cfg.seed, link, number, cfg.delay, cfg.delay_max, cfg.loss
+                    )
+                    arrival = t_c + d
+                    if lost or arrival > t + self._slack or arrival > self._horizon + self._slack:
+                        continue
+                    slot = self._slot_of[link]
+                    value[slot * two_n : (slot + 1) * two_n] = x
+                    break
+
+    def _calc_events(self, context, output) -> None:
+        values = [self._trigger_inputs[j].Eval(context)[:2] for j in self.event_followers]
+        output.SetFromVector(np.concatenate(values) if values else np.zeros(0))
 
 
 class Network(Diagram):
@@ -283,24 +324,32 @@ class Network(Diagram):
         - leader/position
         - leader/velocity
         - follower1/trigger (transmit events only)
-        - follower1/sampled_state (transmit events only)
+        - follower1/samples (transmit events only)
         - ...
         output_ports:
         - follower1/received
         - ...
         - followerN/received
         - transmissions
+        - events
     """
 
     def __init__(
-        self, network: NetworkConfig, all_links: list, num_followers: int, n: int, *, horizon: float
+        self,
+        network: NetworkConfig,
+        all_links: list,
+        num_followers: int,
+        n: int,
+        *,
+        horizon: float,
+        outbox: int = 1,
     ):
         super().__init__()
         N = num_followers
         builder = DiagramBuilder()
         mux = builder.AddNamedSystem("senders", Multiplexer([2 * n] * N + [n, n]))
         links = builder.AddNamedSystem(
-            "links", NetworkLinks(network, all_links, N, n, horizon=horizon)
+            "links", NetworkLinks(network, all_links, N, n, horizon=horizon, outbox=outbox)
         )
         builder.Connect(mux.get_output_port(), links.GetInputPort("senders"))
         for j in range(1, N + 1):
@@ -309,7 +358,7 @@ class Network(Diagram):
         builder.ExportInput(mux.get_input_port(N + 1), "leader/velocity")
         for j in links.senders:
             if j and network.transmit == "events":
-                for name in (f"follower{j}/trigger", f"follower{j}/sampled_state"):
+                for name in (f"follower{j}/trigger", f"follower{j}/samples"):
                     builder.ExportInput(links.GetInputPort(name), name)
         # One state (or calc) output of every link, split per follower in C++.
         split = builder.AddNamedSystem("received", Demultiplexer(links.received_sizes))
@@ -317,6 +366,7 @@ class Network(Diagram):
         for i in range(1, N + 1):
             builder.ExportOutput(split.get_output_port(i - 1), f"follower{i}/received")
         builder.ExportOutput(links.GetOutputPort("transmissions"), "transmissions")
+        builder.ExportOutput(links.GetOutputPort("events"), "events")
         builder.BuildInto(self)
         self.set_name("network")
         self.links_system = links
@@ -342,11 +392,11 @@ class Network(Diagram):
             return self.GetInputPort(f"follower{follower}/trigger")
         return None
 
-    def get_sampled_state_input_port(self, follower: int):
-        """The controller's sampled_state output of follower ``follower``
+    def get_samples_input_port(self, follower: int):
+        """The controller's samples output of follower ``follower``
         (1-based; transmit events only, None otherwise)."""
-        if self._events and self.HasInputPort(f"follower{follower}/sampled_state"):
-            return self.GetInputPort(f"follower{follower}/sampled_state")
+        if self._events and self.HasInputPort(f"follower{follower}/samples"):
+            return self.GetInputPort(f"follower{follower}/samples")
         return None
 
     def get_received_output_port(self, follower: int):
@@ -355,31 +405,34 @@ class Network(Diagram):
     def get_transmissions_output_port(self):
         return self.GetOutputPort("transmissions")
 
+    def get_events_output_port(self):
+        """[t_k, events so far] of each follower that transmits at events
+        (``links.event_followers``), logged every step for the send times."""
+        return self.GetOutputPort("events")
+
 
 def collect_packets(network: Network, context, t_end: float, log=None) -> nl.PacketLog:
     """The fate of every packet of a run that ended at ``t_end`` with the
-    root ``context``, from the network's draws and its send times: those of
-    the ``transmissions`` log (``log``, a per-step VectorLog; needed with
-    ``transmit: events``, with the event the run ended before a sample
-    booked it), or in periodic mode the samples k x period (the grid
-    Drake's periodic events use), as many as the network took."""
+    root ``context``, from the network's draws and its send times: with
+    ``transmit: events`` t = 0 and each event time of the ``events`` log
+    (``log``, a per-step VectorLog: every event ends a step), or the
+    samples k x period (the grid Drake's periodic events use), as many as
+    the network took."""
     cfg = network.config
     links = network.links_system
+    book = links.GetMyContextFromRoot(context).get_discrete_state(links.book_index).value()
     send_times = {}
-    if log is None:
-        book = links.GetMyContextFromRoot(context).get_discrete_state(links.book_index).value()
-        for k, s in enumerate(network.senders):
-            send_times[s] = np.arange(int(book[1 + 3 * k])) * float(cfg.sample_period)
-    else:
+    for k, s in enumerate(network.senders):
+        send_times[s] = np.arange(int(book[1 + 3 * k])) * float(cfg.sample_period)
+    if log is not None:
         data = log.data()
-        for k, s in enumerate(network.senders):
-            counts, last = data[1 + 3 * k], data[2 + 3 * k]  # after samples taken
-            idx = np.flatnonzero(np.diff(np.concatenate(([0.0], counts))) > 0)
-            send_times[s] = last[idx].copy()
-        # An event after the last sample (not booked): sent at its t_k all the same.
-        for j, (t_k, _) in links.unbooked_events(links.GetMyContextFromRoot(context)).items():
-            if t_k <= t_end:
-                send_times[j] = np.append(send_times[j], t_k)
+        for m, j in enumerate(links.event_followers):
+            t_k, counts = data[2 * m], data[2 * m + 1]
+            steps = np.diff(np.concatenate(([0.0], counts)))
+            if np.any(steps > 1):
+                raise RuntimeError(f"network: follower{j}'s events log skips an event")
+            times = np.concatenate(([0.0], t_k[steps > 0]))
+            send_times[j] = times[times <= t_end] if book[0] > 0 else times[:0]
     return nl.packet_log(
         send_times,
         network.links,
