@@ -404,7 +404,11 @@ def test_ctrl_c_stops_a_study_from_the_command_line(tmp_path):
 
 @pytest.mark.parametrize(
     "name, count, t_final",
-    [("sigma_study.yaml", 9, 20.0), ("robustness.yaml", 64, 50.0)],
+    [
+        ("sigma_study.yaml", 9, 20.0),
+        ("robustness.yaml", 64, 50.0),
+        ("network_study.yaml", 12, 100.0),
+    ],
 )
 def test_the_example_studies_give_their_cases(name, count, t_final):
     from support import EXAMPLES
@@ -414,6 +418,26 @@ def test_the_example_studies_give_their_cases(name, count, t_final):
     assert all(
         c.scenario.t_final == t_final and c.scenario.trigger.mode == "periodic" for c in cases
     )
+
+
+def test_a_study_over_a_network_writes_its_columns(tmp_path, dask_client):
+    """A grid over network.delay and network.loss (transmit: events): the
+    network's columns of runs.csv, and the delay figure."""
+    import pandas as pd
+
+    text = (
+        "base: {trigger: {mode: periodic}, network: {transmit: events, seed: 2}}\n"
+        + "t_final: 0.02\n"
+        + "grid: {network.delay: [0.0, 0.002], network.loss: [0.0, 0.5]}\n"
+    )
+    out = tmp_path / "network"
+    data = run_study(load_study(data=text), out, client=dask_client)
+    assert data["complete"] is True and data["num_cases"] == 4
+    csv = pd.read_csv(out / "runs.csv")
+    assert (csv["transmissions_total"] > 4).all()  # t = 0 and events
+    assert list(csv["packets_lost"] > 0) == [False, True, False, True]
+    assert (csv.loc[csv["network.delay"] == 0.002, "mean_held_age"] >= 0.002).all()
+    assert (out / "tradeoff.png").stat().st_size > 0
 
 
 # ------------------------------------------------- what a study says it ran
