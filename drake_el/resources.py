@@ -10,6 +10,7 @@ import math
 import os
 
 from drake_el.scenario import Scenario, ScenarioError
+from drake_el.scenario_types import TriggerMode
 
 BYTES_PER_FLOAT = 8
 # Drake's VectorLog grows its storage by doubling, and the run copies the
@@ -26,15 +27,28 @@ STEPS_PER_MAX_STEP = 1.5
 # callback at every stage of the integrator; 0.3 s of the letter's scenario
 # with saturation took 13.5 s against 6.7 s).
 WALL_PER_FOLLOWER_SECOND = {
-    "periodic": 0.108,
-    "witness": 0.155,
-    "continuous": 0.155,
-    "dynamic": 0.33,
+    TriggerMode.PERIODIC: 0.108,
+    TriggerMode.WITNESS: 0.155,
+    TriggerMode.CONTINUOUS: 0.155,
+    TriggerMode.DYNAMIC: 0.33,
 }
 # The cost per follower grows with the followers (Drake's dependency
 # tracking): the benchmark's rings, periodic, 20 s, per follower against
 # N = 4. Interpolated in log N; held beyond the last.
 GROWTH_PER_FOLLOWER = ((4, 1.0), (16, 1.74), (64, 2.34), (256, 2.91))
+# simulation.layout: team (drake_el.layouts), the same measures: at N = 4,
+# per follower and simulated second, from the CPU-time ratios to the
+# per-follower layout in one run of `python benchmarks/run.py` (2026-12-25,
+# load 14: ring_team_periodic_N4 5.6 s against ring_periodic_N4 6.9 s; 0.3 s
+# of the letter in witness mode 8.6 s against 5.1 s, dynamic 6.2 s against
+# 7.5 s), and the growth of the cost per follower with N (rings, periodic).
+TEAM_WALL_PER_FOLLOWER_SECOND = {
+    TriggerMode.PERIODIC: 0.088,
+    TriggerMode.WITNESS: 0.26,
+    TriggerMode.CONTINUOUS: 0.155,
+    TriggerMode.DYNAMIC: 0.27,
+}
+TEAM_GROWTH_PER_FOLLOWER = ((4, 1.0), (256, 1.0))
 # Runs expected to take longer than this (wall seconds) are announced.
 LONG_RUN_S = 600.0
 
@@ -70,10 +84,10 @@ def log_memory_estimate(scenario: Scenario, t_final: float) -> int:
     n, N = scenario.num_joints, scenario.num_followers
     samples = t_final / scenario.simulation.log_period + 2
     floats = samples * (1 + 2 * n + N * 5 * n)
-    if scenario.trigger.mode != "continuous":
+    if scenario.trigger.mode is not TriggerMode.CONTINUOUS:
         steps = STEPS_PER_MAX_STEP * t_final / scenario.simulation.max_step + 2
         floats += steps * N * 3  # time, event count, h_i
-    if scenario.trigger.mode == "dynamic":
+    if scenario.trigger.mode is TriggerMode.DYNAMIC:
         floats += samples * (1 + N)  # eta_i's log: t and eta_i
     return int(LOG_COPIES * BYTES_PER_FLOAT * floats)
 
@@ -99,16 +113,17 @@ def check_memory(scenario: Scenario, t_final: float, limit: int | None = None) -
     return need
 
 
-def growth_per_follower(followers: int) -> float:
-    """The cost per follower of ``followers`` against that of four
-    (GROWTH_PER_FOLLOWER, interpolated in log N; 1 below four)."""
-    if followers <= GROWTH_PER_FOLLOWER[0][0]:
+def growth_per_follower(followers: int, table=GROWTH_PER_FOLLOWER) -> float:
+    """The cost per follower of ``followers`` against that of four (``table``,
+    GROWTH_PER_FOLLOWER or TEAM_GROWTH_PER_FOLLOWER, interpolated in log N;
+    1 below four)."""
+    if followers <= table[0][0]:
         return 1.0
-    for (n0, g0), (n1, g1) in zip(GROWTH_PER_FOLLOWER, GROWTH_PER_FOLLOWER[1:]):
+    for (n0, g0), (n1, g1) in zip(table, table[1:]):
         if followers <= n1:
             w = math.log(followers / n0) / math.log(n1 / n0)
             return g0 + w * (g1 - g0)
-    return GROWTH_PER_FOLLOWER[-1][1]
+    return table[-1][1]
 
 
 def wall_time_estimate(scenario: Scenario, t_final: float) -> float:
@@ -116,7 +131,18 @@ def wall_time_estimate(scenario: Scenario, t_final: float) -> float:
     WALL_PER_FOLLOWER_SECOND x followers x simulated seconds x the growth
     of the cost per follower with the followers (measured in periodic mode;
     the witness mode's events grow with the followers too, so a lower
-    bound there)."""
-    per = WALL_PER_FOLLOWER_SECOND[scenario.trigger.mode]
+    bound there). The layout is the one the run will use
+    (:func:`drake_el.layouts.layout_for`, ``auto`` included), with its
+    own measured costs (TEAM_WALL_PER_FOLLOWER_SECOND for team)."""
+    from drake_el.layouts import layout_for
+
     N = scenario.num_followers
+    try:
+        team = layout_for(scenario) == "team"
+    except ScenarioError:  # refused: the run says why
+        team = False
+    if team:
+        per = TEAM_WALL_PER_FOLLOWER_SECOND[scenario.trigger.mode]
+        return per * N * t_final * growth_per_follower(N, TEAM_GROWTH_PER_FOLLOWER)
+    per = WALL_PER_FOLLOWER_SECOND[scenario.trigger.mode]
     return per * N * t_final * growth_per_follower(N)

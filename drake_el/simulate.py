@@ -21,6 +21,7 @@ from drake_el.errors import DivergenceError, RunStopped, StallError, ZenoError
 from drake_el.laws import TriggerLaw
 from drake_el.names import callable_name, check_call_signature
 from drake_el.scenario import Scenario, replace, validate
+from drake_el.scenario_types import StopKind, TriggerMode
 from drake_el.text import shown
 
 LETTER_TRIGGER_LAW = "eq. (10)"
@@ -76,7 +77,7 @@ class Result:
     t_reached: float
     wall_time_s: float
     stats: dict = field(default_factory=dict)
-    stop_kind: str = "finished"  # finished | zeno | divergence | stalled | interrupted | error
+    stop_kind: StopKind = StopKind.FINISHED
     trigger_law: str = LETTER_TRIGGER_LAW  # or the module.name of a user's law
     control_law: str = "smc"  # controller.law, or the name of run(..., control_law=law)
     robot: str = PLANAR_ARM  # or a user's arm_factory, or model files (robot_name)
@@ -84,6 +85,10 @@ class Result:
     trigger_state: np.ndarray | None = None  # (K, N, S) with a StatefulTriggerLaw
     # With a network: every packet's fate (drake_el.network_laws.PacketLog).
     packets: object = None
+    layout: str = "per_follower"  # simulation.layout as run: per_follower or team
+
+    def __post_init__(self):
+        self.stop_kind = StopKind(self.stop_kind)  # also when given by its name
 
     @property
     def num_followers(self) -> int:
@@ -92,7 +97,7 @@ class Result:
     def inter_event_times(self, i: int) -> np.ndarray:
         """Intervals t_{k+1} - t_k of follower i (0-based), counting t_0 = 0."""
         ev = self.events[i]
-        if self.scenario.trigger.mode == "continuous":
+        if self.scenario.trigger.mode is TriggerMode.CONTINUOUS:
             return np.zeros(0)
         return np.diff(np.concatenate(([0.0], ev)))
 
@@ -149,8 +154,53 @@ def make_simulator(built: BuiltDiagram) -> Simulator:
     return simulator
 
 
+def _team_collect(built: BuiltDiagram, context) -> dict:
+    """Reads the team layout's loggers into the per-follower arrays of
+    :func:`_collect` (the same shapes and meanings)."""
+    team = built.team
+    N, n = built.scenario.num_followers, built.scenario.num_joints
+    leader_log = built.leader_loggers["signals"].FindLog(context)
+    log = team.loggers["signals"].FindLog(context)
+    eta_log = team.loggers["eta"].FindLog(context) if "eta" in team.loggers else None
+    K = min(
+        [leader_log.num_samples(), log.num_samples()] + ([eta_log.num_samples()] if eta_log else [])
+    )
+    t = leader_log.sample_times()[:K].copy()
+    d = log.data()[:, :K]
+    width = team.plant.num_multibody_states()
+    x = d[:width].T[:, team.state_index]  # (K, N, 2n)
+    rest = d[width:].T.reshape(K, 3, N, n)  # u, tau-hat, tau (FOLLOWER_LOG after state)
+    events = []
+    if "trigger" in team.loggers:
+        trig = team.loggers["trigger"].FindLog(context).data()
+        for i in range(N):
+            counts = trig[3 * i + 1]
+            idx = np.flatnonzero(np.diff(np.concatenate(([0.0], counts))) > 0)
+            events.append(trig[3 * i, idx].copy())
+    else:
+        events = [np.zeros(0) for _ in range(N)]
+    leader_rows = log_rows("leader", n)
+    extra = {}
+    if eta_log is not None:
+        extra["eta"] = eta_log.data()[:, :K].T.copy()
+    return dict(
+        **extra,
+        t=t,
+        q=x[:, :, :n].copy(),
+        v=x[:, :, n:].copy(),
+        u=rest[:, 0].copy(),
+        tau_hat=rest[:, 1].copy(),
+        tau=rest[:, 2].copy(),
+        q_leader=leader_log.data()[leader_rows["position"]].T[:K].copy(),
+        v_leader=leader_log.data()[leader_rows["velocity"]].T[:K].copy(),
+        events=events,
+    )
+
+
 def _collect(built: BuiltDiagram, context) -> dict:
     """Reads the loggers into arrays."""
+    if built.team is not None:
+        return _team_collect(built, context)
     parts = built.followers
     n = built.scenario.num_joints
     leader_log = built.leader_loggers["signals"].FindLog(context)
@@ -178,7 +228,7 @@ def _collect(built: BuiltDiagram, context) -> dict:
             events.append(np.zeros(0))
     state = stack("state")
     extra = {}
-    if eta_logs and built.scenario.trigger.mode == "dynamic":
+    if eta_logs and built.scenario.trigger.mode is TriggerMode.DYNAMIC:
         extra["eta"] = np.stack([log.data()[0, :K] for log in eta_logs], axis=1)
     elif eta_logs:  # a StatefulTriggerLaw's state x, (K, N, S)
         extra["trigger_state"] = np.stack([log.data()[:, :K].T for log in eta_logs], axis=1)
@@ -204,8 +254,14 @@ def _log_final_sample(built: BuiltDiagram, context) -> None:
     can leave the context inside a step.)"""
     t = context.get_time()
     slack = laws.GRID_SLACK * min(built.scenario.simulation.log_period, t)
-    loggers = [built.leader_loggers["signals"], *(p.loggers["signals"] for p in built.followers)]
-    loggers += [p.loggers["eta"] for p in built.followers if "eta" in p.loggers]
+    if built.team is not None:
+        team = built.team.loggers
+        loggers = [built.leader_loggers["signals"], team["signals"]]
+        loggers += [team["eta"]] if "eta" in team else []
+    else:
+        loggers = [built.leader_loggers["signals"]]
+        loggers += [p.loggers["signals"] for p in built.followers]
+        loggers += [p.loggers["eta"] for p in built.followers if "eta" in p.loggers]
     for logger in loggers:
         log = logger.FindLog(context)
         if log.num_samples() == 0 or log.sample_times()[-1] < t - slack:
@@ -213,6 +269,21 @@ def _log_final_sample(built: BuiltDiagram, context) -> None:
 
 
 def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
+    if built.team is not None:
+        plant = built.team.plant
+        X = plant.get_state_output_port().Eval(plant.GetMyContextFromRoot(context))
+        X = X[built.team.state_index]
+        bad = ~np.isfinite(X).all(axis=1) | (
+            np.abs(np.nan_to_num(X, nan=np.inf)).max(axis=1) > bound
+        )
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise DivergenceError(
+                f"divergence: {built.followers[i].name} state "
+                f"{np.array2string(X[i], precision=3)} is past the bound "
+                f"simulation.divergence_bound = {bound:g} at t = {context.get_time():.6g} s"
+            )
+        return
     for p in built.followers:
         x = p.plant.get_state_output_port().Eval(p.plant.GetMyContextFromRoot(context))
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > bound:
@@ -223,12 +294,12 @@ def _check_divergence(built: BuiltDiagram, context, bound: float) -> None:
 
 
 def _divergence_or(built: BuiltDiagram, context, bound: float, note: str):
-    """(reason, "divergence") if a state is past the bound after another
+    """(reason, StopKind.DIVERGENCE) if a state is past the bound after another
     stop (``note`` says which), else (None, None)."""
     try:
         _check_divergence(built, context, bound)
     except DivergenceError as d:
-        return f"{d} ({note})", "divergence"
+        return f"{d} ({note})", StopKind.DIVERGENCE
     return None, None
 
 
@@ -272,12 +343,12 @@ def forced_step_rates(scenario: Scenario) -> dict[str, float]:
     and dynamic modes). Keys are the settings' dotted names."""
     trg, sim = scenario.trigger, scenario.simulation
     rates = {"simulation.max_step": 1.0 / sim.max_step}
-    if trg.mode in ("witness", "periodic", "dynamic"):
+    if trg.mode is not TriggerMode.CONTINUOUS:
         rates["trigger.period"] = 1.0 / trg.period
     if scenario.observer.period > 0:
         rates["observer.period"] = 1.0 / scenario.observer.period
     rates["simulation.log_period"] = 1.0 / sim.log_period
-    if trg.mode in ("witness", "dynamic") and trg.min_interval > 0:
+    if trg.has_witness and trg.min_interval > 0:
         rates["trigger.min_interval"] = STEPS_PER_EVENT * scenario.num_followers / trg.min_interval
     return rates
 
@@ -316,7 +387,7 @@ def stall_causes(scenario: Scenario) -> str:
     what the scenario's own settings ask for is named with those settings."""
     rate = step_rate_limit(scenario)
     causes = []
-    if scenario.trigger.mode == "continuous" and scenario.controller.switching == "sign":
+    if scenario.trigger.mode is TriggerMode.CONTINUOUS and scenario.controller.switching == "sign":
         causes.append(
             "sign(s) evaluated continuously chatters at the integrator's resolution (use "
             "controller.switching: saturation)"
@@ -412,6 +483,7 @@ def run(
     arm_factory: ArmFactory | None = None,
     memory_limit: int | None = None,
     control_law=None,
+    on_built: Callable[[BuiltDiagram], None] | None = None,
 ) -> Result:
     """Builds and simulates ``scenario`` to ``t_final`` (default: the
     scenario's). Never raises on Zeno, divergence or Ctrl-C: the Result says
@@ -422,7 +494,10 @@ def run(
     names (see :func:`drake_el.builder.build_diagram`).
     A run whose logs would need more than ``memory_limit`` bytes (default:
     half this machine's memory; :func:`drake_el.resources.check_memory`) is
-    refused with ScenarioError before anything is built."""
+    refused with ScenarioError before anything is built. ``on_built``, if
+    given, receives the :class:`drake_el.builder.BuiltDiagram` that is
+    simulated, once it is built (``drake-el simulate`` writes its
+    diagram.dot from it rather than building the scenario again)."""
     from drake_el.errors import ScenarioError
 
     validate(scenario)
@@ -432,6 +507,8 @@ def run(
     if chunk < 1e-4:  # AdvanceTo per chunk: a tiny chunk would run for ever
         raise ScenarioError(f"chunk: must be >= 0.0001 s, got {chunk!r}")
     checked_progress(progress, "progress(t)")
+    if on_built is not None and not callable(on_built):
+        raise ScenarioError(f"on_built: expected a callable, got {shown(on_built)}")
     # The network keeps no packet due after the end of the run: its end is t_end.
     network_end = scenario.network is not None and t_end != scenario.t_final
     built = build_diagram(
@@ -440,6 +517,8 @@ def run(
         arm_factory=arm_factory,
         control_law=control_law,
     )
+    if on_built is not None:
+        on_built(built)
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
     bound = scenario.simulation.divergence_bound
@@ -454,7 +533,7 @@ def run(
             else "the default for this scenario",
         )
     )
-    complete, reason, kind = True, "finished", "finished"
+    complete, reason, kind = True, "finished", StopKind.FINISHED
     wall0 = time.perf_counter()
     try:
         simulator.Initialize()
@@ -466,32 +545,32 @@ def run(
             if progress is not None:
                 progress(context.get_time())
     except ZenoError as e:
-        complete, reason, kind = False, str(e), "zeno"
+        complete, reason, kind = False, str(e), StopKind.ZENO
     except DivergenceError as e:
-        complete, reason, kind = False, str(e), "divergence"
+        complete, reason, kind = False, str(e), StopKind.DIVERGENCE
     except StallError as e:
         # Steps shrink as a state blows up, too: a state past the bound is
         # a divergence, whatever the step size says.
         complete = False
         reason, kind = _divergence_or(built, context, bound, "the steps had stalled")
         if kind is None:
-            reason, kind = str(e), "stalled"
+            reason, kind = str(e), StopKind.STALLED
     except KeyboardInterrupt:
-        complete, reason, kind = False, "interrupted (Ctrl-C or SIGTERM)", "interrupted"
+        complete, reason, kind = False, "interrupted (Ctrl-C or SIGTERM)", StopKind.INTERRUPTED
     except RunStopped as e:
-        complete, reason, kind = False, str(e), "error"
+        complete, reason, kind = False, str(e), StopKind.ERROR
     except RuntimeError as e:
         msg = " ".join(str(e).split())
         complete = False
         reason, kind = _divergence_or(built, context, bound, f"integrator: {msg}")
         if kind is None:
-            reason, kind = f"simulation error: {msg}", "error"
+            reason, kind = f"simulation error: {msg}", StopKind.ERROR
     wall = time.perf_counter() - wall0
 
-    if kind == "finished":
+    if kind is StopKind.FINISHED:
         _log_final_sample(built, context)
     data = _collect(built, context)
-    if kind == "divergence":
+    if kind is StopKind.DIVERGENCE:
         reason += _first_logged_divergence(data, bound, chunk)
     integrator = simulator.get_integrator()
     stats = dict(
@@ -523,6 +602,7 @@ def run(
         ),
         control_law=built.followers[0].controller.control_law.name,
         robot=robot_name(scenario, arm_factory),
+        layout=built.layout,
         t_reached=float(context.get_time()),
         wall_time_s=wall,
         stats=stats,
