@@ -155,9 +155,11 @@ def drake_checks(network: NetworkConfig, graph, t_final: float, N: int = 4, n: i
     from drake_el.systems.network import collect_packets
 
     packets = collect_packets(net, sim.get_context(), t_final)
-    logged = collect_packets(net, sim.get_context(), t_final, sent.FindLog(sim.get_context()))
-    for key, value in packets.arrays().items():  # the samples, as the log has them
-        np.testing.assert_array_equal(logged.arrays()[key], value)
+    book = sent.FindLog(sim.get_context()).data()[:, -1]
+    for k, s in enumerate(net.senders):  # the send times, as the network's book has them
+        mine = np.unique(packets.send_time[packets.sender == s])
+        assert book[1 + 3 * k] == len(mine)
+        np.testing.assert_allclose(book[2 + 3 * k], mine[-1], rtol=0, atol=1e-15)
     return times[keep], diffs, packets, links
 
 

@@ -63,7 +63,7 @@ class NetworkLinks(LeafSystem):
     hold every packet at once), ``buffer`` (the packets in flight, per link;
     none for ideal links), ``book`` ([samples taken; per sender: packets
     sent, time of the last, last event count seen]).
-    ``transmissions`` is ``book`` (logged: the send times of the run).
+    ``transmissions`` is ``book``.
     """
 
     def __init__(
