@@ -115,9 +115,11 @@ class FloorController(Diagram):
         unrestricted_update_at_every_check=False,
         dynamic=None,
         control_law=None,
+        outbox=0,
     ):
         super().__init__()
         del control_law  # the floor's own PD law (or a replay) stands in for any law
+        del outbox  # no network in the floor: no samples kept for one
         assert trigger_law is None, "the floor has no trigger function"
         assert dynamic is None, "the floor has no dynamic trigger"
         self.dynamic = None  # no dynamic trigger ...

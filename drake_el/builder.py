@@ -236,7 +236,7 @@ def build_diagram(
     builder = DiagramBuilder()
     leader = builder.AddSystem(LeaderTrajectory(scenario.leader, name="leader"))
     network = network_logger = None
-    outbox = 1  # the samples each controller keeps for a network transmitting at events
+    outbox = 0  # the samples each controller keeps for a network transmitting at events
     if scenario.network is not None and scenario.network.transmit == "events":
         t = scenario.trigger
         outbox = nl.outbox_size(

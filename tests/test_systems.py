@@ -269,7 +269,7 @@ def test_controller_state_groups_by_name():
         g: ctx.get_discrete_state(ctl.discrete_state_index(g)).size()
         for g in ("held", "u", "trigger", "recent", "samples")
     }
-    assert sizes == {"held": 10, "u": 2, "trigger": 3, "recent": 20, "samples": 5}
+    assert sizes == {"held": 10, "u": 2, "trigger": 3, "recent": 20, "samples": 0}
     with pytest.raises(
         ValueError, match="group: 'z' is not one of held, u, trigger, recent, samples"
     ):

@@ -70,10 +70,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
     and tests: the check and the witness compute the terms themselves.
     ``eta`` is eta_i, the dynamic rule's continuous state, in dynamic mode
     (size 1), and empty (size 0) in the other modes.
-    ``samples`` holds the last ``outbox`` samples, slot c mod ``outbox``
-    for the sample of event number c (0: the initial one): [t_c; q_i(t_c);
-    v_i(t_c)] each (what the follower transmits at its events with
-    ``network.transmit: events``; the network books them at its samples).
+    ``samples`` holds the last ``outbox`` samples (none by default), slot
+    c mod ``outbox`` for the sample of event number c (0: the initial one):
+    [t_c; q_i(t_c); v_i(t_c)] each (what the follower transmits at its
+    events with ``network.transmit: events``; the network books them at
+    its samples).
     ``label`` (the follower's name) appears in error messages.
     ``unrestricted_update_at_every_check``: True promises that the diagram
     applies an unrestricted update at every check time (see
@@ -172,7 +173,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         fast_path: bool = True,
         dynamic: laws.DynamicTriggerParameters | None = None,
         control_law: control_laws.ControlLaw | None = None,
-        outbox: int = 1,
+        outbox: int = 0,
     ):
         """Builds the controller of one follower; every argument by keyword.
 
@@ -198,8 +199,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 takes them from ``trigger`` when it gives one value of each.
             control_law: A control law replacing eq. (11) (see the class
                 docstring), or None for the one ``controller.law`` names.
-            outbox: The samples kept in ``samples`` (an integer >= 1; the
-                network's :func:`drake_el.network_laws.outbox_size`).
+            outbox: The samples kept in ``samples`` (an integer >= 0; 0,
+                the default, keeps none; with a network that transmits at
+                events, :func:`drake_el.network_laws.outbox_size`).
 
         Raises:
             ValueError: An argument is refused (a ScenarioError, itself a
@@ -208,8 +210,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         """
         super().__init__()
         self._check_class(trigger, trigger_law)
-        if isinstance(outbox, bool) or not isinstance(outbox, int | np.integer) or outbox < 1:
-            raise ScenarioError(f"outbox: expected an integer >= 1, got {shown(outbox)}")
+        if isinstance(outbox, bool) or not isinstance(outbox, int | np.integer) or outbox < 0:
+            raise ScenarioError(f"outbox: expected an integer >= 0, got {shown(outbox)}")
         n = checked_model(model).num_joints
         stateful, static_law, dynamic, law, sizes = checked_arguments(
             controller=controller,
@@ -557,10 +559,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
             u[:] = self._law.control(current, current)
         count = float(trigger[1]) + (1.0 if count_event else 0.0)
         trigger[:] = (t, count, t if t_check is None else t_check)
-        slot = (int(count) % self._outbox) * (1 + 2 * self._n)
-        samples = discrete.get_mutable_value(self._samples_index)
-        samples[slot] = t
-        samples[slot + 1 : slot + 1 + 2 * self._n] = self._state_input.Eval(context)
+        if self._outbox:  # kept for a network that transmits at events
+            slot = (int(count) % self._outbox) * (1 + 2 * self._n)
+            samples = discrete.get_mutable_value(self._samples_index)
+            samples[slot] = t
+            samples[slot + 1 : slot + 1 + 2 * self._n] = self._state_input.Eval(context)
         if count_event and self._zeno_possible:
             recent = discrete.get_mutable_value(self._recent_index)
             span = t - float(recent[1])

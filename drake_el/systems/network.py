@@ -420,6 +420,8 @@ def collect_packets(network: Network, context, t_end: float, log=None) -> nl.Pac
     the network took."""
     cfg = network.config
     links = network.links_system
+    if links.event_followers and log is None:
+        raise ValueError("log: transmit events needs the log of the network's events output")
     book = links.GetMyContextFromRoot(context).get_discrete_state(links.book_index).value()
     send_times = {}
     for k, s in enumerate(network.senders):
