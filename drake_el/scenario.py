@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 
 from drake_el import keys, number_check
+from drake_el.network_laws import MAX_OUTBOX, outbox_size
 from drake_el.scenario_error import ScenarioError  # defined apart: robot_files raises it too
 from drake_el.scenario_types import (  # noqa: F401 (the dataclasses, re-exported)
     HALF_PI,
@@ -566,7 +567,7 @@ def _check_scenario(scenario: Scenario) -> None:
     if sim.max_steps_per_second is not None:  # None: derived from the scenario
         _finite("simulation.max_steps_per_second", sim.max_steps_per_second, low=1.0)
     if scenario.network is not None:
-        validate_network(scenario.network, scenario.trigger.mode)
+        validate_network(scenario.network, scenario.trigger.mode, trigger=scenario.trigger)
     from drake_el import layouts
 
     _choice("simulation.layout", sim.layout, layouts.LAYOUTS)
@@ -650,9 +651,11 @@ def validate_schedule(graph: GraphConfig, N: int, key: str = "graph") -> None:
 
 
 def validate_network(
-    net: NetworkConfig, trigger_mode: TriggerMode, key: str = "network"
+    net: NetworkConfig, trigger_mode: TriggerMode, key: str = "network", trigger=None
 ) -> NetworkConfig:
-    """sample_period >= MIN_PERIOD; transmit periodic or events; delays
+    """sample_period >= MIN_PERIOD; transmit periodic or events (events:
+    trigger events, at most MAX_OUTBOX of them per sample_period under
+    ``trigger``, see :func:`drake_el.network_laws.outbox_size`); delays
     >= 0 (delay_max >= delay); loss in [0, 1]; seed >= 0."""
     _finite(f"{key}.sample_period", net.sample_period, low=MIN_PERIOD)
     _choice(f"{key}.transmit", net.transmit, TRANSMIT_MODES)
@@ -660,6 +663,22 @@ def validate_network(
         raise ScenarioError(
             f"{key}.transmit: events needs trigger events; trigger.mode continuous has none"
         )
+    if net.transmit == "events" and trigger is not None:
+        most = outbox_size(
+            net.sample_period,
+            trigger_mode,
+            trigger.min_interval,
+            trigger.period,
+            trigger.zeno_events,
+            trigger.zeno_window,
+        )
+        if most > MAX_OUTBOX:
+            raise ScenarioError(
+                f"{key}.transmit: events keeps at most {MAX_OUTBOX} events of a follower "
+                f"between two samples; this trigger allows {most} within sample_period "
+                f"{float(net.sample_period):g} s (raise trigger.min_interval or lower "
+                "network.sample_period)"
+            )
     delay = _finite(f"{key}.delay", net.delay, low=0.0)
     if net.delay_max is not None:
         _finite(f"{key}.delay_max", net.delay_max, low=delay)

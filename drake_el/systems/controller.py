@@ -57,6 +57,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         - current_terms
         - trigger_function
         - eta
+        - samples
 
     Inputs: x_i = [q_i; v_i]; [x_i1r; x_i2r] of eq. (7); tau-hat_i.
     ``control`` is u_i; ``trigger`` is [t_k, number of events, time of the
@@ -68,6 +69,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
     and tests: the check and the witness compute the terms themselves.
     ``eta`` is eta_i, the dynamic rule's continuous state, in dynamic mode
     (size 1), and empty (size 0) in the other modes.
+    ``samples`` holds the last ``outbox`` samples (none by default), slot
+    c mod ``outbox`` for the sample of event number c (0: the initial one):
+    [t_c; q_i(t_c); v_i(t_c)] each (what the follower transmits at its
+    events with ``network.transmit: events``; the network books them at
+    its samples).
     ``label`` (the follower's name) appears in error messages.
     ``unrestricted_update_at_every_check``: True promises that the diagram
     applies an unrestricted update at every check time (see
@@ -97,7 +103,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
     for the letter's law) compares the held terms with the current ones.
     None is the law ``controller.law`` names (default: the letter's).
 
-    Discrete state (zero-order hold), four groups:
+    Discrete state (zero-order hold), five groups:
       ``held``   the terms of eq. (9) sampled at t_k (see laws.HELD_TERMS);
       ``u``      u_i(t_k) of eq. (11);
       ``trigger`` [t_k, events so far (the sample at t = 0 is not counted),
@@ -105,7 +111,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
                  one since initialization)];
       ``recent`` the last ``zeno_events`` event times (Zeno detection;
                  written only where it can fire, see
-                 :func:`zeno_detection_possible`).
+                 :func:`zeno_detection_possible`);
+      ``samples`` the last ``outbox`` samples [t_c; x_i(t_c)] (the
+                 ``samples`` output).
 
     This class holds what every mode shares (the terms, the held sample,
     the check, the blackout, Zeno detection); each trigger mode has a class
@@ -164,6 +172,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
         fast_path: bool = True,
         dynamic: laws.DynamicTriggerParameters | None = None,
         control_law: control_laws.ControlLaw | None = None,
+        outbox: int = 0,
     ):
         """Builds the controller of one follower; every argument by keyword.
 
@@ -189,6 +198,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
                 takes them from ``trigger`` when it gives one value of each.
             control_law: A control law replacing eq. (11) (see the class
                 docstring), or None for the one ``controller.law`` names.
+            outbox: The samples kept in ``samples`` (an integer >= 0; 0,
+                the default, keeps none; with a network that transmits at
+                events, :func:`drake_el.network_laws.outbox_size`).
 
         Raises:
             ValueError: An argument is refused (a ScenarioError, itself a
@@ -197,6 +209,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         """
         super().__init__()
         self._check_class(trigger, trigger_law)
+        if isinstance(outbox, bool) or not isinstance(outbox, int | np.integer) or outbox < 0:
+            raise ScenarioError(f"outbox: expected an integer >= 0, got {shown(outbox)}")
         n = checked_model(model).num_joints
         stateful, static_law, dynamic, law, sizes = checked_arguments(
             controller=controller,
@@ -272,6 +286,8 @@ class EventTriggeredSlidingModeController(LeafSystem):
         self._u_index = self.DeclareDiscreteState(n)
         self._trigger_index = self.DeclareDiscreteState(3)
         self._recent_index = self.DeclareDiscreteState(np.full(self._zeno_events, -np.inf))
+        self._outbox = int(outbox)
+        self._samples_index = self.DeclareDiscreteState(self._outbox * (1 + 2 * n))
         if self._stateful is not None:
             # The trigger law's state (eta_i in dynamic mode): continuous
             # state, integrated by the simulator; its default value is the
@@ -301,6 +317,7 @@ class EventTriggeredSlidingModeController(LeafSystem):
             self._calc_eta,
             prerequisites_of_calc={self.xc_ticket()},
         )
+        self._samples_output = self.DeclareStateOutputPort("samples", self._samples_index)
         self._check_period = float(events.period)
         self._declare_trigger_events()
 
@@ -378,6 +395,9 @@ class EventTriggeredSlidingModeController(LeafSystem):
     def get_trigger_output_port(self):
         return self._trigger_output
 
+    def get_samples_output_port(self):
+        return self._samples_output
+
     def get_trigger_function_output_port(self):
         return self._h_output
 
@@ -406,13 +426,14 @@ class EventTriggeredSlidingModeController(LeafSystem):
         return 0 if self._stateful is None else self._stateful.size
 
     def discrete_state_index(self, group: str) -> int:
-        """The index of a discrete-state group: "held", "u", "trigger" or
-        "recent" (see the class docstring)."""
+        """The index of a discrete-state group: "held", "u", "trigger",
+        "recent" or "samples" (see the class docstring)."""
         groups = {
             "held": self._held_index,
             "u": self._u_index,
             "trigger": self._trigger_index,
             "recent": self._recent_index,
+            "samples": self._samples_index,
         }
         if group not in groups:
             raise ValueError(f"group: {shown(group)} is not one of {', '.join(groups)}")
@@ -537,6 +558,11 @@ class EventTriggeredSlidingModeController(LeafSystem):
             u[:] = self._law.control(current, current)
         count = float(trigger[1]) + (1.0 if count_event else 0.0)
         trigger[:] = (t, count, t if t_check is None else t_check)
+        if self._outbox:  # kept for a network that transmits at events
+            slot = (int(count) % self._outbox) * (1 + 2 * self._n)
+            samples = discrete.get_mutable_value(self._samples_index)
+            samples[slot] = t
+            samples[slot + 1 : slot + 1 + 2 * self._n] = self._state_input.Eval(context)
         if count_event and self._zeno_possible:
             recent = discrete.get_mutable_value(self._recent_index)
             span = t - float(recent[1])
@@ -636,6 +662,7 @@ class PeriodicController(EventTriggeredSlidingModeController):
         - current_terms
         - trigger_function
         - eta
+        - samples
     """
 
     trigger_modes = (TriggerMode.PERIODIC,)
@@ -660,6 +687,7 @@ class StatefulPeriodicController(PeriodicController):
         - current_terms
         - trigger_function
         - eta
+        - samples
     """
 
     stateful_trigger_law = True
@@ -686,6 +714,7 @@ class ContinuousController(EventTriggeredSlidingModeController):
         - current_terms
         - trigger_function
         - eta
+        - samples
     """
 
     trigger_modes = (TriggerMode.CONTINUOUS,)
@@ -727,6 +756,7 @@ class WitnessController(EventTriggeredSlidingModeController):
         - current_terms
         - trigger_function
         - eta
+        - samples
     """
 
     trigger_modes = (TriggerMode.WITNESS,)
@@ -811,6 +841,7 @@ class StatefulWitnessController(WitnessController):
         - current_terms
         - trigger_function
         - eta
+        - samples
     """
 
     stateful_trigger_law = True
@@ -839,6 +870,7 @@ class DynamicController(StatefulWitnessController):
         - current_terms
         - trigger_function
         - eta
+        - samples
     """
 
     trigger_modes = (TriggerMode.DYNAMIC,)
