@@ -195,10 +195,23 @@ def observer_paragraph(rows: list[dict]) -> list[str]:
     return out
 
 
+def variant_changes(base: Scenario, variant: Variant) -> dict:
+    """The changes ``variant`` makes to ``base``: its own, and where the base
+    transmits over its network at trigger events (``network.transmit:
+    events``) while the variant has no events (continuous control), a
+    transmission every ``network.sample_period`` instead."""
+    changes = dict(variant.changes)
+    mode = TriggerMode(changes.get("trigger.mode", base.trigger.mode))
+    net = base.network
+    if net is not None and net.transmit == "events" and mode is TriggerMode.CONTINUOUS:
+        changes.setdefault("network.transmit", "periodic")
+    return changes
+
+
 def variant_scenario(base: Scenario, variant: Variant) -> Scenario:
-    """``base`` with the variant's changes (validated); every other setting
-    is the base's."""
-    return replace(base, **variant.changes)
+    """``base`` with the variant's changes (:func:`variant_changes`,
+    validated); every other setting is the base's."""
+    return replace(base, **variant_changes(base, variant))
 
 
 def _setting(scenario: Scenario, dotted: str):
@@ -222,7 +235,7 @@ def changes_text(base: Scenario, variant: Variant) -> str:
     for a setting it changes, ``key: value (as the base)`` for one it sets
     to the base's own value."""
     parts = []
-    for key, value in variant.changes.items():
+    for key, value in variant_changes(base, variant).items():
         old = _setting(base, key)
         if old == value:
             parts.append(f"{key}: {_value_text(value)} (as the base)")

@@ -185,12 +185,13 @@ def runs_started(folders) -> bool:
 @pytest.mark.parametrize(
     "target, signum",
     [
+        # Ctrl-C in a terminal, and `kill PID`: each signal and each target
+        # once (the other two pairs take the same paths: SIGTERM is taken as
+        # Ctrl-C, and the workers block both signals).
         ("process group", signal.SIGINT),
-        ("main process", signal.SIGINT),
         ("main process", signal.SIGTERM),
-        ("process group", signal.SIGTERM),
     ],
-    ids=["SIGINT-group", "SIGINT-main", "SIGTERM-main", "SIGTERM-group"],
+    ids=["SIGINT-group", "SIGTERM-main"],
 )
 @pytest.mark.slow
 def test_ctrl_c_in_reproduce_keeps_every_runs_partial_results(tmp_path, target, signum):

@@ -351,3 +351,17 @@ def test_make_results_writes_the_page_from_a_reproduce_and_a_compare(
     again = tmp_path / "again.md"
     assert make_results.main(["--from-workdir", str(workdir), "--output", str(again)]) == 0
     assert again.read_text() == text
+
+
+def test_a_base_that_transmits_at_events_compares_continuous_control_over_samples():
+    """network.transmit: events needs trigger events: the continuous-control
+    variant transmits every sample instead, and compare.md says so."""
+    from drake_el.compare import changes_text
+
+    base = load_scenario(data="network: {transmit: events}\ntrigger: {mode: periodic}\n")
+    (continuous,) = [v for v in VARIANTS if v.changes.get("trigger.mode") == "continuous"]
+    assert variant_scenario(base, continuous).network.transmit == "periodic"
+    assert "network.transmit: events -> periodic" in changes_text(base, continuous)
+    for v in VARIANTS:
+        if v is not continuous:
+            assert variant_scenario(base, v).network.transmit == "events", v.key
