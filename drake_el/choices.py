@@ -348,7 +348,11 @@ def choices_text(
     """
     context = {"robot": robot, "trigger_law": trigger_law}
     out = [c for d in DEPARTURES if (c := d.clause(scenario, context)) is not None]
-    return "Choices that are ours, not the letter's (docs/modelling-choices.md): " + "; ".join(out) + "."
+    return (
+        "Choices that are ours, not the letter's (docs/modelling-choices.md): "
+        + "; ".join(out)
+        + "."
+    )
 
 
 # The order of the report's departures (the keys of DEPARTURES).
