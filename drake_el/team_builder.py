@@ -16,6 +16,7 @@ from pydrake.systems.primitives import (
     ConstantVectorSource,
     Demultiplexer,
     LogVectorOutput,
+    Multiplexer,
     Sine,
 )
 
@@ -88,14 +89,30 @@ def _add_team_disturbance(builder, scenario, v_index):
     ]
     if not flat:
         return builder.AddNamedSystem("team/disturbance", ConstantVectorSource(np.zeros(N * n)))
-    sine = builder.AddNamedSystem(
-        "team/disturbance_sines",
-        Sine(
-            np.array([s.amplitude for _, s in flat], dtype=float),
-            np.array([s.frequency for _, s in flat], dtype=float),
-            np.array([s.phase for _, s in flat], dtype=float),
-        ),
-    )
+
+    def sine_of(name, terms):
+        return builder.AddNamedSystem(
+            name,
+            Sine(
+                np.array([s.amplitude for s in terms], dtype=float),
+                np.array([s.frequency for s in terms], dtype=float),
+                np.array([s.phase for s in terms], dtype=float),
+            ),
+        )
+
+    if N <= tl.SAME_BITS_UP_TO:
+        # One Sine per follower, as in the per-follower layout: Eigen's
+        # vectorized sin rounds an element by where it sits in its vector.
+        per = [[s for joint in fc.disturbance for s in joint] for fc in scenario.followers]
+        sines = [sine_of(f"follower{i + 1}/disturbance_sines", t) for i, t in enumerate(per) if t]
+        mux = builder.AddNamedSystem(
+            "team/disturbance_sines", Multiplexer([len(t) for t in per if t])
+        )
+        for k, sine in enumerate(sines):
+            builder.Connect(sine.get_output_port(0), mux.get_input_port(k))
+        sine_output = mux.get_output_port(0)
+    else:
+        sine_output = sine_of("team/disturbance_sines", [s for _, s in flat]).get_output_port(0)
     from pydrake.systems.primitives import SparseMatrixGain
     from scipy.sparse import csc_matrix
 
@@ -103,7 +120,7 @@ def _add_team_disturbance(builder, scenario, v_index):
     rows = np.array([row for row, _ in flat])
     S = csc_matrix((np.ones(len(flat)), (rows, np.arange(len(flat)))), shape=(N * n, len(flat)))
     total = builder.AddNamedSystem("team/disturbance", SparseMatrixGain(S))
-    builder.Connect(sine.get_output_port(0), total.get_input_port())
+    builder.Connect(sine_output, total.get_input_port())
     return total
 
 
@@ -154,7 +171,7 @@ def build_team_diagram(
             controller=scenario.controller,
             trigger=scenario.trigger,
             trigger_gain=trigger_gain,
-            edges=tl.GraphEdges.from_matrix(graph.adjacency, graph.pinning),
+            edges=tl.GraphEdges.from_matrix(graph.adjacency, graph.pinning, n),
             state_index=state_index,
             labels=names,
             trigger_law=trigger_law,

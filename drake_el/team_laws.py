@@ -12,6 +12,18 @@ import numpy as np
 
 from drake_el import laws
 
+#: Up to this many followers eq. (10) goes row by row through
+#: laws.trigger_function_2 (cheaper than the batched one for a few rows);
+#: both give math.hypot's bits, the per-follower layout's.
+ROWS_BY_LIST = 24
+
+#: Up to this many followers the team layout computes what the per-follower
+#: layout computes with the same bits: the HODO's update is one BLAS call
+#: per row, the disturbances one Sine per follower (team_builder). Above,
+#: one matrix product and one Sine (rounding-level differences, ~1e-16
+#: relative; the error-controlled integrator's steps then differ by as much).
+SAME_BITS_UP_TO = 64
+
 # -- eq. (7) from the graph's edges
 
 
@@ -19,47 +31,114 @@ from drake_el import laws
 class GraphEdges:
     """A graph as its edges: follower ``rows[e]`` hears ``cols[e]`` with
     weight ``weights[e]`` (a_ij > 0); ``degree`` c_i = sum_j a_ij and the
-    pinning gains b_i, each (N,)."""
+    pinning gains b_i, each (N,).
+
+    ``terms`` and ``coefficients`` (N, L) are eq. (7) row by row, as the
+    per-follower layout's C++ MatrixGain (graph.mux_matrix) sums it: the
+    nonzero entries of row i of [H, -b] in column order (follower j, then
+    the leader, index N), padded with zero coefficients; ``new_block``
+    (N, L, 2n) marks the entries where Eigen's matrix-vector product starts
+    a new block of columns (its partial sums are added block by block).
+    :func:`edge_local_differences` adds the terms in that order, so both
+    layouts get the same bits (the same rounding, hence the same steps)."""
 
     rows: np.ndarray
     cols: np.ndarray
     weights: np.ndarray
     degree: np.ndarray
     pinning: np.ndarray
+    terms: np.ndarray | None = None
+    coefficients: np.ndarray | None = None
+    new_block: np.ndarray | None = None
 
     @property
     def num_followers(self) -> int:
         return self.pinning.shape[0]
 
     @staticmethod
-    def from_matrix(adjacency, pinning) -> "GraphEdges":
-        """The edges of an N x N adjacency matrix (row i: whom i hears)."""
+    def from_matrix(adjacency, pinning, n: int = 2) -> "GraphEdges":
+        """The edges of an N x N adjacency matrix (row i: whom i hears), for
+        followers of ``n`` joints."""
         A = np.asarray(adjacency, dtype=float)
+        b = np.asarray(pinning, dtype=float)
+        N = A.shape[0]
         rows, cols = np.nonzero(A)
+        degree = A.sum(axis=1)
+        # Row i of [H, -b], H = (C - A) + B as CommunicationGraph.H builds it.
+        self_coef = (degree - np.diag(A)) + b
+        entries = [[] for _ in range(N)]
+        for r, c in zip(rows.tolist(), cols.tolist()):
+            if r != c:
+                entries[r].append((c, -A[r, c]))
+        for i in range(N):
+            if self_coef[i] != 0:
+                entries[i].append((i, self_coef[i]))
+            entries[i].sort()
+            if b[i] != 0:
+                entries[i].append((N, -b[i]))
+        L = max(1, max(len(e) for e in entries))
+        terms = np.zeros((N, L), dtype=int)
+        coefficients = np.zeros((N, L))
+        for i, e in enumerate(entries):
+            terms[i] = i  # padding: a zero coefficient adds nothing
+            for k, (c, w) in enumerate(e):
+                terms[i, k], coefficients[i, k] = c, w
+            if e:
+                terms[i, len(e) :] = e[-1][0]
+        # Eigen 3.4's column-major GEMV: all columns in one block below 128
+        # columns, else blocks of 16 (4 when the matrix's column is >= 32000 bytes).
+        width = 2 * n
+        mux_rows, mux_cols = N * width, N * width + width
+        block = mux_cols if mux_cols < 128 else (16 if mux_rows * 8 < 32000 else 4)
+        column = terms[:, :, None] * width + np.arange(width)  # the mux column of each term
+        which = column // block
+        new_block = np.zeros(which.shape, dtype=bool)
+        new_block[:, 1:] = which[:, 1:] != which[:, :-1]
         return GraphEdges(
             rows=rows,
             cols=cols,
             weights=A[rows, cols],
-            degree=A.sum(axis=1),
-            pinning=np.asarray(pinning, dtype=float),
+            degree=degree,
+            pinning=b,
+            terms=terms,
+            coefficients=coefficients,
+            new_block=new_block if new_block.any() else None,
         )
 
 
 def edge_local_differences(edges: GraphEdges, X: np.ndarray, x0: np.ndarray) -> np.ndarray:
     """Eq. (7) for every follower from the edges (O(edges), no N x N gain):
     x_ir = sum_j a_ij (x_i - x_j) + b_i (x_i - x_0), for the stacked
-    x_i = [q_i; v_i] (``X`` (N, 2n)) and x_0 = [q_0; v_0] (``x0`` (2n,)).
+    x_i = [q_i; v_i] (``X`` (N, 2n)) and x_0 = [q_0; v_0] (``x0`` (2n,)),
+    summed in the order of the per-follower layout's MatrixGain (see
+    :class:`GraphEdges`): the same values to the bit.
 
     Returns:
         [x_i1r; x_i2r] per follower, shape (N, 2n).
     """
-    N, width = X.shape
-    heard = np.empty_like(X)
-    w = edges.weights
-    for k in range(width):
-        heard[:, k] = np.bincount(edges.rows, weights=w * X[edges.cols, k], minlength=N)
-    c, b = edges.degree[:, None], edges.pinning[:, None]
-    return c * X - heard + b * (X - x0)
+    if edges.terms is None:  # built by hand: the plain sum
+        N = X.shape[0]
+        heard = np.empty_like(X)
+        for k in range(X.shape[1]):
+            heard[:, k] = np.bincount(
+                edges.rows, weights=edges.weights * X[edges.cols, k], minlength=N
+            )
+        c, b = edges.degree[:, None], edges.pinning[:, None]
+        return c * X - heard + b * (X - x0)
+    Xe = np.vstack((X, x0))
+    T = edges.coefficients[:, :, None] * Xe[edges.terms]  # (N, L, 2n)
+    L = T.shape[1]
+    if edges.new_block is None:
+        acc = T[:, 0]
+        for k in range(1, L):
+            acc = acc + T[:, k]
+        return acc
+    total, part = np.zeros_like(T[:, 0]), T[:, 0]
+    for k in range(1, L):
+        new = edges.new_block[:, k]
+        total = np.where(new, total + part, total)
+        part = np.where(new, T[:, k], part + T[:, k])
+    return total + part
 
 
 # -- the two-link nominal models of a team, closed form (arms.TwoLinkNominalModel)
@@ -178,16 +257,77 @@ def control_from_held_terms(held: np.ndarray, kappa: float, k1: float, k2: float
     return held @ U.T
 
 
+_SPLIT = 134217729.0  # 2**27 + 1, Veltkamp's splitting constant
+
+
+def _square_error(x: np.ndarray) -> np.ndarray:
+    """The rounding error of x * x, exactly (Dekker's product)."""
+    c = _SPLIT * x
+    hi = c - (c - x)
+    lo = x - hi
+    return ((hi * hi - x * x) + 2.0 * hi * lo) + lo * lo
+
+
+def _product_error(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The rounding error of x * y, exactly (Dekker's product)."""
+    cx, cy = _SPLIT * x, _SPLIT * y
+    xh, yh = cx - (cx - x), cy - (cy - y)
+    xl, yl = x - xh, y - yh
+    return (((xh * yh - x * y) + xh * yl) + xl * yh) + xl * yl
+
+
+def hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """math.hypot(x, y) elementwise, to the bit: CPython's algorithm (a
+    lossless scaling by a power of 2, exact squares and sums in two parts,
+    one differential correction of the square root). np.hypot (the C
+    library's) differs from it in the last bit now and then, and the
+    per-follower layout's eq. (10) (laws.trigger_function_2) uses math.hypot;
+    the dynamic rule integrates h_i, whose last bits then steer the
+    integrator's error control: the same bits give the same steps."""
+    ax, ay = np.abs(x), np.abs(y)
+    top = np.maximum(ax, ay)
+    with np.errstate(all="ignore"):
+        scale = np.ldexp(1.0, -np.frexp(top)[1])
+        csum, frac1, frac2 = np.ones_like(top), np.zeros_like(top), np.zeros_like(top)
+        for a in (ax, ay):
+            a = a * scale
+            hi = a * a
+            frac1 = frac1 + _square_error(a)
+            total = csum + hi
+            frac2 = frac2 + (hi - (total - csum))
+            csum = total
+        h = np.sqrt(csum - 1.0 + (frac1 + frac2))
+        hi = -h * h
+        frac1 = frac1 + _product_error(-h, h)
+        total = csum + hi
+        frac2 = frac2 + (hi - (total - csum))
+        csum = total
+        h = h + (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
+        out = h / scale
+    odd = ~np.isfinite(out) | (top < 2.0**-1000) | ~np.isfinite(top)
+    if odd.any():  # zeros, subnormals, inf, nan: CPython's own special cases
+        out = np.where(odd, 0.0, out)
+        for i in zip(*np.nonzero(odd)):
+            out[i] = math.hypot(float(x[i]), float(y[i]))
+    return out
+
+
 def trigger_function(
     held: np.ndarray, current: np.ndarray, S: np.ndarray, t: float, p: laws.TriggerParameters
 ) -> np.ndarray:
     """Eq. (10) per follower, (N,): :func:`drake_el.laws.trigger_function`
     row by row (``held``, ``current`` (N, 5n), ``S`` (N, n))."""
     N = held.shape[0]
+    if held.shape[1] == 10 and N <= ROWS_BY_LIST:
+        h2 = laws.trigger_function_2
+        S_rows = S.tolist()
+        return np.array(
+            [h2(a, b, s, t, p) for a, b, s in zip(held.tolist(), current.tolist(), S_rows)]
+        )
     e = (held - current).reshape(N, 5, -1)
     if e.shape[2] == 2:
-        norms = np.hypot(e[:, :, 0], e[:, :, 1])
-        s_norm = np.hypot(S[:, 0], S[:, 1])
+        norms = hypot(e[:, :, 0], e[:, :, 1])
+        s_norm = hypot(S[:, 0], S[:, 1])
     else:
         norms = np.sqrt(np.einsum("fkj,fkj->fk", e, e))
         s_norm = np.sqrt(np.einsum("fj,fj->f", S, S))
@@ -218,7 +358,12 @@ def observer_estimates(Z: np.ndarray, V: np.ndarray, K1: np.ndarray) -> np.ndarr
 def observer_update(W: np.ndarray, Z: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
     """[Phi Gv Ga] @ [z_i; v_i; f_i + g_i u_i] per follower (N, m n)
     (:func:`drake_el.observer_laws.observer_update_matrix`; the team shares W)."""
-    return np.concatenate((Z, V, A), axis=1) @ W.T
+    C = np.concatenate((Z, V, A), axis=1)
+    if C.shape[0] <= SAME_BITS_UP_TO:
+        # The per-follower observer's own product, row by row: the same bits
+        # (one matrix product sums in another order, with other roundings).
+        return np.array([W @ row for row in C])
+    return C @ W.T
 
 
 def observer_initial_state(V0: np.ndarray, gains: Sequence[np.ndarray]) -> np.ndarray:

@@ -72,14 +72,39 @@ def test_batched_observer_matches_eq_5(letter):
         )
 
 
-@pytest.mark.parametrize("size", [4, 9])
-def test_edge_local_differences_are_eq_7(size):
-    A, b = directed_ring(size, pinned=(1, size // 2 + 1))
-    A = A * RNG.uniform(0.5, 2.0, size=A.shape)
-    X, x0 = RNG.normal(size=(size, 4)), RNG.normal(size=4)
-    got = tl.edge_local_differences(tl.GraphEdges.from_matrix(A, b), X, x0)
+@pytest.mark.parametrize("size, dense", [(4, False), (9, False), (40, True)])
+def test_edge_local_differences_are_eq_7_with_the_mux_gains_bits(size, dense):
+    from pydrake.systems.primitives import MatrixGain
+
+    from drake_el.graph import CommunicationGraph, mux_matrix
+
+    if dense:  # over 128 columns: Eigen's product sums block by block
+        A = (RNG.uniform(size=(size, size)) < 0.5) * RNG.uniform(0.5, 2.0, size=(size, size))
+        np.fill_diagonal(A, 0.0)
+        b = np.zeros(size)
+        b[[0, 3]] = (1.0, 0.7)
+    else:
+        A, b = directed_ring(size, pinned=(1, size // 2 + 1))
+        A = A * RNG.uniform(0.5, 2.0, size=A.shape)
+    X, x0 = RNG.normal(size=(size, 4)) * 3, RNG.normal(size=4)
+    got = tl.edge_local_differences(tl.GraphEdges.from_matrix(A, b, 2), X, x0)
     x1r, x2r = laws.local_differences(A, b, X[:, :2], X[:, 2:], x0[:2], x0[2:])
     np.testing.assert_allclose(got, np.hstack((x1r, x2r)), rtol=0, atol=1e-12)
+    gain = MatrixGain(mux_matrix(CommunicationGraph(A, b), 2))
+    context = gain.CreateDefaultContext()
+    gain.get_input_port().FixValue(context, np.concatenate((X.reshape(-1), x0)))
+    np.testing.assert_array_equal(got, gain.get_output_port().Eval(context).reshape(size, 4))
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-6, 1.0, 1e8])
+def test_hypot_is_math_hypot_to_the_bit(scale):
+    import math
+
+    x = RNG.normal(size=4000) * scale
+    y = RNG.normal(size=4000) * scale * 10.0 ** RNG.uniform(-8, 0, size=4000)
+    x[:3], y[:3] = (0.0, np.inf, 3.0), (0.0, 1.0, np.nan)
+    want = [math.hypot(a, b) for a, b in zip(x.tolist(), y.tolist())]
+    np.testing.assert_array_equal(tl.hypot(x, y), want)
 
 
 def test_blackout_end_row_by_row():
@@ -100,14 +125,15 @@ def ring(size: int, mode: str):
     return replace(base, **changes)
 
 
-# Dynamic mode: eta_i integrates h_i, and the layouts' rounding of h_i (the
-# same laws, batched) moves its events by ~1e-12 s; over 0.05 s u_i then
-# differs by ~1e-9 (relative 1e-10), so its horizon is shorter.
+# Up to tl.SAME_BITS_UP_TO followers the layouts compute the same bits (the
+# same sums, sines, products and hypot), so the error-controlled integrator
+# takes the same steps and even dynamic mode, whose eta_i integrates h_i's
+# last bits, gives the same loop.
 CASES = [
     (size, mode, t)
     for size, t in ((4, 0.05), (16, 0.02))
-    for mode in ("witness", "periodic", "continuous")
-] + [(4, "dynamic", 0.03), (16, "dynamic", 0.02), (64, "periodic", 0.005), (64, "witness", 0.005)]
+    for mode in ("witness", "periodic", "continuous", "dynamic")
+] + [(64, "periodic", 0.005), (64, "witness", 0.005)]
 
 
 @pytest.mark.parametrize("size, mode, t_final", CASES)
