@@ -419,6 +419,8 @@ class TeamController(LeafSystem):
         local = tl.edge_local_differences(self._edges, X, x0)
         tau_hat = self._tau_hat_input.Eval(context).reshape(N, n)
         Q, V = X[:, :n], X[:, n:]
+        if self._two_joint and N <= tl.ROWS_BY_LIST:
+            return self._terms_by_rows(X, local, tau_hat)
         if self._two_joint:
             smc = self._smc
             S = local[:, n:] + self.params.kappa * local[:, :n]  # eq. (8)
@@ -434,6 +436,23 @@ class TeamController(LeafSystem):
             )
             current[i], S[i] = self._law.terms(info)
         return current, S
+
+    def _terms_by_rows(self, X, local, tau_hat) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_terms` of the two-joint path for a few followers, row by
+        row on Python floats (the per-follower controller's own functions:
+        cheaper than NumPy's per-call overhead on a few rows, same values)."""
+        kappa = self.params.kappa
+        smc = self._smc
+        held, signals = [], []
+        for model, x, d, tau in zip(self._models, X.tolist(), local.tolist(), tau_hat.tolist()):
+            q1, q2, v1, v2 = x
+            a1, a2, b1, b2 = d
+            s = (b1 + kappa * a1, b2 + kappa * a2)  # eq. (8)
+            m11, m12, m22, c1, c2 = model.terms_2(q1, q2, v1, v2)
+            switch = laws.switching_term_2(s[0], s[1], smc.switching, smc.boundary_layer)
+            held.append(laws.held_terms_2((m11, m12, m22), (v1, v2), s, switch, (c1, c2), tau))
+            signals.append(s)
+        return np.array(held), np.array(signals)
 
     def _current(self, context) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`_terms` through the cached ``current_terms`` port."""
