@@ -8,7 +8,7 @@ from the leader. Followers are numbered from 1 in messages.
 
 import enum
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -209,13 +209,40 @@ def lemma1(H: np.ndarray) -> Lemma1:
             or T has a zero entry (W undefined); its ``failure`` says which.
     """
     H = np.asarray(H, dtype=float)
-    cond = np.linalg.cond(H)
+    key = (H.shape, H.tobytes())
+    if key not in _LEMMA1_CACHE:
+        _LEMMA1_CACHE.clear()  # the last graph only (validate, then build)
+        _LEMMA1_CACHE[key] = _lemma1(H)
+    found = _LEMMA1_CACHE[key]
+    if isinstance(found, Lemma1Error):
+        raise Lemma1Error(found.failure, str(found), found.condition_number)
+    values = {f.name: getattr(found, f.name) for f in fields(found)}
+    return Lemma1(**{k: v.copy() if isinstance(v, np.ndarray) else v for k, v in values.items()})
+
+
+_LEMMA1_CACHE: dict = {}
+
+
+def _lemma1(H: np.ndarray):
+    """:func:`lemma1` computed (its Lemma1, or the Lemma1Error it raises).
+
+    The dense algebra at most once per kind, with the values of NumPy's own
+    calls: one SVD gives np.linalg.cond and np.linalg.matrix_rank (their
+    formulas on the same singular values); W H and H^T W scale rows and
+    columns (a diagonal matrix's product, to the bit, without O(N^3)); the
+    eigenvalues of the diagonal W are its entries."""
+    s = np.linalg.svd(H, compute_uv=False)
+    with np.errstate(all="ignore"):
+        cond = s[0] / s[-1]  # np.linalg.cond(H)
+    if np.isnan(cond) and not np.isnan(H).any():
+        cond = np.inf
+    rank = np.count_nonzero(s > s.max(initial=0) * (max(H.shape) * np.finfo(s.dtype).eps))
     # An exactly singular H has a finite condition number in floating point
     # (about 1e16 for the letter's sizes); its numerical rank tells.
-    if not np.isfinite(cond) or np.linalg.matrix_rank(H) < H.shape[0]:
-        raise Lemma1Error(Lemma1Failure.SINGULAR, "Lemma 1: H = L + B is singular", None)
+    if not np.isfinite(cond) or rank < H.shape[0]:
+        return Lemma1Error(Lemma1Failure.SINGULAR, "Lemma 1: H = L + B is singular", None)
     if cond > MAX_CONDITION:
-        raise Lemma1Error(
+        return Lemma1Error(
             Lemma1Failure.ILL_CONDITIONED,
             f"Lemma 1: H = L + B is ill-conditioned "
             f"(condition number {cond:.2g} > {MAX_CONDITION:g})",
@@ -223,23 +250,24 @@ def lemma1(H: np.ndarray) -> Lemma1:
         )
     T = np.linalg.solve(H, np.ones(H.shape[0]))
     if np.any(np.abs(T) <= 1e-12 * np.abs(T).max()):
-        raise Lemma1Error(
+        return Lemma1Error(
             Lemma1Failure.T_HAS_ZERO_ENTRY,
             "Lemma 1: T = H^-1 1 has a zero entry (W = diag(1/t_i) is undefined)",
             float(cond),
         )
-    W = np.diag(1.0 / T)
-    R = W @ H + H.T @ W
+    w = 1.0 / T
+    W = np.diag(w)
+    WH = w[:, None] * H + 0.0  # W @ H (+ 0.0: no negative zeros)
+    R = WH + (H.T * w[None, :] + 0.0)  # W H + H^T W
     eig_R = np.linalg.eigvalsh(0.5 * (R + R.T))
-    eig_W = np.linalg.eigvalsh(0.5 * (W + W.T))
     return Lemma1(
         T=T,
         W=W,
         R=R,
-        W_positive_definite=bool(eig_W.min() > 0),
+        W_positive_definite=bool(w.min() > 0),
         R_positive_definite=bool(eig_R.min() > 0),
         lambda_min_R=float(eig_R.min()),
-        norm_WH=float(np.linalg.norm(W @ H, 2)),
+        norm_WH=float(np.linalg.norm(WH, 2)),
     )
 
 

@@ -171,6 +171,8 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
         if not isinstance(value, list):
             raise ScenarioError(f"{name}: expected a list, got {number(value, None)}")
         (item,) = typing.get_args(tp)
+        if item is float and all(type(v) is float for v in value):
+            return  # every item passes the float branch below (a graph's rows: N^2 items)
         for i, v in enumerate(value):
             _check_structure(item, v, f"{key}[{i}]", from_yaml=from_yaml)
     elif tp is float:
@@ -377,7 +379,12 @@ def validate_graph(adjacency, pinning, key: str = "graph") -> None:
     H = L + B (graph.CommunicationGraph and its Lemma 1)."""
     from drake_el import graph as graph_math  # local: graph imports nothing of ours
 
+    lo, hi = WEIGHT_RANGE
     for i, row in enumerate(adjacency):
+        if isinstance(row, list) and all(type(a) is float for a in row):
+            a = np.array(row)
+            if np.all((a == 0.0) | ((lo <= a) & (a <= hi))):
+                continue  # every _weight of the row passes (N^2 calls at N = 1024)
         for j, a in enumerate(row):
             _weight(f"{key}.adjacency[{i}][{j}]", a)
     for i, b in enumerate(pinning):
@@ -512,7 +519,12 @@ def _graph_weights(adjacency, pinning, N: int, key: str) -> None:
         raise ScenarioError(
             f"{key}.pinning: expected {N} values (one per follower), got {len(pinning)}"
         )
+    lo, hi = WEIGHT_RANGE
     for i, row in enumerate(adjacency):
+        if isinstance(row, list) and all(type(a) is float for a in row):
+            a = np.array(row)
+            if np.all((a == 0.0) | ((lo <= a) & (a <= hi))):
+                continue  # every _weight of the row passes (N^2 calls at N = 1024)
         for j, a in enumerate(row):
             _weight(f"{key}.adjacency[{i}][{j}]", a)
     for i, b in enumerate(pinning):

@@ -414,3 +414,29 @@ def test_the_two_joint_laws_equal_the_generic_ones(switching):
     assert math.isnan(laws.switching_term_2(float("nan"), 0.0, "sign", 0.05)[0])
     with pytest.raises(ValueError, match="switching"):
         laws.switching_term_2(0.0, 0.0, "tanh", 0.05)
+
+
+@pytest.mark.parametrize("size, dense", [(5, False), (12, True)])
+def test_lemma1_is_the_dense_algebra_to_the_bit(size, dense):
+    from drake_el.graph import directed_ring
+
+    rng = np.random.default_rng(size)
+    if dense:
+        A = (rng.uniform(size=(size, size)) < 0.4) * rng.uniform(0.5, 2.0, size=(size, size))
+        np.fill_diagonal(A, 0.0)
+        b = np.zeros(size)
+        b[0] = 1.0
+    else:
+        A, b = directed_ring(size, pinned=(1, 3))
+    H = (np.diag(A.sum(axis=1)) - A) + np.diag(b)
+    got = graph.lemma1(H)
+    T = np.linalg.solve(H, np.ones(size))
+    W = np.diag(1.0 / T)
+    R = W @ H + H.T @ W
+    eig_R = np.linalg.eigvalsh(0.5 * (R + R.T))
+    for have, want in ((got.T, T), (got.W, W), (got.R, R)):
+        np.testing.assert_array_equal(have, want)
+    assert got.lambda_min_R == float(eig_R.min())
+    assert got.norm_WH == float(np.linalg.norm(W @ H, 2))
+    got.T[:] = 0.0  # the caller's copy: the next call is not affected
+    np.testing.assert_array_equal(graph.lemma1(H).T, T)
