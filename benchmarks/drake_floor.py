@@ -176,6 +176,157 @@ class FloorController(Diagram):
         return self.GetOutputPort("trigger")
 
 
+def _sparse_gain(rows, cols, values, shape):
+    from pydrake.systems.primitives import SparseMatrixGain
+    from scipy.sparse import csc_matrix
+
+    return SparseMatrixGain(csc_matrix((values, (rows, cols)), shape=shape))
+
+
+class TeamFloorObserver(Diagram):
+    """C++ stand-in for drake_el.systems.team.TeamObserver (simulation.layout:
+    team): z = a sample of G [v; u] held every ``period`` (one sparse gain
+    and one ZeroOrderHold; the same ports and state size, m n per follower)."""
+
+    def __init__(self, models, gains, period, state_index, initial_velocities):
+        super().__init__()
+        N, n, m = len(models), state_index.shape[1] // 2, len(gains)
+        width = int(state_index.max()) + 1
+        b = DiagramBuilder()
+        inputs = b.AddNamedSystem("inputs", Multiplexer([width, N * n]))
+        rows = (np.arange(N)[:, None] * m * n + np.arange(n)).reshape(-1)  # z_i1 of each
+        v_cols = state_index[:, n:].reshape(-1)
+        u_cols = width + np.arange(N * n)
+        gain = b.AddNamedSystem(
+            "gain",
+            _sparse_gain(
+                np.concatenate((rows, rows)),
+                np.concatenate((v_cols, u_cols)),
+                np.full(2 * N * n, 0.01),
+                (N * m * n, width + N * n),
+            ),
+        )
+        hold = b.AddNamedSystem("hold", ZeroOrderHold(float(period), N * m * n))
+        estimate = b.AddNamedSystem(
+            "estimate", _sparse_gain(np.arange(N * n), rows, np.ones(N * n), (N * n, N * m * n))
+        )
+        b.Connect(inputs.get_output_port(), gain.get_input_port())
+        b.Connect(gain.get_output_port(), hold.get_input_port())
+        b.Connect(hold.get_output_port(), estimate.get_input_port())
+        b.ExportInput(inputs.get_input_port(0), "state")
+        b.ExportInput(inputs.get_input_port(1), "control")
+        b.ExportOutput(estimate.get_output_port(), "disturbance_estimate")
+        b.ExportOutput(hold.get_output_port(), "observer_state")
+        b.BuildInto(self)
+
+    def get_state_input_port(self):
+        return self.GetInputPort("state")
+
+    def get_control_input_port(self):
+        return self.GetInputPort("control")
+
+    def get_disturbance_estimate_output_port(self):
+        return self.GetOutputPort("disturbance_estimate")
+
+    def get_observer_state_output_port(self):
+        return self.GetOutputPort("observer_state")
+
+
+class TeamFloorController(Diagram):
+    """C++ stand-in for the team's controllers (drake_el.systems.team): the
+    PD law u_i = -20 x_i1r - 5 x_i2r on eq. (7) from the graph's edges (one
+    sparse gain), and a 3-per-follower trigger record, held every
+    ``trigger.period`` (one ZeroOrderHold); with ``replay`` = (breaks,
+    samples) u is the recorded [u_1; ...; u_N](t), sampled and held."""
+
+    trigger_state_size = 0  # no eta: the builder logs none
+
+    def __init__(self, *, models, trigger, edges, state_index, replay=None, **_):
+        super().__init__()
+        N, n = len(models), state_index.shape[1] // 2
+        width = int(state_index.max()) + 1
+        b = DiagramBuilder()
+        inputs = b.AddNamedSystem("inputs", Multiplexer([width, n, n, N * n]))
+        rows, cols, values = [], [], []
+        for i in range(N):
+            for c, w in zip(edges.terms[i].tolist(), edges.coefficients[i].tolist()):
+                if w == 0.0:
+                    continue
+                for k in range(n):
+                    for part, gain in ((0, -20.0), (n, -5.0)):  # x_i1r, x_i2r
+                        col = (
+                            state_index[c, part + k] if c < N else width + part + k
+                        )  # the leader's q_0, v_0 follow the plant's state
+                        rows.append(i * n + k)
+                        cols.append(col)
+                        values.append(gain * w)
+        law = b.AddNamedSystem(
+            "law", _sparse_gain(rows, cols, values, (N * n + 3 * N, width + 2 * n + N * n))
+        )
+        hold = b.AddNamedSystem("hold", ZeroOrderHold(float(trigger.period), N * n + 3 * N))
+        split = b.AddNamedSystem("split", Demultiplexer([N * n, 3 * N]))
+        b.Connect(inputs.get_output_port(), law.get_input_port())
+        b.Connect(law.get_output_port(), hold.get_input_port())
+        b.Connect(hold.get_output_port(), split.get_input_port())
+        for k, port in enumerate(
+            ("state", "leader_position", "leader_velocity", "disturbance_estimate")
+        ):
+            b.ExportInput(inputs.get_input_port(k), port)
+        if replay is None:
+            b.ExportOutput(split.get_output_port(0), "control")
+        else:
+            breaks, samples = replay
+            source = b.AddNamedSystem(
+                "replayed_u", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(breaks, samples))
+            )
+            hold_u = b.AddNamedSystem("hold_u", ZeroOrderHold(float(trigger.period), N * n))
+            b.Connect(source.get_output_port(), hold_u.get_input_port())
+            b.ExportOutput(hold_u.get_output_port(), "control")
+        b.ExportOutput(split.get_output_port(1), "trigger")
+        b.BuildInto(self)
+
+    def get_state_input_port(self):
+        return self.GetInputPort("state")
+
+    def get_leader_position_input_port(self):
+        return self.GetInputPort("leader_position")
+
+    def get_leader_velocity_input_port(self):
+        return self.GetInputPort("leader_velocity")
+
+    def get_disturbance_estimate_input_port(self):
+        return self.GetInputPort("disturbance_estimate")
+
+    def get_control_output_port(self):
+        return self.GetOutputPort("control")
+
+    def get_trigger_output_port(self):
+        return self.GetOutputPort("trigger")
+
+
+@contextlib.contextmanager
+def team_floor_systems(replay=None):
+    """team_builder.build_team_diagram with the team stand-ins in place of the
+    Python team systems (the lumped-disturbance monitor, evaluated at log
+    times only, stays Python); ``replay`` = (breaks, [u_1; ...; u_N] samples)."""
+    from drake_el import team_builder
+
+    saved = (team_builder.TeamObserver, team_builder.team_controller_class)
+
+    def controller_class(mode):
+        def make(**kwargs):
+            return TeamFloorController(replay=replay, **kwargs)
+
+        return make
+
+    team_builder.TeamObserver = TeamFloorObserver
+    team_builder.team_controller_class = controller_class
+    try:
+        yield
+    finally:
+        team_builder.TeamObserver, team_builder.team_controller_class = saved
+
+
 @contextlib.contextmanager
 def floor_systems(replay: dict | None = None):
     """builder.build_diagram with the stand-ins in place of the Python systems;
@@ -225,21 +376,33 @@ def simulate_floor(scenario, t_final: float, replay: bool = False) -> dict:
     stand-in PD law. Replay is open loop: the arms drift away from drake_el's
     trajectories exponentially (after some seconds they tumble and the
     integrator's steps shrink), so replay only short horizons."""
+    from drake_el.layouts import layout_for
     from drake_el.simulate import make_simulator
     from drake_el.systems.monitors import LumpedDisturbanceMonitor
+    from drake_el.systems.team import TeamLumpedDisturbanceMonitor
 
+    team = layout_for(scenario) == "team"
+    monitor = TeamLumpedDisturbanceMonitor if team else LumpedDisturbanceMonitor
     calls = [0]
-    calc = LumpedDisturbanceMonitor._calc
+    calc = monitor._calc
 
     def counted(*args):
         calls[0] += 1
         return calc(*args)
 
     # Patched before the build: a system binds its output's calc at construction.
-    LumpedDisturbanceMonitor._calc = counted
+    monitor._calc = counted
     try:
         controls = replayed_controls(scenario, t_final) if replay else None
-        with floor_systems(controls):
+        if team:
+            if controls is not None:  # the team's u: [u_1; ...; u_N] per sample
+                breaks = controls["follower1"][0]
+                names = [f"follower{i + 1}" for i in range(scenario.num_followers)]
+                controls = (breaks, np.vstack([controls[name][1] for name in names]))
+            systems = team_floor_systems(controls)
+        else:
+            systems = floor_systems(controls)
+        with systems:
             built = builder_module.build_diagram(scenario)
         simulator = make_simulator(built)
         simulator.Initialize()
@@ -247,11 +410,16 @@ def simulate_floor(scenario, t_final: float, replay: bool = False) -> dict:
         simulator.AdvanceTo(t_final)
         wall = time.perf_counter() - t0
     finally:
-        LumpedDisturbanceMonitor._calc = calc
+        monitor._calc = calc
     context = simulator.get_context()
-    q = np.array(
-        [p.plant.GetPositions(p.plant.GetMyContextFromRoot(context)) for p in built.followers]
-    )
+    if team:
+        plant = built.team.plant
+        x = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context))
+        q = x[built.team.state_index[:, : scenario.num_joints]]
+    else:
+        q = np.array(
+            [p.plant.GetPositions(p.plant.GetMyContextFromRoot(context)) for p in built.followers]
+        )
     return dict(
         wall_s=wall,
         steps=simulator.get_num_steps_taken(),

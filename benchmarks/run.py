@@ -75,6 +75,54 @@ CASES = {
         kind="ring", N=1024, t=20.0, mode="periodic", layout="team", count=False
     ),
     "ring_periodic_N256_2s": dict(kind="ring", N=256, t=2.0, mode="periodic", count=False),
+    # The same N = 256 over 0.5 s in both layouts (per_follower's 2 s take
+    # many minutes on a loaded machine): a like-for-like ratio, and the
+    # per-follower layout's 0.5 s scaled to the team's 20 s.
+    "ring_periodic_N256_05s": dict(
+        kind="ring", N=256, t=0.5, mode="periodic", count=False, label="periodic_0.5s"
+    ),
+    "ring_team_periodic_N256_05s": dict(
+        kind="ring",
+        N=256,
+        t=0.5,
+        mode="periodic",
+        layout="team",
+        count=False,
+        label="team_periodic_0.5s",
+    ),
+    # The team-shaped floor (benchmarks/drake_floor.py: C++ stand-ins for the
+    # team's observer and controllers, one plant), u_i(t) replayed as the
+    # ring floors above; ring_floor_N256_05s is the per-follower floor at
+    # N = 256 over 0.5 s.
+    "ring_team_floor_N4": dict(kind="drake_floor", N=4, t=2.0, layout="team"),
+    "ring_team_floor_N256": dict(kind="drake_floor", N=256, t=2.0, layout="team"),
+    "ring_team_floor_N256_05s": dict(
+        kind="drake_floor", N=256, t=0.5, layout="team", label="team_floor_0.5s"
+    ),
+    "ring_floor_N256_05s": dict(kind="drake_floor", N=256, t=0.5, label="floor_0.5s"),
+    # The letter (N = 4) over 10 s in both layouts, periodic and witness.
+    "letter_periodic_10s": dict(kind="simulate", changes={"trigger.mode": "periodic"}, t=10.0),
+    "team_letter_periodic_10s": dict(
+        kind="simulate", changes={"trigger.mode": "periodic"}, t=10.0, layout="team"
+    ),
+    "letter_witness_10s": dict(kind="simulate", changes={}, t=10.0),
+    "team_letter_witness_10s": dict(kind="simulate", changes={}, t=10.0, layout="team"),
+    # The crossover of simulation.layout: auto (layouts.LAYOUT_CROSSOVER):
+    # rings of 4, 8, 16 over 0.5 s, both layouts, periodic and witness.
+    **{
+        f"cross_{layout}_{mode}_N{N}": dict(
+            kind="ring",
+            N=N,
+            t=0.5,
+            mode=mode,
+            count=False,
+            label=f"cross_{layout}_{mode}",
+            **({"layout": "team"} if layout == "team" else {}),
+        )
+        for layout in ("per_follower", "team")
+        for mode in ("periodic", "witness")
+        for N in (4, 8, 16)
+    },
 }
 TARGETS = {
     "numpy_bar": "(the bar: the same loop in plain NumPy)",
@@ -255,6 +303,8 @@ def run_case(name: str, quick: bool, t_final: float | None = None) -> dict:
         import drake_floor
 
         base = ring_scenario(case["N"]) if "N" in case else load_scenario()
+        if "layout" in case:
+            base = replace(base, **{"simulation.layout": case["layout"]})
         data = drake_floor.simulate_floor(
             replace(base, **{"trigger.mode": "periodic"}), t_final, replay="N" in case
         )
@@ -266,7 +316,7 @@ def run_case(name: str, quick: bool, t_final: float | None = None) -> dict:
         out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         if "N" in case:
             out["N"] = case["N"]
-            out["mode"] = "floor"
+            out["mode"] = case.get("label", "team_floor" if "layout" in case else "floor")
             out["wall_per_follower_s"] = out["wall_s"] / out["N"]
         return out
     if case["kind"] == "ring":
@@ -277,7 +327,9 @@ def run_case(name: str, quick: bool, t_final: float | None = None) -> dict:
             period = scenario.trigger.period
             scenario = replace(scenario, network=NetworkConfig(sample_period=period))
         out["N"] = case["N"]
-        out["mode"] = case["mode"] if "layout" not in case else f"team_{case['mode']}"
+        out["mode"] = case.get(
+            "label", case["mode"] if "layout" not in case else f"team_{case['mode']}"
+        )
     else:
         scenario = replace(load_scenario(), **case["changes"])
     if "layout" in case:
@@ -286,6 +338,7 @@ def run_case(name: str, quick: bool, t_final: float | None = None) -> dict:
     t0 = time.perf_counter()
     result = run(scenario, t_final=t_final)
     out["wall_s"] = time.perf_counter() - t0
+    out["sim_wall_s"] = result.wall_time_s  # without the build
     out["complete"] = result.complete
     out["steps"] = result.stats["steps"]
     out["events"] = int(sum(len(e) for e in result.events))
@@ -406,6 +459,11 @@ def main(argv=None) -> int:
         ("ring_team_periodic_N64", "ring_periodic_N64"),
         ("ring_team_periodic_N256", "ring_periodic_N256"),
         ("ring_team_periodic_N256", "ring_periodic_N256_2s"),
+        ("ring_team_periodic_N256", "ring_periodic_N256_05s"),
+        ("ring_team_periodic_N256_05s", "ring_periodic_N256_05s"),
+        ("team_letter_periodic_10s", "letter_periodic_10s"),
+        ("team_letter_witness_10s", "letter_witness_10s"),
+        ("ring_team_floor_N256_05s", "ring_floor_N256_05s"),
     )
     for team, per in pairs:
         if team in by_case and per in by_case:
@@ -413,13 +471,36 @@ def main(argv=None) -> int:
             scale = a["t_sim"] / b["t_sim"]  # per-follower measured over less, scaled
             note = f" (per_follower over {b['t_sim']:g} s, scaled x{scale:g})" if scale != 1 else ""
             print(f"{per} / {team}: {b['wall_s'] * scale / a['wall_s']:.2f} x faster{note}")
-    for mode in ("periodic", "witness", "floor", "team_periodic"):
+    for team, per in pairs:
+        if team in by_case and per in by_case and "sim_wall_s" in by_case[team]:
+            a, b = by_case[team], by_case.get(per, {})
+            if "sim_wall_s" in b:
+                scale = a["t_sim"] / b["t_sim"]
+                print(
+                    f"  without the build: {b['sim_wall_s'] * scale / a['sim_wall_s']:.2f} x "
+                    f"({per} {b['sim_wall_s']:.1f} s, {team} {a['sim_wall_s']:.1f} s)"
+                )
+    cross = {}
+    for r in rows:
+        if r.get("mode", "").startswith("cross_"):
+            cross.setdefault(r["mode"], {})[r["N"]] = r
+    for mode in ("periodic", "witness"):
+        per, team = cross.get(f"cross_per_follower_{mode}"), cross.get(f"cross_team_{mode}")
+        if per and team:
+            for N in sorted(set(per) & set(team)):
+                a, b = team[N], per[N]
+                print(
+                    f"crossover, {mode}, N={N}: per_follower {b['wall_s']:.1f} s, team "
+                    f"{a['wall_s']:.1f} s wall: team {b['wall_s'] / a['wall_s']:.2f} x faster "
+                    f"(without the build {b['sim_wall_s'] / a['sim_wall_s']:.2f} x)"
+                )
+    for mode in ("periodic", "witness", "floor", "team_periodic", "team_floor"):
         rings = {
             r["N"]: r
             for r in rows
             if r.get("mode") == mode
             and r["t_sim"] >= 20
-            or (r.get("mode") == mode and mode in ("witness", "floor"))
+            or (r.get("mode") == mode and mode in ("witness", "floor", "team_floor"))
         }
         for big in (16, 64, 256, 1024):
             if 4 in rings and big in rings:

@@ -23,7 +23,7 @@ from pydrake.systems.primitives import (
 from drake_el import arms
 from drake_el import team_laws as tl
 from drake_el.scenario import ScenarioError, dynamic_parameters, observer_gains
-from drake_el.systems.sources import LeaderTrajectory
+from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory
 from drake_el.systems.team import (
     TeamLumpedDisturbanceMonitor,
     TeamObserver,
@@ -79,7 +79,11 @@ def _add_team_plant(builder, scenario):
 
 def _add_team_disturbance(builder, scenario, v_index):
     """Every follower's tau*_i(t), as the plant's applied generalized force
-    (velocity order): one Sine and one MatrixGain, C++."""
+    (velocity order), C++: up to tl.SAME_BITS_UP_TO followers each
+    follower's own ExternalDisturbance (a Sine and a MatrixGain, as in the
+    per-follower layout: Eigen's vectorized sin rounds an element by where
+    it sits in its vector, so one long Sine would differ in the last bit),
+    stacked by a Multiplexer; above, one Sine and one sparse gain."""
     N, n = scenario.num_followers, scenario.num_joints
     flat = [
         (v_index[i, j], s)
@@ -89,38 +93,31 @@ def _add_team_disturbance(builder, scenario, v_index):
     ]
     if not flat:
         return builder.AddNamedSystem("team/disturbance", ConstantVectorSource(np.zeros(N * n)))
-
-    def sine_of(name, terms):
-        return builder.AddNamedSystem(
-            name,
-            Sine(
-                np.array([s.amplitude for s in terms], dtype=float),
-                np.array([s.frequency for s in terms], dtype=float),
-                np.array([s.phase for s in terms], dtype=float),
-            ),
-        )
-
-    if N <= tl.SAME_BITS_UP_TO:
-        # One Sine per follower, as in the per-follower layout: Eigen's
-        # vectorized sin rounds an element by where it sits in its vector.
-        per = [[s for joint in fc.disturbance for s in joint] for fc in scenario.followers]
-        sines = [sine_of(f"follower{i + 1}/disturbance_sines", t) for i, t in enumerate(per) if t]
-        mux = builder.AddNamedSystem(
-            "team/disturbance_sines", Multiplexer([len(t) for t in per if t])
-        )
-        for k, sine in enumerate(sines):
-            builder.Connect(sine.get_output_port(0), mux.get_input_port(k))
-        sine_output = mux.get_output_port(0)
-    else:
-        sine_output = sine_of("team/disturbance_sines", [s for _, s in flat]).get_output_port(0)
+    in_order = np.array_equal(v_index.reshape(-1), np.arange(N * n))
+    if N <= tl.SAME_BITS_UP_TO and in_order:
+        total = builder.AddNamedSystem("team/disturbance", Multiplexer([n] * N))
+        for i, fc in enumerate(scenario.followers):
+            own = builder.AddSystem(
+                ExternalDisturbance(fc.disturbance, name=f"follower{i + 1}/disturbance")
+            )
+            builder.Connect(own.get_tau_star_output_port(), total.get_input_port(i))
+        return total
     from pydrake.systems.primitives import SparseMatrixGain
     from scipy.sparse import csc_matrix
 
+    sine = builder.AddNamedSystem(
+        "team/disturbance_sines",
+        Sine(
+            np.array([s.amplitude for _, s in flat], dtype=float),
+            np.array([s.frequency for _, s in flat], dtype=float),
+            np.array([s.phase for _, s in flat], dtype=float),
+        ),
+    )
     # A sparse gain: a dense one would cost O(N^2) at every integrator stage.
     rows = np.array([row for row, _ in flat])
     S = csc_matrix((np.ones(len(flat)), (rows, np.arange(len(flat)))), shape=(N * n, len(flat)))
     total = builder.AddNamedSystem("team/disturbance", SparseMatrixGain(S))
-    builder.Connect(sine_output, total.get_input_port())
+    builder.Connect(sine.get_output_port(0), total.get_input_port())
     return total
 
 

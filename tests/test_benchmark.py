@@ -45,6 +45,24 @@ def test_drake_floor_runs_the_diagram_without_python_systems_but_the_monitors():
     np.testing.assert_allclose(out["q_final"], reference.q[-1], atol=1e-7)
 
 
+def test_the_team_shaped_floor_takes_the_per_follower_floors_steps():
+    import numpy as np
+
+    from drake_el.scenario import load_scenario, replace
+
+    floor = _load("drake_floor")
+    scenario = replace(load_scenario(), **{"trigger.mode": "periodic"})
+    per = floor.simulate_floor(scenario, 0.05, replay=True)
+    team = floor.simulate_floor(
+        replace(scenario, **{"simulation.layout": "team"}), 0.05, replay=True
+    )
+    assert team["python_systems"] == ["team/lumped_disturbance"]
+    assert (team["steps"], team["discrete_updates"]) == (per["steps"], 50)
+    np.testing.assert_allclose(team["q_final"], per["q_final"], rtol=0, atol=1e-12)
+    pd = floor.simulate_floor(replace(scenario, **{"simulation.layout": "team"}), 0.05)
+    assert np.max(np.abs(pd["q_final"] - np.array([f.q0 for f in scenario.followers]))) > 1e-3
+
+
 def test_drake_floor_by_default_uses_its_pd_law():
     import numpy as np
 
