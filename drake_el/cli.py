@@ -17,6 +17,7 @@ from pathlib import Path
 
 from drake_el.command_folders import guarded
 from drake_el.interrupts import interrupted, load_libraries, sigterm_as_ctrl_c
+from drake_el.scenario_types import StopKind
 
 EXIT_OK, EXIT_CONDITION, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INTERNAL = 0, 1, 2, 3, 4
 EXIT_INTERRUPTED = 130
@@ -356,9 +357,28 @@ def _note_slow_checks(scenario) -> None:
         )
 
 
-@guarded
+# The folders the guarded commands write, each as its own module lays it
+# out (imported when the command runs: the parser needs no pydrake).
+def _run_layout():
+    from drake_el.results import RUN_LAYOUT
+
+    return RUN_LAYOUT
+
+
+def _reproduce_layout():
+    from drake_el.reproduce import folder_layout
+
+    return folder_layout((1, 2, 3))
+
+
+def _compare_layout():
+    from drake_el.compare import folder_layout
+
+    return folder_layout()
+
+
+@guarded(_run_layout)
 def cmd_simulate(args) -> int:
-    from drake_el.builder import build_diagram
     from drake_el.files import lock_folder
     from drake_el.results import mark_started, metrics, write_run
     from drake_el.scenario import load_scenario
@@ -382,8 +402,9 @@ def cmd_simulate(args) -> int:
         if bar is not None:
             bar.update(t - bar.n)
 
+    built = []  # the diagram run() simulates: diagram.dot draws that one
     try:
-        result = run(scenario, t_final=t_final, progress=progress)
+        result = run(scenario, t_final=t_final, progress=progress, on_built=built.append)
     finally:
         if bar is not None:
             bar.close()
@@ -400,7 +421,7 @@ def cmd_simulate(args) -> int:
         result,
         checks,
         figures=not args.no_figures,
-        diagram=build_diagram(scenario).diagram,
+        diagram=built[0].diagram,
         extra={"t_requested": t_final},
     )
     for line in data.get("replay") or []:
@@ -410,10 +431,10 @@ def cmd_simulate(args) -> int:
         print(f"simulated {t_final:g} s in {result.wall_time_s:.1f} s; results in {args.output}")
         return EXIT_OK
     print(f"stopped: {result.reason}; partial results in {args.output}", file=sys.stderr)
-    return EXIT_INTERRUPTED if result.stop_kind == "interrupted" else EXIT_STOPPED
+    return EXIT_INTERRUPTED if result.stop_kind is StopKind.INTERRUPTED else EXIT_STOPPED
 
 
-@guarded
+@guarded(_reproduce_layout)
 def cmd_reproduce(args) -> int:
     from drake_el.reproduce import reproduce
     from drake_el.scenario import load_scenario
@@ -492,7 +513,7 @@ def cmd_check(args) -> int:
     return EXIT_CONDITION if failed_conditions(report) else EXIT_OK
 
 
-@guarded
+@guarded(_compare_layout)
 def cmd_compare(args) -> int:
     from drake_el.compare import compare
     from drake_el.scenario import load_scenario
