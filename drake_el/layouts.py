@@ -33,8 +33,8 @@ def team_refusal(scenario) -> str | None:
         )
     if scenario.observer.kind == "hodo" and scenario.observer.period == 0:
         return "needs the discrete HODO (observer.period > 0)"
-    if any(f.actual.robot is not None or f.nominal.robot is not None for f in scenario.followers):
-        return "builds planar arms of rods only (no robot: model files)"
+    if len({f.actual.robot is None for f in scenario.followers}) > 1:
+        return "needs every actual arm a model file (robot:) or every one of rods (one plant)"
     if len({float(f.actual.gravity) for f in scenario.followers}) > 1:
         return "needs one gravity for every actual arm (one plant)"
     return None

@@ -157,11 +157,12 @@ def _scaled_xml(path: Path, scale: float, key: str) -> str:
     return ElementTree.tostring(root, encoding="unicode")
 
 
-def _parse(plant, path: Path, robot, key: str) -> list:
-    """Adds the file's models to ``plant``; returns their instances."""
+def _parse(plant, path: Path, robot, key: str, prefix: str = "") -> list:
+    """Adds the file's models to ``plant`` (their names scoped by ``prefix``
+    if given); returns their instances."""
     from pydrake.multibody.parsing import Parser
 
-    parser = Parser(plant)
+    parser = Parser(plant, prefix) if prefix else Parser(plant)
     try:
         if robot.mass_scale != 1.0:
             text = _scaled_xml(path, float(robot.mass_scale), key)
@@ -179,12 +180,24 @@ def _parse(plant, path: Path, robot, key: str) -> list:
         ) from None
 
 
-def _actuate_all(plant, key: str) -> None:
+def _actuate_all(plant, key: str, instances=None) -> None:
     """One actuator per single-dof joint, renumbered in joint order: the
     file's actuators keep their names, effort limits, rotor inertias and
-    gear ratios; joints without one get ``<joint>_actuator``."""
+    gear ratios; joints without one get ``<joint>_actuator``. With
+    ``instances``, the joints and actuators of those model instances only."""
+    if instances is None:
+        actuators, joints = plant.GetJointActuatorIndices(), plant.GetJointIndices()
+    else:
+        # (Not GetJointActuatorIndices(instance): empty before Finalize.)
+        mine = set(instances)
+        actuators = [
+            a
+            for a in plant.GetJointActuatorIndices()
+            if plant.get_joint_actuator(a).model_instance() in mine
+        ]
+        joints = [j for j in plant.GetJointIndices() if plant.get_joint(j).model_instance() in mine]
     existing = {}
-    for index in list(plant.GetJointActuatorIndices()):
+    for index in list(actuators):
         act = plant.get_joint_actuator(index)
         existing[act.joint().index()] = (
             act.name(),
@@ -193,7 +206,7 @@ def _actuate_all(plant, key: str) -> None:
             act.default_gear_ratio(),
         )
         plant.RemoveJointActuator(act)
-    for index in plant.GetJointIndices():
+    for index in joints:
         joint = plant.get_joint(index)
         if joint.num_velocities() == 0:
             continue
@@ -284,6 +297,31 @@ def load_robot(robot, gravity: float, key: str = "robot"):
             "joints, or not in joint order (actuation matrix B != I); set actuate: all"
         )
     return plant
+
+
+def add_robot_instance(plant, robot, gravity: float, prefix: str, key: str = "robot"):
+    """Parses the model file of ``robot`` into ``plant`` (not finalized; a
+    team's plant, simulation.layout: team), its models scoped by ``prefix``
+    (``follower2::...``), with the rules of :func:`load_robot` (checked on a
+    plant of its own, built first). Returns (the model instance that moves,
+    its joint names in the order of its own plant's velocities).
+    """
+    own = load_robot(robot, gravity, key)
+    moving = [own.get_joint(j) for j in own.GetJointIndices() if own.get_joint(j).num_velocities()]
+    names = [j.name() for j in sorted(moving, key=lambda j: j.velocity_start())]
+    instances = _parse(plant, resolve_file(robot.file, f"{key}.file"), robot, key, prefix)
+    if robot.actuate == "all":
+        _actuate_all(plant, key, instances)
+    if robot.model:
+        chosen = plant.GetModelInstanceByName(f"{prefix}::{robot.model}")
+    else:  # the one model with joints that move (load_robot refuses more)
+        moving_instances = {
+            plant.get_joint(j).model_instance()
+            for j in plant.GetJointIndices()
+            if plant.get_joint(j).num_velocities()
+        } & set(instances)
+        chosen = moving_instances.pop() if len(moving_instances) == 1 else instances[0]
+    return chosen, names
 
 
 # Mesh files that Drake's Meshcat puts inside a replay's HTML with their

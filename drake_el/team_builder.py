@@ -1,6 +1,8 @@
 """The team layout's Diagram (simulation.layout: team): the closed loop of
 builder.build_diagram with one MultibodyPlant [team/plant] holding every
-follower as a model instance ``follower<i>``, and one system per kind for
+follower as a model instance ``follower<i>`` (planar rods, or each
+follower's robot: model file parsed with its models scoped ``follower<i>::``,
+robot_files.add_robot_instance), and one system per kind for
 the whole team: [team/disturbance] (C++), [team/observer], [team/controller],
 [team/lumped_disturbance] (drake_el.systems.team). Each follower's nominal
 model stays its own. The exported ports keep their per-follower names
@@ -23,6 +25,7 @@ from pydrake.systems.primitives import (
 from drake_el import arms
 from drake_el import team_laws as tl
 from drake_el.built_diagram import BuiltDiagram, FollowerParts, add_signal_logger
+from drake_el.robot_files import add_robot_instance
 from drake_el.scenario import ScenarioError, dynamic_parameters, observer_gains
 from drake_el.scenario_types import TriggerMode
 from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory
@@ -55,27 +58,51 @@ def _add_team_plant(builder, scenario):
     from pydrake.multibody.plant import MultibodyPlant
 
     plant = MultibodyPlant(time_step=0.0)
-    instances = []
-    for i, fc in enumerate(scenario.followers):
-        instance = plant.AddModelInstance(f"follower{i + 1}")
-        arms.add_planar_arm(plant, fc.actual, instance)
-        instances.append(instance)
+    instances, joint_names = [], []
+    robots = scenario.followers[0].actual.robot is not None
     gravity = float(scenario.followers[0].actual.gravity)
-    plant.mutable_gravity_field().set_gravity_vector([0.0, -gravity, 0.0])
+    for i, fc in enumerate(scenario.followers):
+        name = f"follower{i + 1}"
+        if robots:
+            instance, names = add_robot_instance(
+                plant, fc.actual.robot, gravity, name, key=f"followers[{i}].actual.robot"
+            )
+        else:
+            instance = plant.AddModelInstance(name)
+            arms.add_planar_arm(plant, fc.actual, instance)
+            names = [f"joint{k + 1}" for k in range(len(fc.actual.masses))]
+        instances.append(instance)
+        joint_names.append(names)
+    # Rods swing in the x-y plane (gravity along -y), model files along -z,
+    # as in each follower's own plant (arms.make_arm).
+    plant.mutable_gravity_field().set_gravity_vector(
+        [0.0, 0.0, -gravity] if robots else [0.0, -gravity, 0.0]
+    )
     plant.Finalize()
     plant.set_name("team/plant")
     builder.AddSystem(plant)
     n, nq = scenario.num_joints, plant.num_positions()
     q_index = np.zeros((len(instances), n), dtype=int)
     v_index = np.zeros((len(instances), n), dtype=int)
-    for i, instance in enumerate(instances):
-        for k in range(n):
-            joint = plant.GetJointByName(f"joint{k + 1}", instance)
+    # The actuation input's order: actuator indices, a removed one skipped.
+    rank = {int(a): r for r, a in enumerate(sorted(plant.GetJointActuatorIndices()))}
+    for i, (instance, names) in enumerate(zip(instances, joint_names)):
+        if len(names) != n:
+            raise ScenarioError(f"followers[{i}].actual: {len(names)} joints, the leader has {n}")
+        for k, joint_name in enumerate(names):
+            joint = plant.GetJointByName(joint_name, instance)
             q_index[i, k] = joint.position_start()
             v_index[i, k] = joint.velocity_start()
-            actuator = plant.GetJointActuatorByName(f"joint{k + 1}_actuator", instance)
-            if int(actuator.index()) != i * n + k:  # u is stacked follower by follower
-                raise RuntimeError("team plant: actuators out of the followers' order")
+            acts = [
+                a
+                for a in plant.GetJointActuatorIndices(instance)
+                if plant.get_joint_actuator(a).joint().index() == joint.index()
+            ]
+            if len(acts) != 1 or rank[int(acts[0])] != i * n + k:  # u stacked per follower
+                raise ScenarioError(
+                    f"followers[{i}].actual: joint {joint_name!r}'s actuator is not the "
+                    f"follower's actuator {k + 1} in the team's plant (set actuate: all)"
+                )
     return plant, instances, np.hstack((q_index, nq + v_index)), v_index
 
 

@@ -154,6 +154,32 @@ def test_layouts_give_the_same_loop(size, mode, t_final):
         np.testing.assert_allclose(b.eta, a.eta, rtol=0, atol=1e-9)
 
 
+def test_model_files_in_the_team_layout_give_the_same_loop():
+    acrobots = replace(
+        load_scenario("examples/acrobot_team.yaml"), **{"simulation.log_period": 0.001}
+    )
+    a = run(acrobots, t_final=0.03)
+    b = run(replace(acrobots, **{"simulation.layout": "team"}), t_final=0.03)
+    assert a.complete and b.complete and b.layout == "team"
+    assert [len(e) for e in a.events] == [len(e) for e in b.events]
+    for ea, eb in zip(a.events, b.events):
+        np.testing.assert_allclose(eb, ea, rtol=0, atol=1e-9)
+    for key in ("q", "v", "u", "tau", "tau_hat"):
+        np.testing.assert_allclose(getattr(b, key), getattr(a, key), rtol=0, atol=1e-9)
+
+
+def test_team_refuses_rods_and_model_files_together_in_one_line(letter):
+    acrobots = load_scenario("examples/acrobot_team.yaml")
+    mixed = replace(
+        acrobots,
+        followers=[letter.followers[0], *acrobots.followers[1:]],
+        **{"graph": letter.graph},
+    )
+    with pytest.raises(ScenarioError, match="model file") as err:
+        replace(mixed, **{"simulation.layout": "team"})
+    assert "\n" not in str(err.value)
+
+
 @pytest.mark.parametrize(
     "changes, words",
     [
