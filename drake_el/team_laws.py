@@ -257,6 +257,34 @@ def control_from_held_terms(held: np.ndarray, kappa: float, k1: float, k2: float
     return held @ U.T
 
 
+def edge_local_difference_row(edges: GraphEdges, i: int, rows: Sequence, x0: Sequence):
+    """Eq. (7) of follower ``i`` alone on Python floats, the sums of
+    :func:`edge_local_differences` (the same bits): ``rows`` gives x_j
+    (a sequence of 2n floats) of follower j, ``x0`` the leader's [q_0; v_0].
+
+    Returns:
+        [x_i1r; x_i2r], a list of 2n floats.
+    """
+    width = len(x0)
+    starts = None if edges.new_block is None else edges.new_block[i].tolist()
+    total = part = None
+    for k, (j, c) in enumerate(zip(edges.terms[i].tolist(), edges.coefficients[i].tolist())):
+        x = x0 if j == edges.num_followers else rows[j]
+        term = [c * x[d] for d in range(width)]
+        if k == 0:
+            total, part = [0.0] * width, term
+            continue
+        for d in range(width):
+            if starts is not None and starts[k][d]:
+                total[d] = total[d] + part[d]
+                part[d] = term[d]
+            else:
+                part[d] = part[d] + term[d]
+    if starts is None:
+        return part
+    return [total[d] + part[d] for d in range(width)]
+
+
 _SPLIT = 134217729.0  # 2**27 + 1, Veltkamp's splitting constant
 
 

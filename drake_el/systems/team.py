@@ -674,6 +674,13 @@ class TeamWitnessController(TeamController):
         self._witness_output = self.DeclareVectorOutputPort(
             "witness_values", self._N, self._calc_witness_values, prerequisites_of_calc=rule_deps
         )
+        # For the row guards: whom each follower hears (and itself), and
+        # the plant state's indices of each follower's x_i.
+        self._heard = [
+            sorted({j for j in self._edges.terms[i].tolist() if j < self._N} | {i})
+            for i in range(self._N)
+        ]
+        self._rows_index = [np.asarray(r) for r in self._index]
         self._witnesses = [
             self.MakeWitnessFunction(
                 f"{label}/h_i",
@@ -686,12 +693,50 @@ class TeamWitnessController(TeamController):
         super()._declare_trigger_events(rule_deps)
 
     def _guard_of(self, i: int):
+        if self._N <= tl.ROWS_BY_LIST and self._two_joint:
+            return lambda context: self._row_guard(context, i)
         port = self._witness_output
 
         def guard(context) -> float:
             return float(port.Eval(context)[i])
 
         return guard
+
+    def _row_guard(self, context, i: int) -> float:
+        """Follower i's witness value alone, on floats (few followers): an
+        isolation search evaluates only the witnesses that triggered, so the
+        team's vector would compute the other rows for nothing. The values
+        of :meth:`_calc_witness_values` (the same functions, row i)."""
+        t = context.get_time()
+        trigger = context.get_discrete_state(self._trigger_index).value()
+        t_last, _, t_check = trigger[3 * i : 3 * i + 3].tolist()
+        if self._min_interval > 0:
+            period = self._check_period
+            t_end = laws.blackout_end(t_last, self._min_interval, period) - laws.GRID_SLACK * period
+            if t < t_end or t_check < t_end:
+                return -laws.decay_term(t, self.params) - 1e-12
+        x = self._state_input.Eval(context)
+        index = self._rows_index
+        x0 = [
+            *self._leader_q_input.Eval(context).tolist(),
+            *self._leader_v_input.Eval(context).tolist(),
+        ]
+        heard = {j: x[index[j]].tolist() for j in self._heard[i]}
+        a1, a2, b1, b2 = tl.edge_local_difference_row(self._edges, i, heard, x0)
+        q1, q2, v1, v2 = heard[i] if i in heard else x[index[i]].tolist()
+        kappa = self.params.kappa
+        s = (b1 + kappa * a1, b2 + kappa * a2)  # eq. (8)
+        m11, m12, m22, c1, c2 = self._models[i].terms_2(q1, q2, v1, v2)
+        smc = self._smc
+        switch = laws.switching_term_2(s[0], s[1], smc.switching, smc.boundary_layer)
+        tau = self._tau_hat_input.Eval(context)[2 * i : 2 * i + 2].tolist()
+        current = laws.held_terms_2((m11, m12, m22), (v1, v2), s, switch, (c1, c2), tau)
+        held = context.get_discrete_state(self._held_index).value()[10 * i : 10 * i + 10]
+        h = laws.trigger_function_2(held.tolist(), current, s, t, self.params)
+        if not self.has_eta:
+            return h
+        eta = context.get_continuous_state_vector().GetAtIndex(i)
+        return float(self._theta[i] * h - eta)
 
     def _on_witness_of(self, i: int):
         rows = np.array([i])
