@@ -406,9 +406,9 @@ def simulate_floor(scenario, t_final: float, replay: bool = False) -> dict:
             built = builder_module.build_diagram(scenario)
         simulator = make_simulator(built)
         simulator.Initialize()
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), time.process_time()
         simulator.AdvanceTo(t_final)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     finally:
         monitor._calc = calc
     context = simulator.get_context()
@@ -422,6 +422,7 @@ def simulate_floor(scenario, t_final: float, replay: bool = False) -> dict:
         )
     return dict(
         wall_s=wall,
+        cpu_s=cpu,
         steps=simulator.get_num_steps_taken(),
         discrete_updates=simulator.get_num_discrete_updates(),
         python_calls=calls[0],

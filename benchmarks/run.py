@@ -309,6 +309,7 @@ def run_case(name: str, quick: bool, t_final: float | None = None) -> dict:
             replace(base, **{"trigger.mode": "periodic"}), t_final, replay="N" in case
         )
         out["wall_s"] = data["wall_s"]
+        out["sim_wall_s"], out["sim_cpu_s"] = data["wall_s"], data["cpu_s"]
         out["steps"] = data["steps"]
         out["events"] = 0
         out["complete"] = True
@@ -335,9 +336,24 @@ def run_case(name: str, quick: bool, t_final: float | None = None) -> dict:
     if "layout" in case:
         scenario = replace(scenario, **{"simulation.layout": case["layout"]})
     out["layout"] = scenario.simulation.layout
-    t0 = time.perf_counter()
-    result = run(scenario, t_final=t_final)
-    out["wall_s"] = time.perf_counter() - t0
+    import drake_el.simulate as simulate_module
+
+    built_at = {}  # the process's CPU time once the diagram is built
+    make_simulator = simulate_module.make_simulator
+
+    def marked(built):
+        simulator = make_simulator(built)
+        built_at["cpu"] = time.process_time()
+        return simulator
+
+    simulate_module.make_simulator = marked
+    try:
+        t0 = time.perf_counter()
+        result = run(scenario, t_final=t_final)
+        out["wall_s"] = time.perf_counter() - t0
+        out["sim_cpu_s"] = time.process_time() - built_at["cpu"]  # without the build
+    finally:
+        simulate_module.make_simulator = make_simulator
     out["sim_wall_s"] = result.wall_time_s  # without the build
     out["complete"] = result.complete
     out["steps"] = result.stats["steps"]
@@ -421,14 +437,16 @@ def main(argv=None) -> int:
         f"Python {platform.python_version()}; date {time.strftime('%Y-%m-%d')}"
     )
     print(
-        "| case | sim [s] | wall [s] | CPU [s] | load | steps | events | Python calls / sim s "
-        "| peak RSS [MiB] | target |"
+        "| case | sim [s] | wall [s] | CPU [s] | sim wall [s] | sim CPU [s] | load | steps "
+        "| events | Python calls / sim s | peak RSS [MiB] | target |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         load = "-".join(f"{x:.1f}" for x in r["load"])
         print(
-            f"| {r['case']} | {r['t_sim']:g} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {load} | "
+            f"| {r['case']} | {r['t_sim']:g} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | "
+            f"{r.get('sim_wall_s', float('nan')):.1f} | {r.get('sim_cpu_s', float('nan')):.1f} | "
+            f"{load} | "
             f"{r.get('steps', '')} | "
             f"{r['events']} | {r.get('python_calls_per_sim_s', 0):.0f} | {r['peak_rss_mib']:.0f} | "
             f"{TARGETS.get(r['case'], '')} |"
@@ -477,8 +495,9 @@ def main(argv=None) -> int:
             if "sim_wall_s" in b:
                 scale = a["t_sim"] / b["t_sim"]
                 print(
-                    f"  without the build: {b['sim_wall_s'] * scale / a['sim_wall_s']:.2f} x "
-                    f"({per} {b['sim_wall_s']:.1f} s, {team} {a['sim_wall_s']:.1f} s)"
+                    f"{per} / {team} without the build: "
+                    f"{b['sim_wall_s'] * scale / a['sim_wall_s']:.2f} x wall, "
+                    f"{b['sim_cpu_s'] * scale / a['sim_cpu_s']:.2f} x CPU"
                 )
     cross = {}
     for r in rows:
@@ -492,7 +511,8 @@ def main(argv=None) -> int:
                 print(
                     f"crossover, {mode}, N={N}: per_follower {b['wall_s']:.1f} s, team "
                     f"{a['wall_s']:.1f} s wall: team {b['wall_s'] / a['wall_s']:.2f} x faster "
-                    f"(without the build {b['sim_wall_s'] / a['sim_wall_s']:.2f} x)"
+                    f"(without the build {b['sim_wall_s'] / a['sim_wall_s']:.2f} x wall, "
+                    f"{b['sim_cpu_s'] / a['sim_cpu_s']:.2f} x CPU)"
                 )
     for mode in ("periodic", "witness", "floor", "team_periodic", "team_floor"):
         rings = {
