@@ -2,7 +2,8 @@
 
 ``per_follower`` (the default, the letter's diagram): each follower its own
 MultibodyPlant, HODO and controller. ``team``: one MultibodyPlant holding
-every follower as a model instance (``follower<i>``), one LeafSystem for the
+every follower as a model instance (``follower<i>``; rods, or each
+follower's robot: model file), one LeafSystem for the
 team's HODOs and one for its controllers, vectorized over the followers
 (drake_el.systems.team; the local differences of eq. (7) from the graph's
 edges). ``auto``: team from LAYOUT_CROSSOVER followers on, where the team
@@ -14,7 +15,10 @@ from drake_el.scenario_error import ScenarioError
 LAYOUTS = ("per_follower", "team", "auto")
 
 #: ``auto`` picks the team layout from this many followers on
-#: (docs/performance.md, "The team layout": the crossover measured there).
+#: (docs/performance.md, "The crossover"): measured on rings of 4, 8 and 16
+#: and the letter, the team is no slower at N = 4 (simulation CPU over 0.5 s:
+#: periodic 1.00 x, witness 1.06 x; the letter over 10 s 1.28 x and 1.17 x
+#: faster) and faster from 8 on (periodic 2.27 x, witness 1.71 x).
 LAYOUT_CROSSOVER = 4
 
 TEAM_OBSERVER_KINDS = ("hodo", "none", "ideal")
