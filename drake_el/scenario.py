@@ -12,19 +12,20 @@ Note: this module must not use ``from __future__ import annotations``:
 
 import copy
 import dataclasses
-import math
 import os
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from drake_el import keys, number_check
 from drake_el.scenario_error import ScenarioError  # defined apart: robot_files raises it too
 from drake_el.scenario_types import (  # noqa: F401 (the dataclasses, re-exported)
     HALF_PI,
     INTEGRATORS,
     LETTER_ACTUAL_MASSES,
     LETTER_DISTURBANCES,
+    RENAMED_SIMULATION_KEYS,
     ROBOT_ACTUATIONS,
     SWITCHING_KINDS,
     TRANSMIT_MODES,
@@ -59,40 +60,10 @@ from drake_el.yaml_rules import HugeYamlInt, parse, read_text_file  # noqa: F401
 # ---------------------------------------------------------------- validation
 
 
-def _refuse_huge(key: str, value) -> None:
-    """An int too large for a float (math.isfinite and float() raise
-    OverflowError on it) is refused as not finite."""
-    if isinstance(value, HugeYamlInt):
-        raise ScenarioError(f"{key}: too large, got {value!r}")
-    if isinstance(value, int) and not isinstance(value, bool):
-        try:
-            float(value)
-        except OverflowError:
-            raise ScenarioError(
-                f"{key}: must be finite, got {number(value, None)} (too large for a float)"
-            ) from None
-
-
-def _finite(key: str, value, *, low=None, high=None, low_open=False, high_open=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{key}: expected a number, got {number(value, None)}")
-    _refuse_huge(key, value)
-    if not math.isfinite(value):
-        raise ScenarioError(f"{key}: must be finite, got {value!r}")
-    bad = False
-    if low is not None:
-        bad |= value <= low if low_open else value < low
-    if high is not None:
-        bad |= value >= high if high_open else value > high
-    if bad:
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        lb = "(" if low_open or low is None else "["
-        hb = ")" if high_open or high is None else "]"
-        raise ScenarioError(
-            f"{key}: {number(value, None)} is outside the allowed range {lb}{lo}, {hi}{hb}"
-        )
-    return float(value)
+# The one number check (drake_el.number_check), under the names this
+# module's validators use.
+_finite = number_check.finite
+_refuse_huge = number_check.refuse_huge
 
 
 def _vector(key: str, values, size: int | None = None, **bounds) -> np.ndarray:
@@ -115,7 +86,7 @@ MASS_RANGE = (1.0e-4, 1.0e4)  # kg
 LENGTH_RANGE = (1.0e-3, 1.0e3)  # m
 GRAVITY_RANGE = (0.0, 1.0e3)  # m/s^2
 WEIGHT_RANGE = (1.0e-6, 1.0e6)  # a non-zero a_ij or b_i
-MIN_PERIOD = 1.0e-5  # s: trigger.period, observer.period (if > 0)
+MIN_PERIOD = number_check.MIN_PERIOD  # s: trigger.period, observer.period (if > 0)
 MIN_LOG_PERIOD = 1.0e-4  # s
 MASS_SCALE_RANGE = (1.0e-3, 1.0e3)  # robot.mass_scale
 MAX_ZENO_EVENTS = 10_000
@@ -161,6 +132,8 @@ def _check_structure(tp, value, key: str, *, from_yaml: bool = False) -> None:
             k_text = str(k) if len(str(k)) <= 80 else number(str(k), None)
             sub = f"{key}.{k_text}" if key else k_text
             if k not in fields:
+                if tp is SimulationConfig and k in RENAMED_SIMULATION_KEYS:
+                    raise keys.renamed_refusal(sub)
                 raise ScenarioError(f"{sub}: unknown key (allowed: {', '.join(fields)})")
             _check_structure(fields[k], v, sub, from_yaml=from_yaml)
     elif typing.get_origin(tp) in (typing.Union, types.UnionType):  # Optional[X]
@@ -206,8 +179,6 @@ check_yaml_structure = _check_structure  # for the other YAML files (study files
 def _check_trigger_structure(value, key: str, from_yaml: bool) -> None:
     """A trigger: one of the modes' dataclasses, or from YAML a mapping
     whose ``mode`` (default witness) chooses the keys it may have."""
-    from drake_el import keys
-
     name = key or "trigger"
     if not from_yaml:
         if not keys.is_trigger(value):
@@ -416,10 +387,7 @@ def dynamic_parameters(trg: DynamicTrigger, i: int):
 
 def validate_observer_period(period, key: str = "observer.period") -> float:
     """0 (continuous) or a zero-order-hold period >= MIN_PERIOD."""
-    period = _finite(key, period, low=0.0)
-    if 0.0 < period < MIN_PERIOD:
-        raise ScenarioError(f"{key}: {period!r} is neither 0 nor >= {MIN_PERIOD:g}")
-    return period
+    return number_check.period_or_zero(key, period)
 
 
 def validate_graph(adjacency, pinning, key: str = "graph") -> None:
@@ -537,10 +505,10 @@ def validate(scenario: Scenario) -> Scenario:
     validate_dynamic_sizes(scenario.trigger, N)
 
     sim = scenario.simulation
+    _choice("simulation.integration_scheme", sim.integration_scheme, INTEGRATORS)
+    _finite("simulation.max_step_size", sim.max_step_size, low=0.0, low_open=True)
     _finite("simulation.accuracy", sim.accuracy, low=0.0, high=0.1, low_open=True)
-    _finite("simulation.max_step", sim.max_step, low=0.0, low_open=True)
     _finite("simulation.log_period", sim.log_period, low=MIN_LOG_PERIOD)
-    _choice("simulation.integrator", sim.integrator, INTEGRATORS)
     _finite("simulation.divergence_bound", sim.divergence_bound, low=0.0, low_open=True)
     if sim.max_steps_per_second is not None:  # None: derived from the scenario
         _finite("simulation.max_steps_per_second", sim.max_steps_per_second, low=1.0)
@@ -748,7 +716,9 @@ def load_scenario(
 def upgrade_document(raw):
     """A scenario document an older drake_el wrote (a run folder's
     scenario.yaml, summary.json's ``scenario``) in today's keys: a trigger
-    wrote every mode's keys (those of its mode are kept)."""
+    wrote every mode's keys (those of its mode are kept); ``simulation``
+    had ``integrator`` and ``max_step`` (now ``integration_scheme`` and
+    ``max_step_size``, Drake's SimulatorConfig's keys)."""
     if not isinstance(raw, dict):
         return raw
     raw = copy.deepcopy(raw)
@@ -759,6 +729,9 @@ def upgrade_document(raw):
             known = {k for m in TriggerMode for k in trigger_keys(m)}
             mine = trigger_keys(TriggerMode(mode))
             raw["trigger"] = {k: v for k, v in trigger.items() if k in mine or k not in known}
+    simulation = raw.get("simulation")
+    if isinstance(simulation, dict):
+        raw["simulation"] = {RENAMED_SIMULATION_KEYS.get(k, k): v for k, v in simulation.items()}
     return raw
 
 
@@ -824,19 +797,17 @@ def from_yaml(tp, raw, default=None):
     return copy.deepcopy(raw)
 
 
-def trigger_config(mode: str = TriggerMode.WITNESS.value, **keys) -> TriggerConfig:
+def trigger_config(mode: str = TriggerMode.WITNESS.value, **values) -> TriggerConfig:
     """The trigger of ``mode`` (``witness``, ``periodic``, ``continuous``,
     ``dynamic``) with ``keys`` over its defaults, e.g.
     ``trigger_config("periodic", period=0.002)``: a key that mode does not
     have is refused (one line naming it and the mode)."""
-    from drake_el import keys as dotted
-
-    cls = TRIGGER_CLASSES[dotted.trigger_mode(mode)]
+    cls = TRIGGER_CLASSES[keys.trigger_mode(mode)]
     trg = cls()
-    for name, value in keys.items():
+    for name, value in values.items():
         if name not in trigger_keys(cls.mode):
             if any(name in trigger_keys(m) for m in TriggerMode):
-                raise dotted.other_mode_refusal(f"trigger.{name}", trg)
+                raise keys.other_mode_refusal(f"trigger.{name}", trg)
             raise ScenarioError(
                 f"trigger.{name}: unknown key (allowed: {', '.join(trigger_keys(cls.mode))})"
             )
@@ -860,40 +831,37 @@ def _plain_value(value):
 
 def replace(scenario: Scenario, **changes) -> Scenario:
     """A deep copy of ``scenario`` with dotted-key changes, e.g.
-    ``replace(s, **{"trigger.mode": "periodic"})`` (the values copied too);
-    the result is validated.
+    ``replace(s, **{"trigger.mode": "periodic"})`` or
+    ``{"followers[2].q0[1]": 0.5}`` (the values copied too; see
+    :mod:`drake_el.keys`); the result is validated. A change of
+    ``trigger.mode`` applies first and keeps the keys the two modes share.
+    The older ``simulation.integrator`` and ``simulation.max_step`` are
+    taken as ``simulation.integration_scheme`` and
+    ``simulation.max_step_size``.
     numpy values and tuples are taken as the lists and numbers they hold."""
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
-    from drake_el import keys
-
     out = copy.deepcopy(scenario)
     for dotted in keys.mode_keys_first(changes):
+        key = keys.OLDER_SPELLINGS.get(dotted, dotted)
         try:
-            steps = keys.parse_key(dotted)
+            keys.parse_key(key)
         except ScenarioError:
-            raise ScenarioError(f"{dotted}: no such scenario key") from None
-        obj = out
-        for depth, p in enumerate(steps):
-            if not isinstance(p, str) or not dataclasses.is_dataclass(obj):
-                raise ScenarioError(f"{dotted}: no such scenario key")
-            if p not in keys.key_names(obj):
-                if keys.is_trigger(obj) and any(p in trigger_keys(m) for m in TriggerMode):
-                    raise keys.other_mode_refusal(dotted, obj)
-                raise ScenarioError(f"{dotted}: no such scenario key")
-            if depth < len(steps) - 1:
-                obj = getattr(obj, p)
-        # A copy: the result shares nothing with the caller's values either.
-        keys.set_value(out, steps, copy.deepcopy(_plain_value(changes[dotted])))
+            raise ScenarioError(
+                f"{dotted}: no such scenario key (names joined by '.', with [i] or [*] "
+                "after a list)"
+            ) from None
+        for path in keys.locations(out, key):
+            # A copy: the result shares nothing with the caller's values either.
+            keys.set_value(out, path, copy.deepcopy(_plain_value(changes[dotted])))
     return validate(out)
 
 
 def to_dict(scenario: Scenario | TriggerConfig) -> dict:
     """The scenario as plain data, every field of every dataclass (also
     ``masses`` and ``lengths`` of an arm with ``robot``, which
-    :func:`load_scenario` refuses: see :func:`scenario_document`)."""
-    from drake_el import keys
-
+    :func:`load_scenario` refuses: see :func:`scenario_document`), the
+    trigger's ``mode`` first in its mapping."""
     if keys.is_trigger(scenario):  # a trigger alone
         return {"mode": scenario.mode.value, **dataclasses.asdict(scenario)}
     document = dataclasses.asdict(scenario)
