@@ -37,18 +37,25 @@ WALL_PER_FOLLOWER_SECOND = {
 # N = 4. Interpolated in log N; held beyond the last.
 GROWTH_PER_FOLLOWER = ((4, 1.0), (16, 1.74), (64, 2.34), (256, 2.91))
 # simulation.layout: team (drake_el.layouts), the same measures: at N = 4,
-# per follower and simulated second, from the CPU-time ratios to the
-# per-follower layout in one run of `python benchmarks/run.py` (2026-12-25,
-# load 14: ring_team_periodic_N4 5.6 s against ring_periodic_N4 6.9 s; 0.3 s
-# of the letter in witness mode 8.6 s against 5.1 s, dynamic 6.2 s against
-# 7.5 s), and the growth of the cost per follower with N (rings, periodic).
+# per follower and simulated second, WALL_PER_FOLLOWER_SECOND times the
+# team's simulation CPU time against per_follower's in one run of
+# `python benchmarks/run.py` (2026-12-25, load 9-20, docs/performance.md "The
+# team layout"): the letter over 10 s, periodic 4.29 s against 5.50 s (0.78),
+# witness 20.22 s against 23.61 s (0.86). Continuous mode is not measured
+# (per_follower's figure); dynamic from 0.3 s of the letter (6.2 s against
+# 7.5 s wall, before the team's witness went row by row). The growth of the
+# cost per follower with N: rings, periodic, 20 s, the run's wall time
+# (building included) per follower against N = 4 in the same run: N = 256
+# 287.8 s / 256 against 5.55 s / 4 = 0.81; N = 1024 1,621 s / 1024 = 1.14,
+# half of it building the diagram (Drake's DiagramBuilder.Build on one plant
+# of 1024 model instances).
 TEAM_WALL_PER_FOLLOWER_SECOND = {
-    TriggerMode.PERIODIC: 0.088,
-    TriggerMode.WITNESS: 0.26,
+    TriggerMode.PERIODIC: 0.084,
+    TriggerMode.WITNESS: 0.133,
     TriggerMode.CONTINUOUS: 0.155,
     TriggerMode.DYNAMIC: 0.27,
 }
-TEAM_GROWTH_PER_FOLLOWER = ((4, 1.0), (256, 1.0))
+TEAM_GROWTH_PER_FOLLOWER = ((4, 1.0), (256, 0.81), (1024, 1.14))
 # Runs expected to take longer than this (wall seconds) are announced.
 LONG_RUN_S = 600.0
 
