@@ -15,10 +15,11 @@ from drake_el.scenario_error import ScenarioError
 LAYOUTS = ("per_follower", "team", "auto")
 
 #: ``auto`` picks the team layout from this many followers on
-#: (docs/performance.md, "The crossover"): measured on rings of 4, 8 and 16
-#: and the letter, the team is no slower at N = 4 (simulation CPU over 0.5 s:
-#: periodic 1.00 x, witness 1.06 x; the letter over 10 s 1.28 x and 1.17 x
-#: faster) and faster from 8 on (periodic 2.27 x, witness 1.71 x).
+#: (docs/performance.md, "The crossover (simulation.layout: auto)"):
+#: measured on rings of 4, 8 and 16 and the letter, the team is no slower at
+#: N = 4 (simulation CPU over 0.5 s: periodic 1.00 x, witness 1.06 x; the
+#: letter over 10 s 1.28 x and 1.17 x faster) and faster from 8 on
+#: (periodic 2.27 x, witness 1.71 x).
 LAYOUT_CROSSOVER = 4
 
 TEAM_OBSERVER_KINDS = ("hodo", "none", "ideal")
