@@ -1,6 +1,8 @@
 """The team layout's Diagram (simulation.layout: team): the closed loop of
 builder.build_diagram with one MultibodyPlant [team/plant] holding every
-follower as a model instance ``follower<i>``, and one system per kind for
+follower as a model instance ``follower<i>`` (planar rods, or each
+follower's robot: model file parsed with its models scoped ``follower<i>::``,
+robot_files.add_robot_instance), and one system per kind for
 the whole team: [team/disturbance] (C++), [team/observer], [team/controller],
 [team/lumped_disturbance] (drake_el.systems.team). Each follower's nominal
 model stays its own. The exported ports keep their per-follower names
@@ -16,15 +18,17 @@ from pydrake.systems.primitives import (
     ConstantVectorSource,
     Demultiplexer,
     LogVectorOutput,
+    Multiplexer,
     Sine,
 )
 
 from drake_el import arms
 from drake_el import team_laws as tl
 from drake_el.built_diagram import BuiltDiagram, FollowerParts, add_signal_logger
+from drake_el.robot_files import add_robot_instance
 from drake_el.scenario import ScenarioError, dynamic_parameters, observer_gains
 from drake_el.scenario_types import TriggerMode
-from drake_el.systems.sources import LeaderTrajectory
+from drake_el.systems.sources import ExternalDisturbance, LeaderTrajectory
 from drake_el.systems.team import (
     TeamLumpedDisturbanceMonitor,
     TeamObserver,
@@ -54,33 +58,61 @@ def _add_team_plant(builder, scenario):
     from pydrake.multibody.plant import MultibodyPlant
 
     plant = MultibodyPlant(time_step=0.0)
-    instances = []
-    for i, fc in enumerate(scenario.followers):
-        instance = plant.AddModelInstance(f"follower{i + 1}")
-        arms.add_planar_arm(plant, fc.actual, instance)
-        instances.append(instance)
+    instances, joint_names = [], []
+    robots = scenario.followers[0].actual.robot is not None
     gravity = float(scenario.followers[0].actual.gravity)
-    plant.mutable_gravity_field().set_gravity_vector([0.0, -gravity, 0.0])
+    for i, fc in enumerate(scenario.followers):
+        name = f"follower{i + 1}"
+        if robots:
+            instance, names = add_robot_instance(
+                plant, fc.actual.robot, gravity, name, key=f"followers[{i}].actual.robot"
+            )
+        else:
+            instance = plant.AddModelInstance(name)
+            arms.add_planar_arm(plant, fc.actual, instance)
+            names = [f"joint{k + 1}" for k in range(len(fc.actual.masses))]
+        instances.append(instance)
+        joint_names.append(names)
+    # Rods swing in the x-y plane (gravity along -y), model files along -z,
+    # as in each follower's own plant (arms.make_arm).
+    plant.mutable_gravity_field().set_gravity_vector(
+        [0.0, 0.0, -gravity] if robots else [0.0, -gravity, 0.0]
+    )
     plant.Finalize()
     plant.set_name("team/plant")
     builder.AddSystem(plant)
     n, nq = scenario.num_joints, plant.num_positions()
     q_index = np.zeros((len(instances), n), dtype=int)
     v_index = np.zeros((len(instances), n), dtype=int)
-    for i, instance in enumerate(instances):
-        for k in range(n):
-            joint = plant.GetJointByName(f"joint{k + 1}", instance)
+    # The actuation input's order: actuator indices, a removed one skipped.
+    rank = {int(a): r for r, a in enumerate(sorted(plant.GetJointActuatorIndices()))}
+    for i, (instance, names) in enumerate(zip(instances, joint_names)):
+        if len(names) != n:
+            raise ScenarioError(f"followers[{i}].actual: {len(names)} joints, the leader has {n}")
+        for k, joint_name in enumerate(names):
+            joint = plant.GetJointByName(joint_name, instance)
             q_index[i, k] = joint.position_start()
             v_index[i, k] = joint.velocity_start()
-            actuator = plant.GetJointActuatorByName(f"joint{k + 1}_actuator", instance)
-            if int(actuator.index()) != i * n + k:  # u is stacked follower by follower
-                raise RuntimeError("team plant: actuators out of the followers' order")
+            acts = [
+                a
+                for a in plant.GetJointActuatorIndices(instance)
+                if plant.get_joint_actuator(a).joint().index() == joint.index()
+            ]
+            if len(acts) != 1 or rank[int(acts[0])] != i * n + k:  # u stacked per follower
+                raise ScenarioError(
+                    f"followers[{i}].actual: joint {joint_name!r}'s actuator is not the "
+                    f"follower's actuator {k + 1} in the team's plant (set actuate: all)"
+                )
     return plant, instances, np.hstack((q_index, nq + v_index)), v_index
 
 
 def _add_team_disturbance(builder, scenario, v_index):
     """Every follower's tau*_i(t), as the plant's applied generalized force
-    (velocity order): one Sine and one MatrixGain, C++."""
+    (velocity order), C++: up to tl.SAME_BITS_UP_TO followers each
+    follower's own ExternalDisturbance (a Sine and a MatrixGain, as in the
+    per-follower layout: Eigen's vectorized sin rounds an element by where
+    it sits in its vector, so one long Sine would differ in the last bit),
+    stacked by a Multiplexer; above, one Sine and one sparse gain."""
     N, n = scenario.num_followers, scenario.num_joints
     flat = [
         (v_index[i, j], s)
@@ -90,6 +122,18 @@ def _add_team_disturbance(builder, scenario, v_index):
     ]
     if not flat:
         return builder.AddNamedSystem("team/disturbance", ConstantVectorSource(np.zeros(N * n)))
+    in_order = np.array_equal(v_index.reshape(-1), np.arange(N * n))
+    if N <= tl.SAME_BITS_UP_TO and in_order:
+        total = builder.AddNamedSystem("team/disturbance", Multiplexer([n] * N))
+        for i, fc in enumerate(scenario.followers):
+            own = builder.AddSystem(
+                ExternalDisturbance(fc.disturbance, name=f"follower{i + 1}/disturbance")
+            )
+            builder.Connect(own.get_tau_star_output_port(), total.get_input_port(i))
+        return total
+    from pydrake.systems.primitives import SparseMatrixGain
+    from scipy.sparse import csc_matrix
+
     sine = builder.AddNamedSystem(
         "team/disturbance_sines",
         Sine(
@@ -98,9 +142,6 @@ def _add_team_disturbance(builder, scenario, v_index):
             np.array([s.phase for _, s in flat], dtype=float),
         ),
     )
-    from pydrake.systems.primitives import SparseMatrixGain
-    from scipy.sparse import csc_matrix
-
     # A sparse gain: a dense one would cost O(N^2) at every integrator stage.
     rows = np.array([row for row, _ in flat])
     S = csc_matrix((np.ones(len(flat)), (rows, np.arange(len(flat)))), shape=(N * n, len(flat)))
@@ -155,7 +196,7 @@ def build_team_diagram(
             controller=scenario.controller,
             trigger=scenario.trigger,
             trigger_gain=trigger_gain,
-            edges=tl.GraphEdges.from_matrix(graph.adjacency, graph.pinning),
+            edges=tl.GraphEdges.from_matrix(graph.adjacency, graph.pinning, n),
             state_index=state_index,
             labels=names,
             trigger_law=trigger_law,
