@@ -241,7 +241,7 @@ def build_diagram(
         t = scenario.trigger
         outbox = nl.outbox_size(
             scenario.network.sample_period,
-            t.mode,
+            t.mode is TriggerMode.PERIODIC,
             t.min_interval,
             t.period,
             t.zeno_events,

@@ -328,7 +328,7 @@ MAX_OUTBOX = 1000  # events of one follower between two samples, at most
 
 def outbox_size(
     sample_period: float,
-    mode: str,
+    periodic: bool,
     min_interval: float,
     period: float,
     zeno_events: int,
@@ -337,12 +337,12 @@ def outbox_size(
     """``transmit: events``: the most events of one follower that can fall
     between two of the network's samples (in a half-open interval of
     ``sample_period``), hence the samples its controller keeps for the
-    network. Events are at least ``min_interval`` apart (and ``period`` in
-    periodic mode: only at checks), less the blackout's rounding margin;
+    network. Events are at least ``min_interval`` apart (and ``period`` when
+    ``periodic``: the trigger is checked only every period), less the blackout's rounding margin;
     Zeno detection (``zeno_events`` within ``zeno_window`` stop the run)
     bounds them when that spacing does not."""
     spacing = float(min_interval)
-    if mode == "periodic":
+    if periodic:
         spacing = max(spacing, float(period))
     spacing *= 1.0 - 1e-6  # the blackout may end up to 1e-9 periods early
     bounds = []

@@ -678,7 +678,7 @@ def validate_network(
     if net.transmit == "events" and trigger is not None:
         most = outbox_size(
             net.sample_period,
-            trigger_mode,
+            trigger_mode is TriggerMode.PERIODIC,
             trigger.min_interval,
             trigger.period,
             trigger.zeno_events,
