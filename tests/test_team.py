@@ -133,7 +133,7 @@ CASES = [
     (size, mode, t)
     for size, t in ((4, 0.05), (16, 0.02))
     for mode in ("witness", "periodic", "continuous", "dynamic")
-] + [(64, "periodic", 0.005), (64, "witness", 0.005)]
+] + [(64, mode, 0.005) for mode in ("periodic", "witness", "continuous", "dynamic")]
 
 
 @pytest.mark.parametrize("size, mode, t_final", CASES)
