@@ -235,7 +235,7 @@ class TeamFloorObserver(Diagram):
 
 
 class TeamFloorController(Diagram):
-    """C++ stand-in for the team's controllers (drake_el.systems.team): the
+    """C++ stand-in for the whole team's controllers (drake_el.systems.team): the
     PD law u_i = -20 x_i1r - 5 x_i2r on eq. (7) from the graph's edges (one
     sparse gain), and a 3-per-follower trigger record, held every
     ``trigger.period`` (one ZeroOrderHold); with ``replay`` = (breaks,
@@ -308,7 +308,7 @@ class TeamFloorController(Diagram):
 
 @contextlib.contextmanager
 def team_floor_systems(replay=None):
-    """team_builder.build_team_diagram with the team stand-ins in place of the
+    """team_builder.build_team_diagram with team-shaped stand-ins in place of the
     Python team systems (the lumped-disturbance monitor, evaluated at log
     times only, stays Python); ``replay`` = (breaks, [u_1; ...; u_N] samples)."""
     from drake_el import team_builder
@@ -397,7 +397,7 @@ def simulate_floor(scenario, t_final: float, replay: bool = False) -> dict:
     try:
         controls = replayed_controls(scenario, t_final) if replay else None
         if team:
-            if controls is not None:  # the team's u: [u_1; ...; u_N] per sample
+            if controls is not None:  # the whole team's u: [u_1; ...; u_N] per sample
                 breaks = controls["follower1"][0]
                 names = [f"follower{i + 1}" for i in range(scenario.num_followers)]
                 controls = (breaks, np.vstack([controls[name][1] for name in names]))

@@ -77,7 +77,7 @@ CASES = {
     "ring_periodic_N256_2s": dict(kind="ring", N=256, t=2.0, mode="periodic", count=False),
     # The same N = 256 over 0.5 s in both layouts (per_follower's 2 s take
     # many minutes on a loaded machine): a like-for-like ratio, and the
-    # per-follower layout's 0.5 s scaled to the team's 20 s.
+    # per-follower layout's 0.5 s scaled to the whole team's 20 s.
     "ring_periodic_N256_05s": dict(
         kind="ring", N=256, t=0.5, mode="periodic", count=False, label="periodic_0.5s"
     ),
@@ -90,7 +90,7 @@ CASES = {
         count=False,
         label="team_periodic_0.5s",
     ),
-    # The team-shaped floor (benchmarks/drake_floor.py: C++ stand-ins for the
+    # A team-shaped floor (benchmarks/drake_floor.py: C++ stand-ins for the
     # team's observer and controllers, one plant), u_i(t) replayed as the
     # ring floors above; ring_floor_N256_05s is the per-follower floor at
     # N = 256 over 0.5 s.

@@ -43,7 +43,7 @@ class BuiltDiagram:
     k_m_lower: float
     network: Network | None = None
     network_logger: object = None
-    # simulation.layout as run: "per_follower", or "team" with the team's
+    # simulation.layout as run: "per_follower", or "team" with the whole team's
     # handles (drake_el.team_builder.TeamParts).
     layout: str = "per_follower"
     team: object = None

@@ -6,7 +6,7 @@ every follower as a model instance (``follower<i>``; rods, or each
 follower's robot: model file), one LeafSystem for the
 team's HODOs and one for its controllers, vectorized over the followers
 (drake_el.systems.team; the local differences of eq. (7) from the graph's
-edges). ``auto``: team from LAYOUT_CROSSOVER followers on, where the team
+edges). ``auto``: team from LAYOUT_CROSSOVER followers on, where the whole team
 layout is measured faster (docs/performance.md), when the scenario allows it.
 """
 
@@ -14,9 +14,9 @@ from drake_el.scenario_error import ScenarioError
 
 LAYOUTS = ("per_follower", "team", "auto")
 
-#: ``auto`` picks the team layout from this many followers on
+#: ``auto`` picks the ``team`` layout from this many followers on
 #: (docs/performance.md, "The crossover (simulation.layout: auto)"):
-#: measured on rings of 4, 8 and 16 and the letter, the team is no slower at
+#: measured on rings of 4, 8 and 16 and the letter, the whole team is no slower at
 #: N = 4 (simulation CPU over 0.5 s: periodic 1.00 x, witness 1.06 x; the
 #: letter over 10 s 1.28 x and 1.17 x faster) and faster from 8 on
 #: (periodic 2.27 x, witness 1.71 x).
@@ -26,7 +26,7 @@ TEAM_OBSERVER_KINDS = ("hodo", "none", "ideal")
 
 
 def team_refusal(scenario) -> str | None:
-    """Why the team layout cannot run ``scenario`` (a phrase), or None."""
+    """Why the ``team`` layout cannot run ``scenario`` (a phrase), or None."""
     if scenario.network is not None:
         return "does not model a network section (network: null)"
     if scenario.graph.schedule:
@@ -46,7 +46,7 @@ def team_refusal(scenario) -> str | None:
 
 
 def run_refusal(*, trigger_law=None, arm_factory=None) -> str | None:
-    """Why the team layout cannot take these arguments of a run (a phrase), or None."""
+    """Why the ``team`` layout cannot take these arguments of a run (a phrase), or None."""
     from drake_el import laws
 
     if arm_factory is not None:

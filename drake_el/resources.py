@@ -39,11 +39,11 @@ GROWTH_PER_FOLLOWER = ((4, 1.0), (16, 1.74), (64, 2.34), (256, 2.91))
 # simulation.layout: team (drake_el.layouts), the same measures: at N = 4,
 # per follower and simulated second, WALL_PER_FOLLOWER_SECOND times the
 # team's simulation CPU time against per_follower's in one run of
-# `python benchmarks/run.py` (2026-12-25, load 9-20, docs/performance.md "The
-# team layout"): the letter over 10 s, periodic 4.29 s against 5.50 s (0.78),
+# `python benchmarks/run.py` (2026-12-25, load 9-20, docs/performance.md "Team
+# layout"): the letter over 10 s, periodic 4.29 s against 5.50 s (0.78),
 # witness 20.22 s against 23.61 s (0.86). Continuous mode is not measured
 # (per_follower's figure); dynamic from 0.3 s of the letter (6.2 s against
-# 7.5 s wall, before the team's witness went row by row). The growth of the
+# 7.5 s wall, before the whole team's witness went row by row). The growth of the
 # cost per follower with N: rings, periodic, 20 s, the run's wall time
 # (building included) per follower against N = 4 in the same run: N = 256
 # 287.8 s / 256 against 5.55 s / 4 = 0.81; N = 1024 1,621 s / 1024 = 1.14,

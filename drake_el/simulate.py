@@ -152,7 +152,7 @@ def make_simulator(built: BuiltDiagram) -> Simulator:
 
 
 def _team_collect(built: BuiltDiagram, context) -> dict:
-    """Reads the team layout's loggers into the per-follower arrays of
+    """Reads the ``team`` layout's loggers into the per-follower arrays of
     :func:`_collect` (the same shapes and meanings)."""
     team = built.team
     N, n = built.scenario.num_followers, built.scenario.num_joints

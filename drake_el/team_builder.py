@@ -1,4 +1,4 @@
-"""The team layout's Diagram (simulation.layout: team): the closed loop of
+"""The ``team`` layout's Diagram (simulation.layout: team): the closed loop of
 builder.build_diagram with one MultibodyPlant [team/plant] holding every
 follower as a model instance ``follower<i>`` (planar rods, or each
 follower's robot: model file parsed with its models scoped ``follower<i>::``,
@@ -7,7 +7,7 @@ the whole team: [team/disturbance] (C++), [team/observer], [team/controller],
 [team/lumped_disturbance] (drake_el.systems.team). Each follower's nominal
 model stays its own. The exported ports keep their per-follower names
 (``follower2/state``, ``follower2/u``, ...; C++ Demultiplexers), and one
-logger records the team's signals, sliced per follower by simulate.py.
+logger records the whole team's signals, sliced per follower by simulate.py.
 """
 
 from dataclasses import dataclass, field
@@ -38,7 +38,7 @@ from drake_el.systems.team import (
 
 @dataclass
 class TeamParts:
-    """Handles to the team layout's systems and loggers. ``state_index``
+    """Handles to the ``team`` layout's systems and loggers. ``state_index``
     (N, 2n) picks x_i = [q_i; v_i] from the plant's state; ``instances`` the
     followers' model instances; ``loggers``: ``signals`` (the plant's state,
     then u, tau-hat and tau of every follower), ``trigger`` (per step,
@@ -101,7 +101,7 @@ def _add_team_plant(builder, scenario):
             if len(acts) != 1 or rank[int(acts[0])] != i * n + k:  # u stacked per follower
                 raise ScenarioError(
                     f"followers[{i}].actual: joint {joint_name!r}'s actuator is not the "
-                    f"follower's actuator {k + 1} in the team's plant (set actuate: all)"
+                    f"follower's actuator {k + 1} in the whole team's plant (set actuate: all)"
                 )
     return plant, instances, np.hstack((q_index, nq + v_index)), v_index
 
@@ -164,7 +164,7 @@ def build_team_diagram(
     leader_log,
     follower_log,
 ):
-    """The team layout's BuiltDiagram (arguments computed by build_diagram)."""
+    """The ``team`` layout's BuiltDiagram (arguments computed by build_diagram)."""
 
     N, n = scenario.num_followers, scenario.num_joints
     log_period = scenario.simulation.log_period

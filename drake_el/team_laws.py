@@ -17,7 +17,7 @@ from drake_el import laws
 #: both give math.hypot's bits, the per-follower layout's.
 ROWS_BY_LIST = 24
 
-#: Up to this many followers the team layout computes what the per-follower
+#: Up to this many followers the ``team`` layout computes what the per-follower
 #: layout computes with the same bits: the HODO's update is one BLAS call
 #: per row, the disturbances one Sine per follower (team_builder). Above,
 #: one matrix product and one Sine (rounding-level differences, ~1e-16
@@ -378,14 +378,14 @@ def blackout_end(t_last: np.ndarray, min_interval: float, period: float) -> np.n
 
 def observer_estimates(Z: np.ndarray, V: np.ndarray, K1: np.ndarray) -> np.ndarray:
     """tau-hat_i = z_i1 + K_1 x_i2 per follower (eq. (5), first line), (N, n);
-    ``Z`` (N, m n), ``V`` (N, n), K_1 (n, n) shared by the team."""
+    ``Z`` (N, m n), ``V`` (N, n), K_1 (n, n) shared by the whole team."""
     n = V.shape[1]
     return Z[:, :n] + V @ K1.T
 
 
 def observer_update(W: np.ndarray, Z: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
     """[Phi Gv Ga] @ [z_i; v_i; f_i + g_i u_i] per follower (N, m n)
-    (:func:`drake_el.observer_laws.observer_update_matrix`; the team shares W)."""
+    (:func:`drake_el.observer_laws.observer_update_matrix`; the whole team shares W)."""
     C = np.concatenate((Z, V, A), axis=1)
     if C.shape[0] <= SAME_BITS_UP_TO:
         # The per-follower observer's own product, row by row: the same bits

@@ -1,9 +1,9 @@
-"""The team layout's systems (simulation.layout: team): the HODOs, the
+"""The ``team`` layout's systems (simulation.layout: team): the HODOs, the
 controllers and the lumped-disturbance monitors of all N followers, each
 kind one LeafSystem vectorized over the followers (drake_el.team_laws).
 
 Each follower keeps its own events: its own witness function and trigger
-event, its own blackout, Zeno detection and held sample (rows of the team's
+event, its own blackout, Zeno detection and held sample (rows of the whole team's
 state), as in the per-follower layout; a follower's law reads only its own
 state and its local differences of eq. (7), computed from the graph's edges.
 """
@@ -46,7 +46,7 @@ class TeamObserver(LeafSystem):
         - disturbance_estimate
         - observer_state
 
-    ``state`` is the team plant's state; ``state_index`` (N, 2n) picks
+    ``state`` is the one plant's state; ``state_index`` (N, 2n) picks
     x_i = [q_i; v_i] from it. ``control`` is [u_1; ...; u_N];
     ``disturbance_estimate`` [tau-hat_1; ...; tau-hat_N]; ``observer_state``
     the rows z_i, stacked. The updates are those of
@@ -210,7 +210,7 @@ class TeamController(LeafSystem):
         - trigger_function
         - eta
 
-    ``state`` is the team plant's state (``state_index`` (N, 2n) picks x_i
+    ``state`` is the one plant's state (``state_index`` (N, 2n) picks x_i
     from it); the leader's q_0, v_0; [tau-hat_1; ...]. Outputs stacked per
     follower: ``control`` [u_1; ...], ``trigger`` [t_k, events, last check]
     per follower (3N), ``current_terms`` [terms of eq. (9) of every
@@ -584,7 +584,7 @@ class TeamController(LeafSystem):
 
 
 class TeamPeriodicController(TeamController):
-    """The team's controllers, each follower checked every trigger.period.
+    """The whole team's controllers, each follower checked every trigger.period.
 
     .. pydrake_system::
 
@@ -606,7 +606,7 @@ class TeamPeriodicController(TeamController):
 
 
 class TeamContinuousController(TeamController):
-    """The team's controllers on the current values (trigger.mode: continuous).
+    """The whole team's controllers on the current values (trigger.mode: continuous).
 
     .. pydrake_system::
 
@@ -646,7 +646,7 @@ class TeamContinuousController(TeamController):
 
 
 class TeamWitnessController(TeamController):
-    """The team's controllers with one witness function h_i per follower
+    """The whole team's controllers with one witness function h_i per follower
     (trigger.mode: witness), each with its own event, and the periodic check.
 
     .. pydrake_system::
@@ -773,7 +773,7 @@ class TeamWitnessController(TeamController):
 
 
 class TeamDynamicController(TeamWitnessController):
-    """The team's controllers under Girard's dynamic rule (trigger.mode:
+    """The whole team's controllers under Girard's dynamic rule (trigger.mode:
     dynamic): eta_i per follower, continuous state, and each follower's
     witness w_i = theta_i h_i - eta_i.
 
@@ -807,7 +807,7 @@ class TeamDynamicController(TeamWitnessController):
 
 
 def team_controller_class(mode: TriggerMode) -> type[TeamController]:
-    """The team controller class of a trigger mode (a TriggerMode, or the
+    """The class of the team controller for a trigger mode (a TriggerMode, or the
     name of one)."""
     classes = {
         TriggerMode.PERIODIC: TeamPeriodicController,
