@@ -807,7 +807,7 @@ class TeamDynamicController(TeamWitnessController):
 
 
 def team_controller_class(mode: TriggerMode) -> type[TeamController]:
-    """The class of the team controller for a trigger mode (a TriggerMode, or the
+    """The controller class of a team for a trigger mode (a TriggerMode, or the
     name of one)."""
     classes = {
         TriggerMode.PERIODIC: TeamPeriodicController,
