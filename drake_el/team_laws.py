@@ -216,39 +216,16 @@ def held_terms(
 
 def held_terms_2(m11, m12, m22, V, S, switch, bias1, bias2, tau_hat) -> np.ndarray:
     """:func:`drake_el.laws.held_terms_2` per follower, (N, 10): the
-    symmetric M by its three entries (N,) each, the others (N, 2)."""
-    v1, v2 = V[:, 0], V[:, 1]
-    s1, s2 = S[:, 0], S[:, 1]
-    w1, w2 = switch[:, 0], switch[:, 1]
-    t1, t2 = tau_hat[:, 0], tau_hat[:, 1]
-    return np.stack(
-        (
-            v1 * m11 + v2 * m12,
-            v1 * m12 + v2 * m22,
-            s1 * m11 + s2 * m12,
-            s1 * m12 + s2 * m22,
-            w1 * m11 + w2 * m12,
-            w1 * m12 + w2 * m22,
-            -bias1,
-            -bias2,
-            t1 * m11 + t2 * m12,
-            t1 * m12 + t2 * m22,
-        ),
-        axis=1,
-    )
+    symmetric M by its three entries (N,) each, the others (N, 2). The same
+    law on columns, so the same bits row by row."""
+    columns = laws.held_terms_2((m11, m12, m22), V.T, S.T, switch.T, (bias1, bias2), tau_hat.T)
+    return np.stack(columns, axis=1)
 
 
 def control_from_held_terms_2(held: np.ndarray, kappa: float, k1: float, k2: float):
     """Eq. (11) per follower from the held terms of :func:`held_terms_2`, (N, 2)
-    (:func:`drake_el.laws.control_from_held_terms_2` row by row)."""
-    h = held
-    return np.stack(
-        (
-            -kappa * h[:, 0] - k1 * h[:, 2] - k2 * h[:, 4] - h[:, 6] - h[:, 8],
-            -kappa * h[:, 1] - k1 * h[:, 3] - k2 * h[:, 5] - h[:, 7] - h[:, 9],
-        ),
-        axis=1,
-    )
+    (:func:`drake_el.laws.control_from_held_terms_2` on columns)."""
+    return np.stack(laws.control_from_held_terms_2(held.T, kappa, k1, k2), axis=1)
 
 
 def control_from_held_terms(held: np.ndarray, kappa: float, k1: float, k2: float):
